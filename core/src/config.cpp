@@ -335,6 +335,7 @@ BV_CONFIG_INSTANTIATE(float)
 BV_CONFIG_INSTANTIATE(double)
 BV_CONFIG_INSTANTIATE(std::string)
 BV_CONFIG_INSTANTIATE(std::vector<double>)
+BV_CONFIG_INSTANTIATE(std::vector<int>)
 BV_CONFIG_INSTANTIATE(std::vector<std::string>)
 #undef BV_CONFIG_INSTANTIATE
 

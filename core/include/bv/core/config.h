@@ -10,7 +10,7 @@
 //   root.finish();   // throws bv::ConfigError: sim.json: rig.hed_height: unknown key (expected one of ...)
 //
 // Supported value types: bool, int, std::int64_t, std::uint32_t, std::uint64_t, float, double,
-// std::string, std::vector<double>, std::vector<std::string>.
+// std::string, std::vector<int>, std::vector<double>, std::vector<std::string>.
 #include <cstdint>
 #include <memory>
 #include <string>
