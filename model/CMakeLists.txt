@@ -1,12 +1,19 @@
 # bv::model: the networks (libtorch), their training, evaluation and prediction. The only module
 # that links libtorch; built when BV_WITH_TORCH is ON. Headers under include/bv/model/torch/
-# include libtorch and are for this module and its tests; the others are libtorch-free.
+# include libtorch and are for this module and its tests; the others (spec.h, metrics.h, loader.h,
+# training.h) are libtorch-free, so the apps compile without libtorch's headers.
 if(NOT BV_WITH_TORCH)
   return()
 endif()
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 bv_add_module(NAME model
-  SOURCES src/version.cpp src/spec.cpp src/encoder.cpp src/generator.cpp src/discriminator.cpp
+  SOURCES
+    # libtorch-free
+    src/spec.cpp src/metrics.cpp src/loader.cpp src/train_config.cpp src/pictures.cpp
+    # libtorch: one translation unit per network part, then the loop, the file format, evaluation
+    src/version.cpp src/encoder.cpp src/generator.cpp src/discriminator.cpp
+    src/checkpoint.cpp src/session.cpp src/trainer.cpp src/evaluate.cpp
   PUBLIC_DEPS bv::dataset
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
-# Tests include the torch headers, so libtorch's include paths are public.
+  PRIVATE_DEPS nlohmann_json::nlohmann_json PkgConfig::CAIRO)
+# The tests include the torch headers, so libtorch's include paths and libraries are public.
 target_link_libraries(bv_model PUBLIC torch)

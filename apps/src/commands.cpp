@@ -30,6 +30,12 @@ std::vector<Command> registerCommands(CLI::App& app) {
   commands.push_back(addSimulateCommand(app));
   commands.push_back(addMakeDatasetCommand(app));
   commands.push_back(addMergeDatasetCommand(app));
+#ifdef BV_WITH_TORCH
+  commands.push_back(addPretrainCommand(app));
+  commands.push_back(addFinetuneCommand(app));
+  commands.push_back(addEvaluateCommand(app));
+  commands.push_back(addPredictCommand(app));
+#endif
   return commands;
 }
 

@@ -19,6 +19,12 @@ Command addSimulateCommand(CLI::App& app);
 Command addMakeSceneCommand(CLI::App& app);
 Command addMakeDatasetCommand(CLI::App& app);
 Command addMergeDatasetCommand(CLI::App& app);
+#ifdef BV_WITH_TORCH
+Command addPretrainCommand(CLI::App& app);
+Command addFinetuneCommand(CLI::App& app);
+Command addEvaluateCommand(CLI::App& app);
+Command addPredictCommand(CLI::App& app);
+#endif
 
 // For unsigned options (counts, seeds): CLI11 alone would wrap "-1" to 2^64 - 1.
 inline CLI::Validator nonNegativeInteger() {

@@ -1,6 +1,7 @@
 #include "bv/core/fs.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -90,5 +91,22 @@ std::string bytesChecksum(std::string_view bytes) {
 }
 
 std::string fileChecksum(const std::string& path) { return bytesChecksum(readFile(path)); }
+
+DirectoryLock::DirectoryLock(const std::string& dir) {
+  makeDirectories(dir);
+  const std::string path = dir + "/.lock";
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw IoError(std::string("cannot create the lock file: ") + std::strerror(errno), {path});
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError("another process is writing to this folder (it holds " + path + ")",
+                     {dir, "", "an output folder with one writer at a time"});
+  }
+}
+
+DirectoryLock::~DirectoryLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing drops the flock
+}
 
 }  // namespace bv

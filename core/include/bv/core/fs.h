@@ -38,6 +38,20 @@ void makeDirectories(const std::string& path);
 
 // FNV-1a 64 over the bytes of a file, as 16 hex digits (cheap checksums for dataset manifests).
 std::string fileChecksum(const std::string& path);
+
+// One writer per output folder: holds an exclusive flock on `<dir>/.lock` (created) for its
+// lifetime. A second holder, in this process or another, gets an InputError naming the folder.
+// The kernel drops the lock when the process dies, so a killed run never leaves it stale.
+class DirectoryLock {
+ public:
+  explicit DirectoryLock(const std::string& dir);
+  ~DirectoryLock();
+  DirectoryLock(const DirectoryLock&) = delete;
+  DirectoryLock& operator=(const DirectoryLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
 std::string bytesChecksum(std::string_view bytes);
 
 }  // namespace bv

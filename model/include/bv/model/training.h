@@ -1,0 +1,135 @@
+#pragma once
+// Training, evaluation and prediction: what `batvision pretrain | finetune | evaluate | predict` run.
+// libtorch-free: the apps include this header only.
+//
+// Training (train()): the generator side (audio encoder + image generator) learns
+//   L_G = L1_depth + gray_weight * L1_gray [+ lambda * LSGAN_G]
+// with L1_depth over valid pixels only (the mask travels with the batch), L1_gray over all pixels,
+// and, with the GAN, an unconditional PatchGAN on depth trained with
+//   L_D = 0.5 (mean (D(real) - 1)^2 + mean D(fake)^2)
+// (least squares; the fake depth is masked with the real sample's valid pixels, so D cannot tell the
+// two apart by the sensor's holes). Adam for both. One step = one D update then one G update.
+// Each epoch ends with validation on the dataset's val split: L1 and the seed's metrics
+// (metrics.h), a PNG grid of a few validation samples, and the metrics log (metrics.csv,
+// metrics.jsonl). The best checkpoint (best.ckpt) is the one with the lowest validation depth L1,
+// never chosen on test; last.ckpt is written at every epoch end and every checkpoint_every_steps.
+// Early stopping ends the run after `patience` epochs without improvement.
+//
+// Determinism: the batch stream depends only on (seed, epoch) (loader.h); weights are initialised
+// from torch::manual_seed(seed). A run resumed from last.ckpt (resume = true) continues exactly:
+// the checkpoint holds both networks, both optimisers, the step counters, the epoch position and
+// torch's generator state, and on CPU the resumed run's losses equal the uninterrupted run's to
+// the last bit (same thread count).
+//
+// Outputs in the run folder (one writer at a time: a lock file): config.json (the effective training
+// config), best.ckpt, last.ckpt, best.weights.pt (the generator side's state dict for PyTorch:
+// torch.load gives a dict of tensors for SoundToVision's load_state_dict, see
+// bench/reference_model.py), metrics.csv, metrics.jsonl, val_<epoch>.png, train.log lines on stderr.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "bv/core/config.h"
+#include "bv/dataset/pipeline.h"
+#include "bv/dataset/reader.h"
+#include "bv/model/spec.h"
+
+namespace bv::model {
+
+// Config keys (a JSON file, all optional; unknown keys are errors naming the file and the key):
+//   model                  object  the network (spec.h)
+//   input                  string  gcc | waveform | spectrogram; default gcc (--input overrides)
+//   arch                   string  rrdb | unet | direct; default rrdb (--arch overrides)
+//   gan                    bool    train with the discriminator; default false (--gan sets it)
+//   lambda_gan             double  weight of the generator's GAN term; default 0.1 (the seed's)
+//   gray_weight            double  weight of the grayscale L1; default 1
+//   lr, lr_d               double  Adam learning rates of G and D; default 1e-4 each
+//   beta1, beta2           double  Adam betas; default 0.5, 0.999
+//   weight_decay           double  L2 penalty in Adam (both networks); default 0
+//   batch_size             int     per process; default 16
+//   epochs                 int     default 100
+//   max_steps              int     stop after this many steps (0: no limit); default 0
+//   patience               int     early stopping: epochs without a better val L1 (0: off); default 10
+//   min_delta              double  an improvement must exceed this (normalised L1); default 0
+//   seed                   uint64  weights, order, augmentation and subsets; default 0
+//   threads                int     torch intra-op threads (0: leave libtorch's default); default 0
+//   workers                int     loader threads; default 2
+//   prefetch               int     batches made ahead; default 4
+//   augment                bool    window jitter and noise (data pipeline); default true
+//   swap_ears              bool    left-right swap augmentation; default true
+//   checkpoint_every_steps int     also write last.ckpt every so many steps (0: epoch ends only)
+//   log_every_steps        int     progress line interval; default 10
+//   val_pictures           int     samples in the validation picture; default 4
+//   val_batches            int     validate on at most this many batches (0: the whole split)
+//   fraction               double  keep this keyed fraction of the training split; default 1
+//   freeze_encoder         bool    train the generator only (finetuning); default false
+//   pipeline               object  window and augmentation (dataset::PipelineConfig keys except
+//                                  "encoding", which follows "input")
+//   max_depth_m            double  the depth scale (0: the dataset's); default 0
+struct TrainConfig {
+  ModelSpec model;
+  dataset::PipelineConfig pipeline;
+  bool gan = false;
+  double lambdaGan = 0.1, grayWeight = 1.0;
+  double lr = 1e-4, lrD = 1e-4, beta1 = 0.5, beta2 = 0.999, weightDecay = 0.0;
+  int batchSize = 16, epochs = 100;
+  std::int64_t maxSteps = 0;
+  int patience = 10;
+  double minDelta = 0.0;
+  std::uint64_t seed = 0;
+  int threads = 0, workers = 2, prefetch = 4;
+  bool augment = true, swapEars = true;
+  int checkpointEverySteps = 0, logEverySteps = 10, valPictures = 4, valBatches = 0;
+  double fraction = 1.0;
+  bool freezeEncoder = false;
+  double maxDepthM = 0.0;
+
+  // Reads the keys above from `node` and finishes it (unknown keys throw).
+  static TrainConfig fromConfig(const ConfigNode& node);
+  static TrainConfig fromFile(const std::string& path);
+  static TrainConfig defaults();
+  // The effective configuration as JSON (every key, defaults included): config.json of a run.
+  std::string toJson() const;
+};
+
+struct TrainRequest {
+  std::string dataDir;
+  std::string outDir;
+  std::string fromCheckpoint;  // finetune: start from these weights (a new run, new optimisers)
+  bool resume = false;         // continue outDir's last.ckpt exactly
+  TrainConfig config;
+};
+
+struct TrainResult {
+  int epochs = 0;               // epochs completed
+  std::int64_t steps = 0;
+  double bestValL1 = 0;         // normalised depth L1 on the val split
+  int bestEpoch = -1;
+  bool stoppedEarly = false;
+  std::vector<double> trainLosses;  // the G loss of every step run by this call, in order
+  double loaderWaitFraction = 0;    // share of the step time spent waiting for data
+};
+
+TrainResult train(const TrainRequest& request);
+
+struct EvaluateRequest {
+  std::vector<std::string> checkpoints;
+  std::string dataDir;
+  dataset::Split split = dataset::Split::Test;
+  std::string outDir;      // eval.md, eval.csv, eval.json (and per-distance errors)
+  int batchSize = 16;
+  int workers = 2;
+};
+
+// Writes the tables and returns the markdown.
+std::string evaluate(const EvaluateRequest& request);
+
+struct PredictRequest {
+  std::string checkpoint;
+  std::string audioPath;  // a two-ear wav at the checkpoint's sample rate
+  std::string outPath;    // the coloured depth PNG; beside it <stem>.exr (metres) and <stem>_gray.png
+};
+
+void predict(const PredictRequest& request);
+
+}  // namespace bv::model

@@ -1,0 +1,241 @@
+// evaluate and predict (training.h).
+#include <torch/utils.h>
+
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "bv/core/error.h"
+#include "bv/core/fs.h"
+#include "bv/core/log.h"
+#include "bv/dataset/image_io.h"
+#include "bv/model/metrics.h"
+#include "bv/model/torch/checkpoint.h"
+#include "bv/model/training.h"
+#include "bv/sim/audio.h"
+#include "pictures.h"
+#include "session.h"
+
+namespace bv::model {
+
+using Json = nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Built {
+  LoadedCheckpoint checkpoint;
+  SoundToVision net{nullptr};
+  std::vector<float> chirp;
+  dataset::PipelineConfig pipeline;
+};
+
+Built load(const std::string& path) {
+  Built b;
+  b.checkpoint = readCheckpoint(path);
+  const CheckpointMeta& m = b.checkpoint.meta;
+  b.net = buildSoundToVision(m.spec);
+  loadWeights(b.checkpoint, *b.net, nullptr);
+  b.net->eval();
+  const torch::Tensor& c = b.checkpoint.tensors.chirp;
+  b.chirp.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  const Json p = Json::parse(m.pipelineJson);
+  b.pipeline.encoding = m.spec.input;
+  b.pipeline.window.samples = p.at("window_samples").get<int>();
+  b.pipeline.window.prerollSamples = p.at("preroll_samples").get<int>();
+  b.pipeline.window.onsetThreshold = p.at("onset_threshold").get<double>();
+  b.pipeline.spectrogram.nFft = p.at("n_fft").get<int>();
+  b.pipeline.spectrogram.windowLength = p.at("stft_window").get<int>();
+  b.pipeline.spectrogram.hop = p.at("hop").get<int>();
+  return b;
+}
+
+struct Row {
+  std::string name;
+  std::string kind;  // "model" | "baseline"
+  DepthMetrics norm, metres;
+  std::size_t images = 0;
+  std::vector<double> byDistance;
+  std::vector<std::size_t> byDistanceCount;
+};
+
+std::string fmtNum(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4f", v);
+  return buf;
+}
+
+}  // namespace
+
+std::string evaluate(const EvaluateRequest& request) {
+  if (request.checkpoints.empty()) throw InputError("no checkpoint given", {"--ckpt"});
+  if (request.outDir.empty()) throw InputError("no output folder given", {"--out"});
+  makeDirectories(request.outDir);
+  DirectoryLock lock(request.outDir);
+  std::vector<Row> rows;
+  double maxDepthM = 0;
+  std::string splitName = dataset::splitName(request.split);
+  for (const std::string& path : request.checkpoints) {
+    Built b = load(path);
+    const CheckpointMeta& m = b.checkpoint.meta;
+    auto reader = dataset::openDataset(request.dataDir, request.split, readerConfigFor(m.spec, m.maxDepthM));
+    if (reader->size() == 0)
+      throw InputError("the " + splitName + " split is empty", {request.dataDir, splitName + ".csv"});
+    if (reader->sampleRate() != m.sampleRate)
+      throw InputError("the checkpoint was trained at " + std::to_string(m.sampleRate) + " Hz", {request.dataDir});
+    if (maxDepthM == 0) maxDepthM = m.maxDepthM;
+    if (std::abs(maxDepthM - m.maxDepthM) > 1e-9)
+      throw InputError("checkpoints with different depth scales (" + std::to_string(maxDepthM) + " and " +
+                           std::to_string(m.maxDepthM) + " m) cannot share one table",
+                       {path});
+    const dataset::SamplePipeline pipeline(*reader, b.pipeline, b.chirp);
+    if (pipeline.encoder().shape() != m.spec.inputShape)
+      throw InputError("this data encodes to another input shape than the checkpoint was trained on", {path, "input_shape"});
+    std::vector<std::size_t> all(reader->size());
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+    LoaderConfig lc;
+    lc.batchSize = request.batchSize;
+    lc.workers = request.workers;
+    lc.shuffle = false;
+    lc.dropLast = false;
+    BatchLoader loader(pipeline, all, lc);
+    loader.startEpoch(0);
+    MetricsAccumulator model(m.maxDepthM), mean(m.maxDepthM), perRow(m.maxDepthM);
+    const int size = m.spec.outputSize;
+    const std::size_t pixels = static_cast<std::size_t>(size) * size;
+    const torch::Tensor meanImage = b.checkpoint.tensors.baselineMean.contiguous();
+    std::vector<float> rowImage(pixels);
+    for (int y = 0; y < size; ++y)
+      for (int x = 0; x < size; ++x) rowImage[static_cast<std::size_t>(y) * size + x] = b.checkpoint.tensors.baselineRows[y].item<float>();
+    torch::NoGradGuard noGrad;
+    while (auto batch = loader.next()) {
+      const BatchTensors t = toTensors(*batch, torch::kCPU);
+      const torch::Tensor pred = b.net->forward(t.audio).depth.contiguous();
+      for (int i = 0; i < batch->size; ++i) {
+        const float* gt = batch->depth.data() + i * pixels;
+        const float* mask = batch->mask.data() + i * pixels;
+        model.add(pred.data_ptr<float>() + i * pixels, gt, mask, pixels);
+        mean.add(meanImage.data_ptr<float>(), gt, mask, pixels);
+        perRow.add(rowImage.data(), gt, mask, pixels);
+      }
+    }
+    auto row = [&](const std::string& name, const std::string& kind, const MetricsAccumulator& a) {
+      Row r{name, kind, a.normalised(), a.metres(), a.images(), {}, {}};
+      for (std::size_t k = 0; k < a.byDistance().count.size(); ++k) {
+        r.byDistance.push_back(a.byDistance().meanAbsError(k));
+        r.byDistanceCount.push_back(a.byDistance().count[k]);
+      }
+      return r;
+    };
+    const std::string label = fs::path(path).parent_path().filename().string() + "/" + fs::path(path).filename().string();
+    rows.push_back(row(label + " (" + archName(m.spec.arch) + " + " + inputName(m.spec.input) + (m.gan ? ", GAN" : "") + ")",
+                       "model", model));
+    rows.push_back(row("baseline: mean depth image of " + label + "'s training split", "baseline", mean));
+    rows.push_back(row("baseline: per-row mean depth of " + label + "'s training split", "baseline", perRow));
+    log::info("{}: {} {} images, L1 {:.4f} ({:.3f} m), RMSE {:.3f} m; mean-image baseline L1 {:.4f}", path, model.images(),
+              splitName, model.normalised().l1, model.metres().l1, model.metres().rmse, mean.normalised().l1);
+  }
+
+  // Tables: markdown (normalised, metres, by distance), CSV, JSON.
+  std::ostringstream md, csv;
+  md << "# Depth evaluation on " << request.dataDir << " (" << splitName << " split)\n\n";
+  md << "Metrics over valid pixels (gt > 0), per image then averaged; predictions clamped to (0, max_depth]"
+        " (lower bound 1e-3 max_depth). max_depth = "
+     << maxDepthM << " m. Baselines come from the training split each checkpoint records: a network that does not beat"
+        " them has learned nothing from the echoes.\n\n";
+  const char* header =
+      "| model | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 |\n|---|---|---|---|---|---|---|---|---|\n";
+  auto table = [&](bool metres) {
+    md << "## " << (metres ? "In metres" : "On normalised depth (depth / max_depth; the seed's Table 1 scale)") << "\n\n"
+       << header;
+    for (const Row& r : rows) {
+      const DepthMetrics& d = metres ? r.metres : r.norm;
+      md << "| " << r.name;
+      for (const auto& name : metricNames()) md << " | " << fmtNum(metricValue(d, name));
+      md << " |\n";
+    }
+    md << "\n";
+  };
+  table(false);
+  table(true);
+  md << "## Mean absolute error by true distance (metres, 1 m bins)\n\n| model |";
+  std::size_t bins = 0;
+  for (const Row& r : rows) bins = std::max(bins, r.byDistance.size());
+  for (std::size_t k = 0; k < bins; ++k) md << " " << k << "-" << k + 1 << " m |";
+  md << "\n|---|";
+  for (std::size_t k = 0; k < bins; ++k) md << "---|";
+  md << "\n";
+  for (const Row& r : rows) {
+    md << "| " << r.name << " |";
+    for (std::size_t k = 0; k < bins; ++k)
+      md << " " << (k < r.byDistance.size() && r.byDistanceCount[k] ? fmtNum(r.byDistance[k]) : std::string("-")) << " |";
+    md << "\n";
+  }
+  csv << "model,kind,scale,images";
+  for (const auto& name : metricNames()) csv << "," << name;
+  csv << "\n";
+  Json j = Json::array();
+  for (const Row& r : rows) {
+    for (bool metres : {false, true}) {
+      csv << '"' << r.name << "\"," << r.kind << "," << (metres ? "metres" : "normalised") << "," << r.images;
+      for (const auto& name : metricNames()) csv << "," << fmtNum(metricValue(metres ? r.metres : r.norm, name));
+      csv << "\n";
+    }
+    Json jr{{"model", r.name}, {"kind", r.kind}, {"images", r.images}, {"split", splitName},
+            {"error_by_distance_m", r.byDistance}, {"pixels_by_distance", r.byDistanceCount}};
+    for (const auto& name : metricNames()) {
+      jr["normalised"][name] = metricValue(r.norm, name);
+      jr["metres"][name] = metricValue(r.metres, name);
+    }
+    j.push_back(jr);
+  }
+  writeFileAtomic(request.outDir + "/eval.md", md.str());
+  writeFileAtomic(request.outDir + "/eval.csv", csv.str());
+  writeFileAtomic(request.outDir + "/eval.json", Json{{"data", request.dataDir}, {"split", splitName}, {"max_depth_m", maxDepthM}, {"rows", j}}.dump(2) + "\n");
+  return md.str();
+}
+
+void predict(const PredictRequest& request) {
+  Built b = load(request.checkpoint);
+  const CheckpointMeta& m = b.checkpoint.meta;
+  if (!fileExists(request.audioPath)) throw InputError("no such recording", {request.audioPath});
+  const sim::AudioBuffer audio = sim::readWav(request.audioPath, m.sampleRate, 2);  // rate and channels checked
+  for (const auto& ch : audio.channels)
+    for (float v : ch)
+      if (!std::isfinite(v)) throw InputError("the recording holds a non-finite sample", {request.audioPath});
+  const dataset::AudioEncoder encoder(b.pipeline.encoding, b.pipeline.window.samples, b.chirp, b.pipeline.spectrogram);
+  const dataset::AudioWindow window =
+      dataset::cutWindow(audio, b.pipeline.window.samples, b.pipeline.window, dataset::AugmentationConfig{}, 0, 0);
+  std::vector<float> encoded = encoder.encode(window);
+  std::vector<std::int64_t> shape{1};
+  for (int d : encoder.shape()) shape.push_back(d);
+  torch::NoGradGuard noGrad;
+  const Images out = b.net->forward(torch::from_blob(encoded.data(), shape, torch::kFloat32));
+  const int size = m.spec.outputSize;
+  const std::size_t pixels = static_cast<std::size_t>(size) * size;
+  const torch::Tensor d = out.depth.contiguous(), g = out.grayscale.contiguous();
+  std::vector<float> metres(pixels), gray(pixels);
+  for (std::size_t i = 0; i < pixels; ++i) {
+    metres[i] = std::clamp(d.data_ptr<float>()[i], 1e-3f, 1.0f) * static_cast<float>(m.maxDepthM);
+    gray[i] = std::clamp(g.data_ptr<float>()[i], 0.0f, 1.0f);
+  }
+  std::string png = request.outPath.empty() ? "depth.png" : request.outPath;
+  const fs::path p(png);
+  if (p.extension() != ".png") throw InputError("the output must be a .png file", {png, "--out"});
+  if (p.has_parent_path()) makeDirectories(p.parent_path().string());
+  const std::string stem = (p.parent_path() / p.stem()).string();
+  dataset::ImageF exr;
+  exr.width = size;
+  exr.height = size;
+  exr.pixels = metres;
+  dataset::writeExrDepth(stem + ".exr", exr);
+  writeDepthPicture(png, metres, size, size, m.maxDepthM);
+  writeGrayPicture(stem + "_gray.png", gray, size, size);
+  double sum = 0;
+  for (float v : metres) sum += v;
+  log::info("{}: window at sample {}; predicted depth mean {:.2f} m (max depth {} m); wrote {}, {}.exr, {}_gray.png",
+            request.audioPath, window.start, sum / pixels, m.maxDepthM, png, stem, stem);
+}
+
+}  // namespace bv::model

@@ -1,0 +1,71 @@
+#include "session.h"
+
+#include <nlohmann/json.hpp>
+
+#include <set>
+
+#include "bv/core/config.h"
+#include "bv/core/error.h"
+#include "bv/core/fs.h"
+#include "bv/sim/signal.h"
+#include "bv/sim/simulator.h"
+
+namespace bv::model {
+
+dataset::ReaderConfig readerConfigFor(const ModelSpec& spec, double maxDepthM) {
+  dataset::ReaderConfig c;
+  c.maxDepthM = maxDepthM;
+  c.depthResize.width = spec.outputSize;
+  c.depthResize.height = spec.outputSize;
+  return c;
+}
+
+std::vector<float> chirpForDataset(const std::string& root, int sampleRate) {
+  const std::string manifest = root + "/dataset.json";
+  if (!fileExists(manifest)) return sim::makeSourceSignal(sim::SourceSignalConfig{}, sampleRate);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(readFile(manifest));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("not valid JSON: ") + e.what(), {manifest});
+  }
+  if (!j.is_object() || !j.contains("config"))
+    return sim::makeSourceSignal(sim::SourceSignalConfig{}, sampleRate);
+  const ConfigNode config = ConfigNode::parseString(j["config"].dump(), manifest + " (config)");
+  const sim::SimulationConfig sim = sim::SimulationConfig::fromConfig(config);
+  const int rate = sim.acoustics.synthesis.sampleRate;
+  if (rate != sampleRate)
+    throw InputError("the dataset was made at " + std::to_string(rate) + " Hz, the reader expects " +
+                         std::to_string(sampleRate) + " Hz",
+                     {manifest, "config.synthesis.sample_rate"});
+  return sim::makeSourceSignal(sim.recording.source, rate);
+}
+
+std::string datasetDigest(const dataset::DatasetReader& reader) {
+  const std::string manifest = reader.root() + "/dataset.json";
+  if (fileExists(manifest)) return fileChecksum(manifest);
+  // A real dataset: the CSVs of its splits (the split files name every sample).
+  std::set<std::string> csvs;
+  for (std::size_t i = 0; i < reader.size(); ++i) csvs.insert(reader.info(i).csvPath);
+  std::string all;
+  for (const auto& csv : csvs) all += csv + "\n" + readFile(csv);
+  return bytesChecksum(all);
+}
+
+BatchTensors toTensors(const Batch& b, const torch::Device& device) {
+  std::vector<std::int64_t> audioShape{b.size};
+  for (int d : b.audioShape) audioShape.push_back(d);
+  const std::vector<std::int64_t> image{b.size, 1, b.height, b.width};
+  auto from = [&](const std::vector<float>& v, const std::vector<std::int64_t>& shape) {
+    return torch::from_blob(const_cast<float*>(v.data()), shape, torch::kFloat32).clone().to(device);
+  };
+  return {from(b.audio, audioShape), from(b.depth, image), from(b.mask, image), from(b.grayscale, image)};
+}
+
+torch::Tensor maskedL1(const torch::Tensor& prediction, const torch::Tensor& target, const torch::Tensor& mask) {
+  const torch::Tensor perImageSum = ((prediction - target).abs() * mask).sum({1, 2, 3});
+  const torch::Tensor perImageCount = mask.sum({1, 2, 3});
+  return (perImageSum / perImageCount.clamp_min(1.0)).mean();
+}
+
+}  // namespace bv::model

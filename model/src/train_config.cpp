@@ -1,0 +1,142 @@
+// TrainConfig: reading, checking and writing the training configuration (training.h).
+#include <nlohmann/json.hpp>
+
+#include "bv/core/error.h"
+#include "bv/model/training.h"
+
+namespace bv::model {
+
+using Json = nlohmann::json;
+
+TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
+  TrainConfig c;
+  c.model = ModelSpec::fromConfig(node.child("model"));
+  if (node.has("input")) {
+    try {
+      c.model.input = parseInputName(node.require<std::string>("input"), node.file());
+    } catch (const ConfigError&) {
+      throw;
+    } catch (const InputError& e) {
+      node.fail("input", e.message(), e.context().expected);
+    }
+  }
+  if (node.has("arch")) {
+    try {
+      c.model.arch = parseArch(node.require<std::string>("arch"), node.file());
+    } catch (const InputError& e) {
+      node.fail("arch", e.message(), e.context().expected);
+    }
+  }
+  const ConfigNode pipeline = node.child("pipeline");
+  if (pipeline.has("encoding")) pipeline.fail("encoding", "set by the top-level \"input\"", "no encoding key here");
+  if (pipeline.has("augment")) pipeline.fail("augment", "set by the top-level \"augment\"", "no augment key here");
+  if (pipeline.has("seed")) pipeline.fail("seed", "set by the top-level \"seed\"", "no seed key here");
+  c.pipeline = dataset::PipelineConfig::fromConfig(pipeline);
+  c.gan = node.get("gan", c.gan);
+  c.lambdaGan = node.get("lambda_gan", c.lambdaGan);
+  c.grayWeight = node.get("gray_weight", c.grayWeight);
+  c.lr = node.get("lr", c.lr);
+  c.lrD = node.get("lr_d", c.lrD);
+  c.beta1 = node.get("beta1", c.beta1);
+  c.beta2 = node.get("beta2", c.beta2);
+  c.weightDecay = node.get("weight_decay", c.weightDecay);
+  c.batchSize = node.get("batch_size", c.batchSize);
+  c.epochs = node.get("epochs", c.epochs);
+  c.maxSteps = node.get("max_steps", c.maxSteps);
+  c.patience = node.get("patience", c.patience);
+  c.minDelta = node.get("min_delta", c.minDelta);
+  c.seed = node.get("seed", c.seed);
+  c.threads = node.get("threads", c.threads);
+  c.workers = node.get("workers", c.workers);
+  c.prefetch = node.get("prefetch", c.prefetch);
+  c.augment = node.get("augment", c.augment);
+  c.swapEars = node.get("swap_ears", c.swapEars);
+  c.checkpointEverySteps = node.get("checkpoint_every_steps", c.checkpointEverySteps);
+  c.logEverySteps = node.get("log_every_steps", c.logEverySteps);
+  c.valPictures = node.get("val_pictures", c.valPictures);
+  c.valBatches = node.get("val_batches", c.valBatches);
+  c.fraction = node.get("fraction", c.fraction);
+  c.freezeEncoder = node.get("freeze_encoder", c.freezeEncoder);
+  c.maxDepthM = node.get("max_depth_m", c.maxDepthM);
+  node.finish();
+
+  auto positive = [&](const char* key, double v) {
+    if (!(v > 0)) node.fail(key, "must be positive", "a number > 0");
+  };
+  auto nonNegative = [&](const char* key, double v) {
+    if (!(v >= 0)) node.fail(key, "must not be negative", "a number >= 0");
+  };
+  positive("lr", c.lr);
+  positive("lr_d", c.lrD);
+  if (!(c.beta1 >= 0 && c.beta1 < 1)) node.fail("beta1", "out of range", "[0, 1)");
+  if (!(c.beta2 >= 0 && c.beta2 < 1)) node.fail("beta2", "out of range", "[0, 1)");
+  nonNegative("weight_decay", c.weightDecay);
+  nonNegative("lambda_gan", c.lambdaGan);
+  nonNegative("gray_weight", c.grayWeight);
+  if (c.batchSize < 2) node.fail("batch_size", "must be at least 2 (BatchNorm needs two samples)", "an integer >= 2");
+  if (c.epochs < 1) node.fail("epochs", "must be at least 1", "an integer >= 1");
+  nonNegative("max_steps", static_cast<double>(c.maxSteps));
+  nonNegative("patience", c.patience);
+  nonNegative("min_delta", c.minDelta);
+  nonNegative("threads", c.threads);
+  if (c.workers < 1) node.fail("workers", "must be at least 1", "an integer >= 1");
+  if (c.prefetch < 1) node.fail("prefetch", "must be at least 1", "an integer >= 1");
+  nonNegative("checkpoint_every_steps", c.checkpointEverySteps);
+  if (c.logEverySteps < 1) node.fail("log_every_steps", "must be at least 1", "an integer >= 1");
+  nonNegative("val_pictures", c.valPictures);
+  nonNegative("val_batches", c.valBatches);
+  if (!(c.fraction > 0 && c.fraction <= 1)) node.fail("fraction", "out of range", "(0, 1]");
+  nonNegative("max_depth_m", c.maxDepthM);
+  c.model.validate(node.file());
+  return c;
+}
+
+TrainConfig TrainConfig::fromFile(const std::string& path) { return fromConfig(ConfigNode::parseFile(path)); }
+
+TrainConfig TrainConfig::defaults() { return fromConfig(ConfigNode::empty("<defaults>")); }
+
+std::string TrainConfig::toJson() const {
+  Json j;
+  Json m = Json::parse(model.toJson());
+  j["input"] = m["input"];
+  j["arch"] = m["arch"];
+  m.erase("input");
+  m.erase("arch");
+  m.erase("input_shape");
+  j["model"] = m;
+  j["pipeline"] = {{"window_samples", pipeline.window.samples},
+                   {"speed_of_sound_m_s", pipeline.window.speedOfSoundMps},
+                   {"preroll_samples", pipeline.window.prerollSamples},
+                   {"onset_threshold", pipeline.window.onsetThreshold},
+                   {"start_jitter_fraction", pipeline.augmentation.startJitterFraction},
+                   {"max_noise_variance", pipeline.augmentation.maxNoiseVariance}};
+  j["gan"] = gan;
+  j["lambda_gan"] = lambdaGan;
+  j["gray_weight"] = grayWeight;
+  j["lr"] = lr;
+  j["lr_d"] = lrD;
+  j["beta1"] = beta1;
+  j["beta2"] = beta2;
+  j["weight_decay"] = weightDecay;
+  j["batch_size"] = batchSize;
+  j["epochs"] = epochs;
+  j["max_steps"] = maxSteps;
+  j["patience"] = patience;
+  j["min_delta"] = minDelta;
+  j["seed"] = seed;
+  j["threads"] = threads;
+  j["workers"] = workers;
+  j["prefetch"] = prefetch;
+  j["augment"] = augment;
+  j["swap_ears"] = swapEars;
+  j["checkpoint_every_steps"] = checkpointEverySteps;
+  j["log_every_steps"] = logEverySteps;
+  j["val_pictures"] = valPictures;
+  j["val_batches"] = valBatches;
+  j["fraction"] = fraction;
+  j["freeze_encoder"] = freezeEncoder;
+  j["max_depth_m"] = maxDepthM;
+  return j.dump(2);
+}
+
+}  // namespace bv::model

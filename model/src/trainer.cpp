@@ -1,0 +1,501 @@
+// The training loop (training.h): pretrain and finetune.
+#include <torch/nn/functional/loss.h>
+#include <torch/optim/adam.h>
+#include <torch/cuda.h>
+#include <torch/utils.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "bv/core/error.h"
+#include "bv/core/fs.h"
+#include "bv/core/log.h"
+#include "bv/core/progress.h"
+#include "bv/core/rng.h"
+#include "bv/model/metrics.h"
+#include "bv/model/torch/checkpoint.h"
+#include "bv/model/training.h"
+#include "pictures.h"
+#include "session.h"
+
+namespace bv::model {
+
+using Json = nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::uint64_t kFractionStream = 0x6672616374696f6eull;  // "fraction"
+
+// A keyed subset of the training split: the first round(fraction n) of a permutation drawn from
+// (seed, "fraction"), so smaller fractions are subsets of larger ones.
+std::vector<std::size_t> trainingSubset(std::size_t n, double fraction, std::uint64_t seed) {
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  if (fraction >= 1.0) return order;
+  Rng rng = Rng::keyed(seed, kFractionStream);
+  for (std::size_t i = n; i > 1; --i) std::swap(order[i - 1], order[rng.below(static_cast<std::uint32_t>(i))]);
+  const auto keep = std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(fraction * n)));
+  order.resize(std::min(keep, n));
+  std::sort(order.begin(), order.end());
+  return order;
+}
+
+// Mean normalised depth per pixel and per row over the valid pixels of the training samples: the
+// baselines every evaluation table shows. Pixels (rows) never valid get the global mean.
+CheckpointTensors baselines(const dataset::DatasetReader& reader, const std::vector<std::size_t>& subset,
+                            int size, int workers) {
+  const std::size_t pixels = static_cast<std::size_t>(size) * size;
+  std::vector<double> sum(pixels, 0.0), count(pixels, 0.0);
+  std::vector<std::vector<double>> partSum(workers, std::vector<double>(pixels, 0.0)),
+      partCount(workers, std::vector<double>(pixels, 0.0));
+  std::vector<std::thread> threads;
+  std::vector<std::exception_ptr> errors(workers);
+  for (int w = 0; w < workers; ++w)
+    threads.emplace_back([&, w] {
+      try {
+        for (std::size_t k = w; k < subset.size(); k += workers) {
+          const dataset::Sample s = reader.read(subset[k]);
+          for (std::size_t i = 0; i < pixels; ++i)
+            if (s.depth.valid[i]) {
+              partSum[w][i] += s.depthNormalised[i];
+              partCount[w][i] += 1;
+            }
+        }
+      } catch (...) {
+        errors[w] = std::current_exception();
+      }
+    });
+  for (auto& t : threads) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  for (int w = 0; w < workers; ++w)  // fixed order: the same sums for any scheduling
+    for (std::size_t i = 0; i < pixels; ++i) sum[i] += partSum[w][i], count[i] += partCount[w][i];
+  double total = 0, totalCount = 0;
+  for (std::size_t i = 0; i < pixels; ++i) total += sum[i], totalCount += count[i];
+  const double global = totalCount > 0 ? total / totalCount : 0.5;
+  CheckpointTensors t;
+  t.baselineMean = torch::empty({size, size});
+  t.baselineRows = torch::empty({size});
+  auto mean = t.baselineMean.accessor<float, 2>();
+  auto rows = t.baselineRows.accessor<float, 1>();
+  for (int y = 0; y < size; ++y) {
+    double rs = 0, rc = 0;
+    for (int x = 0; x < size; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * size + x;
+      mean[y][x] = static_cast<float>(count[i] > 0 ? sum[i] / count[i] : global);
+      rs += sum[i], rc += count[i];
+    }
+    rows[y] = static_cast<float>(rc > 0 ? rs / rc : global);
+  }
+  return t;
+}
+
+struct EpochRow {
+  int epoch = 0;
+  std::int64_t step = 0;
+  double lossG = 0, l1Depth = 0, l1Gray = 0, ganG = 0, lossD = 0;
+  double valL1 = 0, valGrayL1 = 0;
+  DepthMetrics valNorm, valMetres;
+  double samplesPerSecond = 0, waitFraction = 0, seconds = 0;
+  Json json() const {
+    Json j{{"epoch", epoch},         {"step", step},         {"loss_g", lossG},     {"l1_depth", l1Depth},
+           {"l1_gray", l1Gray},      {"gan_g", ganG},        {"loss_d", lossD},     {"val_l1", valL1},
+           {"val_gray_l1", valGrayL1}, {"samples_per_s", samplesPerSecond}, {"loader_wait_fraction", waitFraction},
+           {"seconds", seconds}};
+    for (const auto& name : metricNames()) {
+      j["val_" + name] = metricValue(valNorm, name);
+      j["val_" + name + "_m"] = metricValue(valMetres, name);
+    }
+    return j;
+  }
+};
+
+void writeLogs(const std::string& dir, const Json& history) {
+  std::ostringstream jsonl, csv;
+  std::vector<std::string> columns;
+  for (const auto& row : history) {
+    if (columns.empty())
+      for (auto it = row.begin(); it != row.end(); ++it) columns.push_back(it.key());
+    jsonl << row.dump() << "\n";
+  }
+  for (std::size_t i = 0; i < columns.size(); ++i) csv << (i ? "," : "") << columns[i];
+  csv << "\n";
+  for (const auto& row : history) {
+    for (std::size_t i = 0; i < columns.size(); ++i) {
+      if (i) csv << ",";
+      const Json& v = row.at(columns[i]);
+      if (v.is_number_float()) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.9g", v.get<double>());
+        csv << buf;
+      } else {
+        csv << v.dump();
+      }
+    }
+    csv << "\n";
+  }
+  writeFileAtomic(dir + "/metrics.jsonl", jsonl.str());
+  writeFileAtomic(dir + "/metrics.csv", csv.str());
+}
+
+std::string pipelineJson(const dataset::PipelineConfig& p, int windowSamples) {
+  return Json{{"encoding", dataset::audioEncodingName(p.encoding)},
+              {"window_samples", windowSamples},
+              {"preroll_samples", p.window.prerollSamples},
+              {"onset_threshold", p.window.onsetThreshold},
+              {"n_fft", p.spectrogram.nFft},
+              {"stft_window", p.spectrogram.windowLength},
+              {"hop", p.spectrogram.hop}}
+      .dump();
+}
+
+}  // namespace
+
+TrainResult train(const TrainRequest& request) {
+  TrainConfig cfg = request.config;
+  const std::string& out = request.outDir;
+  if (out.empty()) throw InputError("no output folder given", {"--out"});
+  makeDirectories(out);
+  DirectoryLock lock(out);
+  const std::string lastPath = out + "/last.ckpt", bestPath = out + "/best.ckpt";
+  if (!request.resume && fileExists(lastPath))
+    throw InputError("the run folder already holds a run (last.ckpt): pass --resume to continue it, or another --out",
+                     {out});
+  if (request.resume && !fileExists(lastPath))
+    throw InputError("nothing to resume: no last.ckpt in the run folder", {out});
+
+  // A finetune starts from another run's weights: its network, encoding and chirp.
+  std::optional<LoadedCheckpoint> from;
+  if (!request.fromCheckpoint.empty()) {
+    from = readCheckpoint(request.fromCheckpoint);
+    const ModelSpec& s = from->meta.spec;
+    if (cfg.model.input != s.input)
+      throw InputError(std::string("the checkpoint was trained on ") + inputName(s.input) + " input, not " +
+                           inputName(cfg.model.input),
+                       {request.fromCheckpoint, "input"});
+    cfg.model = s;
+  }
+  std::optional<LoadedCheckpoint> resumed;
+  if (request.resume) {
+    resumed = readCheckpoint(lastPath);
+    // Stopping rules and resources may change on resume (train longer, on more threads); what
+    // shapes the computation may not.
+    auto shaping = [](Json j) {
+      for (const char* key : {"epochs", "max_steps", "patience", "min_delta", "threads", "workers", "prefetch",
+                              "log_every_steps", "checkpoint_every_steps", "val_pictures"})
+        j.erase(key);
+      return j;
+    };
+    const Json saved = shaping(Json::parse(resumed->meta.trainConfigJson));
+    if (saved != shaping(Json::parse(cfg.toJson())))
+      throw InputError("the run was started with another training configuration (see config.json); resume it with the same "
+                       "options, or start a new run in another folder",
+                       {lastPath, "train_config"});
+  }
+  if (cfg.threads > 0) {
+    torch::set_num_threads(cfg.threads);
+  }
+  const torch::Device device = torch::cuda::is_available() ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU);
+
+  // Data.
+  const auto readerConfig = readerConfigFor(cfg.model, cfg.maxDepthM);
+  auto trainReader = dataset::openDataset(request.dataDir, dataset::Split::Train, readerConfig);
+  auto valReader = dataset::openDataset(request.dataDir, dataset::Split::Val, readerConfig);
+  if (trainReader->size() < 2)
+    throw InputError("the training split has " + std::to_string(trainReader->size()) +
+                         " sample(s); training needs at least 2",
+                     {request.dataDir, "train.csv", "a dataset with training samples"});
+  const bool haveVal = valReader->size() > 0;
+  if (!haveVal)
+    log::warn("{}: the val split is empty: no validation, early stopping or best checkpoint by validation; the best "
+              "checkpoint is the last",
+              request.dataDir);
+  const double maxDepthM = trainReader->maxDepthM();
+  std::vector<float> chirp;
+  if (from)
+    chirp.assign(from->tensors.chirp.data_ptr<float>(), from->tensors.chirp.data_ptr<float>() + from->tensors.chirp.numel());
+  else if (cfg.model.input == dataset::AudioEncoding::GccPhat)
+    chirp = chirpForDataset(request.dataDir, trainReader->sampleRate());
+
+  dataset::PipelineConfig pipe = cfg.pipeline;
+  pipe.encoding = cfg.model.input;
+  pipe.augmentation.enabled = cfg.augment;
+  pipe.augmentation.seed = cfg.seed;
+  dataset::PipelineConfig valPipe = pipe;
+  valPipe.augmentation.enabled = false;
+  const dataset::SamplePipeline trainPipeline(*trainReader, pipe, chirp);
+  const dataset::SamplePipeline valPipeline(*valReader, valPipe, chirp);
+  const std::vector<int> shape = trainPipeline.encoder().shape();
+  if (from && shape != from->meta.spec.inputShape)
+    throw InputError("this data encodes to another input shape than the checkpoint's (window length or spectrogram "
+                     "settings differ)",
+                     {request.fromCheckpoint, "input_shape"});
+  cfg.model.inputShape = shape;
+  cfg.model.validate("training config");
+
+  const std::vector<std::size_t> subset = trainingSubset(trainReader->size(), cfg.fraction, cfg.seed);
+  LoaderConfig lc;
+  lc.batchSize = cfg.batchSize;
+  lc.workers = cfg.workers;
+  lc.prefetch = cfg.prefetch;
+  lc.shuffle = true;
+  lc.swapEars = cfg.swapEars;
+  lc.seed = cfg.seed;
+  BatchLoader loader(trainPipeline, subset, lc);
+  std::vector<std::size_t> valSamples(valReader->size());
+  for (std::size_t i = 0; i < valSamples.size(); ++i) valSamples[i] = i;
+  LoaderConfig vc = lc;
+  vc.shuffle = false;
+  vc.swapEars = false;
+  vc.dropLast = false;
+  BatchLoader valLoader(valPipeline, valSamples, vc);
+
+  // Networks and optimisers.
+  torch::manual_seed(cfg.seed);
+  SoundToVision net = buildSoundToVision(cfg.model);
+  PatchDiscriminator disc = cfg.gan ? buildDiscriminator(cfg.model) : nullptr;
+  if (from) loadWeights(*from, *net, nullptr);
+  if (resumed) loadWeights(*resumed, *net, cfg.gan ? disc.get() : nullptr);
+  net->to(device);
+  if (disc) disc->to(device);
+  std::vector<torch::Tensor> gParams;
+  for (auto& p : (cfg.freezeEncoder ? net->generator->parameters() : net->parameters())) gParams.push_back(p);
+  if (cfg.freezeEncoder)
+    for (auto& p : net->encoder->parameters()) p.set_requires_grad(false);
+  torch::optim::Adam optG(gParams, torch::optim::AdamOptions(cfg.lr).betas({cfg.beta1, cfg.beta2}).weight_decay(cfg.weightDecay));
+  std::unique_ptr<torch::optim::Adam> optD;
+  if (disc)
+    optD = std::make_unique<torch::optim::Adam>(
+        disc->parameters(), torch::optim::AdamOptions(cfg.lrD).betas({cfg.beta1, cfg.beta2}).weight_decay(cfg.weightDecay));
+  if (resumed) loadOptimisers(*resumed, optG, optD.get());
+
+  CheckpointMeta meta;
+  CheckpointTensors tensors;
+  if (resumed) {
+    meta = resumed->meta;
+    meta.trainConfigJson = cfg.toJson();
+    tensors = resumed->tensors;
+    writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+  } else {
+    meta.spec = cfg.model;
+    meta.trainConfigJson = cfg.toJson();
+    meta.datasetRoot = fs::absolute(request.dataDir).lexically_normal().string();
+    meta.datasetFormat = dataset::datasetFormatName(trainReader->format());
+    meta.datasetDigest = datasetDigest(*trainReader);
+    meta.maxDepthM = maxDepthM;
+    meta.sampleRate = trainReader->sampleRate();
+    meta.pipelineJson = pipelineJson(pipe, trainPipeline.windowSamples());
+    meta.gan = cfg.gan;
+    log::info("baselines: mean depth image and per-row mean over {} training samples", subset.size());
+    tensors = baselines(*trainReader, subset, cfg.model.outputSize, cfg.workers);
+    tensors.chirp = torch::from_blob(chirp.data(), {static_cast<std::int64_t>(chirp.size())}, torch::kFloat32).clone();
+    writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+  }
+  if (resumed && meta.datasetDigest != datasetDigest(*trainReader))
+    throw InputError("the training data changed since the run started (dataset digest differs)", {request.dataDir});
+
+  auto save = [&](const std::string& path) {
+    saveCheckpoint(path, meta, tensors, *net, disc ? disc.get() : nullptr, &optG, optD.get());
+  };
+
+  Json history = Json::parse(meta.historyJson);
+  TrainResult result;
+  result.steps = meta.step;
+  const std::size_t batches = loader.batchesPerEpoch();
+  const std::int64_t totalSteps = cfg.maxSteps > 0 ? std::min<std::int64_t>(cfg.maxSteps, static_cast<std::int64_t>(batches) * cfg.epochs)
+                                                   : static_cast<std::int64_t>(batches) * cfg.epochs;
+  log::info("training {} {} ({}{}): {} parameters (G), {} training samples{}, {} val, {} batches of {} per epoch, "
+            "max depth {} m, on {}",
+            archName(cfg.model.arch), inputName(cfg.model.input), cfg.gan ? "GAN" : "L1 only",
+            cfg.freezeEncoder ? ", encoder frozen" : "", parameterCount(*net), subset.size(),
+            cfg.fraction < 1 ? " (fraction " + std::to_string(cfg.fraction) + ")" : "", valReader->size(), batches,
+            cfg.batchSize, maxDepthM, device.is_cuda() ? "CUDA" : "CPU");
+
+  namespace F = torch::nn::functional;
+  const auto runStart = std::chrono::steady_clock::now();
+  double stepSeconds = 0;
+  bool stop = false;
+  std::int64_t stepsThisCall = 0;
+  for (int epoch = meta.epoch; epoch < cfg.epochs && !stop; ++epoch) {
+    const auto epochStart = std::chrono::steady_clock::now();
+    const double waitBefore = loader.waitSeconds();
+    const std::size_t first = epoch == meta.epoch ? static_cast<std::size_t>(meta.batchInEpoch) : 0;
+    meta.epoch = epoch;
+    loader.startEpoch(static_cast<std::uint64_t>(epoch), first);
+    net->train();
+    if (disc) disc->train();
+    double sumG = 0, sumL1 = 0, sumGray = 0, sumGan = 0, sumD = 0;
+    std::size_t seen = 0, steps = 0;
+    std::size_t b = first;
+    while (auto batch = loader.next()) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const BatchTensors t = toTensors(*batch, device);
+      Images fake = net->forward(t.audio);
+      double lossDValue = 0, ganValue = 0;
+      if (disc) {
+        optD->zero_grad();
+        const torch::Tensor real = disc->forward(t.depth);
+        const torch::Tensor fakeScore = disc->forward((fake.depth * t.mask).detach());
+        const torch::Tensor lossD =
+            0.5 * (F::mse_loss(real, torch::ones_like(real)) + F::mse_loss(fakeScore, torch::zeros_like(fakeScore)));
+        lossD.backward();
+        optD->step();
+        lossDValue = lossD.item<double>();
+      }
+      optG.zero_grad();
+      const torch::Tensor l1 = maskedL1(fake.depth, t.depth, t.mask);
+      const torch::Tensor l1Gray = (fake.grayscale - t.grayscale).abs().mean();
+      torch::Tensor lossG = l1 + cfg.grayWeight * l1Gray;
+      if (disc) {
+        const torch::Tensor score = disc->forward(fake.depth * t.mask);
+        const torch::Tensor gan = F::mse_loss(score, torch::ones_like(score));
+        lossG = lossG + cfg.lambdaGan * gan;
+        ganValue = gan.item<double>();
+      }
+      lossG.backward();
+      optG.step();
+      const double g = lossG.item<double>();
+      if (!std::isfinite(g))
+        throw InputError("the generator loss is not finite at step " + std::to_string(meta.step + 1) +
+                             " (diverged: lower lr, or check the data for NaN)",
+                         {request.dataDir});
+      result.trainLosses.push_back(g);
+      stepSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      sumG += g, sumL1 += l1.item<double>(), sumGray += l1Gray.item<double>(), sumGan += ganValue, sumD += lossDValue;
+      seen += static_cast<std::size_t>(batch->size);
+      ++steps;
+      ++b;
+      ++meta.step;
+      ++stepsThisCall;
+      meta.batchInEpoch = static_cast<std::int64_t>(b);
+      if (meta.step % cfg.logEverySteps == 0 || b == batches) {
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - runStart).count();
+        const double rate = stepsThisCall / std::max(elapsed, 1e-9);
+        const double eta = (totalSteps - meta.step) / std::max(rate, 1e-9);
+        log::info("epoch {}/{} step {}/{} (batch {}/{}): loss_g {:.5f} l1 {:.5f} gray {:.5f}{} | {:.1f} samples/s, ETA {}",
+                  epoch + 1, cfg.epochs, meta.step, totalSteps, b, batches, g, l1.item<double>(), l1Gray.item<double>(),
+                  disc ? fmt::format(" gan {:.4f} loss_d {:.4f}", ganValue, lossDValue) : std::string(),
+                  rate * cfg.batchSize, Progress::formatDuration(std::max(0.0, eta)));
+      }
+      if (cfg.checkpointEverySteps > 0 && meta.step % cfg.checkpointEverySteps == 0) {
+        meta.historyJson = history.dump();
+        save(lastPath);
+      }
+      if (cfg.maxSteps > 0 && meta.step >= cfg.maxSteps) {
+        stop = true;
+        break;
+      }
+    }
+    const bool epochDone = b >= batches;
+
+    // Validation.
+    EpochRow row;
+    row.epoch = epoch + 1;
+    row.step = meta.step;
+    const double n = std::max<std::size_t>(steps, 1);
+    row.lossG = sumG / n, row.l1Depth = sumL1 / n, row.l1Gray = sumGray / n, row.ganG = sumGan / n, row.lossD = sumD / n;
+    if (haveVal) {
+      torch::NoGradGuard noGrad;
+      net->eval();
+      MetricsAccumulator acc(maxDepthM);
+      std::vector<PictureRow> pictures;
+      double graySum = 0;
+      std::size_t grayCount = 0;
+      valLoader.startEpoch(0);
+      std::size_t vb = 0;
+      while (auto batch = valLoader.next()) {
+        if (cfg.valBatches > 0 && vb++ >= static_cast<std::size_t>(cfg.valBatches)) break;
+        const BatchTensors t = toTensors(*batch, device);
+        const Images pred = net->forward(t.audio);
+        const torch::Tensor depth = pred.depth.to(torch::kCPU).contiguous();
+        const torch::Tensor gray = pred.grayscale.to(torch::kCPU).contiguous();
+        const std::size_t pixels = static_cast<std::size_t>(batch->height) * batch->width;
+        for (int i = 0; i < batch->size; ++i) {
+          const float* p = depth.data_ptr<float>() + i * pixels;
+          acc.add(p, batch->depth.data() + i * pixels, batch->mask.data() + i * pixels, pixels);
+          const float* gp = gray.data_ptr<float>() + i * pixels;
+          for (std::size_t k = 0; k < pixels; ++k) graySum += std::abs(gp[k] - batch->grayscale[i * pixels + k]);
+          grayCount += pixels;
+          if (static_cast<int>(pictures.size()) < cfg.valPictures) {
+            PictureRow r;
+            r.label = fs::path(valReader->info(batch->samples[i]).audioPath).filename().string();
+            r.camera.assign(batch->grayscale.begin() + i * pixels, batch->grayscale.begin() + (i + 1) * pixels);
+            for (std::size_t k = 0; k < pixels; ++k) {
+              r.depthTruth.push_back(batch->mask[i * pixels + k] > 0.5f ? batch->depth[i * pixels + k] * maxDepthM : 0.0f);
+              r.depthPredicted.push_back(std::clamp(p[k], 1e-3f, 1.0f) * static_cast<float>(maxDepthM));
+            }
+            r.grayPredicted.assign(gp, gp + pixels);
+            pictures.push_back(std::move(r));
+          }
+        }
+      }
+      row.valNorm = acc.normalised();
+      row.valMetres = acc.metres();
+      row.valL1 = row.valNorm.l1;
+      row.valGrayL1 = grayCount ? graySum / grayCount : 0;
+      if (!pictures.empty()) {
+        char name[32];
+        std::snprintf(name, sizeof name, "/val_%03d.png", epoch + 1);
+        writePredictionGrid(out + name,
+                            fmt::format("epoch {} (step {}): val L1 {:.4f} = {:.3f} m, RMSE {:.3f} m", epoch + 1, meta.step,
+                                        row.valL1, row.valMetres.l1, row.valMetres.rmse),
+                            pictures, cfg.model.outputSize, cfg.model.outputSize, maxDepthM);
+      }
+      net->train();
+    }
+    const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - epochStart).count();
+    row.seconds = epochSeconds;
+    row.samplesPerSecond = seen / std::max(epochSeconds, 1e-9);
+    row.waitFraction = (loader.waitSeconds() - waitBefore) / std::max(epochSeconds, 1e-9);
+    if (!epochDone && !stop) break;  // (cannot happen: the loader ran dry)
+
+    // Best checkpoint by validation (never by test); early stopping.
+    const double score = haveVal ? row.valL1 : row.l1Depth;
+    const bool better = meta.bestEpoch < 0 || score < meta.bestValL1 - cfg.minDelta;
+    if (epochDone) {
+      meta.epoch = epoch + 1;
+      meta.batchInEpoch = 0;
+    }
+    if (better) {
+      meta.bestValL1 = score;
+      meta.bestEpoch = epoch + 1;
+      meta.epochsWithoutImprovement = 0;
+    } else {
+      ++meta.epochsWithoutImprovement;
+    }
+    history.push_back(row.json());
+    meta.historyJson = history.dump();
+    writeLogs(out, history);
+    if (better) {
+      save(bestPath);
+      saveStateDictForPython(out + "/best.weights.pt", *net);
+    }
+    save(lastPath);
+    log::info("epoch {} done in {}: train L1 {:.5f}, val L1 {:.5f} ({:.3f} m), val RMSE {:.3f} m, d1 {:.3f}{}; loader wait "
+              "{:.1f} % of the epoch",
+              epoch + 1, Progress::formatDuration(epochSeconds), row.l1Depth, row.valL1, row.valMetres.l1,
+              row.valMetres.rmse, row.valNorm.delta1, better ? " (best so far)" : "", 100 * row.waitFraction);
+    if (haveVal && cfg.patience > 0 && meta.epochsWithoutImprovement >= cfg.patience) {
+      log::info("early stop: no better val L1 for {} epochs (best {:.5f} at epoch {})", cfg.patience, meta.bestValL1,
+                meta.bestEpoch);
+      result.stoppedEarly = true;
+      stop = true;
+    }
+  }
+  result.epochs = meta.epoch;
+  result.steps = meta.step;
+  result.bestValL1 = meta.bestValL1;
+  result.bestEpoch = meta.bestEpoch;
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - runStart).count();
+  result.loaderWaitFraction = loader.waitSeconds() / std::max(loader.waitSeconds() + stepSeconds, 1e-9);
+  log::info("done: {} steps, best val L1 {:.5f} at epoch {}; {} in {}; the loader stalled the step {:.1f} % of the time",
+            result.steps, result.bestValL1, result.bestEpoch, out, Progress::formatDuration(wall),
+            100 * result.loaderWaitFraction);
+  return result;
+}
+
+}  // namespace bv::model
