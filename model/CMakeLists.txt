@@ -17,3 +17,6 @@ bv_add_module(NAME model
   PRIVATE_DEPS nlohmann_json::nlohmann_json PkgConfig::CAIRO)
 # The tests include the torch headers, so libtorch's include paths and libraries are public.
 target_link_libraries(bv_model PUBLIC torch)
+# GCC 12 reports null dereferences inside libtorch's inlined header code (IValue, flat_hash_map)
+# at -O2; they are not in our code and cannot be fixed here.
+target_compile_options(bv_model PRIVATE -Wno-null-dereference)

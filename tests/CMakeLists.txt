@@ -32,4 +32,11 @@ if(TARGET dataset_tests)
   target_link_libraries(dataset_tests PRIVATE nlohmann_json::nlohmann_json)  # reads dataset.json
 endif()
 
+
+
+# The model's tests read run folders' JSON (metrics, eval tables).
+if(TARGET model_tests)
+  target_link_libraries(model_tests PRIVATE nlohmann_json::nlohmann_json)
+  target_compile_options(model_tests PRIVATE -Wno-null-dereference)  # libtorch headers, see model/
+endif()
 add_subdirectory(cli)

@@ -1,0 +1,308 @@
+// Training end to end on a tiny generated dataset: overfitting one batch, exact resume, the loader's
+// determinism, evaluation's baselines, and bad input.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "../dataset/fast_config.h"
+#include "../dataset/temp_dir.h"
+#include "bv/core/config.h"
+#include "bv/core/error.h"
+#include "bv/core/fs.h"
+#include "bv/dataset/generator.h"
+#include "bv/model/loader.h"
+#include "bv/model/torch/checkpoint.h"
+#include "bv/model/training.h"
+#include "bv/sim/audio.h"
+
+namespace bv::model {
+namespace {
+
+using dataset::testing::TempDir;
+
+constexpr const char* kTinyModel = R"({
+  "model": {"output_size": 32, "latent_dim": 64,
+            "encoder_channels": [8, 8, 16, 16, 32, 32, 32, 64],
+            "spectrogram_channels": [4, 8, 8, 16, 16, 32, 32, 32],
+            "rrdb_low_res": 8, "rrdb_nf": 8, "rrdb_gc": 4, "rrdb_blocks": 1,
+            "unet_width": 4, "unet_levels": 2, "direct_channels": [16, 16, 8, 8],
+            "disc_ndf": 8, "disc_layers": 2},
+  "batch_size": 4, "epochs": 3, "lr": 0.001, "log_every_steps": 1000, "val_pictures": 2
+})";
+
+// 24 samples of three small offices, one scene per split (8 samples each). Made once per process.
+const std::string& tinyDataset() {
+  static const std::string dir = [] {
+    const std::string d = (std::filesystem::temp_directory_path() / ("bv_model_tiny_" + std::to_string(::getpid()))).string();
+    std::filesystem::remove_all(d);
+    dataset::GeneratorOptions o;
+    o.scenes = {"preset:office?seed=1", "preset:office?seed=2", "preset:office?seed=3"};
+    o.samples = 24;
+    o.splits = {0.34, 0.33, 0.33};
+    o.threads = 2;
+    o.configText = dataset::testing::kFastConfig;
+    dataset::generateShard(o, d, {});
+    dataset::mergeDataset(d);
+    return d;
+  }();
+  return dir;
+}
+
+TrainConfig tinyConfig(const std::string& extra = "{}") {
+  nlohmann::json j = nlohmann::json::parse(kTinyModel);
+  j.merge_patch(nlohmann::json::parse(extra));
+  return TrainConfig::fromConfig(ConfigNode::parseString(j.dump(), "<test>"));
+}
+
+TEST(Training, TinyModelOverfitsOneTinyBatch) {
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("run");
+  // Two fixed samples, no augmentation, depth L1 only: the loss must fall far below its start.
+  r.config = tinyConfig(R"({"batch_size": 2, "fraction": 0.25, "augment": false, "swap_ears": false,
+                            "gray_weight": 0, "epochs": 150, "lr": 0.005, "patience": 0, "val_batches": 1,
+                            "val_pictures": 0})");
+  const TrainResult result = train(r);
+  ASSERT_EQ(result.trainLosses.size(), 150u);
+  const double first = result.trainLosses.front();
+  double last = 0;
+  for (std::size_t i = result.trainLosses.size() - 10; i < result.trainLosses.size(); ++i) last += result.trainLosses[i] / 10;
+  EXPECT_GT(first, 0.03);   // normalised depth L1 of an untrained net (about 0.6 m of 12 m)
+  EXPECT_LT(last, 0.03);    // below 0.36 m (measured: 0.10 at step 1, 0.021 at steps 141-150)
+  std::printf("overfit: L1 %.4f at step 1, %.4f over steps 141-150\n", first, last);
+  EXPECT_LT(last, 0.3 * first);
+}
+
+TEST(Training, ResumedRunMatchesTheUninterruptedOneBitForBit) {
+  TempDir tmp;
+  const std::string extra = R"({"gan": true, "epochs": 3, "patience": 0})";
+  TrainRequest whole;
+  whole.dataDir = tinyDataset();
+  whole.outDir = tmp.file("whole");
+  whole.config = tinyConfig(extra);
+  const TrainResult a = train(whole);
+  ASSERT_EQ(a.trainLosses.size(), 6u);  // 8 training samples, batch 4, 3 epochs
+
+  TrainRequest part = whole;
+  part.outDir = tmp.file("part");
+  part.config.maxSteps = 3;  // stops in the middle of epoch 2
+  const TrainResult b1 = train(part);
+  ASSERT_EQ(b1.trainLosses.size(), 3u);
+  EXPECT_THROW(train(part), InputError);  // a second fresh start into the same folder is refused
+  part.resume = true;
+  part.config.maxSteps = 0;
+  const TrainResult b2 = train(part);
+  ASSERT_EQ(b2.trainLosses.size(), 3u);
+  std::vector<double> joined = b1.trainLosses;
+  joined.insert(joined.end(), b2.trainLosses.begin(), b2.trainLosses.end());
+  for (std::size_t i = 0; i < joined.size(); ++i) EXPECT_EQ(joined[i], a.trainLosses[i]) << "step " << i + 1;
+  // The checkpoints end equal too.
+  const LoadedCheckpoint ca = readCheckpoint(whole.outDir + "/last.ckpt");
+  const LoadedCheckpoint cb = readCheckpoint(part.outDir + "/last.ckpt");
+  EXPECT_EQ(ca.meta.step, cb.meta.step);
+  EXPECT_EQ(ca.meta.epoch, 3);
+  // A resume with another learning rate is another run: refused.
+  part.config.lr = 0.01;
+  EXPECT_THROW(train(part), InputError);
+}
+
+TEST(Training, RunFolderHoldsLogsPicturesCheckpointsAndPythonWeights) {
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("run");
+  r.config = tinyConfig(R"({"epochs": 2})");
+  train(r);
+  for (const char* f : {"config.json", "best.ckpt", "last.ckpt", "best.weights.pt", "metrics.csv", "metrics.jsonl",
+                        "val_001.png", "val_002.png"})
+    EXPECT_TRUE(fileExists(tmp.file(std::string("run/") + f))) << f;
+  std::ifstream jsonl(tmp.file("run/metrics.jsonl"));
+  std::string line;
+  int rows = 0;
+  while (std::getline(jsonl, line)) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_TRUE(j.contains("val_l1") && j.contains("val_rmse_m") && j.contains("samples_per_s"));
+    ++rows;
+  }
+  EXPECT_EQ(rows, 2);
+  // config.json is a valid training config that reproduces the run's settings.
+  const TrainConfig back = TrainConfig::fromFile(tmp.file("run/config.json"));
+  EXPECT_EQ(back.toJson(), r.config.toJson());
+}
+
+TEST(Training, EvaluateWritesTablesWithBaselines) {
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("run");
+  r.config = tinyConfig(R"({"epochs": 1})");
+  train(r);
+  EvaluateRequest e;
+  e.checkpoints = {tmp.file("run/best.ckpt")};
+  e.dataDir = tinyDataset();
+  e.outDir = tmp.file("eval");
+  const std::string md = evaluate(e);
+  EXPECT_NE(md.find("baseline: mean depth image"), std::string::npos);
+  EXPECT_NE(md.find("baseline: per-row mean depth"), std::string::npos);
+  const auto j = nlohmann::json::parse(readFile(tmp.file("eval/eval.json")));
+  ASSERT_EQ(j["rows"].size(), 3u);
+  EXPECT_EQ(j["rows"][0]["images"].get<int>(), 8);
+  // Metres and normalised agree through max_depth (12 m) where they scale linearly.
+  EXPECT_NEAR(j["rows"][1]["metres"]["rmse"].get<double>(), 12 * j["rows"][1]["normalised"]["rmse"].get<double>(), 1e-4);
+  EXPECT_NEAR(j["rows"][1]["metres"]["abs_rel"].get<double>(), j["rows"][1]["normalised"]["abs_rel"].get<double>(), 1e-6);
+  EXPECT_TRUE(fileExists(tmp.file("eval/eval.csv")) && fileExists(tmp.file("eval/eval.md")));
+}
+
+TEST(Loader, SameBatchesForAnyWorkerCountAndKeyedSwap) {
+  const auto reader = dataset::openDataset(tinyDataset(), dataset::Split::Train);
+  dataset::PipelineConfig pc;
+  pc.encoding = dataset::AudioEncoding::Waveform;
+  pc.augmentation.enabled = true;
+  const dataset::SamplePipeline pipeline(*reader, pc, {});
+  std::vector<std::size_t> all(reader->size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+  auto collect = [&](int workers, bool swap) {
+    LoaderConfig c;
+    c.batchSize = 3;
+    c.workers = workers;
+    c.prefetch = 2;
+    c.swapEars = swap;
+    c.seed = 9;
+    BatchLoader loader(pipeline, all, c);
+    std::vector<Batch> out;
+    loader.startEpoch(4);
+    while (auto b = loader.next()) out.push_back(std::move(*b));
+    return out;
+  };
+  const auto one = collect(1, true), three = collect(3, true), plain = collect(2, false);
+  ASSERT_EQ(one.size(), 2u);  // 8 samples, batch 3, the last partial batch dropped
+  bool anySwapped = false;
+  for (std::size_t b = 0; b < one.size(); ++b) {
+    EXPECT_EQ(one[b].samples, three[b].samples);
+    EXPECT_EQ(one[b].audio, three[b].audio);
+    EXPECT_EQ(one[b].depth, three[b].depth);
+    anySwapped |= one[b].audio != plain[b].audio;
+    // A swapped sample is the plain one with the ears exchanged and the images mirrored.
+    const std::size_t a = one[b].audio.size() / one[b].size, p = static_cast<std::size_t>(one[b].height) * one[b].width;
+    for (int i = 0; i < one[b].size; ++i) {
+      std::vector<float> audio(plain[b].audio.begin() + i * a, plain[b].audio.begin() + (i + 1) * a);
+      std::vector<float> depth(plain[b].depth.begin() + i * p, plain[b].depth.begin() + (i + 1) * p);
+      if (!std::equal(audio.begin(), audio.end(), one[b].audio.begin() + i * a)) {
+        swapEarChannels(audio.data(), audio.size());
+        mirrorRows(depth.data(), one[b].height, one[b].width);
+        EXPECT_TRUE(std::equal(audio.begin(), audio.end(), one[b].audio.begin() + i * a));
+        EXPECT_TRUE(std::equal(depth.begin(), depth.end(), one[b].depth.begin() + i * p));
+      }
+    }
+  }
+  EXPECT_TRUE(anySwapped);
+  // Two ranks of batch 2 split each global batch of 4 between them.
+  LoaderConfig c;
+  c.batchSize = 2;
+  c.worldSize = 2;
+  c.seed = 1;
+  c.rank = 0;
+  BatchLoader r0(pipeline, all, c);
+  c.rank = 1;
+  BatchLoader r1(pipeline, all, c);
+  const auto order = r0.epochOrder(0);
+  r0.startEpoch(0);
+  r1.startEpoch(0);
+  const Batch b0 = *r0.next(), b1 = *r1.next();
+  EXPECT_EQ(b0.samples, (std::vector<std::size_t>{order[0], order[1]}));
+  EXPECT_EQ(b1.samples, (std::vector<std::size_t>{order[2], order[3]}));
+}
+
+TEST(TrainingBadInput, NoTrainingSamplesIsOneClearError) {
+  TempDir tmp;
+  // A generated dataset whose train.csv files keep only their header.
+  dataset::GeneratorOptions o;
+  o.scenes = {"preset:office?seed=1", "preset:office?seed=2", "preset:office?seed=3"};
+  o.samples = 3;
+  o.splits = {0.34, 0.33, 0.33};
+  o.configText = dataset::testing::kFastConfig;
+  dataset::generateShard(o, tmp.file("ds"), {});
+  dataset::mergeDataset(tmp.file("ds"));
+  for (const auto& entry : std::filesystem::directory_iterator(tmp.file("ds"))) {
+    const std::string csv = entry.path().string() + "/train.csv";
+    if (!entry.is_directory() || !fileExists(csv)) continue;
+    const std::string text = readFile(csv);
+    writeFileAtomic(csv, text.substr(0, text.find('\n') + 1));
+  }
+  TrainRequest r;
+  r.dataDir = tmp.file("ds");
+  r.outDir = tmp.file("run");
+  r.config = tinyConfig();
+  try {
+    train(r);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("training split has 0 sample"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TrainingBadInput, CheckpointOfAnotherEncodingCorruptOrTruncatedAndWrongRate) {
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("run");
+  r.config = tinyConfig(R"({"epochs": 1, "val_pictures": 0})");
+  train(r);
+  const std::string ckpt = tmp.file("run/best.ckpt");
+
+  // Finetuning a GCC checkpoint on waveforms.
+  TrainRequest f = r;
+  f.outDir = tmp.file("ft");
+  f.fromCheckpoint = ckpt;
+  f.config.model.input = dataset::AudioEncoding::Waveform;
+  try {
+    train(f);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("trained on gcc input"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(ckpt), std::string::npos) << e.what();
+  }
+
+  // Damaged files: truncated, one flipped byte, not a checkpoint at all.
+  const std::string bytes = readFile(ckpt);
+  const std::vector<std::pair<std::string, std::string>> damaged = {
+      {"truncated.ckpt", bytes.substr(0, bytes.size() / 2)},
+      {"flipped.ckpt", [&] {
+         std::string b = bytes;
+         b[b.size() / 2] ^= 0x20;
+         return b;
+       }()},
+      {"empty.ckpt", ""},
+      {"text.ckpt", "hello, I am not a checkpoint\n"}};
+  for (const auto& [name, content] : damaged) {
+    writeFileAtomic(tmp.file(name), content);
+    try {
+      readCheckpoint(tmp.file(name));
+      FAIL() << name << ": expected an InputError";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(tmp.file(name)), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("checkpoint"), std::string::npos) << e.what();
+    }
+  }
+
+  // predict on a wav at 48 kHz.
+  sim::AudioBuffer wav;
+  wav.sampleRate = 48000;
+  wav.channels.assign(2, std::vector<float>(6000, 0.01f));
+  sim::writeWav(tmp.file("48k.wav"), wav);
+  PredictRequest p{ckpt, tmp.file("48k.wav"), tmp.file("out/depth.png")};
+  EXPECT_THROW(predict(p), InputError);
+  // ... and at the right rate it writes the three files.
+  wav.sampleRate = 44100;
+  sim::writeWav(tmp.file("ok.wav"), wav);
+  p.audioPath = tmp.file("ok.wav");
+  predict(p);
+  for (const char* out : {"out/depth.png", "out/depth.exr", "out/depth_gray.png"}) EXPECT_TRUE(fileExists(tmp.file(out))) << out;
+}
+
+}  // namespace
+}  // namespace bv::model
