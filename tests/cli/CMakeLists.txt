@@ -62,3 +62,19 @@ add_test(NAME cli.make_dataset_negative_samples_is_usage_error
   COMMAND sh -c "'${BV_EXE}' make-dataset --samples -2 --out /tmp/bv-never-written 2>&1; echo rc=$?")
 set_tests_properties(cli.make_dataset_negative_samples_is_usage_error PROPERTIES PASS_REGULAR_EXPRESSION "--samples: '-2' is not a non-negative integer.*rc=2")
 add_test(NAME cli.make_scene_negative_seed_exits_2 COMMAND sh -c "'${BV_EXE}' make-scene --seed -1 --out /tmp/bv-never.glb; test $? -eq 2")
+
+# The network's commands (model/): bad input is one line naming the file, exit code 1.
+if(BV_WITH_TORCH)
+  add_test(NAME cli.help_lists_the_network_commands COMMAND ${BV_EXE} --help)
+  set_tests_properties(cli.help_lists_the_network_commands PROPERTIES PASS_REGULAR_EXPRESSION "pretrain.*finetune.*evaluate.*predict")
+  add_test(NAME cli.pretrain_missing_dataset_exits_1
+    COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' pretrain --data $d/none --out $d/run; rc=$?; rm -r $d; test $rc -eq 1")
+  add_test(NAME cli.train_config_unknown_key_names_it
+    COMMAND sh -c "d=$(mktemp -d); echo '{\"batch_sise\": 4}' > $d/t.json; '${BV_EXE}' pretrain --data $d --config $d/t.json --out $d/run 2>&1; rc=$?; rm -r $d; test $rc -eq 1")
+  set_tests_properties(cli.train_config_unknown_key_names_it PROPERTIES PASS_REGULAR_EXPRESSION "t.json.*batch_sise")
+  add_test(NAME cli.predict_corrupt_checkpoint_names_it
+    COMMAND sh -c "d=$(mktemp -d); echo garbage > $d/c.ckpt; '${BV_EXE}' predict --ckpt $d/c.ckpt --audio $d/x.wav --out $d/p.png 2>&1; rc=$?; rm -r $d; test $rc -eq 1")
+  set_tests_properties(cli.predict_corrupt_checkpoint_names_it PROPERTIES PASS_REGULAR_EXPRESSION "c.ckpt.*not a usable batvision checkpoint")
+  add_test(NAME cli.evaluate_unknown_split_exits_1
+    COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' evaluate --ckpt $d/c.ckpt --data $d --split testing --out $d/e; rc=$?; rm -r $d; test $rc -eq 1")
+endif()

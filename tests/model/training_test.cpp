@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -46,6 +47,11 @@ const std::string& tinyDataset() {
     o.configText = dataset::testing::kFastConfig;
     dataset::generateShard(o, d, {});
     dataset::mergeDataset(d);
+    static const std::string removeAtExit = d;
+    std::atexit([] {
+      std::error_code ec;
+      std::filesystem::remove_all(removeAtExit, ec);
+    });
     return d;
   }();
   return dir;
