@@ -16,3 +16,10 @@ target_link_libraries(bv_bench_scenes PRIVATE bv::warnings bv::scenes benchmark:
 
 add_executable(bv_bench_binaural bench_binaural.cpp)
 target_link_libraries(bv_bench_binaural PRIVATE bv::warnings bv::sim bv::hrtf bv::scenes benchmark::benchmark benchmark::benchmark_main)
+
+# The network (needs libtorch): a GAN training iteration and inference of the full-size GCC model,
+# and the loader against the step. bench/bench_model.sh runs it beside the PyTorch reference.
+if(TARGET bv::model)
+  add_executable(bv_bench_model bench_model.cpp)
+  target_link_libraries(bv_bench_model PRIVATE bv::warnings bv_torch_warnings bv::model)  # see model/
+endif()

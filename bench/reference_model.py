@@ -570,12 +570,83 @@ def cmd_check(args):
     return 0
 
 
+# ---- bench: the timing peer of bench/bench_model.cpp ---------------------------------------------
+
+def training_step(net, disc, opt_g, opt_d, audio, depth, mask, gray, lambda_gan=0.1, gray_weight=1.0):
+    """One GAN iteration exactly as model/'s trainingStep: a D update (least squares, the fake
+    masked with the valid pixels), then a G update (masked L1 per image + gray L1 + lambda GAN)."""
+    fake_depth, fake_gray = net(audio)
+    opt_d.zero_grad()
+    real = disc(depth)
+    fake_score = disc((fake_depth * mask).detach())
+    loss_d = 0.5 * (F.mse_loss(real, torch.ones_like(real)) + F.mse_loss(fake_score, torch.zeros_like(fake_score)))
+    loss_d.backward()
+    opt_d.step()
+    opt_g.zero_grad()
+    per_image = ((fake_depth - depth).abs() * mask).sum(dim=(1, 2, 3)) / mask.sum(dim=(1, 2, 3)).clamp_min(1.0)
+    l1 = per_image.mean()
+    l1_gray = (fake_gray - gray).abs().mean()
+    score = disc(fake_depth * mask)
+    loss_g = l1 + gray_weight * l1_gray + lambda_gan * F.mse_loss(score, torch.ones_like(score))
+    loss_g.backward()
+    opt_g.step()
+    return float(loss_g)
+
+
+def cmd_bench(args):
+    """Prints one JSON line per measurement, the same as bv_bench_model."""
+    import json
+    import time
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    with open(args.spec) as f:
+        spec = json.load(f)
+    net = build_from_spec(spec)
+    disc = build_discriminator(spec)
+    opt_g = torch.optim.Adam(net.parameters(), lr=1e-4, betas=(0.5, 0.999))
+    opt_d = torch.optim.Adam(disc.parameters(), lr=1e-4, betas=(0.5, 0.999))
+    size = spec["output_size"]
+    shape = spec["input_shape"]
+    for b in [int(x) for x in args.batches.split(",")]:
+        audio = torch.randn(b, *shape)
+        depth = torch.rand(b, 1, size, size)
+        mask = (torch.rand(b, 1, size, size) < 0.78).float()
+        gray = torch.rand(b, 1, size, size)
+        net.train()
+        disc.train()
+        training_step(net, disc, opt_g, opt_d, audio, depth, mask, gray)  # warm-up
+        times = []
+        for _ in range(args.reps):
+            t0 = time.perf_counter()
+            training_step(net, disc, opt_g, opt_d, audio, depth, mask, gray)
+            times.append(time.perf_counter() - t0)
+        print(json.dumps({"what": "train_step", "batch": b, "seconds": min(times),
+                          "mean_seconds": sum(times) / len(times)}), flush=True)
+    net.eval()
+    with torch.no_grad():
+        audio = torch.randn(1, *shape)
+        net(audio)
+        times = []
+        for _ in range(3 * args.reps):
+            t0 = time.perf_counter()
+            net(audio)
+            times.append(time.perf_counter() - t0)
+    print(json.dumps({"what": "inference_per_sample", "batch": 1, "seconds": min(times)}), flush=True)
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="compare the C++ networks' exported cases with this reference")
     p.add_argument("dir")
     p.set_defaults(func=cmd_check)
+    b = sub.add_parser("bench", help="time a training iteration and inference (the peer of bv_bench_model)")
+    b.add_argument("--spec", required=True, help="ModelSpec JSON (bv_bench_model --spec-out writes it)")
+    b.add_argument("--threads", type=int, default=2)
+    b.add_argument("--reps", type=int, default=3)
+    b.add_argument("--batches", default="16,4")
+    b.set_defaults(func=cmd_bench)
     args = parser.parse_args(argv)
     return args.func(args)
 

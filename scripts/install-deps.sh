@@ -13,6 +13,8 @@ PACKAGES=(
   #  /usr/share/libmysofa/MIT_KEMAR_normal_pinna.sofa)
   libassimp-dev libmysofa-dev libtbb-dev libcli11-dev nlohmann-json3-dev libspdlog-dev
   libstb-dev librandom123-dev
+  # data-parallel training: the headers libtorch's c10d ProcessGroupGloo includes
+  libgloo-dev
   # pictures with text (training's validation grids, plots): cairo and a font for its toy text API
   libcairo2-dev fonts-dejavu-core
   # the PyTorch reference model (bench/reference_model.py), the C++ networks' oracle in the tests

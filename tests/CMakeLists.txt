@@ -36,7 +36,10 @@ endif()
 
 # The model's tests read run folders' JSON (metrics, eval tables).
 if(TARGET model_tests)
+  # The data-parallel test runs ranks as separate `batvision pretrain` processes.
+  add_dependencies(model_tests batvision)
+  target_compile_definitions(model_tests PRIVATE BV_BATVISION_EXE="$<TARGET_FILE:batvision>")
   target_link_libraries(model_tests PRIVATE nlohmann_json::nlohmann_json)
-  target_compile_options(model_tests PRIVATE -Wno-null-dereference)  # libtorch headers, see model/
+  target_link_libraries(model_tests PRIVATE bv_torch_warnings)  # libtorch's headers, see model/
 endif()
 add_subdirectory(cli)

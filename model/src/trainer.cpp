@@ -17,7 +17,10 @@
 #include "bv/core/rng.h"
 #include "bv/model/metrics.h"
 #include "bv/model/torch/checkpoint.h"
+#include "bv/model/torch/step.h"
 #include "bv/model/training.h"
+#include "bv/core/check.h"
+#include "distributed.h"
 #include "pictures.h"
 #include "session.h"
 
@@ -155,12 +158,52 @@ std::string pipelineJson(const dataset::PipelineConfig& p, int windowSamples) {
 
 }  // namespace
 
+StepLosses trainingStep(SoundToVisionImpl& net, PatchDiscriminatorImpl* disc, torch::optim::Optimizer& optG,
+                        torch::optim::Optimizer* optD, const std::vector<torch::Tensor>& gParams,
+                        const torch::Tensor& audio, const torch::Tensor& depth, const torch::Tensor& mask,
+                        const torch::Tensor& grayscale, const StepOptions& options) {
+  namespace F = torch::nn::functional;
+  StepLosses out;
+  Images fake = net.forward(audio);
+  if (disc) {
+    optD->zero_grad();
+    const torch::Tensor real = disc->forward(depth);
+    const torch::Tensor fakeScore = disc->forward((fake.depth * mask).detach());
+    const torch::Tensor lossD =
+        0.5 * (F::mse_loss(real, torch::ones_like(real)) + F::mse_loss(fakeScore, torch::zeros_like(fakeScore)));
+    lossD.backward();
+    if (options.afterBackward) options.afterBackward(disc->parameters());
+    optD->step();
+    out.lossD = lossD.item<double>();
+  }
+  optG.zero_grad();
+  const torch::Tensor l1 = maskedL1(fake.depth, depth, mask);
+  const torch::Tensor l1Gray = (fake.grayscale - grayscale).abs().mean();
+  torch::Tensor lossG = l1 + options.grayWeight * l1Gray;
+  if (disc) {
+    const torch::Tensor score = disc->forward(fake.depth * mask);
+    const torch::Tensor gan = F::mse_loss(score, torch::ones_like(score));
+    lossG = lossG + options.lambdaGan * gan;
+    out.ganG = gan.item<double>();
+  }
+  lossG.backward();
+  if (options.afterBackward) options.afterBackward(gParams);
+  optG.step();
+  out.lossG = lossG.item<double>();
+  out.l1 = l1.item<double>();
+  out.l1Gray = l1Gray.item<double>();
+  return out;
+}
+
 TrainResult train(const TrainRequest& request) {
   TrainConfig cfg = request.config;
   const std::string& out = request.outDir;
   if (out.empty()) throw InputError("no output folder given", {"--out"});
-  makeDirectories(out);
-  DirectoryLock lock(out);
+  // Rank 0 (or the only process) writes the run folder; the other ranks only read it (resume).
+  const std::unique_ptr<Distributed> dist = Distributed::fromEnvironment();
+  const bool writer = !dist || dist->rank() == 0;
+  std::optional<DirectoryLock> lock;
+  if (writer) lock.emplace(out);
   const std::string lastPath = out + "/last.ckpt", bestPath = out + "/best.ckpt";
   if (!request.resume && fileExists(lastPath))
     throw InputError("the run folder already holds a run (last.ckpt): pass --resume to continue it, or another --out",
@@ -245,6 +288,14 @@ TrainResult train(const TrainRequest& request) {
   lc.shuffle = true;
   lc.swapEars = cfg.swapEars;
   lc.seed = cfg.seed;
+  if (dist) {
+    lc.rank = dist->rank();
+    lc.worldSize = dist->worldSize();
+    if (subset.size() < static_cast<std::size_t>(cfg.batchSize) * dist->worldSize())
+      throw InputError("the training split has " + std::to_string(subset.size()) + " samples, fewer than one global batch (" +
+                           std::to_string(cfg.batchSize) + " x " + std::to_string(dist->worldSize()) + " ranks)",
+                       {request.dataDir, "train.csv"});
+  }
   BatchLoader loader(trainPipeline, subset, lc);
   std::vector<std::size_t> valSamples(valReader->size());
   for (std::size_t i = 0; i < valSamples.size(); ++i) valSamples[i] = i;
@@ -252,6 +303,8 @@ TrainResult train(const TrainRequest& request) {
   vc.shuffle = false;
   vc.swapEars = false;
   vc.dropLast = false;
+  vc.rank = 0;
+  vc.worldSize = 1;  // every rank validates on the whole split (identical networks, identical numbers)
   BatchLoader valLoader(valPipeline, valSamples, vc);
 
   // Networks and optimisers.
@@ -262,6 +315,17 @@ TrainResult train(const TrainRequest& request) {
   if (resumed) loadWeights(*resumed, *net, cfg.gan ? disc.get() : nullptr);
   net->to(device);
   if (disc) disc->to(device);
+  if (dist) {  // the same start everywhere, whatever each rank's generator did
+    dist->broadcastParameters(*net);
+    dist->broadcastBuffers(*net);
+    if (disc) dist->broadcastParameters(*disc), dist->broadcastBuffers(*disc);
+  }
+  // A frozen encoder also keeps its BatchNorm statistics: it runs in eval mode.
+  auto setTrainMode = [&] {
+    net->train();
+    if (cfg.freezeEncoder) net->encoder->eval();
+    if (disc) disc->train();
+  };
   std::vector<torch::Tensor> gParams;
   for (auto& p : (cfg.freezeEncoder ? net->generator->parameters() : net->parameters())) gParams.push_back(p);
   if (cfg.freezeEncoder)
@@ -279,7 +343,7 @@ TrainResult train(const TrainRequest& request) {
     meta = resumed->meta;
     meta.trainConfigJson = cfg.toJson();
     tensors = resumed->tensors;
-    writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+    if (writer) writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
   } else {
     meta.spec = cfg.model;
     meta.trainConfigJson = cfg.toJson();
@@ -293,12 +357,13 @@ TrainResult train(const TrainRequest& request) {
     log::info("baselines: mean depth image and per-row mean over {} training samples", subset.size());
     tensors = baselines(*trainReader, subset, cfg.model.outputSize, cfg.workers);
     tensors.chirp = torch::from_blob(chirp.data(), {static_cast<std::int64_t>(chirp.size())}, torch::kFloat32).clone();
-    writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+    if (writer) writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
   }
   if (resumed && meta.datasetDigest != datasetDigest(*trainReader))
     throw InputError("the training data changed since the run started (dataset digest differs)", {request.dataDir});
 
   auto save = [&](const std::string& path) {
+    if (!writer) return;
     saveCheckpoint(path, meta, tensors, *net, disc ? disc.get() : nullptr, &optG, optD.get());
   };
 
@@ -315,7 +380,10 @@ TrainResult train(const TrainRequest& request) {
             cfg.fraction < 1 ? " (fraction " + std::to_string(cfg.fraction) + ")" : "", valReader->size(), batches,
             cfg.batchSize, maxDepthM, device.is_cuda() ? "CUDA" : "CPU");
 
-  namespace F = torch::nn::functional;
+  StepOptions stepOptions;
+  stepOptions.lambdaGan = cfg.lambdaGan;
+  stepOptions.grayWeight = cfg.grayWeight;
+  if (dist) stepOptions.afterBackward = [&](const std::vector<torch::Tensor>& p) { dist->averageGradients(p); };
   const auto runStart = std::chrono::steady_clock::now();
   double stepSeconds = 0;
   bool stop = false;
@@ -326,46 +394,27 @@ TrainResult train(const TrainRequest& request) {
     const std::size_t first = epoch == meta.epoch ? static_cast<std::size_t>(meta.batchInEpoch) : 0;
     meta.epoch = epoch;
     loader.startEpoch(static_cast<std::uint64_t>(epoch), first);
-    net->train();
-    if (disc) disc->train();
+    setTrainMode();
     double sumG = 0, sumL1 = 0, sumGray = 0, sumGan = 0, sumD = 0;
     std::size_t seen = 0, steps = 0;
     std::size_t b = first;
     while (auto batch = loader.next()) {
       const auto t0 = std::chrono::steady_clock::now();
       const BatchTensors t = toTensors(*batch, device);
-      Images fake = net->forward(t.audio);
-      double lossDValue = 0, ganValue = 0;
-      if (disc) {
-        optD->zero_grad();
-        const torch::Tensor real = disc->forward(t.depth);
-        const torch::Tensor fakeScore = disc->forward((fake.depth * t.mask).detach());
-        const torch::Tensor lossD =
-            0.5 * (F::mse_loss(real, torch::ones_like(real)) + F::mse_loss(fakeScore, torch::zeros_like(fakeScore)));
-        lossD.backward();
-        optD->step();
-        lossDValue = lossD.item<double>();
+      if (dist) {  // DistributedDataParallel's broadcast_buffers: BatchNorm statistics and u, v of rank 0
+        dist->broadcastBuffers(*net);
+        if (disc) dist->broadcastBuffers(*disc);
       }
-      optG.zero_grad();
-      const torch::Tensor l1 = maskedL1(fake.depth, t.depth, t.mask);
-      const torch::Tensor l1Gray = (fake.grayscale - t.grayscale).abs().mean();
-      torch::Tensor lossG = l1 + cfg.grayWeight * l1Gray;
-      if (disc) {
-        const torch::Tensor score = disc->forward(fake.depth * t.mask);
-        const torch::Tensor gan = F::mse_loss(score, torch::ones_like(score));
-        lossG = lossG + cfg.lambdaGan * gan;
-        ganValue = gan.item<double>();
-      }
-      lossG.backward();
-      optG.step();
-      const double g = lossG.item<double>();
+      const StepLosses losses = trainingStep(*net, disc ? disc.get() : nullptr, optG, optD.get(), gParams, t.audio,
+                                             t.depth, t.mask, t.grayscale, stepOptions);
+      const double g = losses.lossG;
       if (!std::isfinite(g))
         throw InputError("the generator loss is not finite at step " + std::to_string(meta.step + 1) +
                              " (diverged: lower lr, or check the data for NaN)",
                          {request.dataDir});
       result.trainLosses.push_back(g);
       stepSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      sumG += g, sumL1 += l1.item<double>(), sumGray += l1Gray.item<double>(), sumGan += ganValue, sumD += lossDValue;
+      sumG += g, sumL1 += losses.l1, sumGray += losses.l1Gray, sumGan += losses.ganG, sumD += losses.lossD;
       seen += static_cast<std::size_t>(batch->size);
       ++steps;
       ++b;
@@ -377,8 +426,8 @@ TrainResult train(const TrainRequest& request) {
         const double rate = stepsThisCall / std::max(elapsed, 1e-9);
         const double eta = (totalSteps - meta.step) / std::max(rate, 1e-9);
         log::info("epoch {}/{} step {}/{} (batch {}/{}): loss_g {:.5f} l1 {:.5f} gray {:.5f}{} | {:.1f} samples/s, ETA {}",
-                  epoch + 1, cfg.epochs, meta.step, totalSteps, b, batches, g, l1.item<double>(), l1Gray.item<double>(),
-                  disc ? fmt::format(" gan {:.4f} loss_d {:.4f}", ganValue, lossDValue) : std::string(),
+                  epoch + 1, cfg.epochs, meta.step, totalSteps, b, batches, g, losses.l1, losses.l1Gray,
+                  disc ? fmt::format(" gan {:.4f} loss_d {:.4f}", losses.ganG, losses.lossD) : std::string(),
                   rate * cfg.batchSize, Progress::formatDuration(std::max(0.0, eta)));
       }
       if (cfg.checkpointEverySteps > 0 && meta.step % cfg.checkpointEverySteps == 0) {
@@ -437,7 +486,7 @@ TrainResult train(const TrainRequest& request) {
       row.valMetres = acc.metres();
       row.valL1 = row.valNorm.l1;
       row.valGrayL1 = grayCount ? graySum / grayCount : 0;
-      if (!pictures.empty()) {
+      if (!pictures.empty() && writer) {
         char name[32];
         std::snprintf(name, sizeof name, "/val_%03d.png", epoch + 1);
         writePredictionGrid(out + name,
@@ -445,7 +494,7 @@ TrainResult train(const TrainRequest& request) {
                                         row.valL1, row.valMetres.l1, row.valMetres.rmse),
                             pictures, cfg.model.outputSize, cfg.model.outputSize, maxDepthM);
       }
-      net->train();
+      setTrainMode();
     }
     const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - epochStart).count();
     row.seconds = epochSeconds;
@@ -469,10 +518,10 @@ TrainResult train(const TrainRequest& request) {
     }
     history.push_back(row.json());
     meta.historyJson = history.dump();
-    writeLogs(out, history);
+    if (writer) writeLogs(out, history);
     if (better) {
       save(bestPath);
-      saveStateDictForPython(out + "/best.weights.pt", *net);
+      if (writer) saveStateDictForPython(out + "/best.weights.pt", *net);
     }
     save(lastPath);
     log::info("epoch {} done in {}: train L1 {:.5f}, val L1 {:.5f} ({:.3f} m), val RMSE {:.3f} m, d1 {:.3f}{}; loader wait "
@@ -485,6 +534,13 @@ TrainResult train(const TrainRequest& request) {
       result.stoppedEarly = true;
       stop = true;
     }
+  }
+  if (dist) {
+    double diff = dist->maxParameterDifference(*net);
+    if (disc) diff = std::max(diff, dist->maxParameterDifference(*disc));
+    result.rankParameterDifference = diff;
+    BV_CHECK_MSG(diff == 0.0, "data-parallel ranks ended with different parameters (max |difference| " + std::to_string(diff) + ")");
+    log::info("data-parallel: the {} ranks end with identical parameters", dist->worldSize());
   }
   result.epochs = meta.epoch;
   result.steps = meta.step;

@@ -21,6 +21,12 @@
 // torch's generator state, and on CPU the resumed run's losses equal the uninterrupted run's to
 // the last bit (same thread count).
 //
+// Data-parallel: with torchrun's environment (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT) each
+// process is one rank of a c10d Gloo group: it trains on its piece of every global batch of
+// batch_size x WORLD_SIZE samples, gradients are averaged, buffers follow rank 0, and rank 0 alone
+// writes the run folder. With a frozen encoder (no BatchNorm in training mode) a step equals a
+// single process's step on the union of the ranks' batches, up to float rounding.
+//
 // Outputs in the run folder (one writer at a time: a lock file): config.json (the effective training
 // config), best.ckpt, last.ckpt, best.weights.pt (the generator side's state dict for PyTorch:
 // torch.load gives a dict of tensors for SoundToVision's load_state_dict, see
@@ -108,6 +114,7 @@ struct TrainResult {
   bool stoppedEarly = false;
   std::vector<double> trainLosses;  // the G loss of every step run by this call, in order
   double loaderWaitFraction = 0;    // share of the step time spent waiting for data
+  double rankParameterDifference = 0;  // data-parallel: max |p - p_rank0| at the end (0)
 };
 
 TrainResult train(const TrainRequest& request);
