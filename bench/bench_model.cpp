@@ -91,6 +91,31 @@ int main(int argc, char** argv) {
     std::printf("{\"what\": \"train_step\", \"batch\": %d, \"seconds\": %.6f, \"mean_seconds\": %.6f}\n", b, best, sum / reps);
     std::fflush(stdout);
   }
+  if (std::getenv("BV_BENCH_BREAKDOWN")) {  // where the batch-16 step's time goes
+    const int b = 16;
+    const torch::Tensor audio = torch::randn({b, 2, 3200});
+    const torch::Tensor depth = torch::rand({b, 1, 128, 128});
+    net->train();
+    disc->train();
+    for (int r = 0; r < 3; ++r) {
+      double t0 = now();
+      bv::model::Images fake = net->forward(audio);
+      const double fwd = now() - t0;
+      t0 = now();
+      torch::Tensor l = (fake.depth - depth).abs().mean() + fake.grayscale.abs().mean();
+      l.backward();
+      const double bwd = now() - t0;
+      t0 = now();
+      optG.step();
+      const double opt = now() - t0;
+      t0 = now();
+      torch::Tensor d = disc->forward(depth).pow(2).mean();
+      d.backward();
+      const double dis = now() - t0;
+      std::printf("{\"what\": \"breakdown\", \"forward_g\": %.3f, \"backward_g\": %.3f, \"adam_g\": %.3f, \"disc_fwd_bwd\": %.3f}\n",
+                  fwd, bwd, opt, dis);
+    }
+  }
   {
     torch::NoGradGuard noGrad;
     net->eval();

@@ -622,6 +622,26 @@ def cmd_bench(args):
             times.append(time.perf_counter() - t0)
         print(json.dumps({"what": "train_step", "batch": b, "seconds": min(times),
                           "mean_seconds": sum(times) / len(times)}), flush=True)
+    if os.environ.get("BV_BENCH_BREAKDOWN"):
+        audio = torch.randn(16, *shape)
+        depth = torch.rand(16, 1, size, size)
+        net.train()
+        disc.train()
+        for _ in range(3):
+            t0 = time.perf_counter()
+            fake_depth, fake_gray = net(audio)
+            fwd = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            ((fake_depth - depth).abs().mean() + fake_gray.abs().mean()).backward()
+            bwd = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            opt_g.step()
+            opt = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            disc(depth).pow(2).mean().backward()
+            dis = time.perf_counter() - t0
+            print(json.dumps({"what": "breakdown", "forward_g": fwd, "backward_g": bwd, "adam_g": opt,
+                              "disc_fwd_bwd": dis}), flush=True)
     net.eval()
     with torch.no_grad():
         audio = torch.randn(1, *shape)
@@ -635,12 +655,39 @@ def cmd_bench(args):
     return 0
 
 
+def load_run(run_dir, which="best"):
+    """The generator side of a batvision run folder as a PyTorch module in eval mode: built from
+    <run>/model.json (ModelSpec) with <run>/<which>.weights.pt loaded strictly."""
+    import json
+    with open(os.path.join(run_dir, "model.json")) as f:
+        spec = json.load(f)
+    net = build_from_spec(spec)
+    state = torch.load(os.path.join(run_dir, which + ".weights.pt"))
+    net.load_state_dict(state, strict=True)
+    net.eval()
+    return net, spec
+
+
+def cmd_load(args):
+    """Loads a run's weights and runs one forward on silence: a check that they open in PyTorch."""
+    net, spec = load_run(args.run)
+    with torch.no_grad():
+        depth, gray = net(torch.zeros(1, *spec["input_shape"]))
+    params = sum(p.numel() for p in net.parameters())
+    print(f"{args.run}: {spec['arch']} + {spec['input']}, {params} parameters; depth {tuple(depth.shape)}, "
+          f"grayscale {tuple(gray.shape)}")
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("check", help="compare the C++ networks' exported cases with this reference")
     p.add_argument("dir")
     p.set_defaults(func=cmd_check)
+    l = sub.add_parser("load", help="load a run folder's best.weights.pt into the reference network")
+    l.add_argument("run")
+    l.set_defaults(func=cmd_load)
     b = sub.add_parser("bench", help="time a training iteration and inference (the peer of bv_bench_model)")
     b.add_argument("--spec", required=True, help="ModelSpec JSON (bv_bench_model --spec-out writes it)")
     b.add_argument("--threads", type=int, default=2)

@@ -343,7 +343,10 @@ TrainResult train(const TrainRequest& request) {
     meta = resumed->meta;
     meta.trainConfigJson = cfg.toJson();
     tensors = resumed->tensors;
-    if (writer) writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+    if (writer) {
+      writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+      writeFileAtomic(out + "/model.json", cfg.model.toJson() + "\n");  // for Python: bench/reference_model.py load
+    }
   } else {
     meta.spec = cfg.model;
     meta.trainConfigJson = cfg.toJson();
@@ -357,7 +360,10 @@ TrainResult train(const TrainRequest& request) {
     log::info("baselines: mean depth image and per-row mean over {} training samples", subset.size());
     tensors = baselines(*trainReader, subset, cfg.model.outputSize, cfg.workers);
     tensors.chirp = torch::from_blob(chirp.data(), {static_cast<std::int64_t>(chirp.size())}, torch::kFloat32).clone();
-    if (writer) writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+    if (writer) {
+      writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+      writeFileAtomic(out + "/model.json", cfg.model.toJson() + "\n");  // for Python: bench/reference_model.py load
+    }
   }
   if (resumed && meta.datasetDigest != datasetDigest(*trainReader))
     throw InputError("the training data changed since the run started (dataset digest differs)", {request.dataDir});

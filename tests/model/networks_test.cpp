@@ -4,6 +4,7 @@
 
 #include "bv/core/error.h"
 #include "bv/model/torch/networks.h"
+#include "tiny_spec.h"
 
 namespace bv::model {
 namespace {
@@ -49,27 +50,7 @@ TEST(Networks, FullSizeParameterCounts) {
   EXPECT_NEAR(static_cast<double>(d), 2.76e6, 0.01e6);  // the reference's 2.76 M
 }
 
-ModelSpec tinySpec(dataset::AudioEncoding input, Arch arch) {
-  ModelSpec s;
-  s.input = input;
-  s.arch = arch;
-  s.outputSize = 32;
-  s.latentDim = 64;
-  s.encoderChannels = {8, 8, 16, 16, 32, 32, 32, 64};
-  s.spectrogramChannels = {4, 8, 8, 16, 16, 32, 32, 32};
-  s.rrdbLowRes = 8;
-  s.rrdbNf = 8;
-  s.rrdbGc = 4;
-  s.rrdbBlocks = 1;
-  s.unetWidth = 4;
-  s.unetLevels = 2;
-  s.directChannels = {16, 16, 8, 8};
-  s.discNdf = 8;
-  s.discLayers = 3;
-  s.inputShape = input == dataset::AudioEncoding::Spectrogram ? std::vector<int>{2, 257, 201}
-                                                                : std::vector<int>{2, 3200};
-  return s;
-}
+using testing::tinySpec;
 
 TEST(Networks, ShapesThroughEveryEncodingAndGenerator) {
   torch::manual_seed(0);

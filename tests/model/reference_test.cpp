@@ -29,6 +29,7 @@
 
 #include "bv/model/spec.h"
 #include "bv/model/torch/networks.h"
+#include "tiny_spec.h"
 
 namespace bv::model {
 namespace {
@@ -75,28 +76,7 @@ std::string ints(const std::vector<int>& v) {
   return s + "]";
 }
 
-// The small sizes of networks_test.cpp's tinySpec.
-ModelSpec smallSpec(dataset::AudioEncoding input, Arch arch) {
-  ModelSpec s;
-  s.input = input;
-  s.arch = arch;
-  s.outputSize = 32;
-  s.latentDim = 64;
-  s.encoderChannels = {8, 8, 16, 16, 32, 32, 32, 64};
-  s.spectrogramChannels = {4, 8, 8, 16, 16, 32, 32, 32};
-  s.rrdbLowRes = 8;
-  s.rrdbNf = 8;
-  s.rrdbGc = 4;
-  s.rrdbBlocks = 2;
-  s.unetWidth = 4;
-  s.unetLevels = 2;
-  s.directChannels = {16, 16, 8, 8};
-  s.discNdf = 8;
-  s.discLayers = 3;
-  s.inputShape = input == dataset::AudioEncoding::Spectrogram ? std::vector<int>{2, 257, 201}
-                                                                : std::vector<int>{2, 3200};
-  return s;
-}
+ModelSpec smallSpec(dataset::AudioEncoding input, Arch arch) { return testing::tinySpec(input, arch, 2); }
 
 std::vector<Case> cases() {
   constexpr int kBatch = 3;  // > 1: training-mode BatchNorm needs several values per channel

@@ -123,7 +123,7 @@ TEST(Training, RunFolderHoldsLogsPicturesCheckpointsAndPythonWeights) {
   r.outDir = tmp.file("run");
   r.config = tinyConfig(R"({"epochs": 2})");
   train(r);
-  for (const char* f : {"config.json", "best.ckpt", "last.ckpt", "best.weights.pt", "metrics.csv", "metrics.jsonl",
+  for (const char* f : {"config.json", "model.json", "best.ckpt", "last.ckpt", "best.weights.pt", "metrics.csv", "metrics.jsonl",
                         "val_001.png", "val_002.png"})
     EXPECT_TRUE(fileExists(tmp.file(std::string("run/") + f))) << f;
   std::ifstream jsonl(tmp.file("run/metrics.jsonl"));
@@ -135,6 +135,11 @@ TEST(Training, RunFolderHoldsLogsPicturesCheckpointsAndPythonWeights) {
     ++rows;
   }
   EXPECT_EQ(rows, 2);
+  // The weights open in PyTorch: the reference network built from model.json loads them strictly.
+  const std::string load = std::string("/usr/bin/python3 ") + BV_SOURCE_DIR + "/bench/reference_model.py load " +
+                           tmp.file("run") + " > " + tmp.file("load.log") + " 2>&1";
+  EXPECT_EQ(std::system(load.c_str()), 0) << readFile(tmp.file("load.log"));
+  EXPECT_NE(readFile(tmp.file("load.log")).find("depth (1, 1, 32, 32)"), std::string::npos) << readFile(tmp.file("load.log"));
   // config.json is a valid training config that reproduces the run's settings.
   const TrainConfig back = TrainConfig::fromFile(tmp.file("run/config.json"));
   EXPECT_EQ(back.toJson(), r.config.toJson());

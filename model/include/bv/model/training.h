@@ -17,8 +17,8 @@
 //
 // Determinism: the batch stream depends only on (seed, epoch) (loader.h); weights are initialised
 // from torch::manual_seed(seed). A run resumed from last.ckpt (resume = true) continues exactly:
-// the checkpoint holds both networks, both optimisers, the step counters, the epoch position and
-// torch's generator state, and on CPU the resumed run's losses equal the uninterrupted run's to
+// the checkpoint holds both networks (buffers included), both optimisers, the step counters and
+// the position in the epoch (no generator state is needed: see checkpoint.h), and on CPU the resumed run's losses equal the uninterrupted run's to
 // the last bit (same thread count).
 //
 // Data-parallel: with torchrun's environment (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT) each
@@ -28,9 +28,9 @@
 // single process's step on the union of the ranks' batches, up to float rounding.
 //
 // Outputs in the run folder (one writer at a time: a lock file): config.json (the effective training
-// config), best.ckpt, last.ckpt, best.weights.pt (the generator side's state dict for PyTorch:
-// torch.load gives a dict of tensors for SoundToVision's load_state_dict, see
-// bench/reference_model.py), metrics.csv, metrics.jsonl, val_<epoch>.png, train.log lines on stderr.
+// config), model.json (the network's ModelSpec), best.ckpt, last.ckpt, best.weights.pt (the generator side's state dict for PyTorch:
+// torch.load gives a dict of tensors for SoundToVision's load_state_dict; in Python
+// `reference_model.load_run(RUN_DIR)` builds the network from model.json and loads them), metrics.csv, metrics.jsonl, val_<epoch>.png, train.log lines on stderr.
 #include <cstdint>
 #include <string>
 #include <vector>

@@ -3,7 +3,9 @@
 //
 // Layout: the magic "BVCKPT01", the payload length (uint64, little endian), the payload (a libtorch
 // serialize archive: the "meta" JSON string, the archives "G", "D", "opt_g", "opt_d" and the tensors
-// "chirp", "baseline_mean", "baseline_rows", "torch_rng"), then the payload's FNV-1a 64 checksum as 16
+// "chirp", "baseline_mean", "baseline_rows"). No random generator state is
+// needed to resume: torch's generator is used only to initialise the networks (before their
+// weights are loaded), and every other random choice is keyed by (seed, epoch, sample)., then the payload's FNV-1a 64 checksum as 16
 // hex digits (bv::bytesChecksum). A truncated, damaged or foreign file is one InputError naming it.
 // Written atomically (temporary name + rename).
 #include <torch/nn/module.h>
