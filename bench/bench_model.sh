@@ -30,18 +30,21 @@ done
 /usr/bin/python3 - "$tmp/results.jsonl" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
-best = {}
+best, means = {}, {}
 for r in rows:
     if r["what"] in ("train_step", "inference_per_sample"):
         key = (r["alloc"], r["what"], r["batch"], r["impl"])
         best[key] = min(best.get(key, 1e30), r["seconds"])
-print("| allocator | what | batch | C++ s | Python s | C++ / Python |")
-print("|---|---|---|---|---|---|")
+        means.setdefault(key, []).append(r.get("mean_seconds", r["seconds"]))
+print("| allocator | what | batch | C++ s (best) | Python s (best) | C++ / Python (best) | C++ / Python (mean) |")
+print("|---|---|---|---|---|---|---|")
 for (alloc, what, batch, impl), s in sorted(best.items()):
     if impl != "cpp":
         continue
-    p = best.get((alloc, what, batch, "python"))
-    print(f"| {alloc} | {what} | {batch} | {s:.3f} | {p:.3f} | {s / p:.2f} |")
+    key = (alloc, what, batch, "python")
+    p = best.get(key)
+    m = (sum(means[(alloc, what, batch, "cpp")]) / len(means[(alloc, what, batch, "cpp")])) / (sum(means[key]) / len(means[key]))
+    print(f"| {alloc} | {what} | {batch} | {s:.3f} | {p:.3f} | {s / p:.2f} | {m:.2f} |")
 for r in rows:
     if r["what"] == "loader_batch":
         print(f"loader ({r['alloc']}): {r['seconds']:.3f} s per batch of 16 with 2 workers; "
