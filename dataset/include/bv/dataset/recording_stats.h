@@ -1,0 +1,61 @@
+#pragma once
+// What a two-ear recording of a chirp looks like, in numbers that can be compared between
+// simulated and real recordings (the sim-vs-real report). All times are measured from the onset.
+//
+//   onset            the first sample, in either ear, whose magnitude reaches onset_threshold x the
+//                    recording's peak magnitude (the same rule as the network's window, encoding.h)
+//   direct / echo    energy (both ears) in [onset, onset + direct_ms) and [onset + direct_ms,
+//                    onset + early_ms); direct-to-echo ratio in dB
+//   envelope         energy (both ears) in envelope_bin_ms bins over [onset, onset + envelope_ms), dB
+//                    re the loudest bin
+//   band shares      octave bands 125 Hz .. 16 kHz (edges fc / sqrt 2 .. fc sqrt 2, the top band cut
+//                    at Nyquist) of one FFT of the segment (both ears summed): 10 log10(E_band /
+//                    E_all), for the early part [onset, onset + early_ms), the tail [onset +
+//                    early_ms, noise start) and the noise
+//   noise            the last noise_fraction of the recording: its RMS (both ears) in dB re the peak
+//                    magnitude, and its band shares
+//   interaural       over the early part: ILD = 10 log10(E_left / E_right); the normalised cross-
+//                    correlation r(k) = sum l[n] r[n + k] / sqrt(E_l E_r) for |k| <= max_itd_ms; ITD =
+//                    the lag of its maximum (positive: the right ear hears later), correlation = that
+//                    maximum
+// Silence (a zero recording) gives onset 0 and -inf levels: callers skip non-finite values.
+#include <array>
+#include <vector>
+
+#include "bv/scenes/scene.h"
+#include "bv/sim/audio.h"
+
+namespace bv::dataset {
+
+struct RecordingAnalysisConfig {
+  double onsetThreshold = 0.05;
+  double directMs = 3.0;
+  double earlyMs = 20.0;
+  double envelopeMs = 60.0;
+  double envelopeBinMs = 5.0;
+  double noiseFraction = 0.25;
+  double maxItdMs = 1.0;
+};
+
+using OctaveArray = std::array<double, scenes::kNumBands>;
+
+struct RecordingStats {
+  int onsetSample = 0;
+  double onsetMs = 0;
+  double peakDbfs = 0;          // 20 log10 max |x|
+  double directDb = 0, echoDb = 0, directToEchoDb = 0;  // energies in dB (full scale), and their ratio
+  std::vector<double> envelopeDb;  // one value per envelope bin
+  OctaveArray earlyBandDb{}, tailBandDb{}, noiseBandDb{};
+  double noiseFloorDb = 0;      // noise RMS re peak magnitude
+  double ildDb = 0, itdMs = 0, interauralCorrelation = 0;
+};
+
+// Octave-band shares of a mono segment: 10 log10(E_band / E_all) per band of kBandCentresHz.
+OctaveArray octaveBandShares(const std::vector<float>& segment, int sampleRate);
+
+RecordingStats analyseRecording(const sim::AudioBuffer& recording, const RecordingAnalysisConfig& config = {});
+
+// The `count` largest local maxima of |x| at least `minSeparation` samples apart, largest first.
+std::vector<int> strongestPeaks(const std::vector<float>& x, int count, int minSeparation);
+
+}  // namespace bv::dataset
