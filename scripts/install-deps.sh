@@ -17,6 +17,8 @@ PACKAGES=(
   libgloo-dev
   # pictures with text (training's validation grids, plots): cairo and a font for its toy text API
   libcairo2-dev fonts-dejavu-core
+  # plots with axes and text in the sim-vs-real report (SVG, embedded in the HTML page)
+  gnuplot-nox
   # the PyTorch reference model (bench/reference_model.py), the C++ networks' oracle in the tests
   python3-torch
   # tests and benchmarks

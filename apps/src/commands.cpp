@@ -30,6 +30,7 @@ std::vector<Command> registerCommands(CLI::App& app) {
   commands.push_back(addSimulateCommand(app));
   commands.push_back(addMakeDatasetCommand(app));
   commands.push_back(addMergeDatasetCommand(app));
+  commands.push_back(addReportCommand(app));
 #ifdef BV_WITH_TORCH
   commands.push_back(addPretrainCommand(app));
   commands.push_back(addFinetuneCommand(app));

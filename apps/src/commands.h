@@ -19,6 +19,7 @@ Command addSimulateCommand(CLI::App& app);
 Command addMakeSceneCommand(CLI::App& app);
 Command addMakeDatasetCommand(CLI::App& app);
 Command addMergeDatasetCommand(CLI::App& app);
+Command addReportCommand(CLI::App& app);
 #ifdef BV_WITH_TORCH
 Command addPretrainCommand(CLI::App& app);
 Command addFinetuneCommand(CLI::App& app);

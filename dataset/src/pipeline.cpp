@@ -1,9 +1,38 @@
 #include "bv/dataset/pipeline.h"
 
-#include "bv/core/check.h"
+#include <nlohmann/json.hpp>
+
 #include "bv/core/error.h"
+#include "bv/core/fs.h"
+#include "bv/sim/signal.h"
+#include "bv/sim/simulator.h"
+
+#include "bv/core/check.h"
+#include "bv/core/config.h"
 
 namespace bv::dataset {
+
+std::vector<float> datasetChirp(const std::string& root, int sampleRate) {
+  const std::string manifest = root + "/dataset.json";
+  if (!fileExists(manifest)) return sim::makeSourceSignal(sim::SourceSignalConfig{}, sampleRate);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(readFile(manifest));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("not valid JSON: ") + e.what(), {manifest});
+  }
+  if (!j.is_object() || !j.contains("config"))
+    return sim::makeSourceSignal(sim::SourceSignalConfig{}, sampleRate);
+  const ConfigNode config = ConfigNode::parseString(j["config"].dump(), manifest + " (config)");
+  const sim::SimulationConfig sim = sim::SimulationConfig::fromConfig(config);
+  const int rate = sim.acoustics.synthesis.sampleRate;
+  if (rate != sampleRate)
+    throw InputError("the dataset was made at " + std::to_string(rate) + " Hz, the reader expects " +
+                         std::to_string(sampleRate) + " Hz",
+                     {manifest, "config.synthesis.sample_rate"});
+  return sim::makeSourceSignal(sim.recording.source, rate);
+}
+
 
 PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node) {
   PipelineConfig c;

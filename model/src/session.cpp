@@ -20,26 +20,7 @@ dataset::ReaderConfig readerConfigFor(const ModelSpec& spec, double maxDepthM) {
   return c;
 }
 
-std::vector<float> chirpForDataset(const std::string& root, int sampleRate) {
-  const std::string manifest = root + "/dataset.json";
-  if (!fileExists(manifest)) return sim::makeSourceSignal(sim::SourceSignalConfig{}, sampleRate);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(readFile(manifest));
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(std::string("not valid JSON: ") + e.what(), {manifest});
-  }
-  if (!j.is_object() || !j.contains("config"))
-    return sim::makeSourceSignal(sim::SourceSignalConfig{}, sampleRate);
-  const ConfigNode config = ConfigNode::parseString(j["config"].dump(), manifest + " (config)");
-  const sim::SimulationConfig sim = sim::SimulationConfig::fromConfig(config);
-  const int rate = sim.acoustics.synthesis.sampleRate;
-  if (rate != sampleRate)
-    throw InputError("the dataset was made at " + std::to_string(rate) + " Hz, the reader expects " +
-                         std::to_string(sampleRate) + " Hz",
-                     {manifest, "config.synthesis.sample_rate"});
-  return sim::makeSourceSignal(sim.recording.source, rate);
-}
+std::vector<float> chirpForDataset(const std::string& root, int sampleRate) { return dataset::datasetChirp(root, sampleRate); }
 
 std::string datasetDigest(const dataset::DatasetReader& reader) {
   const std::string manifest = reader.root() + "/dataset.json";

@@ -1,0 +1,29 @@
+// batvision report --sim SIM_DIR --real REAL_DIR [--runs RUN_DIR ...] --out REPORT_DIR
+#include <cstdio>
+#include <memory>
+
+#include "bv/dataset/report.h"
+#include "commands.h"
+
+namespace bv::app {
+
+Command addReportCommand(CLI::App& app) {
+  auto r = std::make_shared<dataset::ReportRequest>();
+  CLI::App* cli = app.add_subcommand("report", "Compare synthetic recordings with real ones: report.html, report.json, report.md");
+  cli->add_option("--sim", r->simDir, "synthetic dataset folder")->required();
+  cli->add_option("--real", r->realDir, "real dataset folder (BatVision V1 / V2, or a folder of BV2 sample files)")->required();
+  cli->add_option("--runs", r->runs, "training run folders: learning curves and their eval.md");
+  cli->add_option("--out", r->outDir, "report folder")->required();
+  cli->add_option("--max-samples", r->maxSamples, "samples read from each dataset (the first ones)")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  return {cli, [r] {
+            const dataset::ReportDistances d = dataset::writeReport(*r);
+            std::printf("report: %s/report.html; early bands max %.1f dB, direct-to-echo %.1f dB, envelope rms %.1f dB, "
+                        "noise floor %.1f dB, interaural corr %.2f, valid pixels %.0f points apart\n",
+                        r->outDir.c_str(), d.earlyBandMaxDb, d.directToEchoDb, d.envelopeRmsDb, d.noiseFloorDb,
+                        d.interauralCorrelation, d.validPixelsPoints);
+            return 0;
+          }};
+}
+
+}  // namespace bv::app

@@ -1,0 +1,64 @@
+// The sim-vs-real report on a small generated dataset against the real BatVision V2 sample.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "bv/core/error.h"
+#include "bv/core/fs.h"
+#include "bv/dataset/generator.h"
+#include "bv/dataset/report.h"
+#include "fast_config.h"
+#include "temp_dir.h"
+
+namespace bv::dataset {
+namespace {
+
+using testing::TempDir;
+
+TEST(Report, SmallSyntheticSetAgainstTheRealSample) {
+  TempDir tmp;
+  GeneratorOptions o;
+  o.scenes = {"preset:office?seed=1", "preset:hallway?seed=2"};
+  o.samples = 12;
+  o.configText = testing::kFastConfig;
+  generateShard(o, tmp.file("sim"), {});
+  mergeDataset(tmp.file("sim"));
+  ReportRequest r;
+  r.simDir = tmp.file("sim");
+  r.realDir = std::string(BV_SHARED_DIR) + "/realdata/batvision-v2-sample";
+  r.outDir = tmp.file("report");
+  const ReportDistances d = writeReport(r);
+  for (double v : {d.earlyBandMaxDb, d.directToEchoDb, d.envelopeRmsDb, d.noiseFloorDb, d.noiseShapeMaxDb,
+                   d.interauralCorrelation, d.validPixelsPoints})
+    EXPECT_TRUE(std::isfinite(v));
+  const auto j = nlohmann::json::parse(readFile(tmp.file("report/report.json")));
+  for (const char* side : {"synthetic", "real"}) {
+    for (const char* key : {"onset_ms", "direct_to_echo_db", "noise_floor_db", "interaural_correlation", "ild_db",
+                            "itd_ms", "valid_pixel_fraction", "mean_depth_m"})
+      EXPECT_TRUE(j[side]["scalars"][key]["median"].is_number()) << side << " " << key;
+    for (const char* key : {"envelope_db", "early_band_db", "tail_band_db", "noise_band_db", "depth_histogram", "gcc_abs_mean"}) {
+      ASSERT_TRUE(j[side]["vectors"][key].is_array()) << key;
+      for (const auto& x : j[side]["vectors"][key]) EXPECT_TRUE(x["median"].is_number()) << side << " " << key;
+    }
+  }
+  EXPECT_EQ(j["real"]["samples"].get<int>(), 1);
+  EXPECT_TRUE(j["real"]["few_samples"].get<bool>());
+  // The real sample's own numbers, as its README states them: onset at sample 286 (6.49 ms) and
+  // 21.7 % invalid depth pixels.
+  EXPECT_NEAR(j["real"]["scalars"]["onset_ms"]["median"].get<double>(), 286 / 44.1, 0.05);
+  EXPECT_NEAR(j["real"]["scalars"]["valid_pixel_fraction"]["median"].get<double>(), 0.783, 0.005);
+  const std::string page = readFile(tmp.file("report/report.html"));
+  for (const char* heading : {"Summary distances", "Energy envelope 0-60 ms", "Octave-band spectra", "Noise floor",
+                              "GCC-PHAT features", "Depth", "What the recordings say about the scene"})
+    EXPECT_NE(page.find(heading), std::string::npos) << heading;
+  EXPECT_NE(page.find("<svg"), std::string::npos);
+  EXPECT_TRUE(fileExists(tmp.file("report/report.md")));
+  // A folder that is not a run is one clear error.
+  r.runs = {tmp.file("sim")};
+  r.outDir = tmp.file("report2");
+  EXPECT_THROW(writeReport(r), InputError);
+}
+
+}  // namespace
+}  // namespace bv::dataset
