@@ -19,6 +19,8 @@ PACKAGES=(
   libcairo2-dev fonts-dejavu-core
   # plots with axes and text in the sim-vs-real report (SVG, embedded in the HTML page)
   gnuplot-nox
+  # the report test opens report.html in headless Chromium
+  chromium
   # the PyTorch reference model (bench/reference_model.py), the C++ networks' oracle in the tests
   python3-torch
   # tests and benchmarks

@@ -429,13 +429,13 @@ ReportDistances writeReport(const ReportRequest& r) {
   page << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>batvision: sim vs real</title>\n"
           "<style>body{font-family:'DejaVu Sans',sans-serif;max-width:1100px;margin:2em auto;color:#222}"
           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
-          "th{background:#eee}td:first-child{text-align:left}.few{color:#a03000}</style></head><body>\n"
+          "th{background:#eee}td:first-child,td.text{text-align:left}.few{color:#a03000}</style></head><body>\n"
        << "<h1>Sim vs real</h1>\n<p>Synthetic: " << html(sim.note) << " (" << sim.samples.size() << " samples). Real: "
        << html(real.note) << " (" << real.samples.size() << " samples).</p>\n";
   if (real.samples.size() < kFewSamples || sim.samples.size() < kFewSamples)
     page << "<p class=\"few\">Few samples: medians and ranges rest on fewer than " << kFewSamples << " recordings.</p>\n";
   page << "<h2>Summary distances</h2>\n<table><tr><th>distance</th><th>value</th><th>definition</th></tr>\n";
-  for (const auto& [k, v] : distances) page << "<tr><td>" << k << "</td><td>" << num(v.first) << "</td><td>" << html(v.second) << "</td></tr>\n";
+  for (const auto& [k, v] : distances) page << "<tr><td>" << k << "</td><td>" << num(v.first) << "</td><td class=\"text\">" << html(v.second) << "</td></tr>\n";
   page << "</table>\n<h2>Onset, levels and interaural statistics</h2>\n<table><tr><th>statistic</th><th>synthetic</th><th>real</th></tr>\n";
   for (const auto& [k, v] : s.scalars) page << "<tr><td>" << k << "</td><td>" << cell(v) << "</td><td>" << cell(q.scalars.at(k)) << "</td></tr>\n";
   page << "</table>\n<h2>Energy envelope 0-60 ms</h2>\n"

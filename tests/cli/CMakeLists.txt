@@ -78,3 +78,20 @@ if(BV_WITH_TORCH)
   add_test(NAME cli.evaluate_unknown_split_exits_1
     COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' evaluate --ckpt $d/c.ckpt --data $d --split testing --out $d/e; rc=$?; rm -r $d; test $rc -eq 1")
 endif()
+
+# report: the HTML page opens offline in headless Chromium without console errors, its screenshot is
+# not blank (a white page is a few KB of PNG; the report's is hundreds), and its DOM holds every
+# section heading.
+add_test(NAME cli.report_html_opens_in_chromium
+  COMMAND sh -c "set -e; d=$(mktemp -d); echo \"${BV_FAST_CONFIG}\" > $d/c.json; \
+    '${BV_EXE}' -q make-dataset --scenes 'preset:office?seed=1' 'preset:hallway?seed=2' --samples 6 --config $d/c.json --out $d/sim; \
+    '${BV_EXE}' -q report --sim $d/sim --real '${PROJECT_SOURCE_DIR}/../shared/realdata/batvision-v2-sample' --out $d/r; \
+    chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --enable-logging=stderr --window-size=1200,4000 \
+      --screenshot=$d/shot.png file://$d/r/report.html 2> $d/console.log; \
+    chromium --headless --no-sandbox --disable-gpu --dump-dom file://$d/r/report.html > $d/dom.html 2>/dev/null; \
+    if grep -q 'CONSOLE' $d/console.log; then cat $d/console.log; exit 1; fi; \
+    test $(stat -c %s $d/shot.png) -gt 50000; \
+    for h in 'Summary distances' 'Onset, levels and interaural statistics' 'Energy envelope 0-60 ms' 'Octave-band spectra' \
+             'Noise floor' 'GCC-PHAT features' 'Depth' 'What the recordings say about the scene'; do \
+      grep -q \"<h2>$h</h2>\" $d/dom.html || { echo \"missing heading: $h\"; exit 1; }; done; \
+    rm -r $d")
