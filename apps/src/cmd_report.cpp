@@ -15,7 +15,7 @@ Command addReportCommand(CLI::App& app) {
   cli->add_option("--runs", r->runs, "training run folders: learning curves and their eval.md");
   cli->add_option("--out", r->outDir, "report folder")->required();
   cli->add_option("--max-samples", r->maxSamples, "samples read from each dataset (the first ones)")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::Range(1, 100000000))->capture_default_str();
   return {cli, [r] {
             const dataset::ReportDistances d = dataset::writeReport(*r);
             std::printf("report: %s/report.html; early bands max %.1f dB, direct-to-echo %.1f dB, envelope rms %.1f dB, "

@@ -28,9 +28,9 @@ void addCommonTrainOptions(CLI::App* cli, TrainOptions* o) {
   cli->add_option("--out", o->out, "run folder (checkpoints, logs, pictures)")->required();
   cli->add_option("--config", o->config, "training config (JSON; see model/include/bv/model/training.h)");
   cli->add_flag("--resume", o->resume, "continue the run in --out exactly where its last.ckpt left it");
-  cli->add_option("--epochs", o->epochs, "epochs (overrides the config)")->check(CLI::PositiveNumber);
-  cli->add_option("--max-steps", o->maxSteps, "stop after this many optimiser steps")->check(CLI::NonNegativeNumber);
-  cli->add_option("--threads", o->threads, "libtorch threads (0: its default)")->check(CLI::NonNegativeNumber);
+  cli->add_option("--epochs", o->epochs, "epochs (overrides the config)")->check(CLI::Range(1, 1000000000));
+  cli->add_option("--max-steps", o->maxSteps, "stop after this many optimiser steps")->check(nonNegativeInteger());
+  cli->add_option("--threads", o->threads, "libtorch threads (0: its default)")->check(CLI::Range(0, 4096));
   cli->add_option_function<std::uint64_t>(
          "--seed", [o](const std::uint64_t& s) { o->seed = s, o->seedGiven = true; }, "seed (overrides the config)")
       ->check(nonNegativeInteger());
@@ -39,8 +39,8 @@ void addCommonTrainOptions(CLI::App* cli, TrainOptions* o) {
 model::TrainConfig loadConfig(const TrainOptions& o) {
   const ConfigNode node = o.config.empty() ? ConfigNode::empty("<defaults>") : ConfigNode::parseFile(o.config);
   model::TrainConfig c = model::TrainConfig::fromConfig(node);
-  if (!o.input.empty()) c.model.input = model::parseInputName(o.input, "--input");
-  if (!o.arch.empty()) c.model.arch = model::parseArch(o.arch, "--arch");
+  if (!o.input.empty()) c.model.input = model::parseInputName(o.input, "--input"), c.inputSet = true;
+  if (!o.arch.empty()) c.model.arch = model::parseArch(o.arch, "--arch"), c.archSet = true;
   if (o.gan) c.gan = true;
   if (o.epochs > 0) c.epochs = o.epochs;
   if (o.maxSteps >= 0) c.maxSteps = o.maxSteps;
@@ -61,9 +61,10 @@ int runTrain(const TrainOptions& o) {
   r.resume = o.resume;
   r.config = loadConfig(o);
   const model::TrainResult result = model::train(r);
-  std::printf("%s: %d epochs, %lld steps, best val L1 %.5f at epoch %d%s; checkpoints in %s\n",
+  std::printf("%s: %d epoch(s) completed, %lld steps, best %s L1 %.5f at epoch %d%s; checkpoints in %s\n",
               o.from.empty() ? "pretrain" : "finetune", result.epochs, static_cast<long long>(result.steps),
-              result.bestValL1, result.bestEpoch, result.stoppedEarly ? " (stopped early)" : "", o.out.c_str());
+              result.validated ? "val" : "train (no val split)", result.bestValL1, result.bestEpoch,
+              result.stoppedEarly ? " (stopped early)" : "", o.out.c_str());
   return 0;
 }
 
@@ -73,8 +74,10 @@ Command addPretrainCommand(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* cli = app.add_subcommand("pretrain", "Train the network from scratch (typically on synthetic data)");
   addCommonTrainOptions(cli, o.get());
-  cli->add_option("--input", o->input, "audio encoding: gcc, waveform or spectrogram (default: the config's, gcc)");
-  cli->add_option("--arch", o->arch, "generator: rrdb (the seed's), unet or direct (BatVision's)");
+  cli->add_option("--input", o->input, "audio encoding: gcc, waveform or spectrogram (default: the config's, gcc)")
+      ->check(CLI::IsMember({"gcc", "gcc_phat", "waveform", "spectrogram"}));
+  cli->add_option("--arch", o->arch, "generator: rrdb (the seed's), unet or direct (BatVision's)")
+      ->check(CLI::IsMember({"rrdb", "unet", "direct"}));
   cli->add_flag("--gan", o->gan, "train with the spectral-norm PatchGAN (least squares, lambda 0.1)");
   return {cli, [o] { return runTrain(*o); }};
 }
@@ -84,9 +87,9 @@ Command addFinetuneCommand(CLI::App& app) {
   CLI::App* cli = app.add_subcommand("finetune", "Continue training a checkpoint on other data (typically real recordings)");
   addCommonTrainOptions(cli, o.get());
   cli->add_option("--from", o->from, "the checkpoint to start from (its network, input encoding and chirp)")->required();
-  cli->add_option("--fraction", o->fraction, "keep this keyed fraction of the training split (0, 1]")
-      ->check(CLI::Range(1e-9, 1.0));
-  cli->add_option("--lr", o->lr, "generator learning rate")->check(CLI::PositiveNumber);
+  cli->add_option("--fraction", o->fraction, "keep this keyed fraction of the training split, in (0, 1]")
+      ->check(positiveNumber(1.0));
+  cli->add_option("--lr", o->lr, "generator learning rate (> 0)")->check(positiveNumber(1e6));
   cli->add_flag("--freeze-encoder", o->freezeEncoder, "train the generator only");
   cli->add_flag("--gan", o->gan, "finetune with the discriminator (a new one)");
   return {cli, [o] {
@@ -102,9 +105,9 @@ Command addEvaluateCommand(CLI::App& app) {
   CLI::App* cli = app.add_subcommand("evaluate", "The seed's depth metrics of checkpoints on a dataset split, with baselines");
   cli->add_option("--ckpt", r->checkpoints, "checkpoints (one table row each)")->required();
   cli->add_option("--data", r->dataDir, "dataset folder")->required();
-  cli->add_option("--split", *split, "train, val or test")->capture_default_str();
+  cli->add_option("--split", *split, "train, val or test")->capture_default_str()->check(CLI::IsMember({"train", "val", "test"}));
   cli->add_option("--out", r->outDir, "folder for eval.md, eval.csv, eval.json")->required();
-  cli->add_option("--batch-size", r->batchSize, "samples per forward pass")->check(CLI::PositiveNumber)->capture_default_str();
+  cli->add_option("--batch-size", r->batchSize, "samples per forward pass")->check(CLI::Range(1, 100000))->capture_default_str();
   return {cli, [r, split] {
             r->split = dataset::parseSplit(*split, "--split");
             std::fputs(model::evaluate(*r).c_str(), stdout);

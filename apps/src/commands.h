@@ -37,6 +37,21 @@ inline CLI::Validator nonNegativeInteger() {
       "");
 }
 
+// For real-valued options in (0, max]: a readable message (CLI11's PositiveNumber prints DBL_MAX).
+inline CLI::Validator positiveNumber(double max) {
+  return CLI::Validator(
+      [max](std::string& text) -> std::string {
+        try {
+          std::size_t used = 0;
+          const double v = std::stod(text, &used);
+          if (used == text.size() && v > 0 && v <= max) return "";
+        } catch (const std::exception&) {
+        }
+        return "'" + text + "' is not a number in (0, " + CLI::detail::to_string(max) + "]";
+      },
+      "");
+}
+
 // All subcommands, in the order `--help` lists them.
 std::vector<Command> registerCommands(CLI::App& app);
 

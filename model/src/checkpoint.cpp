@@ -45,6 +45,7 @@ std::string CheckpointMeta::json() const {
   j["best_epoch"] = bestEpoch;
   j["epochs_without_improvement"] = epochsWithoutImprovement;
   j["history"] = Json::parse(historyJson);
+  j["epoch_partial"] = Json::parse(epochPartialJson);
   return j.dump();
 }
 
@@ -72,6 +73,7 @@ CheckpointMeta CheckpointMeta::parse(const std::string& text, const std::string&
     m.bestEpoch = j.at("best_epoch").get<int>();
     m.epochsWithoutImprovement = j.at("epochs_without_improvement").get<int>();
     m.historyJson = j.at("history").dump();
+    m.epochPartialJson = j.value("epoch_partial", Json::object()).dump();
     return m;
   } catch (const Json::exception& e) {
     damaged(source, std::string("its description is damaged (") + e.what() + ")");

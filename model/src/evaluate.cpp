@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "bv/core/error.h"
@@ -58,6 +59,7 @@ struct Row {
   std::size_t images = 0;
   std::vector<double> byDistance;
   std::vector<std::size_t> byDistanceCount;
+  double maxDepthM = 0;
 };
 
 std::string fmtNum(double v) {
@@ -74,21 +76,26 @@ std::string evaluate(const EvaluateRequest& request) {
   makeDirectories(request.outDir);
   DirectoryLock lock(request.outDir);
   std::vector<Row> rows;
-  double maxDepthM = 0;
   std::string splitName = dataset::splitName(request.split);
+  // Every checkpoint is read (and checked) before any is evaluated.
+  std::vector<Built> built;
   for (const std::string& path : request.checkpoints) {
-    Built b = load(path);
+    if (fs::is_directory(path))
+      throw InputError("is a folder, not a checkpoint (a run folder holds best.ckpt and last.ckpt)", {path});
+    built.push_back(load(path));
+  }
+  std::vector<std::pair<double, torch::Tensor>> baselinesShown;  // (max depth, mean image) already in the table
+  std::set<double> scales;
+  for (std::size_t c = 0; c < built.size(); ++c) {
+    const std::string& path = request.checkpoints[c];
+    Built& b = built[c];
     const CheckpointMeta& m = b.checkpoint.meta;
+    scales.insert(m.maxDepthM);
     auto reader = dataset::openDataset(request.dataDir, request.split, readerConfigFor(m.spec, m.maxDepthM));
     if (reader->size() == 0)
       throw InputError("the " + splitName + " split is empty", {request.dataDir, splitName + ".csv"});
     if (reader->sampleRate() != m.sampleRate)
       throw InputError("the checkpoint was trained at " + std::to_string(m.sampleRate) + " Hz", {request.dataDir});
-    if (maxDepthM == 0) maxDepthM = m.maxDepthM;
-    if (std::abs(maxDepthM - m.maxDepthM) > 1e-9)
-      throw InputError("checkpoints with different depth scales (" + std::to_string(maxDepthM) + " and " +
-                           std::to_string(m.maxDepthM) + " m) cannot share one table",
-                       {path});
     const dataset::SamplePipeline pipeline(*reader, b.pipeline, b.chirp);
     if (pipeline.encoder().shape() != m.spec.inputShape)
       throw InputError("this data encodes to another input shape than the checkpoint was trained on", {path, "input_shape"});
@@ -121,7 +128,7 @@ std::string evaluate(const EvaluateRequest& request) {
       }
     }
     auto row = [&](const std::string& name, const std::string& kind, const MetricsAccumulator& a) {
-      Row r{name, kind, a.normalised(), a.metres(), a.images(), {}, {}};
+      Row r{name, kind, a.normalised(), a.metres(), a.images(), {}, {}, m.maxDepthM};
       for (std::size_t k = 0; k < a.byDistance().count.size(); ++k) {
         r.byDistance.push_back(a.byDistance().meanAbsError(k));
         r.byDistanceCount.push_back(a.byDistance().count[k]);
@@ -131,8 +138,15 @@ std::string evaluate(const EvaluateRequest& request) {
     const std::string label = fs::path(path).parent_path().filename().string() + "/" + fs::path(path).filename().string();
     rows.push_back(row(label + " (" + archName(m.spec.arch) + " + " + inputName(m.spec.input) + (m.gan ? ", GAN" : "") + ")",
                        "model", model));
-    rows.push_back(row("baseline: mean depth image of " + label + "'s training split", "baseline", mean));
-    rows.push_back(row("baseline: per-row mean depth of " + label + "'s training split", "baseline", perRow));
+    // The baselines once per training split (checkpoints of one run share them).
+    bool shown = false;
+    for (const auto& [scale, image] : baselinesShown)
+      shown |= scale == m.maxDepthM && image.sizes() == meanImage.sizes() && torch::equal(image, meanImage);
+    if (!shown) {
+      baselinesShown.emplace_back(m.maxDepthM, meanImage);
+      rows.push_back(row("baseline: mean depth image of " + label + "'s training split", "baseline", mean));
+      rows.push_back(row("baseline: per-row mean depth of " + label + "'s training split", "baseline", perRow));
+    }
     log::info("{}: {} {} images, L1 {:.4f} ({:.3f} m), RMSE {:.3f} m; mean-image baseline L1 {:.4f}", path, model.images(),
               splitName, model.normalised().l1, model.metres().l1, model.metres().rmse, mean.normalised().l1);
   }
@@ -140,18 +154,23 @@ std::string evaluate(const EvaluateRequest& request) {
   // Tables: markdown (normalised, metres, by distance), CSV, JSON.
   std::ostringstream md, csv;
   md << "# Depth evaluation on " << request.dataDir << " (" << splitName << " split)\n\n";
+  std::string scaleText;
+  for (double s : scales) scaleText += (scaleText.empty() ? "" : ", ") + fmtNum(s).substr(0, fmtNum(s).find('.') + 2);
   md << "Metrics over valid pixels (gt > 0), per image then averaged; predictions clamped to (0, max_depth]"
         " (lower bound 1e-3 max_depth). max_depth = "
-     << maxDepthM << " m. Baselines come from the training split each checkpoint records: a network that does not beat"
+     << scaleText << " m"
+     << (scales.size() > 1 ? " (rows with different max depths compare in metres only: normalised depth is depth / max_depth)" : "")
+     << ". Baselines come from the training split each checkpoint records: a network that does not beat"
         " them has learned nothing from the echoes.\n\n";
   const char* header =
-      "| model | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 |\n|---|---|---|---|---|---|---|---|---|\n";
+      "| model | max depth (m) | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n";
   auto table = [&](bool metres) {
     md << "## " << (metres ? "In metres" : "On normalised depth (depth / max_depth; the seed's Table 1 scale)") << "\n\n"
        << header;
     for (const Row& r : rows) {
       const DepthMetrics& d = metres ? r.metres : r.norm;
-      md << "| " << r.name;
+      md << "| " << r.name << " | " << r.maxDepthM;
       for (const auto& name : metricNames()) md << " | " << fmtNum(metricValue(d, name));
       md << " |\n";
     }
@@ -159,7 +178,7 @@ std::string evaluate(const EvaluateRequest& request) {
   };
   table(false);
   table(true);
-  md << "## Mean absolute error by true distance (metres, 1 m bins)\n\n| model |";
+  md << "## Mean absolute error by true distance (metres, 1 m bins; a bin of fewer than 1000 pixels is marked *)\n\n| model |";
   std::size_t bins = 0;
   for (const Row& r : rows) bins = std::max(bins, r.byDistance.size());
   for (std::size_t k = 0; k < bins; ++k) md << " " << k << "-" << k + 1 << " m |";
@@ -169,7 +188,7 @@ std::string evaluate(const EvaluateRequest& request) {
   for (const Row& r : rows) {
     md << "| " << r.name << " |";
     for (std::size_t k = 0; k < bins; ++k)
-      md << " " << (k < r.byDistance.size() && r.byDistanceCount[k] ? fmtNum(r.byDistance[k]) : std::string("-")) << " |";
+      md << " " << (k < r.byDistance.size() && r.byDistanceCount[k] ? fmtNum(r.byDistance[k]) + (r.byDistanceCount[k] < 1000 ? "*" : "") : std::string("-")) << " |";
     md << "\n";
   }
   csv << "model,kind,scale,images";
@@ -182,7 +201,7 @@ std::string evaluate(const EvaluateRequest& request) {
       for (const auto& name : metricNames()) csv << "," << fmtNum(metricValue(metres ? r.metres : r.norm, name));
       csv << "\n";
     }
-    Json jr{{"model", r.name}, {"kind", r.kind}, {"images", r.images}, {"split", splitName},
+    Json jr{{"model", r.name}, {"kind", r.kind}, {"images", r.images}, {"split", splitName}, {"max_depth_m", r.maxDepthM},
             {"error_by_distance_m", r.byDistance}, {"pixels_by_distance", r.byDistanceCount}};
     for (const auto& name : metricNames()) {
       jr["normalised"][name] = metricValue(r.norm, name);
@@ -192,7 +211,7 @@ std::string evaluate(const EvaluateRequest& request) {
   }
   writeFileAtomic(request.outDir + "/eval.md", md.str());
   writeFileAtomic(request.outDir + "/eval.csv", csv.str());
-  writeFileAtomic(request.outDir + "/eval.json", Json{{"data", request.dataDir}, {"split", splitName}, {"max_depth_m", maxDepthM}, {"rows", j}}.dump(2) + "\n");
+  writeFileAtomic(request.outDir + "/eval.json", Json{{"data", request.dataDir}, {"split", splitName}, {"max_depth_m", std::vector<double>(scales.begin(), scales.end())}, {"rows", j}}.dump(2) + "\n");
   return md.str();
 }
 
@@ -230,7 +249,8 @@ void predict(const PredictRequest& request) {
   exr.height = size;
   exr.pixels = metres;
   dataset::writeExrDepth(stem + ".exr", exr);
-  writeDepthPicture(png, metres, size, size, m.maxDepthM);
+  const float deepest = *std::max_element(metres.begin(), metres.end());
+  writeDepthPicture(png, metres, size, size, std::min(m.maxDepthM, std::max(1.0, std::ceil(static_cast<double>(deepest)))));
   writeGrayPicture(stem + "_gray.png", gray, size, size);
   double sum = 0;
   for (float v : metres) sum += v;

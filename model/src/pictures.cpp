@@ -91,6 +91,7 @@ void colourBar(Surface& s, int x, int y, int height, double maxDepthM) {
     text(s, x + barWidth + 4, py + 4, label, 10);
   }
   text(s, x, y - 6, "depth", 10);
+  text(s, x, y + height + 16, "black: no depth", 9);
 }
 
 std::array<std::uint8_t, 3> grayPixel(float v) {
@@ -143,8 +144,9 @@ void writeDepthPicture(const std::string& path, const std::vector<float>& depthM
 }
 
 void writeGrayPicture(const std::string& path, const std::vector<float>& gray, int height, int width) {
-  Surface s(width, height);
-  drawImage(s, 0, 0, height, width, 1, [&](std::size_t i) { return grayPixel(gray[i]); });
+  const int scale = scaleFor(std::max(height, width));  // the size the depth picture shows it at
+  Surface s(width * scale, height * scale);
+  drawImage(s, 0, 0, height, width, scale, [&](std::size_t i) { return grayPixel(gray[i]); });
   s.write(path);
 }
 

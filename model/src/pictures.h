@@ -20,7 +20,8 @@ struct PictureRow {
 };
 
 // Columns: camera, ground-truth depth, predicted depth, predicted grayscale; a colour bar 0 ..
-// maxDepthM labelled in metres; a title line. Pixels are scaled up to at least 128 on screen.
+// maxDepthM labelled in metres (pass the range worth showing: depths beyond it saturate); a title
+// line. Pixels are scaled up to at least 128 on screen.
 void writePredictionGrid(const std::string& path, const std::string& title, const std::vector<PictureRow>& rows,
                          int height, int width, double maxDepthM);
 

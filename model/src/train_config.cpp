@@ -11,6 +11,9 @@ using Json = nlohmann::json;
 TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   TrainConfig c;
   c.model = ModelSpec::fromConfig(node.child("model"));
+  c.modelSet = node.has("model");
+  c.inputSet = node.has("input");
+  c.archSet = node.has("arch");
   if (node.has("input")) {
     try {
       c.model.input = parseInputName(node.require<std::string>("input"), node.file());

@@ -104,11 +104,14 @@ struct EpochRow {
   double valL1 = 0, valGrayL1 = 0;
   DepthMetrics valNorm, valMetres;
   double samplesPerSecond = 0, waitFraction = 0, seconds = 0;
+  bool validated = true;  // false without a val split: no val columns at all
   Json json() const {
     Json j{{"epoch", epoch},         {"step", step},         {"loss_g", lossG},     {"l1_depth", l1Depth},
-           {"l1_gray", l1Gray},      {"gan_g", ganG},        {"loss_d", lossD},     {"val_l1", valL1},
-           {"val_gray_l1", valGrayL1}, {"samples_per_s", samplesPerSecond}, {"loader_wait_fraction", waitFraction},
-           {"seconds", seconds}};
+           {"l1_gray", l1Gray},      {"gan_g", ganG},        {"loss_d", lossD},
+           {"samples_per_s", samplesPerSecond}, {"loader_wait_fraction", waitFraction}, {"seconds", seconds}};
+    if (!validated) return j;
+    j["val_l1"] = valL1;
+    j["val_gray_l1"] = valGrayL1;
     for (const auto& name : metricNames()) {
       j["val_" + name] = metricValue(valNorm, name);
       j["val_" + name + "_m"] = metricValue(valMetres, name);
@@ -216,11 +219,29 @@ TrainResult train(const TrainRequest& request) {
   if (!request.fromCheckpoint.empty()) {
     from = readCheckpoint(request.fromCheckpoint);
     const ModelSpec& s = from->meta.spec;
-    if (cfg.model.input != s.input)
+    if (cfg.inputSet && cfg.model.input != s.input)
       throw InputError(std::string("the checkpoint was trained on ") + inputName(s.input) + " input, not " +
                            inputName(cfg.model.input),
                        {request.fromCheckpoint, "input"});
+    if (cfg.archSet && cfg.model.arch != s.arch)
+      throw InputError(std::string("the checkpoint is a ") + archName(s.arch) + " network, not " + archName(cfg.model.arch),
+                       {request.fromCheckpoint, "arch"});
+    if (cfg.modelSet) {
+      auto widths = [](const ModelSpec& m) {
+        Json j = Json::parse(m.toJson());
+        for (const char* k : {"input", "arch", "input_shape"}) j.erase(k);
+        return j;
+      };
+      const Json a = widths(cfg.model), b = widths(s);
+      for (auto it = a.begin(); it != a.end(); ++it)
+        if (b.contains(it.key()) && b[it.key()] != it.value())
+          throw InputError("the config's model." + it.key() + " (" + it.value().dump() + ") differs from the checkpoint's (" +
+                               b[it.key()].dump() + "); a finetune keeps the checkpoint's network",
+                           {request.fromCheckpoint, "model." + it.key()});
+    }
     cfg.model = s;
+    // The network's output is depth / max_depth of its first training: keep that scale.
+    if (cfg.maxDepthM == 0) cfg.maxDepthM = from->meta.maxDepthM;
   }
   std::optional<LoadedCheckpoint> resumed;
   if (request.resume) {
@@ -234,10 +255,14 @@ TrainResult train(const TrainRequest& request) {
       return j;
     };
     const Json saved = shaping(Json::parse(resumed->meta.trainConfigJson));
-    if (saved != shaping(Json::parse(cfg.toJson())))
-      throw InputError("the run was started with another training configuration (see config.json); resume it with the same "
-                       "options, or start a new run in another folder",
+    const Json now = shaping(Json::parse(cfg.toJson()));
+    if (saved != now) {
+      std::string keys;
+      for (const auto& patch : Json::diff(saved, now)) keys += (keys.empty() ? "" : ", ") + patch.at("path").get<std::string>().substr(1);
+      throw InputError("the run was started with another training configuration (" + keys + " differ; see its config.json): "
+                       "resume it with the same options, or start a new run in another folder",
                        {lastPath, "train_config"});
+    }
   }
   if (cfg.threads > 0) {
     torch::set_num_threads(cfg.threads);
@@ -270,6 +295,11 @@ TrainResult train(const TrainRequest& request) {
   pipe.augmentation.seed = cfg.seed;
   dataset::PipelineConfig valPipe = pipe;
   valPipe.augmentation.enabled = false;
+  const int window = pipe.window.resolve(maxDepthM, trainReader->sampleRate());
+  if (cfg.model.input == dataset::AudioEncoding::GccPhat && window < static_cast<int>(chirp.size()))
+    throw ConfigError("the window (" + std::to_string(window) + " samples) is shorter than the chirp GCC-PHAT correlates with (" +
+                          std::to_string(chirp.size()) + " samples)",
+                      {"training config", "pipeline.window_samples", ">= " + std::to_string(chirp.size())});
   const dataset::SamplePipeline trainPipeline(*trainReader, pipe, chirp);
   const dataset::SamplePipeline valPipeline(*valReader, valPipe, chirp);
   const std::vector<int> shape = trainPipeline.encoder().shape();
@@ -403,6 +433,17 @@ TrainResult train(const TrainRequest& request) {
     setTrainMode();
     double sumG = 0, sumL1 = 0, sumGray = 0, sumGan = 0, sumD = 0;
     std::size_t seen = 0, steps = 0;
+    if (first > 0) {  // resumed mid-epoch: the epoch's sums so far
+      const Json p = Json::parse(meta.epochPartialJson);
+      sumG = p.value("sum_g", 0.0), sumL1 = p.value("sum_l1", 0.0), sumGray = p.value("sum_gray", 0.0);
+      sumGan = p.value("sum_gan", 0.0), sumD = p.value("sum_d", 0.0);
+      seen = p.value("seen", std::size_t{0}), steps = p.value("steps", std::size_t{0});
+    }
+    auto partial = [&] {
+      return Json{{"sum_g", sumG}, {"sum_l1", sumL1}, {"sum_gray", sumGray}, {"sum_gan", sumGan}, {"sum_d", sumD},
+                  {"seen", seen}, {"steps", steps}}
+          .dump();
+    };
     std::size_t b = first;
     while (auto batch = loader.next()) {
       const auto t0 = std::chrono::steady_clock::now();
@@ -436,6 +477,7 @@ TrainResult train(const TrainRequest& request) {
                   disc ? fmt::format(" gan {:.4f} loss_d {:.4f}", losses.ganG, losses.lossD) : std::string(),
                   rate * cfg.batchSize, Progress::formatDuration(std::max(0.0, eta)));
       }
+      meta.epochPartialJson = partial();
       if (cfg.checkpointEverySteps > 0 && meta.step % cfg.checkpointEverySteps == 0) {
         meta.historyJson = history.dump();
         save(lastPath);
@@ -449,6 +491,7 @@ TrainResult train(const TrainRequest& request) {
 
     // Validation.
     EpochRow row;
+    row.validated = haveVal;
     row.epoch = epoch + 1;
     row.step = meta.step;
     const double n = std::max<std::size_t>(steps, 1);
@@ -493,12 +536,17 @@ TrainResult train(const TrainRequest& request) {
       row.valL1 = row.valNorm.l1;
       row.valGrayL1 = grayCount ? graySum / grayCount : 0;
       if (!pictures.empty() && writer) {
+        // The colour bar spans what the pictures hold (rooms sit at 1-4 m, max_depth may be 30 m).
+        float shown = 1.0f;
+        for (const auto& p : pictures)
+          for (float v : p.depthTruth) shown = std::max(shown, v);
+        const double displayM = std::min(maxDepthM, std::ceil(static_cast<double>(shown)));
         char name[32];
         std::snprintf(name, sizeof name, "/val_%03d.png", epoch + 1);
         writePredictionGrid(out + name,
                             fmt::format("epoch {} (step {}): val L1 {:.4f} = {:.3f} m, RMSE {:.3f} m", epoch + 1, meta.step,
                                         row.valL1, row.valMetres.l1, row.valMetres.rmse),
-                            pictures, cfg.model.outputSize, cfg.model.outputSize, maxDepthM);
+                            pictures, cfg.model.outputSize, cfg.model.outputSize, displayM);
       }
       setTrainMode();
     }
@@ -514,6 +562,7 @@ TrainResult train(const TrainRequest& request) {
     if (epochDone) {
       meta.epoch = epoch + 1;
       meta.batchInEpoch = 0;
+      meta.epochPartialJson = "{}";
     }
     if (better) {
       meta.bestValL1 = score;
@@ -530,10 +579,14 @@ TrainResult train(const TrainRequest& request) {
       if (writer) saveStateDictForPython(out + "/best.weights.pt", *net);
     }
     save(lastPath);
-    log::info("epoch {} done in {}: train L1 {:.5f}, val L1 {:.5f} ({:.3f} m), val RMSE {:.3f} m, d1 {:.3f}{}; loader wait "
-              "{:.1f} % of the epoch",
-              epoch + 1, Progress::formatDuration(epochSeconds), row.l1Depth, row.valL1, row.valMetres.l1,
-              row.valMetres.rmse, row.valNorm.delta1, better ? " (best so far)" : "", 100 * row.waitFraction);
+    if (haveVal)
+      log::info("epoch {} done in {}: train L1 {:.5f}, val L1 {:.5f} ({:.3f} m), val RMSE {:.3f} m, d1 {:.3f}{}; loader "
+                "wait {:.1f} % of the epoch",
+                epoch + 1, Progress::formatDuration(epochSeconds), row.l1Depth, row.valL1, row.valMetres.l1,
+                row.valMetres.rmse, row.valNorm.delta1, better ? " (best so far)" : "", 100 * row.waitFraction);
+    else
+      log::info("epoch {} done in {}: train L1 {:.5f}{} (no val split); loader wait {:.1f} % of the epoch", epoch + 1,
+                Progress::formatDuration(epochSeconds), row.l1Depth, better ? " (best so far)" : "", 100 * row.waitFraction);
     if (haveVal && cfg.patience > 0 && meta.epochsWithoutImprovement >= cfg.patience) {
       log::info("early stop: no better val L1 for {} epochs (best {:.5f} at epoch {})", cfg.patience, meta.bestValL1,
                 meta.bestEpoch);
@@ -548,6 +601,7 @@ TrainResult train(const TrainRequest& request) {
     BV_CHECK_MSG(diff == 0.0, "data-parallel ranks ended with different parameters (max |difference| " + std::to_string(diff) + ")");
     log::info("data-parallel: the {} ranks end with identical parameters", dist->worldSize());
   }
+  result.validated = haveVal;
   result.epochs = meta.epoch;
   result.steps = meta.step;
   result.bestValL1 = meta.bestValL1;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "../dataset/fast_config.h"
 #include "../dataset/temp_dir.h"
@@ -106,6 +107,20 @@ TEST(Training, ResumedRunMatchesTheUninterruptedOneBitForBit) {
   std::vector<double> joined = b1.trainLosses;
   joined.insert(joined.end(), b2.trainLosses.begin(), b2.trainLosses.end());
   for (std::size_t i = 0; i < joined.size(); ++i) EXPECT_EQ(joined[i], a.trainLosses[i]) << "step " << i + 1;
+  // The per-epoch log agrees too, the resumed epoch's train means included (its sums were checkpointed).
+  auto rows = [](const std::string& dir) {
+    std::vector<nlohmann::json> out;
+    std::istringstream in(readFile(dir + "/metrics.jsonl"));
+    for (std::string line; std::getline(in, line);) out.push_back(nlohmann::json::parse(line));
+    return out;
+  };
+  const auto ra = rows(whole.outDir), rb = rows(part.outDir);
+  ASSERT_EQ(rb.size(), ra.size() + 1);  // the stop in epoch 2 logged that epoch's first half as well
+  for (const char* key : {"loss_g", "l1_depth", "l1_gray", "loss_d", "val_l1", "val_rmse_m"}) {
+    EXPECT_EQ(ra[0][key], rb[0][key]) << key;
+    EXPECT_EQ(ra[1][key], rb[2][key]) << key;  // epoch 2: all of its steps, half before and half after the stop
+    EXPECT_EQ(ra[2][key], rb[3][key]) << key;
+  }
   // The checkpoints end equal too.
   const LoadedCheckpoint ca = readCheckpoint(whole.outDir + "/last.ckpt");
   const LoadedCheckpoint cb = readCheckpoint(part.outDir + "/last.ckpt");
@@ -228,6 +243,49 @@ TEST(Loader, SameBatchesForAnyWorkerCountAndKeyedSwap) {
   EXPECT_EQ(b1.samples, (std::vector<std::size_t>{order[2], order[3]}));
 }
 
+TEST(Training, FinetuneTakesTheCheckpointsNetworkAndDepthScale) {
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("wave");
+  r.config = tinyConfig(R"({"epochs": 1, "input": "waveform", "arch": "direct", "val_pictures": 0})");
+  train(r);
+  // A finetune with the default config (gcc, rrdb) takes the checkpoint's waveform + direct network.
+  TrainRequest f;
+  f.dataDir = tinyDataset();
+  f.outDir = tmp.file("ft");
+  f.fromCheckpoint = tmp.file("wave/best.ckpt");
+  f.config = TrainConfig::fromConfig(ConfigNode::parseString(R"({"epochs": 1, "batch_size": 4, "val_pictures": 0})", "<test>"));
+  train(f);
+  const LoadedCheckpoint c = readCheckpoint(tmp.file("ft/last.ckpt"));
+  EXPECT_EQ(c.meta.spec.input, dataset::AudioEncoding::Waveform);
+  EXPECT_EQ(c.meta.spec.arch, Arch::Direct);
+  EXPECT_EQ(c.meta.maxDepthM, readCheckpoint(tmp.file("wave/best.ckpt")).meta.maxDepthM);
+  // A config that names another architecture for the finetune is refused, naming the key.
+  f.outDir = tmp.file("ft2");
+  f.config = tinyConfig(R"({"epochs": 1, "arch": "rrdb"})");
+  try {
+    train(f);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("arch"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TrainingBadInput, WindowShorterThanTheChirpIsAConfigError) {
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("run");
+  r.config = tinyConfig(R"({"pipeline": {"window_samples": 10}})");
+  try {
+    train(r);
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("pipeline.window_samples"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TrainingBadInput, NoTrainingSamplesIsOneClearError) {
   TempDir tmp;
   // A generated dataset whose train.csv files keep only their header.
@@ -270,6 +328,7 @@ TEST(TrainingBadInput, CheckpointOfAnotherEncodingCorruptOrTruncatedAndWrongRate
   f.outDir = tmp.file("ft");
   f.fromCheckpoint = ckpt;
   f.config.model.input = dataset::AudioEncoding::Waveform;
+  f.config.inputSet = true;  // as "input" in the config or --input would
   try {
     train(f);
     FAIL() << "expected an InputError";

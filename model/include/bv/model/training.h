@@ -90,6 +90,10 @@ struct TrainConfig {
   bool freezeEncoder = false;
   double maxDepthM = 0.0;
 
+  // Whether the input, the architecture or the model section were given (config or command line):
+  // a finetune takes them from its checkpoint and refuses a different explicit choice.
+  bool inputSet = false, archSet = false, modelSet = false;
+
   // Reads the keys above from `node` and finishes it (unknown keys throw).
   static TrainConfig fromConfig(const ConfigNode& node);
   static TrainConfig fromFile(const std::string& path);
@@ -115,6 +119,7 @@ struct TrainResult {
   std::vector<double> trainLosses;  // the G loss of every step run by this call, in order
   double loaderWaitFraction = 0;    // share of the step time spent waiting for data
   double rankParameterDifference = 0;  // data-parallel: max |p - p_rank0| at the end (0)
+  bool validated = true;            // false: no val split, bestValL1 is the training L1
 };
 
 TrainResult train(const TrainRequest& request);

@@ -35,6 +35,7 @@ struct CheckpointMeta {
   int bestEpoch = -1;
   int epochsWithoutImprovement = 0;
   std::string historyJson = "[]";  // the per-epoch metrics rows so far (a JSON array)
+  std::string epochPartialJson = "{}";  // loss sums of the epoch in progress (a mid-epoch checkpoint)
   std::string json() const;
   static CheckpointMeta parse(const std::string& json, const std::string& source);
 };
