@@ -9,6 +9,7 @@
 #   6. finetune:     that checkpoint on the real-like domain (and a target-only run to compare)
 #   7. evaluate:     both on the real-like test split, with the mean-depth baselines
 #   8. predict:      the real BatVision V2 recording in ../shared/realdata, when present
+#   9. report:       the source domain against that real recording (report.html, .md, .json)
 # Outputs go to OUT_DIR (default: out/demo). SAMPLES (default 240) and TARGET_SAMPLES (default 120)
 # set the dataset sizes. Under 15 minutes on 2 cores with the defaults.
 set -euo pipefail
@@ -63,6 +64,10 @@ real="$root/../shared/realdata/batvision-v2-sample/audio_47.wav"
 if [ -f "$real" ]; then
   echo "== predict: the real BatVision V2 recording $real"
   "$bv" predict --ckpt "$out/finetune/best.ckpt" --audio "$real" --out "$out/predict/real_bv2_depth.png"
+  echo "== report: the synthetic source domain against the real BatVision V2 sample, with the runs"
+  rm -rf "$out/report"
+  "$bv" report --sim "$out/source" --real "$(dirname "$real")" --runs "$out/pretrain" "$out/finetune" "$out/target_only" \
+    --out "$out/report"
 fi
 
 echo
@@ -74,4 +79,5 @@ echo "  pretrain/, finetune/, target_only/ runs: config.json, best.ckpt, last.ck
 echo "                                     metrics.csv, metrics.jsonl, val_<epoch>.png (camera, depth, prediction)"
 echo "  eval/eval.md                       the evaluation table (also eval.csv, eval.json)"
 [ -f "$real" ] && echo "  predict/                           depth of the real BV2 recording: .png, .exr (metres), _gray.png"
+[ -f "$real" ] && echo "  report/report.html                 synthetic vs real: envelopes, spectra, noise, interaural, GCC, depth (also .md, .json)"
 exit 0

@@ -75,8 +75,11 @@ if(BV_WITH_TORCH)
   add_test(NAME cli.predict_corrupt_checkpoint_names_it
     COMMAND sh -c "d=$(mktemp -d); echo garbage > $d/c.ckpt; '${BV_EXE}' predict --ckpt $d/c.ckpt --audio $d/x.wav --out $d/p.png 2>&1; rc=$?; rm -r $d; test $rc -eq 1")
   set_tests_properties(cli.predict_corrupt_checkpoint_names_it PROPERTIES PASS_REGULAR_EXPRESSION "c.ckpt.*not a usable batvision checkpoint")
-  add_test(NAME cli.evaluate_unknown_split_exits_1
-    COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' evaluate --ckpt $d/c.ckpt --data $d --split testing --out $d/e; rc=$?; rm -r $d; test $rc -eq 1")
+  add_test(NAME cli.evaluate_unknown_split_is_a_usage_error
+    COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' evaluate --ckpt $d/c.ckpt --data $d --split testing --out $d/e; rc=$?; rm -r $d; test $rc -eq 2")
+  add_test(NAME cli.finetune_bad_fraction_message
+    COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' finetune --from $d/c.ckpt --data $d --out $d/r --fraction 0 2>&1; rc=$?; rm -r $d; test $rc -eq 2")
+  set_tests_properties(cli.finetune_bad_fraction_message PROPERTIES PASS_REGULAR_EXPRESSION "'0' is not a number in \\(0, 1\\]")
 endif()
 
 # report: the HTML page opens offline in headless Chromium without console errors, its screenshot is
