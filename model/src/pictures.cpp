@@ -113,7 +113,7 @@ void writePredictionGrid(const std::string& path, const std::string& title, cons
   const int scale = scaleFor(std::max(height, width));
   const int cellW = width * scale, cellH = height * scale, gap = 8, top = 40, labelH = 16;
   const int columns = 4;
-  const int w = gap + columns * (cellW + gap) + 70;
+  const int w = gap + columns * (cellW + gap) + 100;
   const int h = top + static_cast<int>(rows.size()) * (cellH + labelH + gap) + gap;
   Surface s(w, std::max(h, top + 140));
   text(s, gap, 18, title, 13);
@@ -137,7 +137,7 @@ void writePredictionGrid(const std::string& path, const std::string& title, cons
 void writeDepthPicture(const std::string& path, const std::vector<float>& depthMetres, int height, int width,
                        double maxDepthM) {
   const int scale = scaleFor(std::max(height, width));
-  Surface s(width * scale + 90, std::max(height * scale, 160) + 30);
+  Surface s(width * scale + 110, std::max(height * scale, 160) + 40);
   drawImage(s, 4, 24, height, width, scale, [&](std::size_t i) { return depthPixel(depthMetres[i], maxDepthM); });
   colourBar(s, width * scale + 12, 24, std::min(height * scale, 256), maxDepthM);
   s.write(path);
