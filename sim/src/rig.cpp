@@ -1,5 +1,7 @@
 #include "bv/sim/rig.h"
 
+#include <cstdio>
+
 namespace bv::sim {
 namespace {
 
@@ -17,6 +19,18 @@ Rig parseRig(const ConfigNode& node) {
   if (!(rig.headHeightM > 0.0 && rig.headHeightM < 3.0)) node.fail("head_height_m", "out of range", "0 < h < 3 m");
   rig.speakerOffsetRig = readVec3(node, "speaker_offset_m", rig.speakerOffsetRig);
   rig.cameraOffsetRig = readVec3(node, "camera_offset_m", rig.cameraOffsetRig);
+  rig.headRadiusM = node.get("head_radius_m", rig.headRadiusM);
+  if (!(rig.headRadiusM >= 0.0 && rig.headRadiusM < 0.5)) node.fail("head_radius_m", "out of range", "0 <= r < 0.5 m");
+  auto outside = [&](const char* key, const Vec3& offset, const char* what) {
+    if (offset.norm() <= rig.headRadiusM) {
+      char message[160];
+      std::snprintf(message, sizeof message, "the %s sits inside the head (%.3f m from its centre, head radius %.4f m)", what,
+                    offset.norm(), rig.headRadiusM);
+      node.fail(key, message, "an offset longer than head_radius_m");
+    }
+  };
+  outside("speaker_offset_m", rig.speakerOffsetRig, "speaker");
+  outside("camera_offset_m", rig.cameraOffsetRig, "camera");
   return rig;
 }
 

@@ -1,4 +1,5 @@
 #include "bv/dataset/generator.h"
+#include "bv/sim/sensor.h"
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -242,7 +243,7 @@ TEST(Generator, ManifestListsEveryFileWithItsChecksumAndTheEffectiveConfig) {
   const auto& config = manifest.at("effective_config");
   EXPECT_EQ(config.at("rays").get<int>(), 1500);
   EXPECT_EQ(config.at("camera").at("width").get<int>(), 48);
-  EXPECT_EQ(config.at("recording").at("sensor").at("latency_samples").get<int>(), 215);
+  EXPECT_EQ(config.at("recording").at("sensor").at("latency_samples").get<int>(), sim::SensorConfig{}.latencySamples);
   EXPECT_DOUBLE_EQ(config.at("rig").at("head_height_m").get<double>(), 0.30);
   std::size_t listed = 0;
   for (const auto& entry : manifest.at("files")) {

@@ -12,6 +12,7 @@
 #include "bv/core/rng.h"
 #include "bv/sim/fft.h"
 #include "bv/sim/recording.h"
+#include "bv/sim/rig.h"
 #include "bv/sim/signal.h"
 
 namespace bv::sim {
@@ -345,8 +346,8 @@ TEST(Binaural, ClusteredEnergyIsConsistent) {
 // The defaults reproduce the real BV2 sample's timing: the direct sound's onset (5 % of peak)
 // near sample 286, most energy in 2-8 kHz, peak below full scale.
 TEST(Binaural, DefaultRigDirectSoundLandsNearSample286) {
-  // Default rig: speaker 0.05 m ahead of and 0.05 m below the head centre.
-  const Vec3 speaker(0.05, 0.0, -0.05);
+  // The default rig's speaker (outside the head, see rig.h).
+  const Vec3 speaker = Rig{}.speakerOffsetRig;
   Propagation p;
   Arrival a;
   a.delaySeconds = speaker.norm() / 343.2;

@@ -53,6 +53,9 @@ TEST(Config, RelativePathsAreFoundBesideTheConfigFile) {
 
 TEST(ConfigErrors, CameraPreset) {
   expectNamed(R"({"camera": {"preset": "zed"}})", "camera.preset", "unknown camera preset 'zed'");
+  // The early default speaker position, 5 cm ahead of and below the head centre, is inside the head.
+  expectNamed(R"({"rig": {"speaker_offset_m": [0.05, 0, -0.05]}})", "rig.speaker_offset_m", "the speaker sits inside the head");
+  expectNamed(R"({"rig": {"head_radius_m": 0.2}})", "rig.speaker_offset_m", "inside the head (0.134 m from its centre");
   expectNamed(R"({"camera": {"width": 0}})", "camera.width", "out of range");
 }
 

@@ -64,7 +64,8 @@ TEST(SimConfig, SpeakerFollowsThePose) {
   pose.headWorld = Vec3(1, 2, 0.3);
   pose.yawRadians = kPi / 2;  // facing world +y
   const Source s = speakerAt(c, pose);
-  EXPECT_NEAR((s.positionWorld - Vec3(1, 2.05, 0.25)).norm(), 0.0, 1e-12);
+  const Vec3 o = Rig{}.speakerOffsetRig;  // rig x (forward) is world +y at this yaw, rig y is world -x
+  EXPECT_NEAR((s.positionWorld - Vec3(1 - o.y(), 2 + o.x(), 0.3 + o.z())).norm(), 0.0, 1e-12);
   EXPECT_NEAR((s.forwardWorld - Vec3::UnitY()).norm(), 0.0, 1e-12);
 }
 

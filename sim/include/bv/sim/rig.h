@@ -11,7 +11,12 @@ namespace bv::sim {
 struct Rig {
   // Head centre above the floor, m: 0.30, defined once, as the pose sampler's default.
   double headHeightM = scenes::PoseSamplerConfig{}.headHeightM;
-  Vec3 speakerOffsetRig = Vec3(0.05, 0.0, -0.05);  // speaker: 5 cm ahead of and 5 cm below the head centre
+  // Speaker: 12 cm ahead of and 6 cm below the head centre, facing forward - on the car's front below
+  // the head, 13.4 cm from its centre, 4.7 cm outside a KEMAR-sized head. (An earlier default, 5 cm
+  // ahead and 5 cm below, sat inside the head.)
+  Vec3 speakerOffsetRig = Vec3(0.12, 0.0, -0.06);
+  // The head as a sphere for placing the rig: nothing may sit inside it (KEMAR: about 8.75 cm).
+  double headRadiusM = 0.0875;
   Vec3 cameraOffsetRig = Vec3(0.0, 0.0, 0.10);     // camera: 10 cm above the head centre, facing forward
 
   Vec3 speakerWorld(const RigPose& pose) const { return worldFromRig(pose) * speakerOffsetRig; }
@@ -20,7 +25,8 @@ struct Rig {
 };
 
 // Reads a "rig" object: head_height_m (m, default 0.30), speaker_offset_m ([x, y, z] rig frame,
-// default [0.05, 0, -0.05]), camera_offset_m ([x, y, z] rig frame, default [0, 0, 0.10]).
+// default [0.12, 0, -0.06]), camera_offset_m ([x, y, z] rig frame, default [0, 0, 0.10]),
+// head_radius_m (m, default 0.0875). A speaker or camera inside the head sphere is a ConfigError.
 Rig parseRig(const ConfigNode& node);
 
 }  // namespace bv::sim

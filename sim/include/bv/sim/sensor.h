@@ -86,11 +86,11 @@ struct NoiseConfig {
 
 // Config keys (section "sensor"):
 //   frames           int     frames per recording; default 20000 (as the real BV2 sample)
-//   latency_samples  int     system latency (DAC to ADC), samples; default 215, which puts the
+//   latency_samples  int     system latency (DAC to ADC), samples; default 208, which puts the
 //                            direct sound's onset (5 % of peak) near sample 286 as in the real
 //                            sample with the default rig, ears and responses
 //   gain_db          double  gain from pressure (1 = the source's pressure at 1 m) to converter
-//                            units, dB, in [-200, 100]; default -29 (the direct sound peaks near
+//                            units, dB, in [-200, 100]; default -25.6 (the direct sound peaks near
 //                            -6 dBFS with the default rig)
 //   clip             bool    clip to the converter's range [-1, 1]; default true
 //   sample_format    string  "float32" (default), "pcm32", "pcm24", "pcm16"
@@ -99,8 +99,8 @@ struct NoiseConfig {
 //   noise            object  NoiseConfig
 struct SensorConfig {
   int frames = 20000;
-  int latencySamples = 215;
-  double gainDb = -29.0;
+  int latencySamples = 208;
+  double gainDb = -25.6;
   bool clip = true;
   SampleFormat sampleFormat = SampleFormat::Float32;
   ResponseConfig speaker;
