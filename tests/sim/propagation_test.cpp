@@ -1,5 +1,6 @@
 // The acoustic renderer against closed forms and an independent image-source computation.
 #include "bv/sim/propagation.h"
+#include "bv/sim/rig.h"
 
 #include <gtest/gtest.h>
 
@@ -25,8 +26,8 @@ double sampleRate() { return 44100.0; }
 // s = scattering (the scattered part leaves the specular path), m = air energy attenuation.
 
 // Checks the single specular echo of `plate` (in the plane x = planeX, facing -x) for receivers
-// d metres in front of it, co-located with the source and as on the rig (speaker 5 cm ahead of
-// and 5 cm below the head centre): time within 0.05 samples, amplitude per band within 1 %.
+// d metres in front of it, co-located with the source, offset as the rig's speaker is, and as
+// close as an early (impossible) rig had it: time within 0.05 samples, amplitude per band within 1 %.
 void checkPlateEcho(const scenes::Scene& plate, double planeX) {
   ASSERT_EQ(plate.materials.size(), 1u);
   const scenes::Material& m = plate.materials[0];
@@ -39,7 +40,7 @@ void checkPlateEcho(const scenes::Scene& plate, double planeX) {
   const double c = speedOfSound(cfg.air.temperatureC);
 
   for (double d : {0.5, 1.7, 4.0}) {
-    for (const Vec3& offset : {Vec3(0, 0, 0), Vec3(0.05, 0, -0.05)}) {
+    for (const Vec3& offset : {Vec3(0, 0, 0), Rig{}.speakerOffsetRig, Vec3(0.05, 0, -0.05)}) {
       const Vec3 receiver(planeX - d, 0.3, -0.2);
       Source source;
       source.positionWorld = receiver + offset;
