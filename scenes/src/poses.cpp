@@ -32,6 +32,7 @@ PoseSamplerConfig PoseSamplerConfig::fromConfig(const ConfigNode& node) {
   c.stepM = node.get("step_m", c.stepM);
   c.turnSigmaRadians = node.get("turn_sigma_rad", c.turnSigmaRadians);
   c.maxAttemptsPerPose = node.get("max_attempts_per_pose", c.maxAttemptsPerPose);
+  c.minViewDistanceM = node.get("min_view_distance_m", c.minViewDistanceM);
   c.validate(node.file(), node.path());
   return c;
 }
@@ -49,6 +50,7 @@ void PoseSamplerConfig::validate(const std::string& source, const std::string& k
     fail("step_m", "(0, clearance_radius_m]: a step longer than the clearance could jump through a thin obstacle");
   if (!(turnSigmaRadians >= 0 && turnSigmaRadians <= kPi)) fail("turn_sigma_rad", "[0, pi]");
   if (maxAttemptsPerPose < 1) fail("max_attempts_per_pose", ">= 1");
+  if (!(minViewDistanceM >= 0 && minViewDistanceM < 100)) fail("min_view_distance_m", "0 (off) .. 100 m");
 }
 
 PoseSampler::PoseSampler(const SceneQuery& query, PoseSamplerConfig config) : query_(query), config_(config) {
@@ -96,6 +98,15 @@ std::string PoseSampler::whyInvalid(const Vec3& head) const {
   return "";
 }
 
+bool PoseSampler::facesNearSurface(const Vec3& head, double yawRadians) const {
+  if (config_.minViewDistanceM <= 0) return false;
+  for (double offset : {-degToRad(20.0), 0.0, degToRad(20.0)}) {
+    const Vec3 dir(std::cos(yawRadians + offset), std::sin(yawRadians + offset), 0.0);
+    if (!query_.closestHit(head, dir, 1e-6, config_.minViewDistanceM)) return false;
+  }
+  return true;
+}
+
 std::vector<RigPose> PoseSampler::sample(std::uint64_t seed) const {
   const Bounds3& b = query_.bounds();
   std::vector<RigPose> poses;
@@ -106,7 +117,7 @@ std::vector<RigPose> PoseSampler::sample(std::uint64_t seed) const {
       const Vec2 xy(rng.uniform(b.lo.x(), b.hi.x()), rng.uniform(b.lo.y(), b.hi.y()));
       const double yaw = rng.uniform(-kPi, kPi);
       Vec3 head;
-      if (valid(xy, &head)) {
+      if (valid(xy, &head) && !facesNearSurface(head, yaw)) {
         pose = {head, yaw};
         return true;
       }

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "bv/core/error.h"
 #include "bv/core/rng.h"
@@ -44,6 +45,48 @@ TEST(Poses, UniformPosesKeepClearanceAndRigHeight) {
     EXPECT_EQ(poses[i].yawRadians, again[i].yawRadians);
   }
   EXPECT_NE(poses[0].headWorld, other[0].headWorld);
+}
+
+// A view is "a blank wall" when the rays along the heading and 20 degrees to either side all meet a
+// surface within min_view_distance_m; checked here by brute force over the triangles.
+double nearestAlong(const Scene& s, const Vec3& origin, const Vec3& dir) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const Triangle& tri : s.triangles) {
+    const Vec3 a = s.vertex(tri[0]), b = s.vertex(tri[1]), c = s.vertex(tri[2]);
+    const Vec3 e1 = b - a, e2 = c - a, pv = dir.cross(e2);
+    const double det = e1.dot(pv);
+    if (std::abs(det) < 1e-12) continue;
+    const Vec3 tv = origin - a;
+    const double u = tv.dot(pv) / det;
+    const Vec3 qv = tv.cross(e1);
+    const double v = dir.dot(qv) / det, dist = e2.dot(qv) / det;
+    if (u >= 0 && v >= 0 && u + v <= 1 && dist > 1e-6) best = std::min(best, dist);
+  }
+  return best;
+}
+
+TEST(Poses, UniformPosesDoNotFaceANearWall) {
+  OfficeParams p;
+  p.preset = "hallway";
+  const Scene scene = generateOffice(p, 2);
+  const SceneQuery q(scene);
+  auto blankWalls = [&](double minView) {
+    PoseSamplerConfig c;
+    c.count = 120;
+    c.minViewDistanceM = minView;
+    int blank = 0;
+    for (const RigPose& pose : PoseSampler(q, c).sample(11)) {
+      bool all = true;
+      for (double off : {-20.0, 0.0, 20.0}) {
+        const double yaw = pose.yawRadians + degToRad(off);
+        all &= nearestAlong(scene, pose.headWorld, Vec3(std::cos(yaw), std::sin(yaw), 0)) < 1.0;
+      }
+      blank += all;
+    }
+    return blank;
+  };
+  EXPECT_EQ(blankWalls(1.0), 0);  // the default refuses them
+  EXPECT_GT(blankWalls(0.0), 5);  // without the test a hallway gives many (so the check above can fail)
 }
 
 TEST(Poses, FloorIsFoundUnderDesksNotOnThem) {

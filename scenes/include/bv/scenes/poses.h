@@ -37,9 +37,14 @@ struct PoseSamplerConfig {
   double stepM = 0.25;            // trajectory step; must not exceed clearanceRadiusM
   double turnSigmaRadians = 0.15; // trajectory heading noise per step
   int maxAttemptsPerPose = 2000;  // uniform rejection sampling budget
+  // Uniform poses (and a trajectory's start) that face a surface closer than this are refused: the
+  // rays from the head along the heading and 20 degrees to either side all hit within it (a view
+  // that is a blank wall teaches the network nothing about the room). 0 turns the test off.
+  double minViewDistanceM = 1.0;
 
   // {"mode": "uniform"|"trajectory", "count", "head_height_m", "clearance_radius_m",
-  //  "floor_clearance_m", "rig_top_m", "step_m", "turn_sigma_rad", "max_attempts_per_pose"}
+  //  "floor_clearance_m", "rig_top_m", "step_m", "turn_sigma_rad", "max_attempts_per_pose",
+  //  "min_view_distance_m"}
   static PoseSamplerConfig fromConfig(const ConfigNode& node);
   // Throws ConfigError for values out of range, naming `source` (a file, or what the values came
   // from) and the key, prefixed with `keyPath` (the config object's path, "poses") when given.
@@ -68,6 +73,9 @@ class PoseSampler {
   // floorClearanceM and rigTopM above the floor below the head (the test valid() makes). Unlike
   // valid(), the head may be at any height above that floor.
   std::string whyInvalid(const Vec3& head) const;
+  // Whether a rig at `head` heading `yawRadians` faces a surface within minViewDistanceM (see the
+  // config); false when the test is off.
+  bool facesNearSurface(const Vec3& head, double yawRadians) const;
   // `config.count` poses. Throws InputError naming the scene when no valid pose is found within
   // the attempt budget (no floor, or no room for the rig's clearance).
   std::vector<RigPose> sample(std::uint64_t seed) const;
