@@ -228,6 +228,16 @@ sim::SimulationConfig parseSimulationConfig(const GeneratorOptions& o, Json* eff
   sim::SimulationConfig config = sim::SimulationConfig::fromConfig(root);
   root.finish();
   if (effective) *effective = Json::parse(root.dumpEffective());
+  // Real BatVision V2 depth has holes (21.7 % of the sample's pixels): a bv2 dataset turns the
+  // depth-sensor model on unless the configuration says otherwise.
+  const Json given = Json::parse(o.configText);
+  const bool said = given.is_object() && given.contains("camera") && given["camera"].is_object() &&
+                    given["camera"].contains("sensor") && given["camera"]["sensor"].is_object() &&
+                    given["camera"]["sensor"].contains("enabled");
+  if (o.format == DatasetFormat::BatVisionV2 && !said) {
+    config.camera.sensor.enabled = true;
+    if (effective) (*effective)["camera"]["sensor"]["enabled"] = true;
+  }
   return config;
 }
 

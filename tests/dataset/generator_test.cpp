@@ -258,6 +258,10 @@ TEST(Generator, ManifestListsEveryFileWithItsChecksumAndTheEffectiveConfig) {
 TEST(Generator, Bv2FilesHoldTheSameSampleAsSyntheticFiles) {
   TempDir tmp;
   GeneratorOptions o = fastOptions(3);
+  // The same camera for both (bv2 turns the depth-sensor model on unless the config says).
+  nlohmann::json config = nlohmann::json::parse(o.configText);
+  config["camera"]["sensor"]["enabled"] = false;
+  o.configText = config.dump();
   generateAll(o, tmp.file("synthetic"));
   o.format = DatasetFormat::BatVisionV2;
   generateAll(o, tmp.file("bv2"));
@@ -283,6 +287,28 @@ TEST(Generator, Bv2FilesHoldTheSameSampleAsSyntheticFiles) {
   double err = 0;
   for (std::size_t i = 0; i < grayA.pixels.size(); ++i) err += std::abs(grayA.pixels[i] - grayB.pixels[i]);
   EXPECT_LT(err / grayA.pixels.size(), 2.0);  // JPEG (quality 95) of smooth shading, in grey levels
+}
+
+TEST(Generator, Bv2TurnsTheDepthSensorModelOnByDefault) {
+  TempDir tmp;
+  GeneratorOptions o = fastOptions(3);
+  o.format = DatasetFormat::BatVisionV2;
+  generateAll(o, tmp.file("bv2"));
+  const auto manifest = nlohmann::json::parse(readFile(tmp.file("bv2/dataset.json")));
+  EXPECT_TRUE(manifest.at("effective_config").at("camera").at("sensor").at("enabled").get<bool>());
+  const auto reader = openDataset(tmp.file("bv2"), Split::Train);
+  std::size_t valid = 0, pixels = 0;
+  for (std::size_t i = 0; i < reader->size(); ++i) {
+    const RawSample r = reader->readRaw(i);
+    valid += r.depth.validCount();
+    pixels += r.depth.size();
+  }
+  EXPECT_LT(valid, pixels);  // holes, as real depth has
+  // A synthetic-format dataset keeps the ideal camera.
+  o.format = DatasetFormat::Synthetic;
+  generateAll(o, tmp.file("synthetic"));
+  EXPECT_FALSE(nlohmann::json::parse(readFile(tmp.file("synthetic/dataset.json")))
+                   .at("effective_config").at("camera").at("sensor").at("enabled").get<bool>());
 }
 
 TEST(Generator, ShardParsing) {
