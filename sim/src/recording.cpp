@@ -37,6 +37,7 @@ Recorder::Recorder(const RecordingConfig& config, int sampleRate)
       source_(makeSourceSignal(config.source, sampleRate)),
       emitted_(emitted(config, sampleRate, source_)),
       microphone_(config.sensor.microphone, sampleRate),
+      microphoneRight_(config.sensor.microphoneRight.value_or(config.sensor.microphone), sampleRate),
       convolver_(emitted_, usefulIrLength(config.sensor)) {
   if (config.sensor.latencySamples < 0 || config.sensor.latencySamples >= config.sensor.frames)
     throw InputError("latency " + std::to_string(config.sensor.latencySamples) + " samples",
@@ -55,7 +56,6 @@ AudioBuffer Recorder::recordClean(const AudioBuffer& ir) const {
                      {"", "", "the simulation sample rate"});
   const SensorConfig& s = config_.sensor;
   const std::size_t useful = usefulIrLength(s);
-  const float gain = static_cast<float>(std::pow(10.0, s.gainDb / 20.0));
   AudioBuffer out;
   out.sampleRate = sampleRate_;
   out.channels.assign(2, std::vector<float>(s.frames, 0.0f));
@@ -63,7 +63,8 @@ AudioBuffer Recorder::recordClean(const AudioBuffer& ir) const {
     const std::vector<float>& h = ir.channels[ear];
     std::vector<float> part(h.begin(), h.begin() + std::min(h.size(), useful));
     std::vector<float> y = convolver_.apply(part, useful);
-    microphone_.apply(y);
+    microphone(ear).apply(y);
+    const float gain = static_cast<float>(std::pow(10.0, (s.gainDb + s.earGainDb[ear]) / 20.0));
     for (std::size_t n = 0; n < useful; ++n) out.channels[ear][n + s.latencySamples] = gain * y[n];
   }
   return out;
@@ -75,7 +76,7 @@ Recording Recorder::record(const AudioBuffer& ir, std::uint64_t seed, std::uint6
   const SensorConfig& s = config_.sensor;
   for (int ear = 0; ear < 2; ++ear) {
     std::vector<float>& x = r.audio.channels[ear];
-    const std::vector<float> noise = sensorNoise(s.noise, microphone_, sampleRate_, x.size(), seed, recordingIndex, ear);
+    const std::vector<float> noise = sensorNoise(s.noise, microphone(ear), sampleRate_, x.size(), seed, recordingIndex, ear);
     for (std::size_t n = 0; n < x.size(); ++n) {
       float v = x[n] + noise[n];
       if (s.clip && (v > 1.0f || v < -1.0f)) {

@@ -97,6 +97,12 @@ SensorConfig SensorConfig::fromConfig(const ConfigNode& node, int sampleRateHz) 
   }
   c.speaker = ResponseConfig::fromConfig(node.child("speaker"), sampleRateHz);
   c.microphone = ResponseConfig::fromConfig(node.child("microphone"), sampleRateHz);
+  if (node.has("microphone_right")) c.microphoneRight = ResponseConfig::fromConfig(node.child("microphone_right"), sampleRateHz);
+  const std::vector<double> ears = node.get("ear_gain_db", std::vector<double>{c.earGainDb[0], c.earGainDb[1]});
+  if (ears.size() != 2) node.fail("ear_gain_db", "has " + std::to_string(ears.size()) + " elements", "[left, right] dB");
+  for (double g : ears)
+    if (!(std::isfinite(g) && g >= -60.0 && g <= 60.0)) node.fail("ear_gain_db", "gain " + number(g) + " dB", "each in [-60, 60] dB");
+  c.earGainDb = {ears[0], ears[1]};
   c.noise = NoiseConfig::fromConfig(node.child("noise"));
   return c;
 }

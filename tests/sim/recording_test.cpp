@@ -60,6 +60,52 @@ TEST(Recorder, SingleImpulseGivesTheDelayedScaledChirp) {
   EXPECT_LT(maxErr, 1e-6);
 }
 
+// Real ears are never matched: a per-ear gain scales that ear only, and a right microphone of its
+// own filters the right ear only.
+TEST(Recorder, PerEarGainAndRightMicrophone) {
+  RecordingConfig c = plainConfig();
+  const AudioBuffer ir = impulses(6000, 100, 0.5f, 100, 0.5f);
+  const AudioBuffer same = Recorder(c, 44100).recordClean(ir);
+  c.sensor.earGainDb = {0.0, -6.0};
+  const AudioBuffer quieter = Recorder(c, 44100).recordClean(ir);
+  const double g = std::pow(10.0, -6.0 / 20.0);
+  double errLeft = 0, errRight = 0;
+  for (std::size_t n = 0; n < same.frameCount(); ++n) {
+    errLeft = std::max(errLeft, static_cast<double>(std::abs(quieter.channels[0][n] - same.channels[0][n])));
+    errRight = std::max(errRight, std::abs(quieter.channels[1][n] - g * same.channels[1][n]));
+  }
+  EXPECT_EQ(errLeft, 0.0);
+  EXPECT_LT(errRight, 1e-7);
+  c.sensor.earGainDb = {0.0, 0.0};
+  ResponseConfig narrow;
+  narrow.kind = ResponseKind::BandPass;
+  narrow.lowHz = 4000;
+  narrow.highHz = 6000;
+  c.sensor.microphoneRight = narrow;
+  const AudioBuffer filtered = Recorder(c, 44100).recordClean(ir);
+  double diffLeft = 0, diffRight = 0;
+  for (std::size_t n = 0; n < same.frameCount(); ++n) {
+    diffLeft = std::max(diffLeft, static_cast<double>(std::abs(filtered.channels[0][n] - same.channels[0][n])));
+    diffRight = std::max(diffRight, static_cast<double>(std::abs(filtered.channels[1][n] - same.channels[1][n])));
+  }
+  EXPECT_EQ(diffLeft, 0.0);
+  EXPECT_GT(diffRight, 0.1);
+  // Config: both keys parse, and a bad per-ear gain names its key.
+  const SensorConfig parsed = SensorConfig::fromConfig(
+      ConfigNode::parseString(R"({"ear_gain_db": [1.5, -2], "microphone_right": {"low_hz": 3000}})", "s.json"), 44100);
+  EXPECT_EQ(parsed.earGainDb[0], 1.5);
+  EXPECT_EQ(parsed.earGainDb[1], -2.0);
+  ASSERT_TRUE(parsed.microphoneRight.has_value());
+  EXPECT_EQ(parsed.microphoneRight->lowHz, 3000.0);
+  EXPECT_FALSE(SensorConfig::fromConfig(ConfigNode::parseString("{}", "s.json"), 44100).microphoneRight.has_value());
+  try {
+    SensorConfig::fromConfig(ConfigNode::parseString(R"({"ear_gain_db": [0]})", "s.json"), 44100);
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("ear_gain_db"), std::string::npos) << e.what();
+  }
+}
+
 // Acceptance: the noise model's measured SNR is within 0.5 dB of the configured one.
 TEST(Recorder, MeasuredSnrMatchesConfiguredLevels) {
   RecordingConfig c = plainConfig();

@@ -63,7 +63,9 @@ class Recorder {
   int sampleRate_;
   std::vector<float> source_;
   std::vector<float> emitted_;
-  FrequencyResponse microphone_;
+  FrequencyResponse microphone_;       // the left ear's (and the right's without microphone_right)
+  FrequencyResponse microphoneRight_;  // the right ear's
+  const FrequencyResponse& microphone(int ear) const { return ear == 0 ? microphone_ : microphoneRight_; }
   FftConvolver convolver_;
 };
 

@@ -5,10 +5,12 @@
 // noise, and clipping to the converter's range.
 //
 // Levels are in dBFS: dB relative to an RMS of 1.0, the converter's full scale being +-1.0.
+#include <array>
 #include <complex>
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -95,7 +97,11 @@ struct NoiseConfig {
 //   clip             bool    clip to the converter's range [-1, 1]; default true
 //   sample_format    string  "float32" (default), "pcm32", "pcm24", "pcm16"
 //   speaker          object  ResponseConfig of the speaker
-//   microphone       object  ResponseConfig of each microphone
+//   microphone       object  ResponseConfig of each microphone (of the left one when
+//                            microphone_right is given)
+//   microphone_right object  ResponseConfig of the right microphone; default: as microphone
+//   ear_gain_db      [l, r]  per-ear gain on top of gain_db, dB, each in [-60, 60]; default [0, 0]
+//                            (real ears are never matched)
 //   noise            object  NoiseConfig
 struct SensorConfig {
   int frames = 20000;
@@ -104,7 +110,9 @@ struct SensorConfig {
   bool clip = true;
   SampleFormat sampleFormat = SampleFormat::Float32;
   ResponseConfig speaker;
-  ResponseConfig microphone;
+  ResponseConfig microphone;       // both ears, unless microphoneRight is set
+  std::optional<ResponseConfig> microphoneRight;  // the right ear's own response
+  std::array<double, 2> earGainDb{0.0, 0.0};     // per-ear gain on top of gainDb (left, right), dB
   NoiseConfig noise;
 
   // Reads the keys above; the responses are checked against `sampleRateHz` (see ResponseConfig).
