@@ -60,12 +60,18 @@ TEST(DataParallel, TwoGlooRanksEqualOneProcessOnTheUnionOfTheirBatches) {
   };
   const std::string exe = BV_BATVISION_EXE;
   const std::string data = tmp.file("ds");
-  const int port = 20000 + static_cast<int>(::getpid() % 20000);
-  const std::string two =
-      "cd " + tmp.path() + " && (for r in 0 1; do RANK=$r WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
-      std::to_string(port) + " '" + exe + "' -q pretrain --data " + data + " --config " + config(2) +
-      " --out dist > rank$r.log 2>&1 & done; wait %1 && wait %2)";
-  ASSERT_EQ(std::system(two.c_str()), 0) << readFile(tmp.file("rank0.log")) << readFile(tmp.file("rank1.log"));
+  // A port another process holds fails the rendezvous: then try another one.
+  int status = -1;
+  for (int attempt = 0; attempt < 3 && status != 0; ++attempt) {
+    const int port = 20000 + static_cast<int>((::getpid() + 7919 * attempt) % 20000);
+    std::filesystem::remove_all(tmp.file("dist"));
+    const std::string two =
+        "cd " + tmp.path() + " && (for r in 0 1; do RANK=$r WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
+        std::to_string(port) + " '" + exe + "' -q pretrain --data " + data + " --config " + config(2) +
+        " --out dist > rank$r.log 2>&1 & done; wait %1 && wait %2)";
+    status = std::system(two.c_str());
+  }
+  ASSERT_EQ(status, 0) << readFile(tmp.file("rank0.log")) << readFile(tmp.file("rank1.log"));
   const std::string one = "'" + exe + "' -q pretrain --data " + data + " --config " + config(4) + " --out " + tmp.file("single");
   ASSERT_EQ(std::system(one.c_str()), 0);
   const std::string half = "'" + exe + "' -q pretrain --data " + data + " --config " + config(2) + " --out " + tmp.file("half");
