@@ -4,7 +4,10 @@
 #include <chrono>
 #include <numeric>
 
+#include <cmath>
+
 #include "bv/core/check.h"
+#include "bv/core/error.h"
 #include "bv/core/rng.h"
 
 namespace bv::model {
@@ -74,6 +77,10 @@ Batch BatchLoader::makeBatch(std::uint64_t epoch, const std::vector<std::size_t>
   for (std::size_t k = begin; k < end; ++k) {
     const std::size_t sample = order[k];
     dataset::TrainingItem item = pipeline_.get(sample, epoch);
+    for (float v : item.audio)
+      if (!std::isfinite(v))
+        throw InputError("the recording holds non-finite samples (NaN or infinity)",
+                         {item.info.audioPath, "", "finite samples", item.info.csvLine});
     if (batch.samples.empty()) {
       batch.audioShape = item.audioShape;
       batch.height = item.targetHeight;

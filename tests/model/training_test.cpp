@@ -5,6 +5,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -283,6 +284,27 @@ TEST(TrainingBadInput, WindowShorterThanTheChirpIsAConfigError) {
     FAIL() << "expected a ConfigError";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("pipeline.window_samples"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TrainingBadInput, NonFiniteRecordingNamesItsFile) {
+  TempDir tmp;
+  std::filesystem::copy(tinyDataset(), tmp.file("ds"), std::filesystem::copy_options::recursive);
+  const auto reader = dataset::openDataset(tmp.file("ds"), dataset::Split::Train);
+  const std::string wav = reader->info(3).audioPath;
+  sim::AudioBuffer a = sim::readWav(wav);
+  a.channels[1][1000] = std::numeric_limits<float>::quiet_NaN();
+  sim::writeWav(wav, a);
+  TrainRequest r;
+  r.dataDir = tmp.file("ds");
+  r.outDir = tmp.file("run");
+  r.config = tinyConfig(R"({"epochs": 1, "augment": false})");
+  try {
+    train(r);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(wav), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("non-finite"), std::string::npos) << e.what();
   }
 }
 
