@@ -2,13 +2,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bv/core/check.h"
+#include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/sim/signal.h"
 #include "bv/sim/simulator.h"
-
-#include "bv/core/check.h"
-#include "bv/core/config.h"
 
 namespace bv::dataset {
 
@@ -32,7 +31,6 @@ std::vector<float> datasetChirp(const std::string& root, int sampleRate) {
                      {manifest, "config.synthesis.sample_rate"});
   return sim::makeSourceSignal(sim.recording.source, rate);
 }
-
 
 PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node) {
   PipelineConfig c;

@@ -157,7 +157,6 @@ Summary summarise(std::vector<double> v) {
   return s;
 }
 
-using Getter = double (*)(const SampleStats&);
 template <typename F>
 Summary over(const Loaded& l, F f) {
   std::vector<double> v;

@@ -113,8 +113,9 @@ std::string evaluate(const EvaluateRequest& request) {
     const std::size_t pixels = static_cast<std::size_t>(size) * size;
     const torch::Tensor meanImage = b.checkpoint.tensors.baselineMean.contiguous();
     std::vector<float> rowImage(pixels);
+    const auto rowMeans = b.checkpoint.tensors.baselineRows.accessor<float, 1>();
     for (int y = 0; y < size; ++y)
-      for (int x = 0; x < size; ++x) rowImage[static_cast<std::size_t>(y) * size + x] = b.checkpoint.tensors.baselineRows[y].item<float>();
+      for (int x = 0; x < size; ++x) rowImage[static_cast<std::size_t>(y) * size + x] = rowMeans[y];
     torch::NoGradGuard noGrad;
     while (auto batch = loader.next()) {
       const BatchTensors t = toTensors(*batch, torch::kCPU);

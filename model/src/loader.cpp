@@ -44,17 +44,6 @@ std::size_t BatchLoader::batchesPerEpoch() const {
   return (samples_.size() + global - 1) / global;
 }
 
-std::size_t BatchLoader::samplesPerEpoch() const {
-  std::size_t n = 0;
-  for (std::size_t b = 0; b < batchesPerEpoch(); ++b) {
-    const std::size_t global = static_cast<std::size_t>(config_.batchSize) * config_.worldSize;
-    const std::size_t begin = b * global + static_cast<std::size_t>(config_.rank) * config_.batchSize;
-    const std::size_t end = std::min(begin + config_.batchSize, std::min((b + 1) * global, samples_.size()));
-    if (end > begin) n += end - begin;
-  }
-  return n;
-}
-
 std::vector<std::size_t> BatchLoader::epochOrder(std::uint64_t epoch) const {
   std::vector<std::size_t> order = samples_;
   if (!config_.shuffle) return order;

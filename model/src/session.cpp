@@ -1,14 +1,8 @@
 #include "session.h"
 
-#include <nlohmann/json.hpp>
-
 #include <set>
 
-#include "bv/core/config.h"
-#include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "bv/sim/signal.h"
-#include "bv/sim/simulator.h"
 
 namespace bv::model {
 
@@ -19,8 +13,6 @@ dataset::ReaderConfig readerConfigFor(const ModelSpec& spec, double maxDepthM) {
   c.depthResize.height = spec.outputSize;
   return c;
 }
-
-std::vector<float> chirpForDataset(const std::string& root, int sampleRate) { return dataset::datasetChirp(root, sampleRate); }
 
 std::string datasetDigest(const dataset::DatasetReader& reader) {
   const std::string manifest = reader.root() + "/dataset.json";

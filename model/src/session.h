@@ -19,10 +19,6 @@ namespace bv::model {
 // (0: the dataset's own).
 dataset::ReaderConfig readerConfigFor(const ModelSpec& spec, double maxDepthM);
 
-// The signal the dataset's speaker played: a synthetic dataset's from its dataset.json (the
-// recording.source of its configuration), otherwise the default sweep at `sampleRate`.
-std::vector<float> chirpForDataset(const std::string& root, int sampleRate);
-
 // The identity of a dataset: the checksum of its dataset.json, or of its split CSVs.
 std::string datasetDigest(const dataset::DatasetReader& reader);
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "bv/core/check.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
@@ -19,7 +20,6 @@
 #include "bv/model/torch/checkpoint.h"
 #include "bv/model/torch/step.h"
 #include "bv/model/training.h"
-#include "bv/core/check.h"
 #include "distributed.h"
 #include "pictures.h"
 #include "session.h"
@@ -287,7 +287,7 @@ TrainResult train(const TrainRequest& request) {
   if (from)
     chirp.assign(from->tensors.chirp.data_ptr<float>(), from->tensors.chirp.data_ptr<float>() + from->tensors.chirp.numel());
   else if (cfg.model.input == dataset::AudioEncoding::GccPhat)
-    chirp = chirpForDataset(request.dataDir, trainReader->sampleRate());
+    chirp = dataset::datasetChirp(request.dataDir, trainReader->sampleRate());
 
   dataset::PipelineConfig pipe = cfg.pipeline;
   pipe.encoding = cfg.model.input;
@@ -373,10 +373,6 @@ TrainResult train(const TrainRequest& request) {
     meta = resumed->meta;
     meta.trainConfigJson = cfg.toJson();
     tensors = resumed->tensors;
-    if (writer) {
-      writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
-      writeFileAtomic(out + "/model.json", cfg.model.toJson() + "\n");  // for Python: bench/reference_model.py load
-    }
   } else {
     meta.spec = cfg.model;
     meta.trainConfigJson = cfg.toJson();
@@ -390,10 +386,10 @@ TrainResult train(const TrainRequest& request) {
     log::info("baselines: mean depth image and per-row mean over {} training samples", subset.size());
     tensors = baselines(*trainReader, subset, cfg.model.outputSize, cfg.workers);
     tensors.chirp = torch::from_blob(chirp.data(), {static_cast<std::int64_t>(chirp.size())}, torch::kFloat32).clone();
-    if (writer) {
-      writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
-      writeFileAtomic(out + "/model.json", cfg.model.toJson() + "\n");  // for Python: bench/reference_model.py load
-    }
+  }
+  if (writer) {
+    writeFileAtomic(out + "/config.json", cfg.toJson() + "\n");
+    writeFileAtomic(out + "/model.json", cfg.model.toJson() + "\n");  // for Python: bench/reference_model.py load
   }
   if (resumed && meta.datasetDigest != datasetDigest(*trainReader))
     throw InputError("the training data changed since the run started (dataset digest differs)", {request.dataDir});
@@ -432,7 +428,7 @@ TrainResult train(const TrainRequest& request) {
     loader.startEpoch(static_cast<std::uint64_t>(epoch), first);
     setTrainMode();
     double sumG = 0, sumL1 = 0, sumGray = 0, sumGan = 0, sumD = 0;
-    std::size_t seen = 0, steps = 0;
+    std::size_t seen = 0, steps = 0, seenHere = 0;  // seenHere: this call's samples (for the rate)
     if (first > 0) {  // resumed mid-epoch: the epoch's sums so far
       const Json p = Json::parse(meta.epochPartialJson);
       sumG = p.value("sum_g", 0.0), sumL1 = p.value("sum_l1", 0.0), sumGray = p.value("sum_gray", 0.0);
@@ -463,6 +459,7 @@ TrainResult train(const TrainRequest& request) {
       stepSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       sumG += g, sumL1 += losses.l1, sumGray += losses.l1Gray, sumGan += losses.ganG, sumD += losses.lossD;
       seen += static_cast<std::size_t>(batch->size);
+      seenHere += static_cast<std::size_t>(batch->size);
       ++steps;
       ++b;
       ++meta.step;
@@ -552,9 +549,8 @@ TrainResult train(const TrainRequest& request) {
     }
     const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - epochStart).count();
     row.seconds = epochSeconds;
-    row.samplesPerSecond = seen / std::max(epochSeconds, 1e-9);
+    row.samplesPerSecond = seenHere / std::max(epochSeconds, 1e-9);
     row.waitFraction = (loader.waitSeconds() - waitBefore) / std::max(epochSeconds, 1e-9);
-    if (!epochDone && !stop) break;  // (cannot happen: the loader ran dry)
 
     // Best checkpoint by validation (never by test); early stopping.
     const double score = haveVal ? row.valL1 : row.l1Depth;

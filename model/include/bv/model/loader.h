@@ -67,7 +67,6 @@ class BatchLoader {
 
   // Batches per epoch for this rank.
   std::size_t batchesPerEpoch() const;
-  std::size_t samplesPerEpoch() const;  // per rank
   // Starts (or restarts) an epoch at batch `firstBatch` (resume mid-epoch); stops any epoch running.
   void startEpoch(std::uint64_t epoch, std::size_t firstBatch = 0);
   // The next batch of the epoch (blocks until made); nullopt when the epoch is done. A worker's
@@ -78,10 +77,10 @@ class BatchLoader {
 
   // The sample order of an epoch (rank-independent, before sharding).
   std::vector<std::size_t> epochOrder(std::uint64_t epoch) const;
-  // Makes one batch synchronously (the same bytes next() gives for it).
-  Batch makeBatch(std::uint64_t epoch, const std::vector<std::size_t>& order, std::size_t batch) const;
 
  private:
+  // Batch `batch` of an epoch with sample order `order`, this rank's piece.
+  Batch makeBatch(std::uint64_t epoch, const std::vector<std::size_t>& order, std::size_t batch) const;
   void stop();
   void work();
 
