@@ -135,7 +135,7 @@ int main(int argc, char** argv) {
     bv::dataset::PipelineConfig pc;
     pc.encoding = bv::dataset::AudioEncoding::GccPhat;
     pc.augmentation.enabled = true;
-    const std::vector<float> chirp(132, 0.1f);  // any chirp of the right length costs the same
+    const std::vector<float> chirp = bv::dataset::datasetChirp(data, reader->sampleRate());
     const bv::dataset::SamplePipeline pipeline(*reader, pc, chirp);
     std::vector<std::size_t> all(reader->size());
     for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;

@@ -92,11 +92,8 @@ Command addFinetuneCommand(CLI::App& app) {
   cli->add_option("--lr", o->lr, "generator learning rate (> 0)")->check(positiveNumber(1e6));
   cli->add_flag("--freeze-encoder", o->freezeEncoder, "train the generator only");
   cli->add_flag("--gan", o->gan, "finetune with the discriminator (a new one)");
-  return {cli, [o] {
-            // The input encoding is the checkpoint's; the config's is checked against it.
-            TrainOptions copy = *o;
-            return runTrain(copy);
-          }};
+  // The network, input encoding and depth scale are the checkpoint's (model::train checks the config).
+  return {cli, [o] { return runTrain(*o); }};
 }
 
 Command addEvaluateCommand(CLI::App& app) {
