@@ -65,9 +65,13 @@ if [ -f "$real" ]; then
   echo "== predict: the real BatVision V2 recording $real"
   "$bv" predict --ckpt "$out/finetune/best.ckpt" --audio "$real" --out "$out/predict/real_bv2_depth.png"
   echo "== report: the synthetic source domain against the real BatVision V2 sample, with the runs"
-  rm -rf "$out/report"
+  rm -rf "$out/report" "$out/calibrated" "$out/report_calibrated"
   "$bv" report --sim "$out/source" --real "$(dirname "$real")" --runs "$out/pretrain" "$out/finetune" "$out/target_only" \
     --out "$out/report"
+  echo "== report: 24 samples with the shipped calibrated defaults (no --config) against the same recording"
+  "$bv" make-dataset --scenes "preset:office?seed=1" "preset:hallway?seed=2" "preset:conference?seed=3" \
+    --samples 24 --seed 3 --format bv2 --out "$out/calibrated"
+  "$bv" report --sim "$out/calibrated" --real "$(dirname "$real")" --out "$out/report_calibrated"
 fi
 
 echo

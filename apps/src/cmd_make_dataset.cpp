@@ -53,7 +53,7 @@ Command addMakeDatasetCommand(CLI::App& app) {
       ->check(nonNegativeInteger());
   cli->add_option("--format", o->format, "synthetic (float wav, EXR, PNG) or bv2 (int32 wav, uint16 mm npy, JPEG)")
       ->capture_default_str();
-  cli->add_option("--config", o->config, "simulation config (JSON; see sim/include/bv/sim/simulator.h)");
+  cli->add_option("--config", o->config, kConfigHelp);
   cli->add_option("--splits", o->splits, "train,val,test shares of the scenes")->capture_default_str();
   cli->add_option("--max-depth", o->maxDepthM, "max depth recorded for readers and training, metres")
       ->capture_default_str();
@@ -68,10 +68,9 @@ Command addMakeDatasetCommand(CLI::App& app) {
     g.splits = parseSplits(o->splits);
     g.maxDepthM = o->maxDepthM;
     g.threads = o->threads;
-    if (!o->config.empty()) {
-      g.configText = readFile(o->config);
-      g.configSource = o->config;
-    }
+    const ConfigText config = resolveConfig(o->config);
+    g.configText = config.text;
+    g.configSource = config.source;
     const dataset::Shard shard = o->shard.empty() ? dataset::Shard{} : dataset::parseShard(o->shard);
     const dataset::GeneratorTimings t = dataset::generateShard(g, o->out, shard);
     const double work = t.propagationSeconds + t.synthesisSeconds + t.recordingSeconds + t.cameraSeconds + t.ioSeconds;

@@ -87,13 +87,14 @@ Command addSimulateCommand(CLI::App& app) {
       ->required();
   cli->add_option("--pose", options->pose,
                   "x,y,z,yaw: head centre (m, world frame) and heading (degrees from +x); default: a sampled pose");
-  cli->add_option("--config", options->config, "simulation config (JSON; see sim/include/bv/sim/simulator.h)");
+  cli->add_option("--config", options->config, kConfigHelp);
   cli->add_option("--seed", options->seed, "seed of the sample's randomness (and of the sampled pose)")
       ->check(nonNegativeInteger());
   cli->add_option("--out", options->out, "output folder")->required();
   Run run = [options]() {
-    const sim::SimulationConfig config = options->config.empty() ? sim::SimulationConfig::defaults()
-                                                                  : sim::SimulationConfig::fromFile(options->config);
+    const ConfigText text = resolveConfig(options->config);
+    const sim::SimulationConfig config = text.isFile ? sim::SimulationConfig::fromFile(options->config)
+                                                     : sim::SimulationConfig::fromConfig(ConfigNode::parseString(text.text, text.source));
     const scenes::Scene scene = scenes::loadScene(options->scene);
     RigPose pose;
     scenes::PoseSamplerConfig poseConfig = config.poses;

@@ -1,5 +1,8 @@
 #include "commands.h"
 
+#include "bv/core/fs.h"
+#include "default_config.h"
+
 #include "bv/core/version.h"
 #include "bv/hrtf/version.h"
 #include "bv/scenes/version.h"
@@ -24,6 +27,12 @@ std::string versionText() {
   return text;
 }
 
+ConfigText resolveConfig(const std::string& option) {
+  if (option.empty() || option == "builtin:calibrated") return {kCalibratedConfigJson, kCalibratedConfigName, false};
+  if (option == "builtin:physical") return {"{}", "<built-in physical defaults>", false};
+  return {readFile(option), option, true};
+}
+
 std::vector<Command> registerCommands(CLI::App& app) {
   std::vector<Command> commands;
   commands.push_back(addMakeSceneCommand(app));
@@ -31,6 +40,7 @@ std::vector<Command> registerCommands(CLI::App& app) {
   commands.push_back(addMakeDatasetCommand(app));
   commands.push_back(addMergeDatasetCommand(app));
   commands.push_back(addReportCommand(app));
+  commands.push_back(addCalibrateCommand(app));
 #ifdef BV_WITH_TORCH
   commands.push_back(addPretrainCommand(app));
   commands.push_back(addFinetuneCommand(app));

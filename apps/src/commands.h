@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace bv::app {
@@ -20,6 +21,7 @@ Command addMakeSceneCommand(CLI::App& app);
 Command addMakeDatasetCommand(CLI::App& app);
 Command addMergeDatasetCommand(CLI::App& app);
 Command addReportCommand(CLI::App& app);
+Command addCalibrateCommand(CLI::App& app);
 #ifdef BV_WITH_TORCH
 Command addPretrainCommand(CLI::App& app);
 Command addFinetuneCommand(CLI::App& app);
@@ -51,6 +53,20 @@ inline CLI::Validator positiveNumber(double max) {
       },
       "");
 }
+
+// The simulation config a --config option names, as (JSON text, name for messages):
+//   ""                  the shipped calibrated config (scripts/configs/bv2_sample_calibrated.json,
+//                       compiled in), the same as "builtin:calibrated"
+//   "builtin:physical"  the library's own defaults (every key's documented default), "{}"
+//   anything else       a JSON file, read whole
+struct ConfigText {
+  std::string text, source;
+  bool isFile = false;
+};
+ConfigText resolveConfig(const std::string& option);
+inline constexpr const char* kConfigHelp =
+    "simulation config (JSON; see sim/include/bv/sim/simulator.h); default: the shipped calibration against the real BV2 "
+    "sample (builtin:calibrated); builtin:physical: the library's uncalibrated defaults";
 
 // All subcommands, in the order `--help` lists them.
 std::vector<Command> registerCommands(CLI::App& app);

@@ -20,6 +20,7 @@
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"
 #include "bv/dataset/recording_stats.h"
+#include "bv/dataset/sim_real.h"
 
 namespace bv::dataset {
 
@@ -28,199 +29,15 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kFewSamples = 10;
-constexpr double kSpeedOfSound = 343.0;
-constexpr double kHistogramBinM = 0.5, kHistogramMaxM = 15.0;
-constexpr int kGccLags = 600;  // shown lags of the mean GCC-PHAT (13.6 ms, 2.3 m of range)
-constexpr int kPeaks = 5;
-
-struct SampleStats {
-  RecordingStats rec;
-  double validFraction = 0, meanDepthM = 0, nearFraction = 0;
-  std::vector<double> depthHistogram;
-  std::vector<double> gccAbs;       // |GCC-PHAT| of both ears averaged, first kGccLags lags
-  std::vector<double> peakRangesM;  // ranges of the strongest GCC peaks after the direct one
-};
-
-struct Loaded {
-  std::string name;
-  std::vector<SampleStats> samples;
-  std::string note;
-};
-
-std::vector<double> histogram(const DepthMap& d) {
-  std::vector<double> h(static_cast<std::size_t>(kHistogramMaxM / kHistogramBinM), 0.0);
-  double n = 0;
-  for (std::size_t i = 0; i < d.size(); ++i)
-    if (d.valid[i]) {
-      const auto b = std::min(h.size() - 1, static_cast<std::size_t>(d.metres[i] / kHistogramBinM));
-      h[b] += 1;
-      n += 1;
-    }
-  for (double& v : h) v = n > 0 ? v / n : 0;
-  return h;
-}
-
-SampleStats analyse(const sim::AudioBuffer& audio, const DepthMap& depth, const GccPhat& gcc) {
-  SampleStats s;
-  s.rec = analyseRecording(audio);
-  const std::size_t valid = depth.validCount();
-  s.validFraction = depth.size() ? static_cast<double>(valid) / depth.size() : 0;
-  double sum = 0, near = 0;
-  for (std::size_t i = 0; i < depth.size(); ++i)
-    if (depth.valid[i]) sum += depth.metres[i], near += depth.metres[i] < 1.0;
-  s.meanDepthM = valid ? sum / valid : 0;
-  s.nearFraction = valid ? near / valid : 0;
-  s.depthHistogram = histogram(depth);
-  const WindowConfig window;
-  const AudioWindow w = cutWindow(audio, gcc.windowSamples(), window, AugmentationConfig{}, 0, 0);
-  const std::vector<float> gl = gcc.compute(w.left), gr = gcc.compute(w.right);
-  s.gccAbs.resize(kGccLags);
-  std::vector<float> mean(gl.size());
-  for (std::size_t k = 0; k < gl.size(); ++k) mean[k] = 0.5f * (std::abs(gl[k]) + std::abs(gr[k]));
-  for (int k = 0; k < kGccLags && k < static_cast<int>(mean.size()); ++k) s.gccAbs[k] = mean[k];
-  // Ranges of the strongest peaks after the strongest one (the direct sound): the round trip's
-  // delay after it, times c / 2.
-  const std::vector<int> peaks = strongestPeaks(mean, kPeaks + 1, 10);
-  if (!peaks.empty())
-    for (std::size_t i = 1; i < peaks.size(); ++i)
-      if (peaks[i] > peaks[0]) s.peakRangesM.push_back((peaks[i] - peaks[0]) / static_cast<double>(audio.sampleRate) * kSpeedOfSound / 2);
-  return s;
-}
-
-bool looseFolder(const std::string& dir) {
-  if (!fs::is_directory(dir)) return false;
-  for (const auto& e : fs::directory_iterator(dir))
-    if (std::regex_match(e.path().filename().string(), std::regex("audio_[0-9]+\\.wav"))) return true;
-  return false;
-}
-
-Loaded load(const std::string& dir, const std::string& name, int maxSamples, double maxDepthM) {
-  Loaded out;
-  out.name = name;
-  if (!fs::exists(dir)) throw InputError("no such folder", {dir, "", "a dataset folder"});
-  if (looseFolder(dir) && !fs::exists(dir + "/train.csv")) {
-    // BatVision V2 files without CSVs (a sample folder): audio_<k>.wav beside depth_<k>.npy.
-    std::vector<std::string> wavs;
-    for (const auto& e : fs::directory_iterator(dir))
-      if (std::regex_match(e.path().filename().string(), std::regex("audio_[0-9]+\\.wav"))) wavs.push_back(e.path().string());
-    std::sort(wavs.begin(), wavs.end());
-    const GccPhat gcc(3200, datasetChirp(dir, 44100));
-    for (const std::string& wav : wavs) {
-      if (static_cast<int>(out.samples.size()) >= maxSamples) break;
-      const std::string k = fs::path(wav).stem().string().substr(6);
-      const std::string npy = dir + "/depth_" + k + ".npy";
-      if (!fs::exists(npy)) throw InputError("no depth file beside the recording (expected " + npy + ")", {wav});
-      const sim::AudioBuffer audio = sim::readWav(wav, 44100, 2);
-      const NpyArray a = readNpy(npy);
-      if (a.shape.size() != 2) throw InputError("the depth array is not 2-D", {npy});
-      const DepthMap d = depthFromRaw(static_cast<int>(a.shape[1]), static_cast<int>(a.shape[0]), a.toDouble(), 0.001);
-      out.samples.push_back(analyse(audio, d, gcc));
-    }
-    out.note = "BatVision V2 files of " + dir;
-    return out;
-  }
-  ReaderConfig rc;
-  rc.maxDepthM = maxDepthM;
-  for (Split split : {Split::Train, Split::Val, Split::Test}) {
-    const auto reader = openDataset(dir, split, rc);
-    if (reader->size() == 0) continue;
-    const GccPhat gcc(3200, datasetChirp(dir, reader->sampleRate()));
-    for (std::size_t i = 0; i < reader->size() && static_cast<int>(out.samples.size()) < maxSamples; ++i) {
-      const RawSample raw = reader->readRaw(i);
-      out.samples.push_back(analyse(raw.audio, raw.depth, gcc));
-    }
-    out.note = std::string(datasetFormatName(reader->format())) + " dataset " + dir;
-  }
-  if (out.samples.empty()) throw InputError("the dataset has no samples", {dir});
-  return out;
-}
-
-struct Summary {
-  double median = NAN, q25 = NAN, q75 = NAN;
-  std::size_t n = 0;
-};
-
-Summary summarise(std::vector<double> v) {
-  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
-  Summary s;
-  s.n = v.size();
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  auto q = [&](double p) {
-    const double pos = p * (v.size() - 1);
-    const auto lo = static_cast<std::size_t>(std::floor(pos));
-    const std::size_t hi = std::min(lo + 1, v.size() - 1);
-    return v[lo] + (v[hi] - v[lo]) * (pos - lo);
-  };
-  s.median = q(0.5), s.q25 = q(0.25), s.q75 = q(0.75);
-  return s;
-}
-
-template <typename F>
-Summary over(const Loaded& l, F f) {
-  std::vector<double> v;
-  for (const auto& s : l.samples) v.push_back(f(s));
-  return summarise(v);
-}
-template <typename F>
-std::vector<Summary> overVector(const Loaded& l, std::size_t size, F f) {
-  std::vector<Summary> out;
-  for (std::size_t k = 0; k < size; ++k) {
-    std::vector<double> v;
-    for (const auto& s : l.samples) {
-      const std::vector<double> x = f(s);
-      if (k < x.size()) v.push_back(x[k]);
-    }
-    out.push_back(summarise(v));
-  }
-  return out;
-}
-
 Json toJson(const Summary& s) {
   auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
   return Json{{"median", num(s.median)}, {"q25", num(s.q25)}, {"q75", num(s.q75)}, {"n", s.n}, {"few_samples", s.n < kFewSamples}};
 }
 
-std::vector<double> bands(const OctaveArray& a) { return std::vector<double>(a.begin(), a.end()); }
-
-struct Section {
-  std::map<std::string, Summary> scalars;
-  std::map<std::string, std::vector<Summary>> vectors;
-};
-
-Section summariseAll(const Loaded& l) {
-  Section s;
-  s.scalars["onset_ms"] = over(l, [](const SampleStats& x) { return x.rec.onsetMs; });
-  s.scalars["peak_dbfs"] = over(l, [](const SampleStats& x) { return x.rec.peakDbfs; });
-  s.scalars["direct_db"] = over(l, [](const SampleStats& x) { return x.rec.directDb; });
-  s.scalars["echo_db"] = over(l, [](const SampleStats& x) { return x.rec.echoDb; });
-  s.scalars["direct_to_echo_db"] = over(l, [](const SampleStats& x) { return x.rec.directToEchoDb; });
-  s.scalars["noise_floor_db"] = over(l, [](const SampleStats& x) { return x.rec.noiseFloorDb; });
-  s.scalars["ild_db"] = over(l, [](const SampleStats& x) { return x.rec.ildDb; });
-  s.scalars["itd_ms"] = over(l, [](const SampleStats& x) { return x.rec.itdMs; });
-  s.scalars["interaural_correlation"] = over(l, [](const SampleStats& x) { return x.rec.interauralCorrelation; });
-  s.scalars["valid_pixel_fraction"] = over(l, [](const SampleStats& x) { return x.validFraction; });
-  s.scalars["mean_depth_m"] = over(l, [](const SampleStats& x) { return x.meanDepthM; });
-  s.scalars["near_fraction_1m"] = over(l, [](const SampleStats& x) { return x.nearFraction; });
-  std::vector<double> ranges;
-  for (const auto& x : l.samples) ranges.insert(ranges.end(), x.peakRangesM.begin(), x.peakRangesM.end());
-  s.scalars["gcc_peak_range_m"] = summarise(ranges);
-  const std::size_t envBins = l.samples.front().rec.envelopeDb.size();
-  s.vectors["envelope_db"] = overVector(l, envBins, [](const SampleStats& x) { return x.rec.envelopeDb; });
-  s.vectors["early_band_db"] = overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.earlyBandDb); });
-  s.vectors["tail_band_db"] = overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.tailBandDb); });
-  s.vectors["noise_band_db"] = overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.noiseBandDb); });
-  s.vectors["depth_histogram"] = overVector(l, static_cast<std::size_t>(kHistogramMaxM / kHistogramBinM),
-                                            [](const SampleStats& x) { return x.depthHistogram; });
-  s.vectors["gcc_abs_mean"] = overVector(l, kGccLags, [](const SampleStats& x) { return x.gccAbs; });
-  return s;
-}
-
 // How much the recordings say about the scene: the spread of the envelope over samples, and per
 // envelope bin the correlation over samples of its level with the mean depth and the near-field
 // fraction.
-Json informativeness(const Loaded& l) {
+Json informativeness(const LoadedSamples& l) {
   const std::size_t bins = l.samples.front().rec.envelopeDb.size();
   Json j;
   std::vector<double> spread, corrMean, corrNear;
@@ -321,31 +138,12 @@ ReportDistances writeReport(const ReportRequest& r) {
   if (r.outDir.empty()) throw InputError("no output folder given", {"--out"});
   makeDirectories(r.outDir);
   DirectoryLock lock(r.outDir);
-  const Loaded sim = load(r.simDir, "synthetic", r.maxSamples, r.maxDepthM);
-  const Loaded real = load(r.realDir, "real", r.maxSamples, r.maxDepthM);
+  const LoadedSamples sim = loadSamples(r.simDir, "synthetic", r.maxSamples, r.maxDepthM);
+  const LoadedSamples real = loadSamples(r.realDir, "real", r.maxSamples, r.maxDepthM);
   log::info("report: {} synthetic and {} real samples", sim.samples.size(), real.samples.size());
-  const Section s = summariseAll(sim), q = summariseAll(real);
+  const Section s = summariseAll(sim.samples), q = summariseAll(real.samples);
 
-  ReportDistances d;
-  auto diff = [&](const std::string& key) { return std::abs(s.scalars.at(key).median - q.scalars.at(key).median); };
-  auto bandMax = [&](const std::string& key) {
-    double m = 0;
-    for (int b = 1; b < scenes::kNumBands; ++b) m = std::max(m, std::abs(s.vectors.at(key)[b].median - q.vectors.at(key)[b].median));
-    return m;
-  };
-  d.earlyBandMaxDb = bandMax("early_band_db");
-  d.directToEchoDb = diff("direct_to_echo_db");
-  double sq = 0;
-  std::size_t n = 0;
-  for (std::size_t k = 0; k < s.vectors.at("envelope_db").size(); ++k) {
-    const double e = s.vectors.at("envelope_db")[k].median - q.vectors.at("envelope_db")[k].median;
-    if (std::isfinite(e)) sq += e * e, ++n;
-  }
-  d.envelopeRmsDb = n ? std::sqrt(sq / n) : NAN;
-  d.noiseFloorDb = diff("noise_floor_db");
-  d.noiseShapeMaxDb = bandMax("noise_band_db");
-  d.interauralCorrelation = diff("interaural_correlation");
-  d.validPixelsPoints = 100 * diff("valid_pixel_fraction");
+  const ReportDistances d = distancesBetween(s, q);
   const std::vector<std::pair<std::string, std::pair<double, std::string>>> distances = {
       {"early_band_max_db", {d.earlyBandMaxDb, "max over the 250 Hz - 16 kHz octaves of the absolute share difference of the first 20 ms (dB)"}},
       {"direct_to_echo_db", {d.directToEchoDb, "absolute difference of the direct (0-3 ms) to echo (3-20 ms) energy ratio (dB)"}},
@@ -357,8 +155,8 @@ ReportDistances writeReport(const ReportRequest& r) {
 
   // report.json
   Json j;
-  for (const auto& [name, loaded, section] : {std::tuple<std::string, const Loaded*, const Section*>{"synthetic", &sim, &s},
-                                              std::tuple<std::string, const Loaded*, const Section*>{"real", &real, &q}}) {
+  for (const auto& [name, loaded, section] : {std::tuple<std::string, const LoadedSamples*, const Section*>{"synthetic", &sim, &s},
+                                              std::tuple<std::string, const LoadedSamples*, const Section*>{"real", &real, &q}}) {
     Json js;
     js["source"] = loaded->note;
     js["samples"] = loaded->samples.size();

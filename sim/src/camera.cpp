@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "bv/core/check.h"
 #include "bv/core/error.h"
+#include "bv/core/math.h"
 #include "bv/core/rng.h"
 
 namespace bv::sim {
@@ -52,6 +54,16 @@ CameraConfig parseCamera(const ConfigNode& node) {
   m.edgeRelativeJump = s.get("edge_relative_jump", m.edgeRelativeJump);
   m.edgeDropProbability = s.get("edge_drop_probability", m.edgeDropProbability);
   m.noiseCoefficientPerM = s.get("noise_coefficient_per_m", m.noiseCoefficientPerM);
+  m.invalidLeftFraction = s.get("invalid_left_fraction", m.invalidLeftFraction);
+  m.invalidRightFraction = s.get("invalid_right_fraction", m.invalidRightFraction);
+  m.holeFraction = s.get("hole_fraction", m.holeFraction);
+  m.holeRadiusFraction = s.get("hole_radius_fraction", m.holeRadiusFraction);
+  for (const auto& [key, v] : {std::pair<const char*, double>{"invalid_left_fraction", m.invalidLeftFraction},
+                                {"invalid_right_fraction", m.invalidRightFraction}})
+    if (!(v >= 0 && v <= 0.5)) s.fail(key, "out of range", "0 ... 0.5 of the width");
+  if (!(m.holeFraction >= 0 && m.holeFraction <= 0.9)) s.fail("hole_fraction", "out of range", "0 ... 0.9");
+  if (!(m.holeRadiusFraction > 0 && m.holeRadiusFraction <= 0.5))
+    s.fail("hole_radius_fraction", "out of range", "0 < r <= 0.5 of the width");
   if (!(m.grazingCosine >= 0 && m.grazingCosine < 1)) s.fail("grazing_cosine", "out of range", "0 ... 1");
   if (!(m.edgeDropProbability >= 0 && m.edgeDropProbability <= 1))
     s.fail("edge_drop_probability", "out of range", "0 ... 1");
@@ -166,6 +178,24 @@ CameraImages renderCamera(const CameraRequest& request) {
         out.depthM[p] = noisy > 0 && noisy <= cam.maxRangeM ? static_cast<float>(noisy) : 0.0f;
       }
     });
+    const int bandLeft = static_cast<int>(std::lround(m.invalidLeftFraction * w));
+    const int bandRight = static_cast<int>(std::lround(m.invalidRightFraction * w));
+    for (int row = 0; row < h; ++row)
+      for (int c = 0; c < w; ++c)
+        if (c < bandLeft || c >= w - bandRight) out.depthM[static_cast<std::size_t>(row) * w + c] = 0;
+    if (m.holeFraction > 0) {
+      const double radius = m.holeRadiusFraction * w;
+      const double area = (w + 2 * radius) * (h + 2 * radius);
+      Rng rng = Rng::keyed(request.seed, 0x686f6c6573ull /* "holes" */, request.sample);
+      const auto discs = static_cast<int>(std::lround(-std::log(1.0 - m.holeFraction) * area / (kPi * radius * radius)));
+      for (int i = 0; i < discs; ++i) {
+        const double cx = -radius + rng.uniform() * (w + 2 * radius), cy = -radius + rng.uniform() * (h + 2 * radius);
+        for (int row = std::max(0, int(std::floor(cy - radius))); row <= std::min(h - 1, int(std::ceil(cy + radius))); ++row)
+          for (int c = std::max(0, int(std::floor(cx - radius))); c <= std::min(w - 1, int(std::ceil(cx + radius))); ++c)
+            if ((c + 0.5 - cx) * (c + 0.5 - cx) + (row + 0.5 - cy) * (row + 0.5 - cy) <= radius * radius)
+              out.depthM[static_cast<std::size_t>(row) * w + c] = 0;
+      }
+    }
   }
   return out;
 }

@@ -12,6 +12,7 @@
 #include "bv/core/error.h"
 #include "bv/core/math.h"
 #include "bv/core/rng.h"
+#include "bv/scenes/scene.h"
 #include "bv/sim/fft.h"
 #include "bv/sim/signal.h"
 
@@ -34,6 +35,16 @@ std::optional<BadValue> checkBandPass(const ResponseConfig& c, int sampleRate) {
   return std::nullopt;
 }
 
+std::vector<double> readOctaveGains(const ConfigNode& node, const char* key) {
+  std::vector<double> gains = node.get(key, std::vector<double>{});
+  if (!node.has(key)) return gains;
+  if (gains.size() != static_cast<std::size_t>(scenes::kNumBands))
+    node.fail(key, "has " + std::to_string(gains.size()) + " values", "one gain per octave band, 125 ... 16000 Hz (8)");
+  for (double g : gains)
+    if (!(std::isfinite(g) && g >= -40.0 && g <= 40.0)) node.fail(key, "gain " + number(g) + " dB", "each in [-40, 40] dB");
+  return gains;
+}
+
 }  // namespace
 
 ResponseConfig ResponseConfig::fromConfig(const ConfigNode& node, int sampleRateHz) {
@@ -53,6 +64,7 @@ ResponseConfig ResponseConfig::fromConfig(const ConfigNode& node, int sampleRate
   c.highHz = node.get("high_hz", c.highHz);
   c.order = node.get("order", c.order);
   c.firPath = node.get("fir_path", "");
+  c.eqDb = readOctaveGains(node, "eq_db");
   if (c.kind == ResponseKind::BandPass)
     if (const std::optional<BadValue> bad = checkBandPass(c, sampleRateHz))
       node.fail(bad->key, bad->message, bad->expected);
@@ -65,6 +77,7 @@ NoiseConfig NoiseConfig::fromConfig(const ConfigNode& node) {
   NoiseConfig c;
   c.selfNoiseDbfs = node.get("self_noise_dbfs", c.selfNoiseDbfs);
   c.ambientNoiseDbfs = node.get("ambient_noise_dbfs", c.ambientNoiseDbfs);
+  c.ambientEqDb = readOctaveGains(node, "ambient_eq_db");
   for (const auto& [key, v] : {std::pair<const char*, double>{"self_noise_dbfs", c.selfNoiseDbfs},
                                 {"ambient_noise_dbfs", c.ambientNoiseDbfs}})
     if (!std::isfinite(v) || v > 20.0) node.fail(key, "noise level " + std::to_string(v) + " dBFS", "<= 20");
@@ -134,6 +147,28 @@ Biquad makeBiquad(bool highPass, double cornerHz, double q, int sampleRate) {
   return b;
 }
 
+// RBJ cookbook peaking equaliser of one octave's bandwidth (Q = sqrt 2) at each band centre below
+// 0.9 x Nyquist; a band of 0 dB adds nothing.
+void addOctaveEq(std::vector<Biquad>& sections, const std::vector<double>& gainsDb, int sampleRate) {
+  for (std::size_t b = 0; b < gainsDb.size(); ++b) {
+    const double centre = scenes::kBandCentresHz[b];
+    if (gainsDb[b] == 0.0 || centre >= 0.45 * sampleRate) continue;
+    const double a = std::pow(10.0, gainsDb[b] / 40.0);
+    const double w0 = 2.0 * kPi * centre / sampleRate;
+    const double cw = std::cos(w0), alpha = std::sin(w0) / (2.0 * std::sqrt(2.0));
+    const double a0 = 1.0 + alpha / a;
+    sections.push_back({(1.0 + alpha * a) / a0, -2.0 * cw / a0, (1.0 - alpha * a) / a0, -2.0 * cw / a0, (1.0 - alpha / a) / a0});
+  }
+}
+
+std::complex<double> sectionsResponse(const std::vector<Biquad>& sections, double frequencyHz, int sampleRate) {
+  const double w = 2.0 * kPi * frequencyHz / sampleRate;
+  const std::complex<double> z1 = std::polar(1.0, -w), z2 = std::polar(1.0, -2.0 * w);
+  std::complex<double> h = 1.0;
+  for (const Biquad& s : sections) h *= (s.b0 + s.b1 * z1 + s.b2 * z2) / (1.0 + s.a1 * z1 + s.a2 * z2);
+  return h;
+}
+
 }  // namespace
 
 struct FrequencyResponse::Impl {
@@ -161,6 +196,7 @@ FrequencyResponse::FrequencyResponse(const ResponseConfig& config, int sampleRat
     for (float v : impl_->fir)
       if (!std::isfinite(v)) throw InputError("non-finite sample in the impulse response", {config.firPath});
   }
+  addOctaveEq(impl_->sections, config.eqDb, sampleRate);
 }
 
 FrequencyResponse::~FrequencyResponse() = default;
@@ -168,11 +204,8 @@ FrequencyResponse::FrequencyResponse(FrequencyResponse&&) noexcept = default;
 FrequencyResponse& FrequencyResponse::operator=(FrequencyResponse&&) noexcept = default;
 
 void FrequencyResponse::apply(std::vector<float>& x) const {
-  if (impl_->kind == ResponseKind::None || x.empty()) return;
-  if (impl_->kind == ResponseKind::Fir) {
-    x = fftConvolve(x, impl_->fir, x.size());
-    return;
-  }
+  if (x.empty()) return;
+  if (impl_->kind == ResponseKind::Fir) x = fftConvolve(x, impl_->fir, x.size());
   for (const Biquad& s : impl_->sections) {
     double z1 = 0.0, z2 = 0.0;  // transposed direct form II, double state
     for (float& v : x) {
@@ -186,21 +219,19 @@ void FrequencyResponse::apply(std::vector<float>& x) const {
 }
 
 std::complex<double> FrequencyResponse::response(double frequencyHz) const {
-  const double w = 2.0 * kPi * frequencyHz / impl_->sampleRate;
-  const std::complex<double> z1 = std::polar(1.0, -w), z2 = std::polar(1.0, -2.0 * w);
-  std::complex<double> h = 1.0;
-  if (impl_->kind == ResponseKind::BandPass) {
-    for (const Biquad& s : impl_->sections) h *= (s.b0 + s.b1 * z1 + s.b2 * z2) / (1.0 + s.a1 * z1 + s.a2 * z2);
-  } else if (impl_->kind == ResponseKind::Fir) {
-    h = 0.0;
-    for (std::size_t n = 0; n < impl_->fir.size(); ++n) h += double(impl_->fir[n]) * std::polar(1.0, -w * double(n));
+  std::complex<double> h = sectionsResponse(impl_->sections, frequencyHz, impl_->sampleRate);
+  if (impl_->kind == ResponseKind::Fir) {
+    const double w = 2.0 * kPi * frequencyHz / impl_->sampleRate;
+    std::complex<double> fir = 0.0;
+    for (std::size_t n = 0; n < impl_->fir.size(); ++n) fir += double(impl_->fir[n]) * std::polar(1.0, -w * double(n));
+    h *= fir;
   }
   return h;
 }
 
 double FrequencyResponse::whiteNoisePowerGain() const {
-  if (impl_->kind == ResponseKind::None) return 1.0;
-  std::vector<float> h(impl_->kind == ResponseKind::Fir ? impl_->fir.size() : std::size_t(1) << 16, 0.0f);
+  if (impl_->kind == ResponseKind::None && impl_->sections.empty()) return 1.0;
+  std::vector<float> h(impl_->kind == ResponseKind::Fir && impl_->sections.empty() ? impl_->fir.size() : std::size_t(1) << 16, 0.0f);
   h[0] = 1.0f;
   apply(h);
   double sum = 0.0;
@@ -233,10 +264,13 @@ std::vector<float> sensorNoise(const NoiseConfig& config, const FrequencyRespons
     for (float& v : white) v = static_cast<float>(rng.normal());
     std::vector<std::complex<float>> spectrum = fft.forward(white);
     const double lowestHz = 20.0;  // below: flat, so the spectrum stays finite at DC
+    std::vector<Biquad> shape;
+    addOctaveEq(shape, config.ambientEqDb, sampleRate);
     double power = 0.0;            // (1/n) sum over all n bins of |G_k|^2
     for (int k = 0; k < fft.bins(); ++k) {
       const double f = double(k) * sampleRate / n;
-      const std::complex<double> g = microphone.response(f) / std::sqrt(std::max(f, lowestHz) / lowestHz);
+      const std::complex<double> g = microphone.response(f) * sectionsResponse(shape, f, sampleRate) /
+                                     std::sqrt(std::max(f, lowestHz) / lowestHz);
       spectrum[k] *= std::complex<float>(g);
       const bool unpaired = (k == 0) || (n % 2 == 0 && k == n / 2);
       power += (unpaired ? 1.0 : 2.0) * std::norm(g);

@@ -25,6 +25,8 @@ namespace bv::sim {
 //   air.pressure_kpa     kPa       101.325 ambient pressure (air absorption)
 //   air.absorption       bool      true    apply ISO 9613-1 air absorption
 //   speaker.directivity  string    "omni"  omni | subcardioid | cardioid | hypercardioid (facing rig +x)
+//   speaker.omni_fraction  [0, 1]          the pattern's a (propagation.h) as a number, instead of
+//                                          directivity (what `batvision calibrate` fits)
 //   rig                  object            the rig geometry (speaker offset ...), parsed by parseRig (rig.h)
 //   synthesis.sample_rate_hz   Hz  44100   sample rate of the impulse response
 //   synthesis.filter_length    taps 4095   octave filter-bank length (odd)
@@ -55,8 +57,15 @@ SimConfig readKeys(const ConfigNode& node) {
   p.airAbsorption = air.get("absorption", p.airAbsorption);
 
   const ConfigNode speaker = node.child("speaker");
+  if (speaker.has("omni_fraction")) {
+    if (speaker.has("directivity")) speaker.fail("omni_fraction", "given with directivity", "one of the two");
+    c.directivity.omniFraction = speaker.get("omni_fraction", 1.0);
+    if (!(c.directivity.omniFraction >= 0.0 && c.directivity.omniFraction <= 1.0))
+      speaker.fail("omni_fraction", "out of range", "0 ... 1");
+  }
   const std::string pattern = speaker.get("directivity", "omni");
-  if (pattern == "omni") c.directivity.omniFraction = 1.0;
+  if (speaker.has("omni_fraction")) {
+  } else if (pattern == "omni") c.directivity.omniFraction = 1.0;
   else if (pattern == "subcardioid") c.directivity.omniFraction = 0.7;
   else if (pattern == "cardioid") c.directivity.omniFraction = 0.5;
   else if (pattern == "hypercardioid") c.directivity.omniFraction = 0.25;

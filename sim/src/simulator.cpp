@@ -7,6 +7,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/rng.h"
+#include "bv/sim/direct_path.h"
 
 namespace bv::sim {
 namespace {
@@ -38,12 +39,16 @@ SimulationConfig SimulationConfig::fromConfig(const ConfigNode& root) {
   if (root.child("hrtf").has("sample_rate_hz") && c.hrtf.sampleRateHz != c.acoustics.synthesis.sampleRate)
     root.child("hrtf").fail("sample_rate_hz", "differs from synthesis.sample_rate_hz");
   c.hrtf.sampleRateHz = c.acoustics.synthesis.sampleRate;
+  // Provenance lines (a calibrated config says what was fitted, on what): read, not used.
+  (void)root.get("calibration", std::vector<std::string>{});
   root.finish();
   // Files named in a config file are found beside it, wherever the command runs.
   if (fileExists(root.file())) {
     const std::filesystem::path base = std::filesystem::path(root.file()).parent_path();
-    for (std::string* path : {&c.hrtf.sofaPath, &c.recording.source.wavPath, &c.recording.sensor.speaker.firPath,
-                              &c.recording.sensor.microphone.firPath})
+    std::vector<std::string*> paths = {&c.hrtf.sofaPath, &c.recording.source.wavPath,
+                                       &c.recording.sensor.speaker.firPath, &c.recording.sensor.microphone.firPath};
+    if (c.recording.sensor.microphoneRight) paths.push_back(&c.recording.sensor.microphoneRight->firPath);
+    for (std::string* path : paths)
       if (!path->empty() && std::filesystem::path(*path).is_relative()) *path = (base / *path).lexically_normal().string();
   }
   return c;
@@ -66,12 +71,17 @@ struct Simulator::Impl {
   EmbreeDevice device;
   AcousticScene acoustic;
   BinauralRenderer binaural;
+  double directTimeZeroSamples = 0;  // the HRIR set's frontal onset: the binaural IR's time zero
 
   Impl(const scenes::Scene& scene, const SimulationConfig& c, const SimulationResources& r)
       : config(&c),
         resources(&r),
         acoustic(device, scene),
-        binaural(r.hrirs(), c.acoustics.synthesis, c.binaural) {}
+        binaural(r.hrirs(), c.acoustics.synthesis, c.binaural) {
+    std::array<std::vector<float>, hrtf::kEarCount> aligned;
+    const auto onsets = r.hrirs().interpolatedAligned(Vec3::UnitX(), aligned);
+    directTimeZeroSamples = 0.5 * (onsets[0] + onsets[1]);
+  }
 };
 
 Simulator::Simulator(const scenes::Scene& scene, const SimulationConfig& config, const SimulationResources& resources)
@@ -90,6 +100,10 @@ SimulatedSample Simulator::simulate(const RigPose& pose, std::uint64_t seed, std
   auto t0 = std::chrono::steady_clock::now();
   PropagationConfig propagation = c.acoustics.propagation;
   propagation.seed = key;
+  // The near-field model renders the direct sound itself (direct_path.h); "none" drops it.
+  const DirectModel directModel = c.acoustics.rig.direct.model;
+  const bool rigDirect = propagation.direct && directModel == DirectModel::HeadShadow;
+  if (directModel != DirectModel::Hrir) propagation.direct = false;
   const Source speaker = speakerAt(c.acoustics, pose);
   out.propagation = propagate(impl_->acoustic, speaker, pose.headWorld, propagation);
   out.timings.propagationSeconds = secondsSince(t0);
@@ -97,6 +111,12 @@ SimulatedSample Simulator::simulate(const RigPose& pose, std::uint64_t seed, std
   t0 = std::chrono::steady_clock::now();
   const auto frames = static_cast<std::size_t>(c.recording.sensor.frames);
   out.binauralIr = impl_->binaural.render(out.propagation, pose, frames, key);
+  if (rigDirect) {
+    out.directIr = renderDirectPath(c.acoustics.rig, c.acoustics.directivity, out.propagation.speedOfSound,
+                                    c.acoustics.synthesis.sampleRate, frames, impl_->directTimeZeroSamples);
+    for (int ear = 0; ear < 2; ++ear)
+      for (std::size_t n = 0; n < frames; ++n) out.binauralIr.channels[ear][n] += out.directIr.channels[ear][n];
+  }
   out.timings.synthesisSeconds = secondsSince(t0);
 
   t0 = std::chrono::steady_clock::now();

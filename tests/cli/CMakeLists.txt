@@ -98,3 +98,13 @@ add_test(NAME cli.report_html_opens_in_chromium
              'Noise floor' 'GCC-PHAT features' 'Depth' 'What the recordings say about the scene'; do \
       grep -q \"<h2>$h</h2>\" $d/dom.html || { echo \"missing heading: $h\"; exit 1; }; done; \
     rm -r $d")
+
+# The shipped calibrated defaults (scripts/configs/bv2_sample_calibrated.json, compiled in) meet the
+# sim-vs-real acceptance distances against the real sample, on scenes the calibration did not see.
+add_test(NAME cli.calibrated_defaults_match_the_real_sample
+  COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/calibrated_defaults_test.sh" "${BV_EXE}"
+    "${PROJECT_SOURCE_DIR}/../shared/realdata/batvision-v2-sample")
+# calibrate: an unknown parameter group is one clear error and writes nothing.
+add_test(NAME cli.calibrate_unknown_group
+  COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' calibrate --real '${PROJECT_SOURCE_DIR}/../shared/realdata/batvision-v2-sample' --fit speed --out $d/c.json 2>&1; echo rc=$?; test ! -e $d/c.json && rm -r $d")
+set_tests_properties(cli.calibrate_unknown_group PROPERTIES PASS_REGULAR_EXPRESSION "unknown parameter group 'speed'.*rc=1")

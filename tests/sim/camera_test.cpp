@@ -201,3 +201,38 @@ TEST(Camera, PresetsAndConfigErrors) {
 
 }  // namespace
 }  // namespace bv::sim
+
+namespace bv::sim {
+namespace {
+
+// Edge bands are exactly the configured columns; holes cover hole_fraction of a wall that is
+// otherwise all valid: over 20 samples of 64 x 36 pixels with discs of radius 0.05 x width (about
+// 10 px^2 ... 32 discs a sample), the mean coverage's standard error is about 0.01; 4 sigma.
+TEST(Camera, SensorEdgeBandsAndHoles) {
+  const scenes::Scene scene = scenes::makePlate(Vec3(2, 0, 0.4), -Vec3::UnitX(), 200.0, grey(0.5f));
+  EmbreeDevice device;
+  RayTracer tracer(device, scene);
+  CameraRequest req{&tracer, RigPose{Vec3(0, 0, 0.3), 0.0}, Rig{}, smallCamera(), 1, 0};
+  req.camera.sensor.enabled = true;
+  req.camera.sensor.edgeDropProbability = 0;
+  req.camera.sensor.invalidLeftFraction = 0.125;  // 8 of 64 columns
+  req.camera.sensor.invalidRightFraction = 0.0625;  // 4
+  const CameraImages bands = renderCamera(req);
+  for (int r = 0; r < bands.height; ++r)
+    for (int c = 0; c < bands.width; ++c)
+      EXPECT_EQ(bands.depthM[static_cast<std::size_t>(r) * bands.width + c] == 0, c < 8 || c >= 60) << r << " " << c;
+  req.camera.sensor.invalidLeftFraction = req.camera.sensor.invalidRightFraction = 0;
+  req.camera.sensor.holeFraction = 0.3;
+  req.camera.sensor.holeRadiusFraction = 0.05;
+  double covered = 0;
+  const int samples = 20;
+  for (int s = 0; s < samples; ++s) {
+    req.sample = s;
+    const CameraImages img = renderCamera(req);
+    for (float z : img.depthM) covered += (z == 0) / static_cast<double>(img.depthM.size() * samples);
+  }
+  EXPECT_NEAR(covered, 0.3, 0.04);
+}
+
+}  // namespace
+}  // namespace bv::sim

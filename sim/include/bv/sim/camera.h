@@ -26,6 +26,16 @@ struct DepthSensorModel {
   double edgeRelativeJump = 0.10;     // a pixel next to a depth jump larger than this fraction is...
   double edgeDropProbability = 0.7;   // ... invalid with this probability
   double noiseCoefficientPerM = 0.0025;  // stereo noise: sigma_z = k * z^2 (k in 1/m; 2.5 mm at 1 m)
+  // Stereo depth is undefined where only one camera sees: bands at the image's left and right
+  // edges, as fractions of the width (the real BV2 sample: about 3 % and 6 %).
+  double invalidLeftFraction = 0.0;
+  double invalidRightFraction = 0.0;
+  // Holes where stereo matching fails on surfaces the renderer does not model (texture-less paint,
+  // glass, dark or shiny objects): random discs of radius holeRadiusFraction x width covering
+  // holeFraction of the image in expectation (n = -ln(1 - f) A / (pi r^2) centres, uniform over the
+  // image grown by r, so the coverage is uniform), keyed by (seed, sample).
+  double holeFraction = 0.0;
+  double holeRadiusFraction = 0.03;
 };
 
 struct CameraConfig {
@@ -48,7 +58,8 @@ CameraConfig cameraPreset(const std::string& name);
 // Reads a "camera" object: preset (default "bv2"; its values are the defaults of the rest),
 // width, height (pixels), hfov_deg, vfov_deg (degrees), supersample (>= 1), max_range_m (m),
 // ambient ([0, 1]), sensor { enabled, grazing_cosine, edge_relative_jump, edge_drop_probability,
-// noise_coefficient_per_m }.
+// noise_coefficient_per_m, invalid_left_fraction, invalid_right_fraction, hole_fraction,
+// hole_radius_fraction }.
 CameraConfig parseCamera(const ConfigNode& node);
 
 struct CameraImages {

@@ -31,6 +31,10 @@ enum class ResponseKind { None, BandPass, Fir };
 //   order      int     band-pass: Butterworth order of each edge, even, 2..8; default 2
 //   fir_path   string  fir: a mono WAV file holding the measured impulse response at the
 //                      simulation rate (applied causally, sample 0 = no delay)
+//   eq_db      [8]     optional, any type: an octave equaliser on top, the gains in dB (each in
+//                      [-40, 40]) at 125, 250, ... 16000 Hz, as RBJ peaking biquads of one octave's
+//                      bandwidth (bands at or above 0.9 x Nyquist are left out); what `batvision
+//                      calibrate` fits to a real recording's spectrum
 // Defaults (speaker and microphone alike, so the edges are 4th order overall) put most of the
 // direct sound's energy in 2-8 kHz as in the real BatVision V2 sample. With the default rig and
 // MIT KEMAR, first 20 ms after onset: 4-8 kHz -3.4 dB, 2-4 kHz -3.5 dB, below 2 kHz -25 dB, above
@@ -41,6 +45,7 @@ struct ResponseConfig {
   double highHz = 8000.0;
   int order = 2;
   std::string firPath;
+  std::vector<double> eqDb;  // empty, or one gain per octave band (scenes::kBandCentresHz)
 
   // Reads the keys above; `sampleRateHz` is the rate the response will run at (the synthesis
   // rate), against whose Nyquist frequency the corners are checked. A bad value is a ConfigError
@@ -76,12 +81,15 @@ class FrequencyResponse {
 //   ambient_noise_dbfs  double  ambient noise, pink (-3 dB/octave) before the microphone
 //                               response, RMS in the recording (after that response), dBFS;
 //                               default -60; <= -200: off
+//   ambient_eq_db       [8]     optional octave shape of the ambient noise on top of pink, dB per
+//                               band as the responses' eq_db (the level stays ambient_noise_dbfs)
 // The two ears' noises are independent (a diffuse field decorrelates above about 1 kHz at
 // 18 cm ear spacing); random numbers keyed by (seed, the "noise" stream tag, recording index,
 // channel, noise kind).
 struct NoiseConfig {
   double selfNoiseDbfs = -80.0;
   double ambientNoiseDbfs = -60.0;
+  std::vector<double> ambientEqDb;  // empty or one gain per octave band
 
   static NoiseConfig fromConfig(const ConfigNode& node);
 };

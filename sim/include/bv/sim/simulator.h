@@ -9,7 +9,8 @@
 //   synthesis, rig, seed ...), and the sections
 //   "binaural"  (binaural.h), "hrtf" (hrtf/hrir_set.h; its sample rate is the synthesis rate),
 //   "recording" ({"source": signal.h, "sensor": sensor.h}), "camera" (camera.h),
-//   "poses" (scenes/poses.h; the head height is the rig's, so poses.head_height_m may not differ).
+//   "poses" (scenes/poses.h; the head height is the rig's, so poses.head_height_m may not differ),
+//   "calibration" (an array of strings: what `batvision calibrate` fitted, on what; not used).
 // Relative file paths in a config file (hrtf.sofa_path, recording.source.wav_path, the sensor's
 // fir_path) are taken relative to the folder of that file.
 #include <cstdint>
@@ -61,7 +62,8 @@ struct SimulationTimings {
 struct SimulatedSample {
   RigPose pose;
   Propagation propagation;  // arrivals at the head centre
-  AudioBuffer binauralIr;   // 2 channels, recording.sensor.frames samples
+  AudioBuffer binauralIr;   // 2 channels, recording.sensor.frames samples (the direct path included)
+  AudioBuffer directIr;     // the rig's direct path alone (direct_path.h; empty for the "hrir" model)
   Recording recording;      // 2 channels, what the microphones record
   CameraImages camera;
   SimulationTimings timings;
