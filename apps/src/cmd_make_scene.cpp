@@ -111,7 +111,10 @@ Command addMakeSceneCommand(CLI::App& app) {
       const std::vector<RigPose> poses = scenes::PoseSampler(query, pc).sample(o->seed);
       scenes::PreviewOptions po;
       po.poseRadiusM = o->clearance;
-      scenes::writePng(scenes::renderPlan(scene, poses, po), o->preview);
+      scenes::writePlanPng(scenes::renderPlan(scene, poses, po),
+                           "Plan of " + (scene.name.empty() ? o->out : scene.name) + ": walls black, windows blue, doors brown, " +
+                               std::to_string(poses.size()) + " rig poses red",
+                           o->preview);
       log::info("wrote {} ({} poses)", o->preview, poses.size());
     }
     return 0;

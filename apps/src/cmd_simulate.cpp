@@ -14,6 +14,7 @@
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
 #include "bv/dataset/image_io.h"
+#include "bv/dataset/pictures.h"
 #include "bv/scenes/load.h"
 #include "bv/scenes/poses.h"
 #include "bv/scenes/query.h"
@@ -46,30 +47,6 @@ RigPose parsePose(const std::string& text) {
   for (int i = 0; i < 3; ++i) pose.headWorld[i] = number(parts[i], "--pose", expected);
   pose.yawRadians = degToRad(number(parts[3], "--pose", expected));
   return pose;
-}
-
-// A colour picture of a depth map: near bright, far dark (scaled to the farthest valid depth),
-// invalid pixels magenta.
-dataset::Image8 depthPicture(const sim::CameraImages& img) {
-  double maxDepthM = 1e-3;
-  for (float z : img.depthM) maxDepthM = std::max(maxDepthM, static_cast<double>(z));
-  dataset::Image8 out;
-  out.width = img.width;
-  out.height = img.height;
-  out.channels = 3;
-  out.pixels.resize(img.depthM.size() * 3);
-  for (std::size_t i = 0; i < img.depthM.size(); ++i) {
-    unsigned char* p = &out.pixels[i * 3];
-    if (img.depthM[i] <= 0) {
-      p[0] = 255, p[1] = 0, p[2] = 255;
-      continue;
-    }
-    const double t = std::clamp(1.0 - img.depthM[i] / maxDepthM, 0.0, 1.0);
-    p[0] = static_cast<unsigned char>(std::lround(255 * std::pow(t, 0.7)));
-    p[1] = static_cast<unsigned char>(std::lround(255 * t * t));
-    p[2] = static_cast<unsigned char>(std::lround(90 * t));
-  }
-  return out;
 }
 
 }  // namespace
@@ -135,7 +112,7 @@ Command addSimulateCommand(CLI::App& app) {
     depth.height = s.camera.height;
     depth.pixels = s.camera.depthM;
     dataset::writeExrDepth(out + "/depth.exr", depth);
-    dataset::writePng(out + "/depth.png", depthPicture(s.camera));
+    dataset::depthFigure(s.camera.width, s.camera.height, s.camera.depthM, "Depth seen by the camera").writePng(out + "/depth.png");
     dataset::Image8 gray;
     gray.width = s.camera.width;
     gray.height = s.camera.height;

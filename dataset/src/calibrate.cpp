@@ -235,20 +235,7 @@ class Calibrator {
         at(c, {"recording", "sensor", "latency_samples"}) = static_cast<int>(latency);
         if (shift != 0) take(c);
       }
-      if (fits("speaker_eq")) {
-        Json c = cfg;
-        std::vector<double> eq = numbers(c, {"recording", "sensor", "speaker", "eq_db"}, std::vector<double>(scenes::kNumBands, 0.0));
-        double mean = 0;
-        for (int b = 0; b < scenes::kNumBands; ++b) {
-          const double d = real_.vectors.at("early_band_db")[b].median - s.vectors.at("early_band_db")[b].median;
-          if (std::isfinite(d)) eq[b] += 0.8 * d;
-          eq[b] = std::clamp(eq[b], -40.0, 40.0);
-          mean += eq[b] / scenes::kNumBands;
-        }
-        for (double& g : eq) g = std::clamp(std::round((g - mean) * 100) / 100, -40.0, 40.0);
-        at(c, {"recording", "sensor", "speaker", "eq_db"}) = eq;
-        take(c);
-      }
+      if (fits("speaker_eq")) take(equaliserStep(cfg, s, {"recording", "sensor", "speaker", "eq_db"}, "early_band_db"));
       if (fits("direct")) {
         // Both ears by the same amount (their difference is the ears group's), in dB.
         const std::vector<double> g = numbers(cfg, {"rig", "direct", "gain_db"}, {0.0, 0.0});
@@ -289,20 +276,7 @@ class Calibrator {
         at(c, {"recording", "sensor", "gain_db"}) = std::clamp(gain, -200.0, 100.0);
         take(c);
       }
-      if (fits("noise_eq")) {
-        Json c = cfg;
-        std::vector<double> eq = numbers(c, {"recording", "sensor", "noise", "ambient_eq_db"}, std::vector<double>(scenes::kNumBands, 0.0));
-        double mean = 0;
-        for (int b = 0; b < scenes::kNumBands; ++b) {
-          const double d = real_.vectors.at("noise_band_db")[b].median - s.vectors.at("noise_band_db")[b].median;
-          if (std::isfinite(d)) eq[b] += 0.8 * d;
-          eq[b] = std::clamp(eq[b], -40.0, 40.0);
-          mean += eq[b] / scenes::kNumBands;
-        }
-        for (double& g : eq) g = std::clamp(std::round((g - mean) * 100) / 100, -40.0, 40.0);
-        at(c, {"recording", "sensor", "noise", "ambient_eq_db"}) = eq;
-        take(c);
-      }
+      if (fits("noise_eq")) take(equaliserStep(cfg, s, {"recording", "sensor", "noise", "ambient_eq_db"}, "noise_band_db"));
       if (fits("noise")) {
         Json c = cfg;
         const double level = number(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}, -60) + realScalar("noise_floor_db") -
@@ -321,6 +295,24 @@ class Calibrator {
   }
 
  private:
+  // An octave equaliser at `path` moved by 0.8 x (real - sim) of the band shares `bands` (a
+  // fixed-point step: the shares are relative, so the gains are kept at zero mean; the level is
+  // the gain's).
+  Json equaliserStep(const Json& cfg, const Section& s, std::initializer_list<const char*> path, const char* bands) const {
+    Json c = cfg;
+    std::vector<double> eq = numbers(c, path, std::vector<double>(scenes::kNumBands, 0.0));
+    double mean = 0;
+    for (int b = 0; b < scenes::kNumBands; ++b) {
+      const double d = real_.vectors.at(bands)[b].median - s.vectors.at(bands)[b].median;
+      if (std::isfinite(d)) eq[b] += 0.8 * d;
+      eq[b] = std::clamp(eq[b], -40.0, 40.0);
+      mean += eq[b] / scenes::kNumBands;
+    }
+    for (double& g : eq) g = std::clamp(std::round((g - mean) * 100) / 100, -40.0, 40.0);
+    at(c, path) = eq;
+    return c;
+  }
+
   // One parameter by golden-section search of the objective over x in [lo, hi]; `set` writes the
   // parameter for x into a config. The result is taken only when it improves the objective.
   template <typename Set, typename Take>

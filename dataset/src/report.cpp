@@ -14,9 +14,11 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
+#include "bv/core/plot.h"
 #include "bv/dataset/depth.h"
 #include "bv/dataset/encoding.h"
 #include "bv/dataset/npy.h"
+#include "bv/dataset/pictures.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"
 #include "bv/dataset/recording_stats.h"
@@ -75,30 +77,16 @@ Json informativeness(const LoadedSamples& l) {
 
 // ---- plots (gnuplot, SVG) ---------------------------------------------------------------------
 
-std::string runGnuplot(const std::string& dir, const std::string& name, const std::string& script) {
-  const std::string gp = dir + "/" + name + ".gp", svg = dir + "/" + name + ".svg";
-  std::ofstream(gp) << "set terminal svg size 720,360 dynamic font 'DejaVu Sans,11' background '#ffffff'\nset output '"
-                    << svg << "'\n"
-                    << script;
-  const std::string cmd = "gnuplot '" + gp + "' 2> '" + dir + "/" + name + ".err'";
-  if (std::system(cmd.c_str()) != 0 || !fileExists(svg))
-    throw IoError("gnuplot failed: " + readFile(dir + "/" + name + ".err") + " (apt-get install gnuplot-nox)", {gp});
-  std::string text = readFile(svg);
-  const auto start = text.find("<svg");
-  return start == std::string::npos ? text : text.substr(start);
-}
-
-std::string num(double v) {
-  if (!std::isfinite(v)) return "NaN";
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
+std::string runGnuplot(const std::string& dir, const std::string& /*name*/, const std::string& script) {
+  plot::Figure f(720, 360);
+  f << script;
+  return f.svg(dir);
 }
 
 // A datablock "x median q25 q75" of a summary vector.
 std::string block(const std::string& name, const std::vector<Summary>& v, const std::vector<double>& x) {
   std::string s = "$" + name + " << EOD\n";
-  for (std::size_t i = 0; i < v.size(); ++i) s += num(x[i]) + " " + num(v[i].median) + " " + num(v[i].q25) + " " + num(v[i].q75) + "\n";
+  for (std::size_t i = 0; i < v.size(); ++i) s += plot::number(x[i]) + " " + plot::number(v[i].median) + " " + plot::number(v[i].q25) + " " + plot::number(v[i].q75) + "\n";
   return s + "EOD\n";
 }
 
@@ -126,6 +114,66 @@ std::string curvePlot(const std::string& dir, const std::string& name, const std
   return runGnuplot(dir, name, s);
 }
 
+// One sample as the network and a person see it: both ears' waveforms over the network's window,
+// their GCC-PHAT against range, the spectrograms, the camera and the depth.
+std::string samplePair(const std::string& dir, const RawSample& s, const std::vector<float>& chirp, const std::string& title) {
+  constexpr int kWindow = 3200;
+  const AudioWindow w = cutWindow(s.audio, kWindow, WindowConfig{}, AugmentationConfig{}, 0, 0);
+  const GccPhat gcc(kWindow, chirp);
+  const std::vector<float> gl = gcc.compute(w.left), gr = gcc.compute(w.right);
+  const double rate = s.audio.sampleRate;
+  plot::Figure f(1150, 700);
+  std::vector<std::vector<double>> wave, corr;
+  for (int i = 0; i < kWindow; ++i) wave.push_back({1000.0 * (w.start + i) / rate, w.left[i], w.right[i]});
+  for (int k = 0; k < kGccLags && k < static_cast<int>(gl.size()); ++k)
+    corr.push_back({k / rate * kSpeedOfSound / 2, std::abs(gl[k]), std::abs(gr[k])});
+  const Spectrogram spectrogram(kWindow);
+  const SpectrogramConfig sc;
+  std::vector<std::string> images;
+  for (const std::vector<float>* ear : {&w.left, &w.right}) {
+    std::vector<float> mag(static_cast<std::size_t>(spectrogram.bins()) * spectrogram.frames());
+    spectrogram.compute(ear->data(), mag.data());
+    float top = 1e-20f;
+    for (float m : mag) top = std::max(top, m);
+    for (float& m : mag) m = std::max(-60.0f, 20.0f * std::log10(std::max(m, 1e-20f) / top));
+    images.push_back(f.floatArray(mag, spectrogram.frames(), spectrogram.bins()));
+  }
+  const double hopMs = 1000.0 * sc.hop / rate, binKhz = rate / sc.nFft / 1000.0, startMs = 1000.0 * w.start / rate;
+  const std::string reset = "set size noratio\nset autoscale\nset yrange [*:*] noreverse\nset grid\nset colorbox\n";
+  f << plot::dataBlock("wave", wave) << plot::dataBlock("corr", corr)
+    << "set multiplot layout 2,3 title " + plot::quoted(title) + " margins 0.06,0.94,0.08,0.9 spacing 0.13,0.14\n" << reset
+    << "set title 'waveforms (network window)'\nset xlabel 'time (ms)'\nset ylabel 'amplitude'\nset key top right\n"
+    << "plot $wave using 1:2 with lines lc rgb '#1f50c8' title 'left', $wave using 1:3 with lines lc rgb '#c83228' title 'right'\n"
+    << "set title 'GCC-PHAT'\nset xlabel 'range (m): lag x c / 2'\nset ylabel '|GCC-PHAT|'\nset logscale y\n"
+    << "plot $corr using 1:2 with lines lc rgb '#1f50c8' title 'left', $corr using 1:3 with lines lc rgb '#c83228' title 'right'\n"
+    << "unset logscale y\nunset grid\n" << plot::kMagmaPalette << "set cbrange [-60:0]\nset cblabel 'dB'\n";
+  const char* ears[2] = {"left", "right"};
+  auto spectrogramPanel = [&](int e) {
+    f << "set title 'spectrogram, " + std::string(ears[e]) + " ear'\nset xlabel 'time (ms)'\nset ylabel 'frequency (kHz)'\n"
+      << "set yrange [0:" + plot::number(rate / 2000) + "]\n"
+      << "plot " + images[e] + " dx=" + plot::number(hopMs) + " dy=" + plot::number(binKhz) + " origin=(" + plot::number(startMs) +
+             ",0) with image notitle\n";
+  };
+  spectrogramPanel(0);
+  if (s.camera.width > 0 && s.camera.channels > 0) {
+    std::vector<std::uint8_t> gray(static_cast<std::size_t>(s.camera.width) * s.camera.height);
+    for (int y = 0; y < s.camera.height; ++y)
+      for (int x = 0; x < s.camera.width; ++x)
+        gray[static_cast<std::size_t>(y) * s.camera.width + x] =
+            s.camera.channels >= 3 ? static_cast<std::uint8_t>(std::lround(0.299 * s.camera.at(x, y, 0) + 0.587 * s.camera.at(x, y, 1) +
+                                                                            0.114 * s.camera.at(x, y, 2)))
+                                   : s.camera.at(x, y, 0);
+    addGrayPanel(f, s.camera.width, s.camera.height, gray, "camera", 160);
+  } else {
+    f << "set title 'camera: none'\nunset xtics\nunset ytics\nplot NaN notitle\nset xtics\nset ytics\n";
+  }
+  addDepthPanel(f, s.depth.width, s.depth.height, s.depth.metres, "depth", 0, 160);
+  f << reset << "unset grid\n" << plot::kMagmaPalette << "set cbrange [-60:0]\nset cblabel 'dB'\n";
+  spectrogramPanel(1);
+  f << "unset multiplot\n";
+  return f.svg(dir);
+}
+
 std::string html(const std::string& s) {
   std::string o;
   for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : std::string(1, c);
@@ -138,8 +186,9 @@ ReportDistances writeReport(const ReportRequest& r) {
   if (r.outDir.empty()) throw InputError("no output folder given", {"--out"});
   makeDirectories(r.outDir);
   DirectoryLock lock(r.outDir);
-  const LoadedSamples sim = loadSamples(r.simDir, "synthetic", r.maxSamples, r.maxDepthM);
-  const LoadedSamples real = loadSamples(r.realDir, "real", r.maxSamples, r.maxDepthM);
+  constexpr int kPairs = 3;  // sample pairs shown of each
+  const LoadedSamples sim = loadSamples(r.simDir, "synthetic", r.maxSamples, r.maxDepthM, kPairs);
+  const LoadedSamples real = loadSamples(r.realDir, "real", r.maxSamples, r.maxDepthM, kPairs);
   log::info("report: {} synthetic and {} real samples", sim.samples.size(), real.samples.size());
   const Section s = summariseAll(sim.samples), q = summariseAll(real.samples);
 
@@ -180,19 +229,19 @@ ReportDistances writeReport(const ReportRequest& r) {
                                                     ? " **Few samples: medians and ranges rest on fewer than 10 recordings.**"
                                                     : "")
      << "\n\n## Distances\n\n| distance | value | definition |\n|---|---|---|\n";
-  for (const auto& [k, v] : distances) md << "| " << k << " | " << num(v.first) << " | " << v.second << " |\n";
+  for (const auto& [k, v] : distances) md << "| " << k << " | " << plot::number(v.first) << " | " << v.second << " |\n";
   md << "\n## Statistics (median [q25, q75])\n\n| statistic | synthetic | real |\n|---|---|---|\n";
-  auto cell = [](const Summary& x) { return num(x.median) + " [" + num(x.q25) + ", " + num(x.q75) + "]" + (x.n < kFewSamples ? " (n=" + std::to_string(x.n) + ")" : ""); };
+  auto cell = [](const Summary& x) { return plot::number(x.median) + " [" + plot::number(x.q25) + ", " + plot::number(x.q75) + "]" + (x.n < kFewSamples ? " (n=" + std::to_string(x.n) + ")" : ""); };
   for (const auto& [k, v] : s.scalars) md << "| " << k << " | " << cell(v) << " | " << cell(q.scalars.at(k)) << " |\n";
   md << "\n## Octave-band shares (dB re the segment's total, median)\n\n| part | data |";
-  for (double f : scenes::kBandCentresHz) md << " " << num(f) << " Hz |";
+  for (double f : scenes::kBandCentresHz) md << " " << plot::number(f) << " Hz |";
   md << "\n|---|---|";
   for (int b = 0; b < scenes::kNumBands; ++b) md << "---|";
   md << "\n";
   for (const char* key : {"early_band_db", "tail_band_db", "noise_band_db"})
     for (const auto& [name, sec] : {std::pair<std::string, const Section*>{"synthetic", &s}, {"real", &q}}) {
       md << "| " << key << " | " << name << " |";
-      for (const auto& x : sec->vectors.at(key)) md << " " << num(x.median) << " |";
+      for (const auto& x : sec->vectors.at(key)) md << " " << plot::number(x.median) << " |";
       md << "\n";
     }
 
@@ -232,7 +281,7 @@ ReportDistances writeReport(const ReportRequest& r) {
   if (real.samples.size() < kFewSamples || sim.samples.size() < kFewSamples)
     page << "<p class=\"few\">Few samples: medians and ranges rest on fewer than " << kFewSamples << " recordings.</p>\n";
   page << "<h2>Summary distances</h2>\n<table><tr><th>distance</th><th>value</th><th>definition</th></tr>\n";
-  for (const auto& [k, v] : distances) page << "<tr><td>" << k << "</td><td>" << num(v.first) << "</td><td class=\"text\">" << html(v.second) << "</td></tr>\n";
+  for (const auto& [k, v] : distances) page << "<tr><td>" << k << "</td><td>" << plot::number(v.first) << "</td><td class=\"text\">" << html(v.second) << "</td></tr>\n";
   page << "</table>\n<h2>Onset, levels and interaural statistics</h2>\n<table><tr><th>statistic</th><th>synthetic</th><th>real</th></tr>\n";
   for (const auto& [k, v] : s.scalars) page << "<tr><td>" << k << "</td><td>" << cell(v) << "</td><td>" << cell(q.scalars.at(k)) << "</td></tr>\n";
   page << "</table>\n<h2>Energy envelope 0-60 ms</h2>\n"
@@ -256,18 +305,22 @@ ReportDistances writeReport(const ReportRequest& r) {
   for (std::size_t k = 0; k < envX.size(); ++k) {
     auto v = [&](const char* key) {
       const Json& x = inf.at(key).at(k);
-      return x.is_number() ? num(x.get<double>()) : std::string("-");
+      return x.is_number() ? plot::number(x.get<double>()) : std::string("-");
     };
-    page << "<tr><td>" << num(envX[k] - 2.5) << "-" << num(envX[k] + 2.5) << "</td><td>" << v("envelope_spread_db") << "</td><td>"
+    page << "<tr><td>" << plot::number(envX[k] - 2.5) << "-" << plot::number(envX[k] + 2.5) << "</td><td>" << v("envelope_spread_db") << "</td><td>"
          << v("corr_envelope_mean_depth") << "</td><td>" << v("corr_envelope_near_fraction") << "</td></tr>\n";
   }
-  page << "</table>\n";
+  page << "</table>\n<h2>Sample pairs</h2>\n<p>The first samples of each set as the network sees them (its " << 3200
+       << "-sample window from the onset), with the camera and the depth.</p>\n";
+  for (const LoadedSamples* l : {&sim, &real})
+    for (std::size_t i = 0; i < l->examples.size(); ++i)
+      page << samplePair(plots, l->examples[i], l->chirp, l->name + " sample " + std::to_string(i + 1)) << "\n";
   if (!curves.empty()) {
     std::string script = "set title 'validation L1 by epoch'\nset xlabel 'epoch'\nset ylabel 'val L1 (normalised depth)'\nset grid\nplot ";
     std::string data;
     for (std::size_t i = 0; i < curves.size(); ++i) {
       data += "$run" + std::to_string(i) + " << EOD\n";
-      for (const auto& [e, l] : curves[i].second) data += num(e) + " " + num(l) + "\n";
+      for (const auto& [e, l] : curves[i].second) data += plot::number(e) + " " + plot::number(l) + "\n";
       data += "EOD\n";
       script += (i ? ", " : "") + std::string("$run") + std::to_string(i) + " using 1:2 with linespoints lw 2 title '" + curves[i].first + "'";
     }

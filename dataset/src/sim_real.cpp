@@ -7,6 +7,7 @@
 #include <regex>
 
 #include "bv/core/error.h"
+#include "bv/dataset/image_io.h"
 #include "bv/dataset/npy.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"
@@ -17,7 +18,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kSpeedOfSound = 343.0;
 constexpr int kPeaks = 5;
 
 
@@ -94,7 +94,7 @@ bool looseFolder(const std::string& dir) {
 
 }  // namespace
 
-LoadedSamples loadSamples(const std::string& dir, const std::string& name, int maxSamples, double maxDepthM) {
+LoadedSamples loadSamples(const std::string& dir, const std::string& name, int maxSamples, double maxDepthM, int keepExamples) {
   LoadedSamples out;
   out.name = name;
   if (!fs::exists(dir)) throw InputError("no such folder", {dir, "", "a dataset folder"});
@@ -104,7 +104,8 @@ LoadedSamples loadSamples(const std::string& dir, const std::string& name, int m
     for (const auto& e : fs::directory_iterator(dir))
       if (std::regex_match(e.path().filename().string(), std::regex("audio_[0-9]+\\.wav"))) wavs.push_back(e.path().string());
     std::sort(wavs.begin(), wavs.end());
-    const GccPhat gcc(3200, datasetChirp(dir, 44100));
+    out.chirp = datasetChirp(dir, 44100);
+    const GccPhat gcc(3200, out.chirp);
     for (const std::string& wav : wavs) {
       if (static_cast<int>(out.samples.size()) >= maxSamples) break;
       const std::string k = fs::path(wav).stem().string().substr(6);
@@ -115,6 +116,14 @@ LoadedSamples loadSamples(const std::string& dir, const std::string& name, int m
       if (a.shape.size() != 2) throw InputError("the depth array is not 2-D", {npy});
       const DepthMap d = depthFromRaw(static_cast<int>(a.shape[1]), static_cast<int>(a.shape[0]), a.toDouble(), 0.001);
       out.samples.push_back(analyseSample(audio, d, gcc));
+      if (static_cast<int>(out.examples.size()) < keepExamples) {
+        RawSample raw;
+        raw.audio = audio;
+        raw.depth = d;
+        const std::string jpeg = dir + "/camera_" + k + ".jpeg";
+        if (fs::exists(jpeg)) raw.camera = readImage(jpeg);
+        out.examples.push_back(std::move(raw));
+      }
     }
     out.note = "BatVision V2 files of " + dir;
     return out;
@@ -124,10 +133,12 @@ LoadedSamples loadSamples(const std::string& dir, const std::string& name, int m
   for (Split split : {Split::Train, Split::Val, Split::Test}) {
     const auto reader = openDataset(dir, split, rc);
     if (reader->size() == 0) continue;
-    const GccPhat gcc(3200, datasetChirp(dir, reader->sampleRate()));
+    out.chirp = datasetChirp(dir, reader->sampleRate());
+    const GccPhat gcc(3200, out.chirp);
     for (std::size_t i = 0; i < reader->size() && static_cast<int>(out.samples.size()) < maxSamples; ++i) {
-      const RawSample raw = reader->readRaw(i);
+      RawSample raw = reader->readRaw(i);
       out.samples.push_back(analyseSample(raw.audio, raw.depth, gcc));
+      if (static_cast<int>(out.examples.size()) < keepExamples) out.examples.push_back(std::move(raw));
     }
     out.note = std::string(datasetFormatName(reader->format())) + " dataset " + dir;
   }

@@ -9,6 +9,7 @@
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
+#include "bv/core/plot.h"
 
 namespace bv::scenes {
 namespace {
@@ -94,6 +95,9 @@ Image renderPlan(const Scene& scene, const std::vector<RigPose>& poses, const Pr
   cv.img.width = std::max(1, static_cast<int>(std::ceil(ext.x() * scale)));
   cv.img.height = std::max(1, static_cast<int>(std::ceil(ext.y() * scale)));
   cv.img.rgb.assign(static_cast<std::size_t>(cv.img.width) * cv.img.height * 3, 255);
+  cv.img.originX = lo.x();
+  cv.img.originY = lo.y();
+  cv.img.metresPerPixel = 1.0 / scale;
 
   auto corners = [&](std::size_t t, Vec2* p, double* topZ) {
     double z = -1e300;
@@ -153,6 +157,23 @@ void writePng(const Image& image, const std::string& path) {
   if (!stbi_write_png_to_func(sink, &bytes, image.width, image.height, 3, image.rgb.data(), image.width * 3))
     throw IoError("cannot encode PNG", {path});
   writeFileAtomic(path, bytes);
+}
+
+void writePlanPng(const Image& plan, const std::string& title, const std::string& path) {
+  const double m = plan.metresPerPixel > 0 ? plan.metresPerPixel : 1.0;
+  const double wM = plan.width * m, hM = plan.height * m;
+  // The figure keeps the plan's aspect; the longer side about 1000 pixels.
+  const double aspect = hM / std::max(wM, 1e-9);
+  const int fw = aspect <= 1 ? 1100 : static_cast<int>(std::lround(900 / aspect)) + 200;
+  const int fh = aspect <= 1 ? static_cast<int>(std::lround(900 * aspect)) + 160 : 1060;
+  plot::Figure f(std::max(400, fw), std::max(300, fh));
+  const std::string img = f.rgbArray(plan.rgb, plan.width, plan.height);
+  f << "set title " + plot::quoted(title) + "\nset xlabel 'x, east (m)'\nset ylabel 'y, north (m)'\nset size ratio -1\n"
+    << "set xrange [" + plot::number(plan.originX) + ":" + plot::number(plan.originX + wM) + "]\n"
+    << "set yrange [" + plot::number(plan.originY) + ":" + plot::number(plan.originY + hM) + "]\nset grid front lc rgb '#b0b0b0'\n"
+    << "plot " + img + " dx=" + plot::number(m) + " dy=" + plot::number(m) + " origin=(" + plot::number(plan.originX + m / 2) + "," +
+           plot::number(plan.originY + m / 2) + ") with rgbimage notitle\n";
+  f.writePng(path);
 }
 
 }  // namespace bv::scenes

@@ -8,7 +8,7 @@
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "bv/scenes/preview.h"
+#include "bv/core/plot.h"
 
 namespace bv::sim {
 namespace {
@@ -47,6 +47,7 @@ void writeArrivalsCsv(const std::string& path, const Propagation& p, int sampleR
 
 void writeEchogramPng(const std::string& path, const Propagation& p, double durationSeconds,
                       const EchogramOptions& o) {
+  // Energy per time bin and band (early arrivals and the late field together).
   const int width = std::max(1, static_cast<int>(std::ceil(durationSeconds / o.binSeconds)));
   std::vector<std::array<double, kBands>> energy(static_cast<std::size_t>(width));
   for (auto& e : energy) e.fill(0.0);
@@ -70,34 +71,47 @@ void writeEchogramPng(const std::string& path, const Propagation& p, double dura
   double peak = 0;
   for (const auto& e : energy)
     for (double v : e) peak = std::max(peak, v);
-  const int strip = o.bandHeight + 1;
-  const int height = kBands * strip;
-  scenes::Image image;
-  image.width = width;
-  image.height = height;
-  image.rgb.assign(static_cast<std::size_t>(width) * height * 3, 255);
-  auto set = [&](int x, int y, unsigned char r, unsigned char g, unsigned char b) {
-    unsigned char* px = &image.rgb[(static_cast<std::size_t>(y) * width + x) * 3];
-    px[0] = r, px[1] = g, px[2] = b;
-  };
-  for (int b = 0; b < kBands; ++b) {
-    const int top = b * strip;
-    for (int x = 0; x < width; ++x) {
-      set(x, top + o.bandHeight, 160, 160, 160);  // separator
-      if (!(peak > 0) || !(energy[x][b] > 0)) continue;
-      const double db = 10 * std::log10(energy[x][b] / peak);
-      const int bar = static_cast<int>(std::round(std::clamp((db + o.rangeDb) / o.rangeDb, 0.0, 1.0) * o.bandHeight));
-      for (int y = 0; y < bar; ++y) set(x, top + o.bandHeight - 1 - y, 70, 70, 70);
-    }
-    for (const Arrival& a : p.arrivals) {
-      if (a.kind == ArrivalKind::Diffuse) continue;
-      const int x = column(a.delaySeconds);
-      if (x < 0 || x >= width) continue;
-      for (int y = 0; y < o.bandHeight / 6; ++y)
-        a.kind == ArrivalKind::Direct ? set(x, top + y, 30, 60, 220) : set(x, top + y, 220, 30, 30);
-    }
+  const double floorDb = -o.rangeDb;
+  auto dbRe = [&](double e) { return peak > 0 && e > 0 ? std::max(floorDb, 10 * std::log10(e / peak)) : floorDb; };
+
+  plot::Figure f(1100, 760);
+  // Top: the band-averaged energy per bin, with the exact direct and specular arrivals as stems.
+  std::vector<std::vector<double>> bins, direct, specular;
+  for (int x = 0; x < width; ++x) {
+    double e = 0;
+    for (int b = 0; b < kBands; ++b) e += energy[x][b] / kBands;
+    bins.push_back({1000 * (x + 0.5) * o.binSeconds, dbRe(e)});
   }
-  scenes::writePng(image, path);
+  for (const Arrival& a : p.arrivals) {
+    if (a.kind == ArrivalKind::Diffuse || a.delaySeconds >= durationSeconds) continue;
+    double e = 0;
+    for (int b = 0; b < kBands; ++b) e += a.energy[b] / kBands;
+    (a.kind == ArrivalKind::Direct ? direct : specular).push_back({1000 * a.delaySeconds, dbRe(e)});
+  }
+  const bool hasDirect = !direct.empty();  // the near-field rig model renders it outside the propagation
+  if (direct.empty()) direct.push_back({NAN, NAN});
+  if (specular.empty()) specular.push_back({NAN, NAN});
+  // Bottom: energy per octave band and bin (rows: bands, 125 Hz at the bottom).
+  std::vector<float> image(static_cast<std::size_t>(width) * kBands);
+  for (int b = 0; b < kBands; ++b)
+    for (int x = 0; x < width; ++x) image[static_cast<std::size_t>(b) * width + x] = static_cast<float>(dbRe(energy[x][b]));
+  const std::string img = f.floatArray(image, width, kBands);
+  const double binMs = 1000 * o.binSeconds, endMs = 1000 * durationSeconds;
+  f << plot::dataBlock("bins", bins) << plot::dataBlock("direct", direct) << plot::dataBlock("specular", specular)
+    << "set multiplot layout 2,1 margins 0.08,0.88,0.08,0.95 spacing 0,0.1\n"
+    << "set title 'Echogram: energy per " + plot::number(binMs) + " ms bin, mean over the octave bands (re the loudest bin)'\n"
+    << "set xlabel 'time after emission (ms)'\nset ylabel 'energy (dB)'\nset grid\nset key top right\n"
+    << "set xrange [0:" + plot::number(endMs) + "]\nset yrange [" + plot::number(floorDb) + ":3]\n"
+    << "plot $bins using 1:2 with steps lw 1 lc rgb '#505050' title 'all arrivals and the late field', "
+       "$specular using 1:2 with impulses lw 2 lc rgb '#d02020' title 'specular (image sources)'" +
+           std::string(hasDirect ? ", $direct using 1:2 with impulses lw 3 lc rgb '#2040d0' title 'direct'" : "") + "\n"
+    << "set title 'Energy per octave band'\nset ylabel 'octave band'\nunset grid\n"
+    << "set ytics ('125 Hz' 0, '250' 1, '500' 2, '1 k' 3, '2 k' 4, '4 k' 5, '8 k' 6, '16 kHz' 7)\n"
+    << "set yrange [-0.5:7.5]\nset cbrange [" + plot::number(floorDb) + ":0]\nset cblabel 'dB re the loudest bin'\n"
+    << plot::kMagmaPalette
+    << "plot " + img + " dx=" + plot::number(binMs) + " dy=1 origin=(" + plot::number(binMs / 2) + ",0) with image notitle\n"
+    << "unset multiplot\n";
+  f.writePng(path);
 }
 
 }  // namespace bv::sim

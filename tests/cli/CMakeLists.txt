@@ -95,7 +95,7 @@ add_test(NAME cli.report_html_opens_in_chromium
     if grep -q 'CONSOLE' $d/console.log; then cat $d/console.log; exit 1; fi; \
     test $(stat -c %s $d/shot.png) -gt 50000; \
     for h in 'Summary distances' 'Onset, levels and interaural statistics' 'Energy envelope 0-60 ms' 'Octave-band spectra' \
-             'Noise floor' 'GCC-PHAT features' 'Depth' 'What the recordings say about the scene'; do \
+             'Noise floor' 'GCC-PHAT features' 'Depth' 'What the recordings say about the scene' 'Sample pairs'; do \
       grep -q \"<h2>$h</h2>\" $d/dom.html || { echo \"missing heading: $h\"; exit 1; }; done; \
     rm -r $d")
 

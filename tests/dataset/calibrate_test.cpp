@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -62,6 +63,9 @@ TEST(Calibrate, RecoversGainMicrophoneEdgeAndNoiseLevel) {
   const CalibrationResult result = calibrate(r);
   const Json fitted = Json::parse(readFile(r.outPath));
   const Json& sensor = fitted["recording"]["sensor"];
+  std::printf("recovered: gain %.2f dB (truth -20), microphone low edge %.0f Hz (2000), ambient noise %.2f dBFS (-50)\n",
+              sensor["gain_db"].get<double>(), sensor["microphone"]["low_hz"].get<double>(),
+              sensor["noise"]["ambient_noise_dbfs"].get<double>());
   EXPECT_NEAR(sensor["gain_db"].get<double>(), -20.0, 1.0);
   EXPECT_NEAR(sensor["microphone"]["low_hz"].get<double>() / 2000.0, 1.0, 0.2);
   EXPECT_NEAR(sensor["noise"]["ambient_noise_dbfs"].get<double>(), -50.0, 1.5);

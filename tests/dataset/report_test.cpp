@@ -50,9 +50,16 @@ TEST(Report, SmallSyntheticSetAgainstTheRealSample) {
   EXPECT_NEAR(j["real"]["scalars"]["valid_pixel_fraction"]["median"].get<double>(), 0.783, 0.005);
   const std::string page = readFile(tmp.file("report/report.html"));
   for (const char* heading : {"Summary distances", "Energy envelope 0-60 ms", "Octave-band spectra", "Noise floor",
-                              "GCC-PHAT features", "Depth", "What the recordings say about the scene"})
+                              "GCC-PHAT features", "Depth", "What the recordings say about the scene", "Sample pairs"})
     EXPECT_NE(page.find(heading), std::string::npos) << heading;
   EXPECT_NE(page.find("<svg"), std::string::npos);
+  // Sample pairs: three synthetic and the one real sample, each one figure with its panels.
+  const std::string pairs = page.substr(page.find("<h2>Sample pairs</h2>"));
+  std::size_t figures = 0;
+  for (std::size_t p = pairs.find("<svg"); p != std::string::npos; p = pairs.find("<svg", p + 1)) ++figures;
+  EXPECT_EQ(figures, 4u);
+  for (const char* panel : {"GCC-PHAT", "spectrogram, left ear", "camera", "depth (m)", "range (m)"})
+    EXPECT_NE(pairs.find(panel), std::string::npos) << panel;
   EXPECT_TRUE(fileExists(tmp.file("report/report.md")));
   // A folder that is not a run is one clear error.
   r.runs = {tmp.file("sim")};

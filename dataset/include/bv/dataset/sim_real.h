@@ -9,6 +9,7 @@
 
 #include "bv/dataset/depth.h"
 #include "bv/dataset/encoding.h"
+#include "bv/dataset/reader.h"
 #include "bv/dataset/recording_stats.h"
 #include "bv/dataset/report.h"
 #include "bv/sim/audio.h"
@@ -19,6 +20,7 @@ inline constexpr int kFewSamples = 10;                 // a statistic on fewer s
 inline constexpr double kHistogramBinM = 0.5, kHistogramMaxM = 15.0;
 inline constexpr int kGccLags = 600;                   // lags of the mean GCC-PHAT kept (13.6 ms)
 inline constexpr int kColumnBins = 64;                 // the depth image's columns, binned
+inline constexpr double kSpeedOfSound = 343.0;        // m/s: GCC-PHAT lags as range (lag x c / 2)
 
 struct SampleStats {
   RecordingStats rec;
@@ -38,13 +40,16 @@ void analyseDepth(const DepthMap& depth, SampleStats& out);
 struct LoadedSamples {
   std::string name;
   std::vector<SampleStats> samples;
-  std::string note;  // what was read ("bv2 dataset DIR", "BatVision V2 files of DIR")
+  std::string note;               // what was read ("bv2 dataset DIR", "BatVision V2 files of DIR")
+  std::vector<RawSample> examples;  // the first keepExamples samples as read (audio, depth, camera)
+  std::vector<float> chirp;       // the signal the speaker played (datasetChirp)
 };
 
 // Any dataset openDataset() reads (all splits pooled), or a loose folder of BatVision V2 files
-// (audio_<k>.wav, depth_<k>.npy); the first `maxSamples` samples. InputError naming the folder or
-// file when nothing can be read.
-LoadedSamples loadSamples(const std::string& dir, const std::string& name, int maxSamples, double maxDepthM);
+// (audio_<k>.wav, depth_<k>.npy, camera_<k>.jpeg when present); the first `maxSamples` samples.
+// InputError naming the folder or file when nothing can be read.
+LoadedSamples loadSamples(const std::string& dir, const std::string& name, int maxSamples, double maxDepthM,
+                          int keepExamples = 0);
 
 struct Summary {
   double median = 0, q25 = 0, q75 = 0;  // NaN without finite values

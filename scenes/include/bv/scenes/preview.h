@@ -18,14 +18,18 @@ struct PreviewOptions {
   double poseRadiusM = 0.30;      // disc drawn around each pose
 };
 
-// RGB pixels, row-major, top row first: #height * #width * 3.
+// RGB pixels, row-major, top row first: #height * #width * 3. A plan also says where it lies:
+// the world (x, y) of its bottom-left corner and the metres per pixel.
 struct Image {
   int width = 0, height = 0;
   std::vector<unsigned char> rgb;
+  double originX = 0, originY = 0, metresPerPixel = 0;
 };
 
 Image renderPlan(const Scene& scene, const std::vector<RigPose>& poses, const PreviewOptions& options = {});
 // Writes a PNG atomically; IoError when writing fails.
 void writePng(const Image& image, const std::string& path);
+// The plan as a figure (gnuplot): the picture on axes in metres (x east, y north), titled.
+void writePlanPng(const Image& plan, const std::string& title, const std::string& path);
 
 }  // namespace bv::scenes

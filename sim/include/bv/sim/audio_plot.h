@@ -15,9 +15,10 @@ struct AudioPlotOptions {
   double maxSeconds = 0.0;      // plot [0, maxSeconds); 0: the whole buffer
 };
 
-// PNG (RGB), panels top to bottom: left waveform, right waveform, left spectrogram, right
-// spectrogram (magma-like colours, dB), with a shared time axis. Waveforms share one scale, so
-// the interaural level difference is visible. Written atomically.
+// PNG (gnuplot), panels top to bottom: left waveform, right waveform, left spectrogram, right
+// spectrogram (dB re the loudest bin, with a colour bar), time in ms and frequency in kHz on the
+// axes. Waveforms share one amplitude scale, so the interaural level difference is visible.
+// `width` is the picture's; the panel heights set its height. Written atomically.
 void writeAudioPlotPng(const std::string& path, const AudioBuffer& audio, const AudioPlotOptions& options = {});
 
 }  // namespace bv::sim

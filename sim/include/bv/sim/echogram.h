@@ -15,12 +15,12 @@ void writeArrivalsCsv(const std::string& path, const Propagation& propagation, i
 struct EchogramOptions {
   double binSeconds = 0.0005;  // time per pixel column
   double rangeDb = 60.0;       // dynamic range shown below the loudest bin
-  int bandHeight = 48;         // pixels per band strip
 };
 
-// PNG (RGB): one strip per octave band (125 Hz at the top), energy per time bin in dB as grey
-// bars (early arrivals and the late field together); specular arrivals marked red and the direct
-// sound blue at the top of each strip. Written atomically.
+// PNG (gnuplot): on top the energy per time bin, the mean over the octave bands, in dB re the
+// loudest bin (early arrivals and the late field together), with the direct sound (blue) and the
+// specular arrivals (red) as stems; below, the energy per octave band and bin as an image with a
+// colour bar. Axes in milliseconds after emission. Written atomically.
 void writeEchogramPng(const std::string& path, const Propagation& propagation, double durationSeconds,
                       const EchogramOptions& options = {});
 
