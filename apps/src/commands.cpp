@@ -1,7 +1,7 @@
 #include "commands.h"
 
 #include "bv/core/fs.h"
-#include "default_config.h"
+#include "bv/dataset/calibrate.h"
 
 #include "bv/core/version.h"
 #include "bv/hrtf/version.h"
@@ -28,7 +28,8 @@ std::string versionText() {
 }
 
 ConfigText resolveConfig(const std::string& option) {
-  if (option.empty() || option == "builtin:calibrated") return {kCalibratedConfigJson, kCalibratedConfigName, false};
+  if (option.empty() || option == "builtin:calibrated")
+    return {dataset::shippedCalibratedConfig(), dataset::kShippedCalibratedConfigName, false};
   if (option == "builtin:physical") return {"{}", "<built-in physical defaults>", false};
   return {readFile(option), option, true};
 }

@@ -21,6 +21,7 @@
 #include "bv/scenes/poses.h"
 #include "bv/scenes/query.h"
 #include "bv/sim/simulator.h"
+#include "shipped_config.h"
 
 namespace bv::dataset {
 
@@ -370,6 +371,11 @@ std::pair<double, double> edgeBands(const Section& real) {
 }  // namespace
 
 const std::vector<std::string>& calibrationGroups() { return kGroups; }
+
+const std::string& shippedCalibratedConfig() {
+  static const std::string text = detail::kShippedConfigJson;
+  return text;
+}
 
 CalibrationResult calibrate(const CalibrationRequest& r) {
   if (r.outPath.empty()) throw InputError("no output file given", {"", "--out", "a .json path"});

@@ -6,22 +6,33 @@
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
+#include "bv/dataset/calibrate.h"
 #include "bv/sim/signal.h"
 #include "bv/sim/simulator.h"
 
 namespace bv::dataset {
 
+namespace {
+
+// Real data carry no chirp: the shipped calibration's is the best estimate of the real rig's.
+std::vector<float> realChirp(int sampleRate) {
+  const sim::SimulationConfig shipped =
+      sim::SimulationConfig::fromConfig(ConfigNode::parseString(shippedCalibratedConfig(), kShippedCalibratedConfigName));
+  return sim::makeSourceSignal(shipped.recording.source, sampleRate);
+}
+
+}  // namespace
+
 std::vector<float> datasetChirp(const std::string& root, int sampleRate) {
   const std::string manifest = root + "/dataset.json";
-  if (!fileExists(manifest)) return sim::makeSourceSignal(sim::SourceSignalConfig{}, sampleRate);
+  if (!fileExists(manifest)) return realChirp(sampleRate);
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(readFile(manifest));
   } catch (const nlohmann::json::exception& e) {
     throw InputError(std::string("not valid JSON: ") + e.what(), {manifest});
   }
-  if (!j.is_object() || !j.contains("config"))
-    return sim::makeSourceSignal(sim::SourceSignalConfig{}, sampleRate);
+  if (!j.is_object() || !j.contains("config")) return realChirp(sampleRate);
   const ConfigNode config = ConfigNode::parseString(j["config"].dump(), manifest + " (config)");
   const sim::SimulationConfig sim = sim::SimulationConfig::fromConfig(config);
   const int rate = sim.acoustics.synthesis.sampleRate;

@@ -65,6 +65,11 @@ struct CalibrationResult {
   std::string configJson;         // what was written to outPath
 };
 
+// The shipped calibration (scripts/configs/bv2_sample_calibrated.json, compiled in): the default
+// simulation config of the commands, and the best estimate of the real rig's chirp.
+const std::string& shippedCalibratedConfig();
+inline constexpr const char* kShippedCalibratedConfigName = "<built-in: scripts/configs/bv2_sample_calibrated.json>";
+
 // Every group name `fit` accepts, in the order of the table above.
 const std::vector<std::string>& calibrationGroups();
 

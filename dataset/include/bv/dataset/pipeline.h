@@ -13,7 +13,8 @@ namespace bv::dataset {
 
 // The signal the dataset's speaker played, for GCC-PHAT: a synthetic dataset's from its
 // dataset.json (the recording.source of the configuration it was made with), otherwise (real data)
-// the default sweep at `sampleRate`. InputError naming dataset.json when it cannot be used.
+// the sweep of the shipped calibration against the real BV2 sample (calibrate.h) at `sampleRate`.
+// InputError naming dataset.json when it cannot be used.
 std::vector<float> datasetChirp(const std::string& root, int sampleRate);
 
 struct PipelineConfig {
