@@ -1,5 +1,12 @@
 #include "commands.h"
 
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/calibrate.h"
 
@@ -17,8 +24,10 @@ std::string versionText() {
   std::vector<DependencyVersion> deps;
   for (auto list : {sim::dependencyVersions(), scenes::dependencyVersions(), hrtf::dependencyVersions()})
     deps.insert(deps.end(), list.begin(), list.end());
-#ifdef BV_WITH_TORCH
+#if defined(BV_WITH_TORCH)
   for (const auto& d : model::dependencyVersions()) deps.push_back(d);
+#elif defined(BV_FORWARD_TRAINING)
+  deps.push_back({"libtorch", std::string(BV_TORCH_VERSION) + " (in batvision-train, which runs the training commands)"});
 #else
   deps.push_back({"libtorch", "not built (BV_WITH_TORCH=OFF)"});
 #endif
@@ -34,19 +43,83 @@ ConfigText resolveConfig(const std::string& option) {
   return {readFile(option), option, true};
 }
 
+#ifdef BV_FORWARD_TRAINING
+namespace {
+
+int savedArgc = 0;
+char** savedArgv = nullptr;
+
+// The training executable beside this one.
+std::string trainExecutable() {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ((ec ? std::filesystem::path(savedArgv && savedArgv[0] ? savedArgv[0] : "batvision") : self).parent_path() /
+          "batvision-train")
+      .string();
+}
+
+const char* const kTrainingCommands[] = {"pretrain", "finetune", "evaluate", "predict"};
+
+[[noreturn]] void runTrainExecutable() {
+  const std::string exe = trainExecutable();
+  std::vector<char*> args(savedArgv, savedArgv + savedArgc);
+  args.push_back(nullptr);  // argv[0] stays the user's: usage lines read "batvision pretrain ..."
+  ::execv(exe.c_str(), args.data());
+  throw IoError(std::string("cannot run the training executable: ") + std::strerror(errno) +
+                    " (it is built beside batvision when libtorch is found)",
+                {exe});
+}
+
+// A training command as --help lists it; the command line itself never reaches it (see
+// setCommandLine).
+Command addForwardedCommand(CLI::App& app, const std::string& name, const std::string& description) {
+  CLI::App* cli = app.add_subcommand(name, description);
+  cli->allow_extras();
+  return {cli, []() -> int { runTrainExecutable(); }};
+}
+
+}  // namespace
+#endif
+
+void setCommandLine(int argc, char** argv) {
+#ifdef BV_FORWARD_TRAINING
+  savedArgc = argc;
+  savedArgv = argv;
+  // The first word that is not a global flag names the command: a training command goes, with
+  // the whole command line (its --help included), to batvision-train.
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-q" || a == "--quiet" || a == "-v" || a == "--verbose") continue;
+    for (const char* name : kTrainingCommands)
+      if (a == name) runTrainExecutable();
+    break;
+  }
+#else
+  (void)argc;
+  (void)argv;
+#endif
+}
+
 std::vector<Command> registerCommands(CLI::App& app) {
   std::vector<Command> commands;
+#ifdef BV_TRAIN_EXECUTABLE
+  commands.push_back(addPretrainCommand(app));
+  commands.push_back(addFinetuneCommand(app));
+  commands.push_back(addEvaluateCommand(app));
+  commands.push_back(addPredictCommand(app));
+#else
   commands.push_back(addMakeSceneCommand(app));
   commands.push_back(addSimulateCommand(app));
   commands.push_back(addMakeDatasetCommand(app));
   commands.push_back(addMergeDatasetCommand(app));
   commands.push_back(addReportCommand(app));
   commands.push_back(addCalibrateCommand(app));
-#ifdef BV_WITH_TORCH
-  commands.push_back(addPretrainCommand(app));
-  commands.push_back(addFinetuneCommand(app));
-  commands.push_back(addEvaluateCommand(app));
-  commands.push_back(addPredictCommand(app));
+#ifdef BV_FORWARD_TRAINING
+  commands.push_back(addForwardedCommand(app, "pretrain", "Train the network from scratch (typically on synthetic data)"));
+  commands.push_back(addForwardedCommand(app, "finetune", "Continue training a checkpoint on other data (typically real recordings)"));
+  commands.push_back(addForwardedCommand(app, "evaluate", "The seed's depth metrics of checkpoints on a dataset split, with baselines"));
+  commands.push_back(addForwardedCommand(app, "predict", "One two-ear recording to a depth map (EXR in metres, coloured PNG) and a grayscale image"));
+#endif
 #endif
   return commands;
 }

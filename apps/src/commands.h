@@ -68,6 +68,11 @@ inline constexpr const char* kConfigHelp =
     "simulation config (JSON; see sim/include/bv/sim/simulator.h); default: the shipped calibration against the real BV2 "
     "sample (builtin:calibrated); builtin:physical: the library's uncalibrated defaults";
 
+// The command line as main() got it. In batvision (built with libtorch found), a training command
+// (pretrain, finetune, evaluate, predict) replaces this process with batvision-train beside it,
+// given the same command line; IoError when that executable cannot be run.
+void setCommandLine(int argc, char** argv);
+
 // All subcommands, in the order `--help` lists them.
 std::vector<Command> registerCommands(CLI::App& app);
 

@@ -19,6 +19,12 @@ int main(int argc, char** argv) {
   app.add_flag("-v,--verbose", verbose, "Print debug messages");
   app.add_flag("-q,--quiet", quiet, "Print warnings and errors only");
 
+  try {
+    bv::app::setCommandLine(argc, argv);  // a training command does not return from here
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "batvision: error: %s\n", e.what());
+    return 1;
+  }
   std::vector<bv::app::Command> commands;
   try {
     commands = bv::app::registerCommands(app);

@@ -108,3 +108,15 @@ add_test(NAME cli.calibrated_defaults_match_the_real_sample
 add_test(NAME cli.calibrate_unknown_group
   COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' calibrate --real '${PROJECT_SOURCE_DIR}/../shared/realdata/batvision-v2-sample' --fit speed --out $d/c.json 2>&1; echo rc=$?; test ! -e $d/c.json && rm -r $d")
 set_tests_properties(cli.calibrate_unknown_group PROPERTIES PASS_REGULAR_EXPRESSION "unknown parameter group 'speed'.*rc=1")
+
+# Lean start-up: batvision does not load libtorch; the training commands run in batvision-train,
+# reached through batvision with the same command line (options, --help and exit codes included).
+if(BV_WITH_TORCH)
+  add_test(NAME cli.batvision_does_not_load_libtorch
+    COMMAND sh -c "ldd '${BV_EXE}' | grep -q torch && exit 1; ldd \"$(dirname '${BV_EXE}')/batvision-train\" | grep -q torch")
+  add_test(NAME cli.training_command_help_is_forwarded COMMAND ${BV_EXE} -q pretrain --help)
+  set_tests_properties(cli.training_command_help_is_forwarded PROPERTIES PASS_REGULAR_EXPRESSION "batvision pretrain.*--data")
+  add_test(NAME cli.training_command_usage_error_is_forwarded
+    COMMAND sh -c "'${BV_EXE}' pretrain --bogus 2>&1; echo rc=$?")
+  set_tests_properties(cli.training_command_usage_error_is_forwarded PROPERTIES PASS_REGULAR_EXPRESSION "rc=2")
+endif()
