@@ -55,6 +55,7 @@ Command addSimulateCommand(CLI::App& app) {
   struct Options {
     std::string scene, pose, config, out;
     std::uint64_t seed = 1;
+    bool arrivals = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cli = app.add_subcommand(
@@ -68,6 +69,8 @@ Command addSimulateCommand(CLI::App& app) {
   cli->add_option("--seed", options->seed, "seed of the sample's randomness (and of the sampled pose)")
       ->check(nonNegativeInteger());
   cli->add_option("--out", options->out, "output folder")->required();
+  cli->add_flag("--arrivals", options->arrivals,
+                "also write arrivals.csv, every arrival (tens of MB for a room: 200x the recording)");
   Run run = [options]() {
     const ConfigText text = resolveConfig(options->config);
     const sim::SimulationConfig config = text.isFile ? sim::SimulationConfig::fromFile(options->config)
@@ -101,7 +104,7 @@ Command addSimulateCommand(CLI::App& app) {
     sim::writeRecording(out + "/recording.wav", s.recording, config.recording.sensor);
     sim::writeWav(out + "/binaural_ir.wav", s.binauralIr, sim::SampleFormat::Float32);
     sim::writeWav(out + "/ir.wav", omni, sim::SampleFormat::Float32);
-    sim::writeArrivalsCsv(out + "/arrivals.csv", s.propagation, rate);
+    if (options->arrivals) sim::writeArrivalsCsv(out + "/arrivals.csv", s.propagation, rate);
     sim::writeEchogramPng(out + "/echogram.png", s.propagation, config.acoustics.propagation.durationSeconds);
     sim::AudioPlotOptions plot;
     plot.maxSeconds = 0.05;
@@ -125,12 +128,13 @@ Command addSimulateCommand(CLI::App& app) {
         "scene %s (%zu triangles), pose %.3f,%.3f,%.3f,%.1f: %zu arrivals (%llu specular paths)\n"
         "  propagation %.3f s (%.2f M Embree rays/s), binaural %.3f s, recording %.3f s, camera %.3f s; %zu clipped "
         "samples\n"
-        "  wrote %s/{recording.wav,binaural_ir.wav,ir.wav,arrivals.csv,echogram.png,recording.png,binaural_ir.png,"
+        "  wrote %s/{recording.wav,binaural_ir.wav,ir.wav,%sechogram.png,recording.png,binaural_ir.png,"
         "depth.exr,depth.png,camera.png}\n",
         scene.name.c_str(), scene.triangleCount(), pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
         radToDeg(pose.yawRadians), s.propagation.arrivals.size(), static_cast<unsigned long long>(st.specularPaths),
         s.timings.propagationSeconds, st.embreeQueries() / std::max(1e-9, st.seconds) / 1e6, s.timings.synthesisSeconds,
-        s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples, out.c_str());
+        s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples, out.c_str(),
+        options->arrivals ? "arrivals.csv," : "");
     return 0;
   };
   return {cli, run};

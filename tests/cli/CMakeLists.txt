@@ -24,7 +24,10 @@ add_test(NAME cli.make_scene_converts_shipped_scene
 # simulate and make-dataset: every output is written; bad input is one line with exit code 1.
 set(BV_FAST_CONFIG "{\\\"rays\\\": 1000, \\\"duration_s\\\": 0.05, \\\"camera\\\": {\\\"width\\\": 32, \\\"height\\\": 18}, \\\"recording\\\": {\\\"sensor\\\": {\\\"frames\\\": 4000}}}")
 add_test(NAME cli.simulate_writes_every_output
-  COMMAND sh -c "d=$(mktemp -d) && echo \"${BV_FAST_CONFIG}\" > $d/c.json && '${BV_EXE}' -q simulate --scene shoebox --pose 3,2,0.3,0 --config $d/c.json --out $d/o && for f in recording.wav binaural_ir.wav ir.wav arrivals.csv echogram.png recording.png binaural_ir.png depth.exr depth.png camera.png; do test -s $d/o/$f || exit 1; done && rm -r $d")
+  COMMAND sh -c "d=$(mktemp -d) && echo \"${BV_FAST_CONFIG}\" > $d/c.json && '${BV_EXE}' -q simulate --scene shoebox --pose 3,2,0.3,0 --config $d/c.json --arrivals --out $d/o && for f in recording.wav binaural_ir.wav ir.wav arrivals.csv echogram.png recording.png binaural_ir.png depth.exr depth.png camera.png; do test -s $d/o/$f || exit 1; done && rm -r $d")
+# arrivals.csv (tens of MB for a room) only on request.
+add_test(NAME cli.simulate_arrivals_only_on_request
+  COMMAND sh -c "d=$(mktemp -d) && echo \"${BV_FAST_CONFIG}\" > $d/c.json && '${BV_EXE}' -q simulate --scene shoebox --pose 3,2,0.3,0 --config $d/c.json --out $d/o && test -s $d/o/recording.wav && test ! -e $d/o/arrivals.csv && rm -r $d")
 add_test(NAME cli.simulate_unknown_config_key
   COMMAND sh -c "d=$(mktemp -d) && echo '{\"rayz\": 10}' > $d/c.json && '${BV_EXE}' simulate --scene shoebox --pose 3,2,0.3,0 --config $d/c.json --out $d/o; rc=$?; rm -r $d; exit $rc")
 set_tests_properties(cli.simulate_unknown_config_key PROPERTIES WILL_FAIL TRUE)
