@@ -3,8 +3,10 @@
 // impulse responses, the two-ear recording, and the camera's depth and grayscale images, with
 // pictures of each for a person to check.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <future>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -73,6 +75,10 @@ Command addSimulateCommand(CLI::App& app) {
                 "also write arrivals.csv, every arrival (tens of MB for a room: 200x the recording)");
   Run run = [options]() {
     const ConfigText text = resolveConfig(options->config);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto since = [](std::chrono::steady_clock::time_point t) {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    };
     const sim::SimulationConfig config = text.isFile ? sim::SimulationConfig::fromFile(options->config)
                                                      : sim::SimulationConfig::fromConfig(ConfigNode::parseString(text.text, text.source));
     const scenes::Scene scene = scenes::loadScene(options->scene);
@@ -94,7 +100,11 @@ Command addSimulateCommand(CLI::App& app) {
     }
     const sim::SimulationResources resources = sim::SimulationResources::load(config);
     const sim::Simulator simulator(scene, config, resources);
+    const double setupSeconds = since(t0);
+    const auto t1 = std::chrono::steady_clock::now();
     const sim::SimulatedSample s = simulator.simulate(pose, options->seed, 0);
+    const double poseSeconds = since(t1);
+    const auto t2 = std::chrono::steady_clock::now();
     const sim::AudioBuffer omni = sim::synthesizeImpulseResponse(s.propagation, config.acoustics.synthesis,
                                                                  s.binauralIr.frameCount(), options->seed);
 
@@ -105,35 +115,48 @@ Command addSimulateCommand(CLI::App& app) {
     sim::writeWav(out + "/binaural_ir.wav", s.binauralIr, sim::SampleFormat::Float32);
     sim::writeWav(out + "/ir.wav", omni, sim::SampleFormat::Float32);
     if (options->arrivals) sim::writeArrivalsCsv(out + "/arrivals.csv", s.propagation, rate);
-    sim::writeEchogramPng(out + "/echogram.png", s.propagation, config.acoustics.propagation.durationSeconds);
-    sim::AudioPlotOptions plot;
-    plot.maxSeconds = 0.05;
-    sim::writeAudioPlotPng(out + "/recording.png", s.recording.audio, plot);
-    sim::writeAudioPlotPng(out + "/binaural_ir.png", s.binauralIr, plot);
     dataset::ImageF depth;
     depth.width = s.camera.width;
     depth.height = s.camera.height;
     depth.pixels = s.camera.depthM;
     dataset::writeExrDepth(out + "/depth.exr", depth);
-    dataset::depthFigure(s.camera.width, s.camera.height, s.camera.depthM, "Depth seen by the camera").writePng(out + "/depth.png");
     dataset::Image8 gray;
     gray.width = s.camera.width;
     gray.height = s.camera.height;
     gray.channels = 1;
     gray.pixels = s.camera.gray;
     dataset::writePng(out + "/camera.png", gray);
+    const double filesSeconds = since(t2);
+
+    // The pictures: built here, rendered by gnuplot processes side by side.
+    const auto t3 = std::chrono::steady_clock::now();
+    sim::AudioPlotOptions plot;
+    plot.maxSeconds = 0.05;
+    std::vector<std::pair<plot::Figure, std::string>> figures;
+    figures.emplace_back(sim::echogramFigure(s.propagation, config.acoustics.propagation.durationSeconds), out + "/echogram.png");
+    figures.emplace_back(sim::audioPlotFigure(s.recording.audio, plot), out + "/recording.png");
+    figures.emplace_back(sim::audioPlotFigure(s.binauralIr, plot), out + "/binaural_ir.png");
+    figures.emplace_back(dataset::depthFigure(s.camera.width, s.camera.height, s.camera.depthM, "Depth seen by the camera"),
+                         out + "/depth.png");
+    std::vector<std::future<void>> rendering;
+    for (const auto& [figure, path] : figures)
+      rendering.push_back(std::async(std::launch::async, [&figure = figure, &path = path] { figure.writePng(path); }));
+    for (auto& r : rendering) r.get();
+    const double picturesSeconds = since(t3);
 
     const sim::PropagationStats& st = s.propagation.stats;
     std::printf(
         "scene %s (%zu triangles), pose %.3f,%.3f,%.3f,%.1f: %zu arrivals (%llu specular paths)\n"
         "  propagation %.3f s (%.2f M Embree rays/s), binaural %.3f s, recording %.3f s, camera %.3f s; %zu clipped "
         "samples\n"
+        "  wall: set-up %.2f s, the pose %.2f s, files %.2f s, pictures %.2f s\n"
         "  wrote %s/{recording.wav,binaural_ir.wav,ir.wav,%sechogram.png,recording.png,binaural_ir.png,"
         "depth.exr,depth.png,camera.png}\n",
         scene.name.c_str(), scene.triangleCount(), pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
         radToDeg(pose.yawRadians), s.propagation.arrivals.size(), static_cast<unsigned long long>(st.specularPaths),
         s.timings.propagationSeconds, st.embreeQueries() / std::max(1e-9, st.seconds) / 1e6, s.timings.synthesisSeconds,
-        s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples, out.c_str(),
+        s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples, setupSeconds, poseSeconds,
+        filesSeconds, picturesSeconds, out.c_str(),
         options->arrivals ? "arrivals.csv," : "");
     return 0;
   };

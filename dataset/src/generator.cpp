@@ -186,9 +186,13 @@ void checkOptions(const GeneratorOptions& o) {
   if (o.samples == 0) throw InputError("no samples requested", {"", "--samples", "a positive count"});
   if (o.format != DatasetFormat::Synthetic && o.format != DatasetFormat::BatVisionV2)
     throw InputError("cannot generate this format", {"", "--format", "synthetic or bv2"});
-  if (!(o.splits.train >= 0 && o.splits.val >= 0 && o.splits.test >= 0 && o.splits.train + o.splits.val + o.splits.test > 0))
-    throw InputError("split ratios must be non-negative and not all zero", {"", "splits"});
-  if (!(o.maxDepthM > 0)) throw InputError("must be positive", {"", "max_depth_m", "metres > 0"});
+  const SplitRatios& r = o.splits;
+  for (double v : {r.train, r.val, r.test})
+    if (!(std::isfinite(v) && v >= 0 && v <= 1e6))
+      throw InputError("split ratios must be finite, non-negative and at most 1e6", {"", "splits", "e.g. 0.8,0.1,0.1"});
+  if (!(r.train + r.val + r.test > 0)) throw InputError("split ratios must not all be zero", {"", "splits", "e.g. 0.8,0.1,0.1"});
+  if (!(std::isfinite(o.maxDepthM) && o.maxDepthM > 0))
+    throw InputError("must be a finite positive depth", {"", "max_depth_m", "metres > 0"});
 }
 
 // Loads the scenes, assigns folders and splits, and samples every scene's poses.

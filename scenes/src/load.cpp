@@ -91,9 +91,15 @@ LoadedScene loadSceneDetailed(const std::string& spec, const ImportOptions& impo
     return out;
   }
   if (!fileExists(path)) {
+    // A bare preset name ("office", "office?seed=3") is what users type first: it means the preset,
+    // unless a file of that name exists (checked above).
+    const std::string name = spec.substr(0, spec.find('?'));
+    for (const char* preset : {"office", "hallway", "conference", "open-plan", "mixed"})
+      if (name == preset) return loadPreset("preset:" + spec);
     std::string names;
     for (const std::string& n : shippedSceneNames()) names += (names.empty() ? "" : ", ") + n;
-    throw InputError("no such scene file", {spec, "", "a mesh or .plan.json file, preset:<name>?seed=N, or one of " + names});
+    throw InputError("no such scene file", {spec, "", "a mesh or .plan.json file, a preset (office, hallway, conference, open-plan, mixed; "
+                                    "also as preset:<name>?seed=N), or one of " + names});
   }
   out.scene = importMesh(path, importOptions, &out.importReport);
   return out;

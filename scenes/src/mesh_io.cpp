@@ -165,9 +165,16 @@ bool applySidecar(Scene& scene, const std::string& meshPath, const std::string& 
                             std::pair{"transmission", &mat.transmission}}) {
       const auto v = m.require<std::vector<double>>(key);
       if (v.size() != kNumBands) m.fail(key, "wrong band count", std::to_string(kNumBands));
-      for (int b = 0; b < kNumBands; ++b) (*dst)[b] = static_cast<float>(v[b]);
+      for (int b = 0; b < kNumBands; ++b) {
+        // Outside [0, 1] a reflection would gain energy or a transmission exceed the incident sound.
+        if (!(v[b] >= 0.0 && v[b] <= 1.0))
+          m.fail(key, "band " + std::to_string(b) + " is " + std::to_string(v[b]), "each band in [0, 1]");
+        (*dst)[b] = static_cast<float>(v[b]);
+      }
     }
-    mat.albedo = static_cast<float>(m.require<double>("albedo"));
+    const double albedo = m.require<double>("albedo");
+    if (!(albedo >= 0.0 && albedo <= 1.0)) m.fail("albedo", "is " + std::to_string(albedo), "a value in [0, 1]");
+    mat.albedo = static_cast<float>(albedo);
     mat.source = m.require<std::string>("source");
     scene.materials.push_back(mat);
   }

@@ -11,6 +11,10 @@
 namespace bv::sim {
 
 void writeAudioPlotPng(const std::string& path, const AudioBuffer& audio, const AudioPlotOptions& o) {
+  audioPlotFigure(audio, o).writePng(path);
+}
+
+plot::Figure audioPlotFigure(const AudioBuffer& audio, const AudioPlotOptions& o) {
   BV_CHECK_GT(audio.channelCount(), 0);
   const int ears = audio.channelCount();
   const std::size_t frames = o.maxSeconds > 0 ? std::min(audio.frameCount(), static_cast<std::size_t>(o.maxSeconds * audio.sampleRate))
@@ -83,7 +87,7 @@ void writeAudioPlotPng(const std::string& path, const AudioBuffer& audio, const 
       << "plot " + images[e] + " dx=" + plot::number(columnMs) + " dy=" + plot::number(khzPerBin) + " origin=(" +
              plot::number(columnMs / 2) + ",0) with image notitle\n";
   f << "unset multiplot\n";
-  f.writePng(path);
+  return f;
 }
 
 }  // namespace bv::sim

@@ -47,6 +47,10 @@ void writeArrivalsCsv(const std::string& path, const Propagation& p, int sampleR
 
 void writeEchogramPng(const std::string& path, const Propagation& p, double durationSeconds,
                       const EchogramOptions& o) {
+  echogramFigure(p, durationSeconds, o).writePng(path);
+}
+
+plot::Figure echogramFigure(const Propagation& p, double durationSeconds, const EchogramOptions& o) {
   // Energy per time bin and band (early arrivals and the late field together).
   const int width = std::max(1, static_cast<int>(std::ceil(durationSeconds / o.binSeconds)));
   std::vector<std::array<double, kBands>> energy(static_cast<std::size_t>(width));
@@ -111,7 +115,7 @@ void writeEchogramPng(const std::string& path, const Propagation& p, double dura
     << plot::kMagmaPalette
     << "plot " + img + " dx=" + plot::number(binMs) + " dy=1 origin=(" + plot::number(binMs / 2) + ",0) with image notitle\n"
     << "unset multiplot\n";
-  f.writePng(path);
+  return f;
 }
 
 }  // namespace bv::sim

@@ -192,9 +192,7 @@ FrequencyResponse::FrequencyResponse(const ResponseConfig& config, int sampleRat
     }
   } else if (config.kind == ResponseKind::Fir) {
     impl_->fir = readWav(config.firPath, sampleRate, 1).channels[0];
-    if (impl_->fir.empty()) throw InputError("empty impulse response", {config.firPath, "", "at least one sample"});
-    for (float v : impl_->fir)
-      if (!std::isfinite(v)) throw InputError("non-finite sample in the impulse response", {config.firPath});
+    checkSignalSamples(impl_->fir, config.firPath, "impulse response");
   }
   addOctaveEq(impl_->sections, config.eqDb, sampleRate);
 }

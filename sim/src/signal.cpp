@@ -66,10 +66,23 @@ SourceSignalConfig SourceSignalConfig::fromConfig(const ConfigNode& node, int sa
   return c;
 }
 
+void checkSignalSamples(const std::vector<float>& x, const std::string& path, const std::string& what) {
+  if (x.empty()) throw InputError("the " + what + " has no samples", {path, "", "at least one sample"});
+  double peak = 0;
+  for (std::size_t n = 0; n < x.size(); ++n) {
+    if (!std::isfinite(x[n]))
+      throw InputError("the " + what + " has a non-finite sample at " + std::to_string(n), {path, "", "finite samples"});
+    peak = std::max(peak, static_cast<double>(std::abs(x[n])));
+  }
+  if (peak == 0) throw InputError("the " + what + " is all zeros", {path, "", "a signal that is not silent"});
+  if (peak > 1e6) throw InputError("the " + what + " has samples up to " + std::to_string(peak), {path, "", "|x| <= 1e6"});
+}
+
 std::vector<float> makeSourceSignal(const SourceSignalConfig& c, int sampleRate) {
   BV_CHECK_GT(sampleRate, 0);
   if (c.kind == SourceKind::WavFile) {
     AudioBuffer wav = readWav(c.wavPath, sampleRate, 1);
+    checkSignalSamples(wav.channels[0], c.wavPath, "source signal");
     return wav.channels[0];
   }
   if (const std::optional<BadValue> bad = checkSweep(c, sampleRate))

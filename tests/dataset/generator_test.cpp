@@ -2,11 +2,13 @@
 #include "bv/sim/sensor.h"
 
 #include <gtest/gtest.h>
+
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -315,6 +317,25 @@ TEST(Generator, ShardParsing) {
   EXPECT_EQ(parseShard("2/5").index, 2u);
   EXPECT_EQ(parseShard("2/5").count, 5u);
   for (const char* bad : {"5/5", "1", "a/b", "1/0", "-1/3", "1/3x"}) EXPECT_THROW(parseShard(bad), InputError) << bad;
+}
+
+// Non-finite or overflowing split ratios and depths are refused before anything is written (huge
+// ratios once overflowed a buffer when their sum became infinite).
+TEST(Generator, NonFiniteOrHugeOptionsAreRefused) {
+  TempDir tmp;
+  for (SplitRatios r : {SplitRatios{1e308, 1e308, 1e308}, SplitRatios{INFINITY, 0, 0}, SplitRatios{NAN, 1, 1}, SplitRatios{0, 0, 0}}) {
+    GeneratorOptions o;
+    o.scenes = {"shoebox"};
+    o.samples = 1;
+    o.splits = r;
+    EXPECT_THROW(generateShard(o, tmp.file("a"), {}), InputError) << r.train;
+  }
+  GeneratorOptions o;
+  o.scenes = {"shoebox"};
+  o.samples = 1;
+  o.maxDepthM = INFINITY;
+  EXPECT_THROW(generateShard(o, tmp.file("b"), {}), InputError);
+  EXPECT_FALSE(std::filesystem::exists(tmp.file("a/dataset.json")));
 }
 
 }  // namespace

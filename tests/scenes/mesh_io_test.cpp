@@ -6,6 +6,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/scenes/generator.h"
+#include "bv/scenes/load.h"
 #include "bv/scenes/mesh_io.h"
 
 namespace bv::scenes {
@@ -216,6 +217,46 @@ TEST(MeshIo, ImportsStlAndPlyWithUpAxisAndScale) {
   EXPECT_FLOAT_EQ(b.hi.x(), 1.0f);
   EXPECT_FLOAT_EQ(b.hi.z(), 0.0f);
   fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace bv::scenes
+
+namespace bv::scenes {
+namespace {
+
+// A sidecar whose material lets a reflection gain energy (absorption < 0) or has an albedo above 1
+// is one ConfigError naming the sidecar and the key.
+TEST(MeshIo, SidecarMaterialValuesOutOfRangeAreRefused) {
+  const std::string dir = tempDir("badsidecar");
+  const Scene scene = generateOffice(OfficeParams{}, 2);
+  const std::string path = dir + "/office.glb";
+  exportScene(scene, path);
+  const std::string sidecar = readFile(sidecarPath(path));
+  for (const auto& [key, value] : {std::pair<std::string, std::string>{"absorption", "-0.5"}, {"albedo", "7"}}) {
+    // The first number after the key (inside its array for the bands) becomes `value`.
+    std::string bad = sidecar;
+    auto at = bad.find("\"" + key + "\":");
+    ASSERT_NE(at, std::string::npos) << key;
+    at = bad.find_first_of("-0123456789", at);
+    bad.replace(at, bad.find_first_of(",]}", at) - at, value);
+    writeFileAtomic(sidecarPath(path), bad);
+    try {
+      importMesh(path, {}, nullptr);
+      ADD_FAILURE() << "no error for " << key << " " << value;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
+  fs::remove_all(dir);
+}
+
+// A bare preset name is the preset.
+TEST(LoadScene, BarePresetNameIsThePreset) {
+  const Scene a = loadScene("office?seed=3"), b = loadScene("preset:office?seed=3");
+  EXPECT_EQ(a.triangleCount(), b.triangleCount());
+  EXPECT_EQ(a.name, b.name);
+  EXPECT_THROW(loadScene("offices"), InputError);
 }
 
 }  // namespace

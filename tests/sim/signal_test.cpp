@@ -8,13 +8,17 @@
 #include <cmath>
 #include <complex>
 #include <filesystem>
+#include <limits>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/math.h"
 #include "bv/core/rng.h"
 #include "bv/sim/audio.h"
+#include "bv/sim/sensor.h"
 
 namespace bv::sim {
 namespace {
@@ -211,6 +215,45 @@ TEST(Convolution, MatchesDirectSum) {
     }
   }
   EXPECT_GT(peak, 10.0);
+}
+
+}  // namespace
+}  // namespace bv::sim
+
+namespace bv::sim {
+namespace {
+
+// Silent, non-finite and huge WAV sources and FIRs are one InputError naming the file (they used to
+// reach the plots and the recordings as NaN).
+TEST(SourceSignal, UnusableWavSamplesAreRefused) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("bv_signal_bad_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::vector<std::pair<std::string, std::vector<float>>> cases = {
+      {"zeros", std::vector<float>(64, 0.0f)},
+      {"nan", {0.1f, std::numeric_limits<float>::quiet_NaN(), 0.2f}},
+      {"inf", {0.1f, std::numeric_limits<float>::infinity()}},
+      {"huge", {0.1f, 1e30f}}};
+  for (const auto& [name, x] : cases) {
+    AudioBuffer mono;
+    mono.channels = {x};
+    const std::string path = (dir / (name + ".wav")).string();
+    writeWav(path, mono, SampleFormat::Float32);
+    SourceSignalConfig c;
+    c.kind = SourceKind::WavFile;
+    c.wavPath = path;
+    try {
+      makeSourceSignal(c, 44100);
+      ADD_FAILURE() << name << ": no error";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+    ResponseConfig fir;
+    fir.kind = ResponseKind::Fir;
+    fir.firPath = path;
+    EXPECT_THROW(FrequencyResponse(fir, 44100), InputError) << name;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

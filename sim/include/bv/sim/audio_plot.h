@@ -2,6 +2,7 @@
 // A picture of a two-ear signal for people to look at: per ear its waveform and its spectrogram.
 #include <string>
 
+#include "bv/core/plot.h"
 #include "bv/sim/audio.h"
 
 namespace bv::sim {
@@ -20,5 +21,7 @@ struct AudioPlotOptions {
 // axes. Waveforms share one amplitude scale, so the interaural level difference is visible.
 // `width` is the picture's; the panel heights set its height. Written atomically.
 void writeAudioPlotPng(const std::string& path, const AudioBuffer& audio, const AudioPlotOptions& options = {});
+// The same figure, to render later (several figures may render concurrently).
+plot::Figure audioPlotFigure(const AudioBuffer& audio, const AudioPlotOptions& options = {});
 
 }  // namespace bv::sim

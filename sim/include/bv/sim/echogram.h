@@ -2,6 +2,7 @@
 // Human-readable outputs of a propagation: the arrivals as CSV and an echogram picture.
 #include <string>
 
+#include "bv/core/plot.h"
 #include "bv/sim/propagation.h"
 
 namespace bv::sim {
@@ -23,5 +24,7 @@ struct EchogramOptions {
 // colour bar. Axes in milliseconds after emission. Written atomically.
 void writeEchogramPng(const std::string& path, const Propagation& propagation, double durationSeconds,
                       const EchogramOptions& options = {});
+// The same figure, to render later (several figures may render concurrently).
+plot::Figure echogramFigure(const Propagation& propagation, double durationSeconds, const EchogramOptions& options = {});
 
 }  // namespace bv::sim

@@ -52,6 +52,9 @@ struct SourceSignalConfig {
 // f0/f1 outside (0, Nyquist), an exponential sweep with f0 >= f1 or f0 <= 0, fades longer than
 // the sweep, or a WAV file that is not mono at `sampleRate`.
 std::vector<float> makeSourceSignal(const SourceSignalConfig& config, int sampleRate);
+// A signal read from `path` (a WAV source, a measured FIR) is usable: at least one sample, all
+// finite, not all zero, |x| <= 1e6. InputError naming the file and the first bad sample otherwise.
+void checkSignalSamples(const std::vector<float>& x, const std::string& path, const std::string& what);
 
 // Full linear convolution a * b truncated to `outCount` samples (0: na + nb - 1), by FFT
 // (RealFft; plans made once per size). Error: a few float ulps of sum |a| max |b|.
