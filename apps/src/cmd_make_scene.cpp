@@ -33,9 +33,7 @@ Command addMakeSceneCommand(CLI::App& app) {
     std::string poseMode = "uniform";
     double clearance = scenes::PoseSamplerConfig{}.clearanceRadiusM;
     double headHeight = scenes::PoseSamplerConfig{}.headHeightM;  // also the rig's (sim::Rig{})
-    double unitScale = 1.0;
-    std::string upAxis = "auto";
-    std::string defaultMaterial;
+    ImportFlags import;
   };
   auto o = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("make-scene", "Generate or convert a scene: mesh + sidecar (+ plan preview)");
@@ -55,9 +53,7 @@ Command addMakeSceneCommand(CLI::App& app) {
   cmd->add_option("--pose-mode", o->poseMode, "uniform or trajectory")->capture_default_str();
   cmd->add_option("--clearance", o->clearance, "Pose clearance radius, metres")->capture_default_str();
   cmd->add_option("--head-height", o->headHeight, "Rig head centre above the floor, metres")->capture_default_str();
-  cmd->add_option("--unit-scale", o->unitScale, "Metres per unit of an imported mesh")->capture_default_str();
-  cmd->add_option("--up-axis", o->upAxis, "Up axis of an imported mesh: auto, y or z")->capture_default_str();
-  cmd->add_option("--default-material", o->defaultMaterial, "Library material for names no mapping rule matches");
+  addImportFlags(cmd, o->import);
 
   Run run = [o]() {
     // Every option is checked before anything is written.
@@ -86,13 +82,7 @@ Command addMakeSceneCommand(CLI::App& app) {
       loaded.plan = scenes::generateFloorPlan(params, o->seed);
       loaded.scene = scenes::buildScene(*loaded.plan);
     } else {
-      scenes::ImportOptions import;
-      import.unitScale = o->unitScale;
-      if (o->upAxis == "y") import.upAxis = scenes::UpAxis::Y;
-      else if (o->upAxis == "z") import.upAxis = scenes::UpAxis::Z;
-      else if (o->upAxis != "auto") throw ConfigError("unknown up axis '" + o->upAxis + "'", {"--up-axis", "", "auto, y or z"});
-      if (!o->defaultMaterial.empty()) import.defaultMaterial = o->defaultMaterial;
-      loaded = scenes::loadSceneDetailed(o->scene, import);
+      loaded = scenes::loadSceneDetailed(o->scene, importOptions(o->import));
       const auto& rep = loaded.importReport;
       if (rep.degenerateDropped) log::warn("{}: dropped {} degenerate triangles", o->scene, rep.degenerateDropped);
       if (rep.nonTrianglePrimitives) log::warn("{}: ignored {} points/lines", o->scene, rep.nonTrianglePrimitives);

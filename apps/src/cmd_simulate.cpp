@@ -58,6 +58,7 @@ Command addSimulateCommand(CLI::App& app) {
     std::string scene, pose, config, out;
     std::uint64_t seed = 1;
     bool arrivals = false;
+    ImportFlags import;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cli = app.add_subcommand(
@@ -71,6 +72,7 @@ Command addSimulateCommand(CLI::App& app) {
   cli->add_option("--seed", options->seed, "seed of the sample's randomness (and of the sampled pose)")
       ->check(nonNegativeInteger());
   cli->add_option("--out", options->out, "output folder")->required();
+  addImportFlags(cli, options->import);
   cli->add_flag("--arrivals", options->arrivals,
                 "also write arrivals.csv, every arrival (tens of MB for a room: 200x the recording)");
   Run run = [options]() {
@@ -81,7 +83,7 @@ Command addSimulateCommand(CLI::App& app) {
     };
     const sim::SimulationConfig config = text.isFile ? sim::SimulationConfig::fromFile(options->config)
                                                      : sim::SimulationConfig::fromConfig(ConfigNode::parseString(text.text, text.source));
-    const scenes::Scene scene = scenes::loadScene(options->scene);
+    const scenes::Scene scene = scenes::loadSceneDetailed(options->scene, importOptions(options->import)).scene;
     RigPose pose;
     scenes::PoseSamplerConfig poseConfig = config.poses;
     poseConfig.count = 1;

@@ -36,6 +36,22 @@ std::string versionText() {
   return text;
 }
 
+void addImportFlags(CLI::App* cli, ImportFlags& f) {
+  cli->add_option("--unit-scale", f.unitScale, "Metres per unit of an imported mesh")->capture_default_str();
+  cli->add_option("--up-axis", f.upAxis, "Up axis of an imported mesh: auto, y or z")->capture_default_str();
+  cli->add_option("--default-material", f.defaultMaterial, "Library material for names no mapping rule matches");
+}
+
+scenes::ImportOptions importOptions(const ImportFlags& f) {
+  scenes::ImportOptions import;
+  import.unitScale = f.unitScale;
+  if (f.upAxis == "y") import.upAxis = scenes::UpAxis::Y;
+  else if (f.upAxis == "z") import.upAxis = scenes::UpAxis::Z;
+  else if (f.upAxis != "auto") throw ConfigError("unknown up axis '" + f.upAxis + "'", {"--up-axis", "", "auto, y or z"});
+  if (!f.defaultMaterial.empty()) import.defaultMaterial = f.defaultMaterial;
+  return import;
+}
+
 ConfigText resolveConfig(const std::string& option) {
   if (option.empty() || option == "builtin:calibrated")
     return {dataset::shippedCalibratedConfig(), dataset::kShippedCalibratedConfigName, false};

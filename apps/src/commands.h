@@ -3,6 +3,8 @@
 // options and returns the function that runs it once the command line is parsed.
 #include <CLI/CLI.hpp>
 
+#include "bv/scenes/load.h"
+
 #include <functional>
 #include <string>
 #include <vector>
@@ -53,6 +55,17 @@ inline CLI::Validator positiveNumber(double max) {
       },
       "");
 }
+
+// The mesh-import flags every command that loads a scene takes: --unit-scale, --up-axis,
+// --default-material (scenes::ImportOptions).
+struct ImportFlags {
+  double unitScale = 1.0;
+  std::string upAxis = "auto";
+  std::string defaultMaterial;
+};
+void addImportFlags(CLI::App* cli, ImportFlags& flags);
+// ConfigError for an unknown up axis.
+scenes::ImportOptions importOptions(const ImportFlags& flags);
 
 // The simulation config a --config option names, as (JSON text, name for messages):
 //   ""                  the shipped calibrated config (scripts/configs/bv2_sample_calibrated.json,

@@ -191,7 +191,9 @@ MaterialMapping::Match MaterialMapping::map(const std::string& materialName, con
   if (defaultMaterial_) return {*defaultMaterial_, Label::Other, true};
   throw InputError("no material rule matches material '" + materialName + "' of object '" + objectName +
                        "' (rules: " + file_ + ")",
-                   {file, "material", "a name matching a rule, or a default material (--default-material)"});
+                   {file, "material",
+                    "a name matching a rule, a .scene.json sidecar, or a default material (--default-material of "
+                    "make-scene and simulate; for make-dataset, convert the mesh with make-scene first)"});
 }
 
 }  // namespace bv::scenes

@@ -55,6 +55,13 @@ void PoseSamplerConfig::validate(const std::string& source, const std::string& k
 
 PoseSampler::PoseSampler(const SceneQuery& query, PoseSamplerConfig config) : query_(query), config_(config) {
   config_.validate("pose sampler");
+  const Scene& s = query_.scene();
+  for (std::size_t t = 0; t < s.triangleCount() && !hasFloor_; ++t) {
+    if (s.triangleLabel[t] == Label::Floor) hasFloor_ = true;
+    const Vec3 a = s.vertex(s.triangles[t][0]), b = s.vertex(s.triangles[t][1]), c = s.vertex(s.triangles[t][2]);
+    const Vec3 n = (b - a).cross(c - a);
+    if (n.norm() > 0 && n.z() / n.norm() > 0.7) hasFloor_ = true;
+  }
 }
 
 FloorPoint PoseSampler::floorAt(const Vec2& xy) const {
@@ -85,9 +92,13 @@ bool PoseSampler::valid(const Vec2& xy, Vec3* head) const {
 
 std::string PoseSampler::whyInvalid(const Vec3& head) const {
   const Vec2 xy(head.x(), head.y());
-  if (!floorAt(xy).found) return "no floor under it: outside the scene";
   const auto down = query_.closestHit(head, Vec3(0, 0, -1));
   const auto up = query_.closestHit(head, Vec3(0, 0, 1));
+  if (!hasFloor_) {
+    if ((down && !down->frontFace) || (up && !up->frontFace)) return "the head is inside a solid object";
+    return "";
+  }
+  if (!floorAt(xy).found) return "no floor under it: outside the scene";
   if (!down || !down->frontFace || !up || !up->frontFace)
     return "the head is not inside the room: below the floor, above the ceiling or inside a solid object";
   const double floorZ = head.z() - down->t;
@@ -111,6 +122,8 @@ std::vector<RigPose> PoseSampler::sample(std::uint64_t seed) const {
   const Bounds3& b = query_.bounds();
   std::vector<RigPose> poses;
   if (b.empty()) throw InputError("scene has no geometry to place the rig on", {query_.scene().name});
+  if (!hasFloor_)
+    throw InputError("a free-field scene (no floor to stand the rig on): give the pose", {query_.scene().name, "--pose", "x,y,z,yaw"});
   Rng rng = Rng::keyed(seed, 0x9053);
   auto uniformPose = [&](RigPose& pose) {
     for (int a = 0; a < config_.maxAttemptsPerPose; ++a) {

@@ -25,6 +25,15 @@ add_test(NAME cli.make_scene_converts_shipped_scene
 set(BV_FAST_CONFIG "{\\\"rays\\\": 1000, \\\"duration_s\\\": 0.05, \\\"camera\\\": {\\\"width\\\": 32, \\\"height\\\": 18}, \\\"recording\\\": {\\\"sensor\\\": {\\\"frames\\\": 4000}}}")
 add_test(NAME cli.simulate_writes_every_output
   COMMAND sh -c "d=$(mktemp -d) && echo \"${BV_FAST_CONFIG}\" > $d/c.json && '${BV_EXE}' -q simulate --scene shoebox --pose 3,2,0.3,0 --config $d/c.json --arrivals --out $d/o && for f in recording.wav binaural_ir.wav ir.wav arrivals.csv echogram.png recording.png binaural_ir.png depth.exr depth.png camera.png; do test -s $d/o/$f || exit 1; done && rm -r $d")
+# A free-field scene runs from the command line: the shipped plate at a given pose.
+add_test(NAME cli.simulate_free_field_plate
+  COMMAND sh -c "d=$(mktemp -d) && echo \"${BV_FAST_CONFIG}\" > $d/c.json && '${BV_EXE}' -q simulate --scene plate --pose 0,0,0,0 --config $d/c.json --out $d/o && test -s $d/o/recording.wav && rm -r $d")
+# simulate takes the mesh-import flags that its error messages name.
+add_test(NAME cli.simulate_takes_import_flags COMMAND ${BV_EXE} simulate --help)
+set_tests_properties(cli.simulate_takes_import_flags PROPERTIES PASS_REGULAR_EXPRESSION "--default-material.*--arrivals|--unit-scale.*--default-material")
+# A bare preset name is the preset.
+add_test(NAME cli.make_dataset_bare_preset_name
+  COMMAND sh -c "d=$(mktemp -d) && echo \"${BV_FAST_CONFIG}\" > $d/c.json && '${BV_EXE}' -q make-dataset --scenes office --samples 1 --config $d/c.json --out $d/o && test -s $d/o/dataset.json && rm -r $d")
 # arrivals.csv (tens of MB for a room) only on request.
 add_test(NAME cli.simulate_arrivals_only_on_request
   COMMAND sh -c "d=$(mktemp -d) && echo \"${BV_FAST_CONFIG}\" > $d/c.json && '${BV_EXE}' -q simulate --scene shoebox --pose 3,2,0.3,0 --config $d/c.json --out $d/o && test -s $d/o/recording.wav && test ! -e $d/o/arrivals.csv && rm -r $d")

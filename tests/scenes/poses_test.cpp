@@ -157,12 +157,28 @@ TEST(Poses, WhyInvalidExplainsAGivenPose) {
   EXPECT_NE(sampler.whyInvalid(Vec3(5.2, 2.9, 0.3)).find("the rig does not fit"), std::string::npos);
 }
 
-TEST(Poses, NoFloorIsAnError) {
+// A free-field scene (the shipped plate): sampling says to give the pose, and a given pose is
+// valid anywhere but inside a solid.
+TEST(Poses, FreeFieldSceneTakesTheGivenPose) {
   const Scene plate = loadScene("plate");
   const SceneQuery q(plate);
   PoseSamplerConfig c;
   c.maxAttemptsPerPose = 50;
-  EXPECT_THROW(PoseSampler(q, c).sample(1), InputError);
+  const PoseSampler sampler(q, c);
+  EXPECT_FALSE(sampler.hasFloor());
+  try {
+    sampler.sample(1);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("give the pose"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(sampler.whyInvalid(Vec3(0, 0, 0)), "");
+  EXPECT_EQ(sampler.whyInvalid(Vec3(1, 0.5, -0.3)), "");
+  // A closed box is a solid: a head inside it is refused.
+  const Scene room = loadScene("shoebox");
+  const SceneQuery rq(room);
+  EXPECT_TRUE(PoseSampler(rq, c).hasFloor());
+  EXPECT_NE(PoseSampler(rq, c).whyInvalid(Vec3(300, 0, 0.3)), "");
   c.stepM = 0.5;  // longer than the clearance
   EXPECT_THROW(PoseSampler(q, c), ConfigError);
 }

@@ -72,17 +72,23 @@ class PoseSampler {
   // body that does not fit: a triangle within clearanceRadiusM of the axis between
   // floorClearanceM and rigTopM above the floor below the head (the test valid() makes). Unlike
   // valid(), the head may be at any height above that floor.
+  // A free-field scene (hasFloor() false: a plate, a wall, objects in the open) has no floor to
+  // stand on: there a given head is valid anywhere but inside a solid object (a ray up or down
+  // from it meeting the back side of a surface).
   std::string whyInvalid(const Vec3& head) const;
+  // Whether any surface could be a floor: a triangle labelled floor or facing up (normal z > 0.7).
+  bool hasFloor() const { return hasFloor_; }
   // Whether a rig at `head` heading `yawRadians` faces a surface within minViewDistanceM (see the
   // config); false when the test is off.
   bool facesNearSurface(const Vec3& head, double yawRadians) const;
-  // `config.count` poses. Throws InputError naming the scene when no valid pose is found within
-  // the attempt budget (no floor, or no room for the rig's clearance).
+  // `config.count` poses. Throws InputError naming the scene when it has no floor (saying to give
+  // the pose) or when no valid pose is found within the attempt budget (no room for the rig).
   std::vector<RigPose> sample(std::uint64_t seed) const;
 
  private:
   const SceneQuery& query_;
   PoseSamplerConfig config_;
+  bool hasFloor_ = false;
 };
 
 }  // namespace bv::scenes
