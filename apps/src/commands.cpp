@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/calibrate.h"
@@ -56,7 +57,7 @@ ConfigText resolveConfig(const std::string& option) {
   if (option.empty() || option == "builtin:calibrated")
     return {dataset::shippedCalibratedConfig(), dataset::kShippedCalibratedConfigName, false};
   if (option == "builtin:physical") return {"{}", "<built-in physical defaults>", false};
-  return {readFile(option), option, true};
+  return {readConfigText(option), option, true};
 }
 
 #ifdef BV_FORWARD_TRAINING

@@ -196,17 +196,27 @@ ConfigNode ConfigNode::parseString(const std::string& text, const std::string& s
   return ConfigNode(makeState(std::move(j), sourceName, ""));
 }
 
-ConfigNode ConfigNode::parseFile(const std::string& path) {
+std::string readConfigText(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw IoError("is a folder, not a configuration file", {path, "", "", -1});
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot open configuration file", {path, "", "", -1});
+  // A device or a pipe (/dev/zero) would be read for ever: configuration files are regular files
+  // of bounded size.
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw IoError("is not a regular file", {path, "", "a JSON configuration file", -1});
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxConfigBytes)
+    throw IoError("is " + std::to_string(size) + " bytes, more than a configuration file may be",
+                  {path, "", "at most " + std::to_string(kMaxConfigBytes) + " bytes", -1});
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw IoError("cannot read configuration file", {path, "", "", -1});
-  return parseString(ss.str(), path);
+  return ss.str();
 }
+
+ConfigNode ConfigNode::parseFile(const std::string& path) { return parseString(readConfigText(path), path); }
 
 ConfigNode ConfigNode::empty(const std::string& sourceName) {
   return ConfigNode(makeState(Json::object(), sourceName, ""));

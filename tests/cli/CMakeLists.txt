@@ -132,3 +132,8 @@ if(BV_WITH_TORCH)
     COMMAND sh -c "'${BV_EXE}' pretrain --bogus 2>&1; echo rc=$?")
   set_tests_properties(cli.training_command_usage_error_is_forwarded PROPERTIES PASS_REGULAR_EXPRESSION "rc=2")
 endif()
+
+# A config that is a device (read for ever) or huge is refused up front, naming the file.
+add_test(NAME cli.config_from_a_device_is_refused
+  COMMAND sh -c "'${BV_EXE}' simulate --scene shoebox --pose 3,2,0.3,0 --config /dev/zero --out /tmp/bv-never-written 2>&1; echo rc=$?")
+set_tests_properties(cli.config_from_a_device_is_refused PROPERTIES PASS_REGULAR_EXPRESSION "/dev/zero: is not a regular file.*rc=1")

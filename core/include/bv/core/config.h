@@ -19,6 +19,11 @@
 
 namespace bv {
 
+// The text of a configuration file: IoError for a folder, a device or pipe, or a file above
+// kMaxConfigBytes (16 MiB), naming the file.
+inline constexpr std::uintmax_t kMaxConfigBytes = 16u << 20;
+std::string readConfigText(const std::string& path);
+
 class ConfigNode {
  public:
   // Throws IoError when the file cannot be read, ConfigError when it is not valid JSON or its
