@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -253,8 +254,6 @@ class Calibrator {
         take(c);
       }
       if (fits("chirp")) {
-        const double now = number(cfg, {"recording", "source", "duration_s"}, 0.003);
-        (void)now;
         golden(cfg, pass, std::log(0.001), std::log(0.03), [](Json& c, double x) {
           at(c, {"recording", "source", "duration_s"}) = std::round(std::exp(x) * 1e4) / 1e4;
         }, take);
@@ -340,9 +339,6 @@ class Calibrator {
   const Section& real_;
   std::vector<ScenePoses> scenes_;
   std::set<std::string> groups_;
-
- public:
-  std::size_t sceneCount() const { return scenes_.size(); }
 };
 
 std::string fmt(double v, int digits = 2) {
@@ -425,15 +421,14 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   result.objectiveBefore = cal.objective(beforeStats);
 
   Json cfg = base;
-  std::vector<std::string> notes;
-  double holesBase = 0;
+  // The hole fraction, from the first pass with the edge bands and no holes (depth group only).
+  std::optional<double> holes;
   if (groups.count("depth")) {
     const auto [left, right] = edgeBands(real);
     at(cfg, {"camera", "sensor", "enabled"}) = true;
     at(cfg, {"camera", "sensor", "invalid_left_fraction"}) = std::round(left * 1000) / 1000;
     at(cfg, {"camera", "sensor", "invalid_right_fraction"}) = std::round(right * 1000) / 1000;
     at(cfg, {"camera", "sensor", "hole_fraction"}) = 0.0;
-    holesBase = -1;  // set from the first pass below
   }
 
   // The directivity grid (or the base pattern alone).
@@ -448,22 +443,21 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
       if (c.contains("speaker") && c["speaker"].is_object()) c["speaker"].erase("directivity");
       at(c, {"speaker", "omni_fraction"}) = a;
     }
-    if (!best.is_null() && groups.count("depth")) at(c, {"camera", "sensor", "hole_fraction"}) = 0.0;
     char what[64];
     std::snprintf(what, sizeof what, "omni fraction %.2f", a);
     const Pass pass = cal.simulate(c, what);
-    if (holesBase < 0) {
+    if (groups.count("depth") && !holes) {
       // Holes cover an independent random share of the image: valid = valid_now x (1 - holes).
       const double now = cal.evaluate(c, pass).scalars.at("valid_pixel_fraction").median;
       const double target = real.scalars.at("valid_pixel_fraction").median;
-      holesBase = std::clamp(1.0 - target / now, 0.0, 0.9);
+      holes = std::clamp(1.0 - target / now, 0.0, 0.9);
     }
     auto [fitted, j] = cal.fitSensor(c, pass);
     log::info("calibrate: {}: objective {:.3f}", what, j);
     gridJson.push_back(Json{{"omni_fraction", a}, {"objective", j}});
     if (j < bestJ) bestJ = j, best = fitted;
   }
-  if (groups.count("depth")) at(best, {"camera", "sensor", "hole_fraction"}) = std::round(holesBase * 1000) / 1000;
+  if (holes) at(best, {"camera", "sensor", "hole_fraction"}) = std::round(*holes * 1000) / 1000;
 
   // Provenance in the config itself.
   std::vector<std::string> fittedGroups(groups.begin(), groups.end());

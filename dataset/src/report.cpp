@@ -77,7 +77,7 @@ Json informativeness(const LoadedSamples& l) {
 
 // ---- plots (gnuplot, SVG) ---------------------------------------------------------------------
 
-std::string runGnuplot(const std::string& dir, const std::string& /*name*/, const std::string& script) {
+std::string svgFigure(const std::string& dir, const std::string& script) {
   plot::Figure f(720, 360);
   f << script;
   return f.svg(dir);
@@ -90,7 +90,7 @@ std::string block(const std::string& name, const std::vector<Summary>& v, const 
   return s + "EOD\n";
 }
 
-std::string bandPlot(const std::string& dir, const std::string& name, const std::string& title, const Section& sim,
+std::string bandPlot(const std::string& dir, const std::string& title, const Section& sim,
                      const Section& real, const std::string& key) {
   std::vector<double> x;
   for (int b = 0; b < scenes::kNumBands; ++b) x.push_back(b);
@@ -100,10 +100,10 @@ std::string bandPlot(const std::string& dir, const std::string& name, const std:
        "plot $sim using 1:3:4 with filledcurves fc rgb '#a0c0e8' fs transparent solid 0.5 title 'synthetic IQR', "
        "$sim using 1:2 with linespoints lw 2 lc rgb '#1f5fa8' title 'synthetic median', "
        "$real using 1:2 with linespoints lw 2 lc rgb '#c03020' title 'real median'\n";
-  return runGnuplot(dir, name, s);
+  return svgFigure(dir, s);
 }
 
-std::string curvePlot(const std::string& dir, const std::string& name, const std::string& title, const std::string& xlabel,
+std::string curvePlot(const std::string& dir, const std::string& title, const std::string& xlabel,
                       const std::string& ylabel, const std::vector<Summary>& sim, const std::vector<Summary>& real,
                       const std::vector<double>& x, const std::string& extra = "") {
   std::string s = block("sim", sim, x) + block("real", real, x);
@@ -111,7 +111,7 @@ std::string curvePlot(const std::string& dir, const std::string& name, const std
        "plot $sim using 1:3:4 with filledcurves fc rgb '#a0c0e8' fs transparent solid 0.5 title 'synthetic IQR', "
        "$sim using 1:2 with lines lw 2 lc rgb '#1f5fa8' title 'synthetic median', "
        "$real using 1:2 with lines lw 2 lc rgb '#c03020' title 'real median'\n";
-  return runGnuplot(dir, name, s);
+  return svgFigure(dir, s);
 }
 
 // One sample as the network and a person see it: both ears' waveforms over the network's window,
@@ -285,17 +285,17 @@ ReportDistances writeReport(const ReportRequest& r) {
   page << "</table>\n<h2>Onset, levels and interaural statistics</h2>\n<table><tr><th>statistic</th><th>synthetic</th><th>real</th></tr>\n";
   for (const auto& [k, v] : s.scalars) page << "<tr><td>" << k << "</td><td>" << cell(v) << "</td><td>" << cell(q.scalars.at(k)) << "</td></tr>\n";
   page << "</table>\n<h2>Energy envelope 0-60 ms</h2>\n"
-       << curvePlot(plots, "envelope", "energy envelope after the onset (5 ms bins)", "time after onset (ms)", "energy (dB re loudest bin)",
+       << curvePlot(plots, "energy envelope after the onset (5 ms bins)", "time after onset (ms)", "energy (dB re loudest bin)",
                     s.vectors.at("envelope_db"), q.vectors.at("envelope_db"), envX)
        << "\n<h2>Octave-band spectra</h2>\n"
-       << bandPlot(plots, "early", "first 20 ms after the onset", s, q, "early_band_db")
-       << bandPlot(plots, "tail", "tail (20 ms to the noise window)", s, q, "tail_band_db")
-       << "\n<h2>Noise floor</h2>\n" << bandPlot(plots, "noise", "noise (last quarter of the recording)", s, q, "noise_band_db")
+       << bandPlot(plots, "first 20 ms after the onset", s, q, "early_band_db")
+       << bandPlot(plots, "tail (20 ms to the noise window)", s, q, "tail_band_db")
+       << "\n<h2>Noise floor</h2>\n" << bandPlot(plots, "noise (last quarter of the recording)", s, q, "noise_band_db")
        << "\n<h2>GCC-PHAT features</h2>\n"
-       << curvePlot(plots, "gcc", "mean |GCC-PHAT| of both ears over the window", "lag (ms)", "|GCC-PHAT|",
+       << curvePlot(plots, "mean |GCC-PHAT| of both ears over the window", "lag (ms)", "|GCC-PHAT|",
                     s.vectors.at("gcc_abs_mean"), q.vectors.at("gcc_abs_mean"), lagX, "set logscale y\n")
        << "\n<h2>Depth</h2>\n"
-       << curvePlot(plots, "depth", "depth histogram of the valid pixels", "depth (m)", "fraction of valid pixels",
+       << curvePlot(plots, "depth histogram of the valid pixels", "depth (m)", "fraction of valid pixels",
                     s.vectors.at("depth_histogram"), q.vectors.at("depth_histogram"), histX)
        << "\n<h2>What the recordings say about the scene</h2>\n<p>Per 5 ms envelope bin: the spread of its level over the "
           "synthetic samples and the correlation of that level with the depth image's mean and its near-field (&lt; 1 m) "
@@ -324,7 +324,7 @@ ReportDistances writeReport(const ReportRequest& r) {
       data += "EOD\n";
       script += (i ? ", " : "") + std::string("$run") + std::to_string(i) + " using 1:2 with linespoints lw 2 title '" + curves[i].first + "'";
     }
-    page << "<h2>Runs</h2>\n" << runGnuplot(plots, "runs", data + script + "\n") << "<pre>" << html(runsMd) << "</pre>\n";
+    page << "<h2>Runs</h2>\n" << svgFigure(plots, data + script + "\n") << "<pre>" << html(runsMd) << "</pre>\n";
   }
   page << "</body></html>\n";
   fs::remove_all(plots);

@@ -73,10 +73,16 @@ TEST(DirectPath, DelayLevelAndShadowOfTheRenderedPath) {
   const double delay = p.lengthM / c * rate + t0;
   for (int ear = 0; ear < 2; ++ear) {
     const std::vector<float>& h = a.channels[ear];
-    // Low frequencies pass at the spreading gain 1 / length; high ones at alpha / length.
-    EXPECT_NEAR(magnitudeAt(h, 100.0, rate) * p.lengthM, 1.0, 0.01);
+    // Low frequencies pass at the spreading gain 1 / length; high ones tend to alpha / length. The
+    // bilinear transform maps f to the analog 2 fs tan(pi f / fs), where the shelf's closed form
+    // |1 + j alpha W| / |1 + j W|, W = Omega / (2 w0), w0 = c / a, holds (1 % for the sinc's ripple).
     const double alpha = headShadowAlpha(p.shadowAngleRad);
-    EXPECT_NEAR(magnitudeAt(h, 18000.0, rate) * p.lengthM / alpha, 1.0, 0.12);
+    for (double f : {100.0, 1000.0, 4000.0, 10000.0}) {
+      const double w = 2.0 * rate * std::tan(kPi * f / rate) / (2.0 * c / rig.headRadiusM);
+      const double shelf = std::abs(std::complex<double>(1.0, alpha * w)) / std::abs(std::complex<double>(1.0, w));
+      EXPECT_NEAR(magnitudeAt(h, f, rate) * p.lengthM / shelf, 1.0, 0.01) << f;
+    }
+    EXPECT_LT(alpha, 1.0);  // the ear faces away from the speaker: high frequencies are shadowed
     // Energy centroid near the delay (the shelf adds well under a sample's group delay at 1 kHz
     // scale; the sinc is symmetric).
     double e = 0, en = 0;

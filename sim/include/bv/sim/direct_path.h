@@ -38,7 +38,7 @@ struct EarPath {
 // Ear 0 is the left (+y), 1 the right (-y).
 EarPath earPath(const Rig& rig, int ear);
 
-// The brown-Duda head-shadow alpha(theta).
+// The Brown-Duda head-shadow alpha(theta).
 double headShadowAlpha(double thetaRad);
 
 // The rig's direct transfer for both ears (2 channels, `frames` samples at `sampleRate`), with the
