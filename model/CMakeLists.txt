@@ -14,7 +14,8 @@ target_compile_options(bv_torch_warnings INTERFACE -Wno-null-dereference)
 bv_add_module(NAME model
   SOURCES
     # libtorch-free
-    src/spec.cpp src/metrics.cpp src/loader.cpp src/train_config.cpp src/pictures.cpp
+    src/spec.cpp src/metrics.cpp src/loader.cpp src/train_config.cpp src/pictures.cpp src/probe.cpp
+    src/experiment.cpp
     # libtorch: one translation unit per network part, then the loop, the file format, evaluation
     src/version.cpp src/encoder.cpp src/generator.cpp src/discriminator.cpp
     src/checkpoint.cpp src/session.cpp src/trainer.cpp src/evaluate.cpp src/distributed.cpp

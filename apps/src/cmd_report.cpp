@@ -1,4 +1,4 @@
-// batvision report --sim SIM_DIR --real REAL_DIR [--runs RUN_DIR ...] --out REPORT_DIR
+// batvision report --sim SIM_DIR --real REAL_DIR [--runs RUN_DIR ...] [--experiments EXP_DIR ...] --out REPORT_DIR
 #include <cstdio>
 #include <memory>
 
@@ -13,6 +13,8 @@ Command addReportCommand(CLI::App& app) {
   cli->add_option("--sim", r->simDir, "synthetic dataset folder")->required();
   cli->add_option("--real", r->realDir, "real dataset folder (BatVision V1 / V2, or a folder of BV2 sample files)")->required();
   cli->add_option("--runs", r->runs, "training run folders: learning curves and their eval.md");
+  cli->add_option("--experiments", r->experiments,
+                  "experiment folders (batvision experiment ... --out ROOT: ROOT/learning-curve, ROOT/transfer, ROOT/seed-table)");
   cli->add_option("--out", r->outDir, "report folder")->required();
   cli->add_option("--max-samples", r->maxSamples, "samples read from each dataset (the first ones)")
       ->check(CLI::Range(1, 100000000))->capture_default_str();

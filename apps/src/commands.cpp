@@ -75,7 +75,7 @@ std::string trainExecutable() {
       .string();
 }
 
-const char* const kTrainingCommands[] = {"pretrain", "finetune", "evaluate", "predict"};
+const char* const kTrainingCommands[] = {"pretrain", "finetune", "evaluate", "predict", "experiment"};
 
 [[noreturn]] void runTrainExecutable() {
   const std::string exe = trainExecutable();
@@ -124,6 +124,7 @@ std::vector<Command> registerCommands(CLI::App& app) {
   commands.push_back(addFinetuneCommand(app));
   commands.push_back(addEvaluateCommand(app));
   commands.push_back(addPredictCommand(app));
+  commands.push_back(addExperimentCommand(app));
 #else
   commands.push_back(addMakeSceneCommand(app));
   commands.push_back(addSimulateCommand(app));
@@ -136,6 +137,7 @@ std::vector<Command> registerCommands(CLI::App& app) {
   commands.push_back(addForwardedCommand(app, "finetune", "Continue training a checkpoint on other data (typically real recordings)"));
   commands.push_back(addForwardedCommand(app, "evaluate", "The seed's depth metrics of checkpoints on a dataset split, with baselines"));
   commands.push_back(addForwardedCommand(app, "predict", "One two-ear recording to a depth map (EXR in metres, coloured PNG) and a grayscale image"));
+  commands.push_back(addForwardedCommand(app, "experiment", kExperimentDescription));
 #endif
 #endif
   return commands;

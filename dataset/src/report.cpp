@@ -264,6 +264,39 @@ ReportDistances writeReport(const ReportRequest& r) {
   }
   if (!r.runs.empty()) md << "\n## Runs\n" << runsMd;
 
+  // Experiments (batvision experiment): their tables, and their pictures in the page.
+  struct Experiment {
+    std::string dir, table;
+    std::vector<std::string> svgs;
+  };
+  std::vector<Experiment> experiments;
+  for (const std::string& dir : r.experiments) {
+    const std::string tablePath = dir + "/table.md", jsonPath = dir + "/table.json";
+    if (!fileExists(tablePath) || !fileExists(jsonPath))
+      throw InputError("not an experiment folder (no table.md and table.json)", {dir});
+    Json t;
+    try {
+      t = Json::parse(readFile(jsonPath));
+    } catch (const Json::exception& e) {
+      throw InputError(std::string("not valid JSON: ") + e.what(), {jsonPath});
+    }
+    Experiment e{dir, readFile(tablePath), {}};
+    // The markdown's picture lines point beside table.md; the page embeds the SVGs instead.
+    std::string kept;
+    std::istringstream lines(e.table);
+    for (std::string line; std::getline(lines, line);)
+      if (line.rfind("![", 0) != 0) kept += line + "\n";
+    e.table = kept;
+    if (t.contains("pictures"))
+      for (const auto& stem : t["pictures"]) {
+        const std::string svg = dir + "/" + stem.get<std::string>() + ".svg";
+        if (fileExists(svg)) e.svgs.push_back(readFile(svg));
+      }
+    md << "\n## Experiment: " << dir << "\n\n" << e.table << "\n(pictures: " << dir << "/*.png)\n";
+    j["experiments"].push_back({{"dir", dir}, {"table", t}});
+    experiments.push_back(std::move(e));
+  }
+
   // report.html with the plots.
   const std::string plots = r.outDir + "/.plots";
   makeDirectories(plots);
@@ -325,6 +358,11 @@ ReportDistances writeReport(const ReportRequest& r) {
       script += (i ? ", " : "") + std::string("$run") + std::to_string(i) + " using 1:2 with linespoints lw 2 title '" + curves[i].first + "'";
     }
     page << "<h2>Runs</h2>\n" << svgFigure(plots, data + script + "\n") << "<pre>" << html(runsMd) << "</pre>\n";
+  }
+  for (const Experiment& e : experiments) {
+    page << "<h2>Experiment: " << html(e.dir) << "</h2>\n";
+    for (const std::string& svg : e.svgs) page << svg << "\n";
+    page << "<pre>" << html(e.table) << "</pre>\n";
   }
   page << "</body></html>\n";
   fs::remove_all(plots);

@@ -17,6 +17,19 @@ constexpr std::uint64_t kShuffleStream = 0x73687566666c65ull;  // "shuffle"
 constexpr std::uint64_t kSwapStream = 0x73776170ull;           // "swap"
 }  // namespace
 
+std::vector<std::size_t> trainingSubset(std::size_t n, double fraction, std::uint64_t seed) {
+  constexpr std::uint64_t kFractionStream = 0x6672616374696f6eull;  // "fraction"
+  std::vector<std::size_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = i;
+  if (fraction >= 1.0) return order;
+  Rng rng = Rng::keyed(seed, kFractionStream);
+  for (std::size_t i = n; i > 1; --i) std::swap(order[i - 1], order[rng.below(static_cast<std::uint32_t>(i))]);
+  const auto keep = std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(fraction * n)));
+  order.resize(std::min(keep, n));
+  std::sort(order.begin(), order.end());
+  return order;
+}
+
 void mirrorRows(float* image, int height, int width) {
   for (int y = 0; y < height; ++y) std::reverse(image + static_cast<std::size_t>(y) * width, image + static_cast<std::size_t>(y + 1) * width);
 }

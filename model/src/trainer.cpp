@@ -31,22 +31,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr std::uint64_t kFractionStream = 0x6672616374696f6eull;  // "fraction"
-
-// A keyed subset of the training split: the first round(fraction n) of a permutation drawn from
-// (seed, "fraction"), so smaller fractions are subsets of larger ones.
-std::vector<std::size_t> trainingSubset(std::size_t n, double fraction, std::uint64_t seed) {
-  std::vector<std::size_t> order(n);
-  for (std::size_t i = 0; i < n; ++i) order[i] = i;
-  if (fraction >= 1.0) return order;
-  Rng rng = Rng::keyed(seed, kFractionStream);
-  for (std::size_t i = n; i > 1; --i) std::swap(order[i - 1], order[rng.below(static_cast<std::uint32_t>(i))]);
-  const auto keep = std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(fraction * n)));
-  order.resize(std::min(keep, n));
-  std::sort(order.begin(), order.end());
-  return order;
-}
-
 // Mean normalised depth per pixel and per row over the valid pixels of the training samples: the
 // baselines every evaluation table shows. Pixels (rows) never valid get the global mean.
 CheckpointTensors baselines(const dataset::DatasetReader& reader, const std::vector<std::size_t>& subset,

@@ -48,8 +48,11 @@ LoadedScene loadPreset(const std::string& spec) {
       else if (key == "ceiling_max") params.ceilingMaxM = v;
       else if (key == "wall_thickness") params.wallThicknessM = v;
       else if (key == "jitter") {
-        if (v != 0 && v != 1) throw ConfigError("jitter must be 0 (off) or 1 (default bounds)", {spec, key});
-        if (v == 0) params.jitter = MaterialJitter{};
+        // A scale of the default bounds: 0 off, 1 the default, up to 3 (domains beyond the training jitter).
+        if (!(v >= 0 && v <= 3)) throw ConfigError("jitter must be a scale of the default bounds in [0, 3]", {spec, key});
+        params.jitter.absorptionRelative *= v;
+        params.jitter.scatteringAbsolute *= v;
+        params.jitter.albedoAbsolute *= v;
       } else
         throw ConfigError("unknown key", {spec, key, "seed, rooms, density, ceiling_min, ceiling_max, wall_thickness, jitter"});
     }

@@ -126,6 +126,12 @@ set_tests_properties(cli.calibrate_unknown_group PROPERTIES PASS_REGULAR_EXPRESS
 if(BV_WITH_TORCH)
   add_test(NAME cli.batvision_does_not_load_libtorch
     COMMAND sh -c "ldd '${BV_EXE}' | grep -q torch && exit 1; ldd \"$(dirname '${BV_EXE}')/batvision-train\" | grep -q torch")
+  # The learning experiments at the smoke scale (issue 12's acceptance): every cell finite, resumable,
+  # re-evaluable, in the report; a changed plan refused.
+  add_test(NAME cli.experiments_smoke
+    COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/experiment_smoke_test.sh" "${BV_EXE}")
+  add_test(NAME cli.experiment_unknown_kind COMMAND sh -c "'${BV_EXE}' experiment castle --out /tmp/bv-never-written 2>&1; echo rc=$?")
+  set_tests_properties(cli.experiment_unknown_kind PROPERTIES PASS_REGULAR_EXPRESSION "castle.*rc=2")
   add_test(NAME cli.training_command_help_is_forwarded COMMAND ${BV_EXE} -q pretrain --help)
   set_tests_properties(cli.training_command_help_is_forwarded PROPERTIES PASS_REGULAR_EXPRESSION "batvision pretrain.*--data")
   add_test(NAME cli.training_command_usage_error_is_forwarded

@@ -113,6 +113,22 @@ TEST(Load, PresetSpecsAndErrors) {
   EXPECT_THROW(loadScene("preset:office?sed=3"), ConfigError);
   EXPECT_THROW(loadScene("preset:palace"), ConfigError);
   EXPECT_THROW(loadScene("/no/such/scene.glb"), InputError);
+  // jitter scales the randomisation bounds: 0 gives the library's materials, 2.5 spreads them
+  // further than the default, above 3 is refused.
+  auto spread = [](const Scene& s) {
+    double lo = 1e9, hi = -1e9;
+    for (const Material& m : s.materials)
+      if (baseMaterialName(m.name) == "painted_plasterboard") lo = std::min(lo, double(m.absorption[3])), hi = std::max(hi, double(m.absorption[3]));
+    return hi - lo;
+  };
+  const double none = spread(loadScene("preset:office?seed=3&jitter=0"));
+  const double base = spread(loadScene("preset:office?seed=3"));
+  const double wide = spread(loadScene("preset:office?seed=3&jitter=2.5"));
+  EXPECT_EQ(none, 0.0);
+  EXPECT_GT(base, 0.0);
+  EXPECT_GT(wide, 1.5 * base);
+  EXPECT_THROW(loadScene("preset:office?seed=3&jitter=3.5"), ConfigError);
+  EXPECT_THROW(loadScene("preset:office?seed=3&jitter=-1"), ConfigError);
 }
 
 }  // namespace

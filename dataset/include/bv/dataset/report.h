@@ -30,6 +30,7 @@ struct ReportRequest {
   std::string simDir;
   std::string realDir;
   std::vector<std::string> runs;  // training run folders: their metrics.jsonl curves and eval tables
+  std::vector<std::string> experiments;  // experiment folders (table.md, table.json, <picture>.svg)
   std::string outDir;
   int maxSamples = 200;
   double maxDepthM = 0;  // 0: each dataset's own

@@ -51,6 +51,12 @@ struct LoaderConfig {
   int rank = 0, worldSize = 1;
 };
 
+// A keyed subset of a training split of n samples: the first max(2, round(fraction n)) of a
+// permutation drawn from (seed, "fraction"), sorted; all n when fraction >= 1. Smaller fractions
+// are subsets of larger ones, and the same (n, fraction, seed) always gives the same samples (the
+// training run's, its baselines' and the linear probe's).
+std::vector<std::size_t> trainingSubset(std::size_t n, double fraction, std::uint64_t seed);
+
 // Mirror a [H, W] image left-right in place.
 void mirrorRows(float* image, int height, int width);
 // Exchange the two ears of one encoded sample ({2, ...}: the first half with the second) in place.

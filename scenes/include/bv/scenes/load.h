@@ -3,8 +3,9 @@
 //
 //   "preset:office?seed=7&rooms=20&density=1.5"   the procedural generator (keys: seed, rooms,
 //                                                  density, ceiling_min, ceiling_max,
-//                                                  wall_thickness, jitter = 0 to turn domain
-//                                                  randomisation off)
+//                                                  wall_thickness, jitter: a scale of the
+//                                                  material randomisation's default bounds in
+//                                                  [0, 3]; 0 turns it off)
 //   "plate", "shoebox", "l-office"                 scenes shipped in scenes/data/scenes/
 //   "rooms/my.plan.json"                           a hand-written floor plan (plan.h)
 //   "meshes/office.glb" (.gltf .obj .ply .fbx .stl ...)   a mesh file, with its sidecar if present

@@ -1,0 +1,1028 @@
+// The learning experiments (experiment.h): plans, resumable execution, tables and pictures.
+// libtorch-free: training and evaluation go through training.h, the probe through probe.h.
+#include "bv/model/experiment.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <tuple>
+
+#include "bv/core/config.h"
+#include "bv/core/error.h"
+#include "bv/core/fs.h"
+#include "bv/core/log.h"
+#include "bv/core/plot.h"
+#include "bv/dataset/calibrate.h"
+#include "bv/dataset/generator.h"
+#include "bv/dataset/reader.h"
+#include "bv/dataset/report.h"
+#include "bv/model/metrics.h"
+#include "bv/model/probe.h"
+#include "bv/model/training.h"
+
+namespace bv::model {
+
+using Json = nlohmann::json;
+namespace fs = std::filesystem;
+
+ExperimentKind parseExperimentKind(const std::string& name, const std::string& source) {
+  if (name == "learning-curve") return ExperimentKind::LearningCurve;
+  if (name == "transfer") return ExperimentKind::Transfer;
+  if (name == "seed-table") return ExperimentKind::SeedTable;
+  throw InputError("unknown experiment '" + name + "'", {source, "", "learning-curve, transfer or seed-table"});
+}
+
+ExperimentScale parseExperimentScale(const std::string& name, const std::string& source) {
+  if (name == "smoke") return ExperimentScale::Smoke;
+  if (name == "small") return ExperimentScale::Small;
+  if (name == "paper") return ExperimentScale::Paper;
+  throw InputError("unknown scale '" + name + "'", {source, "", "smoke, small or paper"});
+}
+
+const char* experimentName(ExperimentKind kind) {
+  switch (kind) {
+    case ExperimentKind::LearningCurve: return "learning-curve";
+    case ExperimentKind::Transfer: return "transfer";
+    case ExperimentKind::SeedTable: return "seed-table";
+  }
+  return "?";
+}
+
+const char* scaleName(ExperimentScale scale) {
+  switch (scale) {
+    case ExperimentScale::Smoke: return "smoke";
+    case ExperimentScale::Small: return "small";
+    case ExperimentScale::Paper: return "paper";
+  }
+  return "?";
+}
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// The scales.
+
+struct Scale {
+  Json simOverlay;                 // merged into each domain's simulation config
+  Json model;                      // the training config's "model" section
+  Json train;                      // the other training keys every run shares
+  std::vector<std::string> scenes; // the learning-curve dataset's scenes
+  std::uint64_t samples = 0;       // ... and its size
+  std::vector<std::size_t> sizes;  // learning-curve training subsets
+  std::int64_t steps = 0;          // step budget of a source run (learning curve, pretrain, seed table)
+  std::int64_t transferSteps = 0;  // step budget of a finetune or target-only run
+  std::vector<double> fractions;
+  std::vector<std::uint64_t> seeds;
+  std::vector<std::string> targetScenes;
+  std::uint64_t targetSamples = 0;
+  std::string expected;            // the expected time, in words
+};
+
+std::vector<std::string> sceneList(const std::vector<std::pair<std::string, int>>& presets, int firstSeed,
+                                   const std::string& extra = "") {
+  std::vector<std::string> out;
+  int seed = firstSeed;
+  for (const auto& [preset, count] : presets)
+    for (int i = 0; i < count; ++i) out.push_back("preset:" + preset + "?seed=" + std::to_string(seed++) + extra);
+  return out;
+}
+
+Scale scaleFor(ExperimentScale s) {
+  Scale c;
+  const Json sensorFrames = {{"sensor", {{"frames", 6000}}}};
+  c.fractions = {0.1, 0.3, 1.0};
+  switch (s) {
+    case ExperimentScale::Smoke:
+      c.simOverlay = {{"rays", 400}, {"camera", {{"width", 96}, {"height", 54}}}, {"recording", sensorFrames}};
+      c.model = {{"output_size", 32}, {"latent_dim", 64}, {"encoder_channels", {8, 8, 16, 16, 32, 32, 32, 64}},
+                 {"spectrogram_channels", {4, 8, 8, 16, 16, 32, 32, 32}}, {"rrdb_low_res", 8}, {"rrdb_nf", 8},
+                 {"rrdb_gc", 4}, {"rrdb_blocks", 1}, {"direct_channels", {16, 16, 8, 8}}, {"disc_ndf", 8},
+                 {"disc_layers", 3}};
+      c.train = {{"batch_size", 4}, {"epochs", 1}, {"patience", 0}, {"val_batches", 1}, {"workers", 1},
+                 {"prefetch", 2}, {"log_every_steps", 1}, {"val_pictures", 1}};
+      c.scenes = sceneList({{"office", 3}, {"hallway", 1}, {"conference", 1}}, 301);
+      c.samples = 30;
+      c.sizes = {4, 8};
+      c.steps = c.transferSteps = 1;
+      c.seeds = {0};
+      c.targetScenes = sceneList({{"hallway", 2}, {"conference", 2}, {"office", 1}}, 401, "&jitter=2.5");
+      c.targetSamples = 25;
+      c.expected = "about a minute on 2 cores";
+      break;
+    case ExperimentScale::Small:
+      c.simOverlay = {{"rays", 4000}, {"camera", {{"width", 320}, {"height", 180}}}, {"recording", sensorFrames}};
+      c.model = {{"output_size", 64}, {"latent_dim", 256}, {"encoder_channels", {16, 16, 32, 32, 64, 64, 128, 256}},
+                 {"spectrogram_channels", {8, 16, 16, 32, 32, 64, 64, 128}}, {"rrdb_low_res", 16}, {"rrdb_nf", 16},
+                 {"rrdb_gc", 8}, {"rrdb_blocks", 2}, {"direct_channels", {64, 64, 32, 32, 16}}, {"disc_ndf", 16},
+                 {"disc_layers", 3}};
+      c.train = {{"batch_size", 16}, {"epochs", 1000}, {"lr", 5e-4}, {"patience", 5}, {"val_batches", 16},
+                 {"log_every_steps", 50}};
+      c.scenes = sceneList({{"office", 24}, {"hallway", 6}, {"conference", 6}}, 301);
+      c.samples = 10400;  // 0.8 of 36 scenes for training: about 8 100 samples
+      c.sizes = {1000, 2000, 4000, 8000};
+      c.steps = 800;          // 12 800 samples seen: about 8 minutes a run on 2 cores
+      c.transferSteps = 400;  // about 4 minutes
+      c.seeds = {0, 1, 2};
+      c.targetScenes = sceneList({{"hallway", 5}, {"conference", 5}, {"office", 2}}, 401, "&jitter=2.5");
+      c.targetSamples = 1500;
+      c.expected =
+          "on 2 CPU cores: datasets about 20 minutes each (10 400 samples), a source run about 8 minutes, a "
+          "finetune or target-only run about 4 minutes; learning curve about 3 hours, transfer about 1.5 hours "
+          "more, seed table about 1.5 hours more";
+      break;
+    case ExperimentScale::Paper:
+      c.simOverlay = Json::object();
+      c.model = Json::object();  // the seed's sizes: 128 x 128, full widths
+      c.train = {{"batch_size", 16}, {"epochs", 100}, {"patience", 10}};
+      c.scenes = sceneList({{"office", 24}, {"hallway", 6}, {"conference", 6}}, 301);
+      c.samples = 10400;
+      c.sizes = {1000, 2000, 4000, 8000};
+      c.steps = 0;  // the epoch schedule with early stopping
+      c.transferSteps = 0;
+      c.seeds = {0, 1, 2};
+      c.targetScenes = sceneList({{"hallway", 5}, {"conference", 5}, {"office", 2}}, 401, "&jitter=2.5");
+      c.targetSamples = 3000;
+      c.expected =
+          "for a GPU or a cluster (the c10d launcher): up to 100 epochs a run with early stopping; on one GPU "
+          "expect hours per run at 128 x 128 and the full widths; the ETA printed after the first run is measured";
+      break;
+  }
+  return c;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Plan items.
+
+struct DataSpec {
+  std::string key;
+  std::string externalDir;  // a user's dataset (read only); otherwise made under data/<key>
+  dataset::GeneratorOptions options;
+  std::string description;
+};
+
+struct RunSpec {
+  std::string id;
+  std::string data;  // DataSpec key
+  std::string from;  // finetune: the run whose best.ckpt starts it
+  Json config;       // the training config (resources are added at run time)
+  std::size_t samples = 0;  // > 0: train on this many samples of the split (the fraction follows from its size)
+  std::string description;
+};
+
+struct ProbeSpec {
+  std::string id, data;
+  std::size_t samples = 0;
+  std::uint64_t seed = 0;
+};
+
+// The keyed fraction that keeps n samples of a split of `size`.
+double fractionFor(std::size_t n, std::size_t size) {
+  return size > 0 ? std::min(1.0, static_cast<double>(n) / static_cast<double>(size)) : 1.0;
+}
+
+struct Metrics {
+  bool done = false;
+  std::map<std::string, double> norm, metres;
+  std::size_t images = 0;
+};
+
+Metrics metricsFromJson(const Json& row) {
+  Metrics m;
+  m.done = true;
+  for (const auto& name : metricNames()) {
+    m.norm[name] = row.at("normalised").at(name).get<double>();
+    m.metres[name] = row.at("metres").at(name).get<double>();
+  }
+  m.images = row.value("images", std::size_t{0});
+  return m;
+}
+
+Json metricsJson(const Metrics& m) {
+  if (!m.done) return nullptr;
+  Json j{{"normalised", m.norm}, {"metres", m.metres}, {"images", m.images}};
+  return j;
+}
+
+Metrics metricsFrom(const DepthMetrics& norm, const DepthMetrics& metres, std::size_t images) {
+  Metrics m;
+  m.done = true;
+  for (const auto& name : metricNames()) m.norm[name] = metricValue(norm, name), m.metres[name] = metricValue(metres, name);
+  m.images = images;
+  return m;
+}
+
+// What evaluating one run on one dataset gave: the model and the two baselines of its training split.
+struct Evaluation {
+  Metrics model, meanImage, perRow;
+};
+
+std::string fmt(double v, int digits = 3) {
+  if (!std::isfinite(v)) return "nan";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string percent(double fraction) { return std::to_string(static_cast<int>(std::lround(fraction * 100))); }
+
+// ---------------------------------------------------------------------------------------------
+// The engine: one root, its datasets, runs and probes.
+
+class Engine {
+ public:
+  Engine(const ExperimentRequest& request, Scale scale)
+      : request_(request), scale_(std::move(scale)), root_(request.outDir) {}
+
+  const Scale& scale() const { return scale_; }
+  const std::string& root() const { return root_; }
+
+  std::string dataDir(const DataSpec& d) const { return d.externalDir.empty() ? root_ + "/data/" + d.key : d.externalDir; }
+  std::string runDir(const std::string& id) const { return root_ + "/runs/" + id; }
+
+  bool dataReady(const DataSpec& d) const {
+    return d.externalDir.empty() ? fileExists(dataDir(d) + "/dataset.json") : true;
+  }
+
+  // Makes (or resumes) a dataset; a user's is only opened.
+  void ensureData(const DataSpec& d) {
+    if (!d.externalDir.empty()) {
+      if (!fs::is_directory(d.externalDir)) throw InputError("no such dataset folder", {d.externalDir, "--target"});
+      return;
+    }
+    if (dataReady(d)) return;
+    log::info("experiment: making dataset {} ({} samples from {} scenes: {})", d.key, d.options.samples,
+              d.options.scenes.size(), d.description);
+    dataset::GeneratorOptions o = d.options;
+    o.threads = request_.threads;
+    dataset::generateShard(o, dataDir(d), dataset::Shard{});
+    dataset::mergeDataset(dataDir(d));
+  }
+
+  // The training split's size (0 while the dataset is still to make).
+  std::size_t trainSize(const DataSpec& d) {
+    if (!dataReady(d)) return 0;
+    auto it = trainSizes_.find(d.key);
+    if (it == trainSizes_.end())
+      it = trainSizes_.emplace(d.key, dataset::openDataset(dataDir(d), dataset::Split::Train, readerConfig())->size()).first;
+    return it->second;
+  }
+  double maxDepth(const DataSpec& d) const {
+    return dataset::openDataset(dataDir(d), dataset::Split::Train, readerConfig())->maxDepthM();
+  }
+
+  bool runDone(const RunSpec& r) const { return fileExists(runDir(r.id) + "/done.json"); }
+
+  // The plan's record of a run: what must match for a folder to be reused.
+  Json runRecord(const RunSpec& r, const std::map<std::string, DataSpec>& data) {
+    const DataSpec& d = data.at(r.data);
+    Json config = r.config;
+    if (r.samples > 0) config["fraction"] = fractionFor(r.samples, trainSize(d));
+    return Json{{"data", d.externalDir.empty() ? "data/" + d.key : d.externalDir},
+                {"from", r.from.empty() ? Json(nullptr) : Json("runs/" + r.from)},
+                {"config", config}};
+  }
+
+  // Trains (or resumes, or reuses) one run; returns whether it trained now.
+  bool ensureRun(const RunSpec& r, const std::map<std::string, DataSpec>& data) {
+    const std::string dir = runDir(r.id);
+    if (runDone(r)) return false;
+    ensureData(data.at(r.data));
+    const Json record = runRecord(r, data);
+    const std::string planPath = dir + "/plan.json";
+    if (fileExists(planPath)) {
+      const Json saved = Json::parse(readFile(planPath));
+      if (saved != record)
+        throw InputError("this run folder was made by another plan (its plan.json differs): use another --out",
+                         {planPath});
+    }
+    makeDirectories(dir);
+    if (!fileExists(planPath)) writeFileAtomic(planPath, record.dump(2) + "\n");
+    Json config = record.at("config");
+    config["threads"] = request_.threads;
+    TrainRequest t;
+    t.dataDir = dataDir(data.at(r.data));
+    t.outDir = dir;
+    t.resume = fileExists(dir + "/last.ckpt");
+    if (!r.from.empty()) t.fromCheckpoint = runDir(r.from) + "/best.ckpt";
+    t.config = TrainConfig::fromConfig(ConfigNode::parseString(config.dump(), planPath));
+    log::info("experiment: {} run {} ({})", t.resume ? "resuming" : "training", r.id, r.description);
+    const auto start = std::chrono::steady_clock::now();
+    const TrainResult result = train(t);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    Json done{{"epochs", result.epochs}, {"steps", result.steps}, {"best_val_l1", result.bestValL1},
+              {"best_epoch", result.bestEpoch}, {"stopped_early", result.stoppedEarly}, {"seconds_this_call", seconds}};
+    writeFileAtomic(dir + "/done.json", done.dump(2) + "\n");
+    secondsTrained_ += seconds;
+    ++trainedNow_;
+    return true;
+  }
+
+  // The test-split evaluation of a finished run on a dataset (made once, then read back).
+  std::optional<Evaluation> evaluation(const RunSpec& r, const DataSpec& d, bool compute) {
+    if (!runDone(r)) return std::nullopt;
+    const std::string dir = runDir(r.id) + "/eval_" + d.key;
+    if (!fileExists(dir + "/eval.json")) {
+      if (!compute) return std::nullopt;
+      EvaluateRequest e;
+      e.checkpoints = {runDir(r.id) + "/best.ckpt"};
+      e.dataDir = dataDir(d);
+      e.split = dataset::Split::Test;
+      e.outDir = dir;
+      evaluate(e);
+    }
+    const Json j = Json::parse(readFile(dir + "/eval.json"));
+    const Json& rows = j.at("rows");
+    Evaluation ev;
+    ev.model = metricsFromJson(rows.at(0));
+    ev.meanImage = metricsFromJson(rows.at(1));
+    ev.perRow = metricsFromJson(rows.at(2));
+    return ev;
+  }
+
+  Metrics probe(const ProbeSpec& p, const DataSpec& d, bool compute) {
+    const std::string dir = root_ + "/probes/" + p.id;
+    const std::string path = dir + "/probe.json";
+    if (!fileExists(path)) {
+      if (!compute) return {};
+      ProbeRequest q;
+      q.dataDir = dataDir(d);
+      q.outputSize = scale_.model.value("output_size", 128);
+      q.fraction = fractionFor(p.samples, trainSize(d));
+      q.seed = p.seed;
+      q.workers = 2;
+      const ProbeResult r = ridgeProbe(q);
+      Json j{{"data", q.dataDir}, {"fraction", q.fraction}, {"seed", p.seed}, {"train_samples", r.trainSamples},
+             {"lambda", r.lambda}, {"val_l1", r.valL1}, {"val_l1_by_lambda", r.valL1ByLambda},
+             {"lambdas", q.lambdas}, {"envelope_bins", q.envelopeBins}, {"max_depth_m", r.maxDepthM},
+             {"test", metricsJson(metricsFrom(r.testNorm, r.testMetres, r.testImages))}};
+      makeDirectories(dir);
+      writeFileAtomic(path, j.dump(2) + "\n");
+    }
+    return metricsFromJson(Json::parse(readFile(path)).at("test"));
+  }
+
+  int trainedNow() const { return trainedNow_; }
+  double secondsTrained() const { return secondsTrained_; }
+
+ private:
+  dataset::ReaderConfig readerConfig() const {
+    dataset::ReaderConfig c;
+    c.checkFilesExist = false;
+    return c;
+  }
+
+  const ExperimentRequest& request_;
+  Scale scale_;
+  std::string root_;
+  int trainedNow_ = 0;
+  double secondsTrained_ = 0;
+  std::map<std::string, std::size_t> trainSizes_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Domains.
+
+std::string mergedConfig(const std::string& baseText, const Json& overlay) {
+  Json j = Json::parse(baseText);
+  j.merge_patch(overlay);
+  return j.dump(2) + "\n";
+}
+
+DataSpec sourceData(const Scale& s, bool calibrated) {
+  DataSpec d;
+  d.key = calibrated ? "lc_calibrated" : "lc_physical";
+  d.options.scenes = s.scenes;
+  d.options.samples = s.samples;
+  d.options.seed = calibrated ? 11 : 12;
+  d.options.splits = {0.8, 0.1, 0.1};
+  d.options.configText = mergedConfig(calibrated ? dataset::shippedCalibratedConfig() : "{}", s.simOverlay);
+  d.options.configSource = calibrated ? "experiment: the calibrated defaults" : "experiment: the physical defaults";
+  d.description = calibrated ? "the calibrated defaults (bv2_sample_calibrated.json)"
+                             : "the physical defaults (builtin:physical, before calibration)";
+  return d;
+}
+
+// The real-like target: how real data differs from the simulator, beyond the training jitter.
+DataSpec realLikeTarget(const Scale& s) {
+  DataSpec d;
+  d.key = "reallike";
+  d.options.scenes = s.targetScenes;
+  d.options.samples = s.targetSamples;
+  d.options.seed = 21;
+  d.options.splits = {0.6, 0.2, 0.2};
+  Json config = Json::parse(dataset::shippedCalibratedConfig());
+  Json& sensor = config["recording"]["sensor"];
+  // Another speaker: the calibrated equaliser tilted by -4 .. +4 dB over the octaves.
+  Json& eq = sensor["speaker"]["eq_db"];
+  for (std::size_t b = 0; b < eq.size(); ++b) eq[b] = eq[b].get<double>() + (static_cast<double>(b) - 3.5) * 8.0 / 7.0;
+  sensor["microphone"] = {{"type", "bandpass"}, {"low_hz", 150}, {"high_hz", 14000}, {"order", 2}};
+  sensor["latency_samples"] = sensor.value("latency_samples", 218) + 30;
+  sensor["ear_gain_db"] = {0.0, 1.5};
+  sensor["noise"]["ambient_noise_dbfs"] = sensor["noise"].value("ambient_noise_dbfs", -46.43) + 5.0;
+  config["camera"]["sensor"]["enabled"] = true;
+  d.options.configText = mergedConfig(config.dump(), s.simOverlay);
+  d.options.configSource = "experiment: the real-like target domain";
+  d.description =
+      "real-like: hallways and conference rooms of other seeds with materials at 2.5 x the training jitter; the "
+      "calibrated sensor with the speaker equaliser tilted by +-4 dB, a 150 Hz - 14 kHz microphone, 30 samples more "
+      "latency, a 1.5 dB right-ear gain, 5 dB more ambient noise; the depth-sensor model on";
+  return d;
+}
+
+Json modelConfig(const Scale& s, const std::string& input, const std::string& arch, bool gan) {
+  Json c = s.train;
+  c["model"] = s.model;
+  c["input"] = input;
+  c["arch"] = arch;
+  c["gan"] = gan;
+  return c;
+}
+
+const char* inputLabel(const std::string& input) {
+  return input == "gcc" ? "GCC-PHAT" : input == "waveform" ? "waveform" : "spectrogram";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output helpers.
+
+struct Output {
+  std::ostringstream md, csv;
+  Json json = Json::object();
+  Json cells = Json::array();
+  std::vector<std::string> pictures;  // file stems under the experiment folder
+  int pending = 0;
+
+  void cell(const Json& keys, const Metrics& m) {
+    Json c = keys;
+    c["status"] = m.done ? "done" : "pending";
+    c["metrics"] = metricsJson(m);
+    cells.push_back(c);
+    if (!m.done) ++pending;
+    csv << keys.value("group", "") << "," << keys.value("row", "") << "," << keys.value("x", 0.0) << ","
+        << keys.value("seed", -1) << "," << (m.done ? "done" : "pending");
+    for (const auto& name : metricNames()) csv << "," << (m.done ? fmt(m.norm.at(name), 6) : "");
+    for (const auto& name : metricNames()) csv << "," << (m.done ? fmt(m.metres.at(name), 6) : "");
+    csv << "\n";
+  }
+};
+
+std::string csvHeader() {
+  std::string h = "group,row,x,seed,status";
+  for (const auto& name : metricNames()) h += "," + name;
+  for (const auto& name : metricNames()) h += "," + name + "_m";
+  return h + "\n";
+}
+
+bool anyFinite(const std::vector<std::vector<double>>& rows) {
+  for (const auto& r : rows)
+    for (std::size_t c = 1; c < r.size(); ++c)
+      if (std::isfinite(r[c])) return true;
+  return false;
+}
+
+// The plot of a panel with nothing finished yet.
+constexpr const char* kPendingPanel = "set label 1 'pending' at graph 0.5, 0.5 center\nplot [1:2] [0:1] NaN notitle\nunset label 1\n";
+
+// Writes a picture as PNG and SVG (the SVG is what the report embeds); with no data yet, a
+// "pending" placeholder.
+void writePicture(const std::string& dir, const std::string& stem, std::string script, int w = 900, int h = 520,
+                  bool hasData = true) {
+  if (!hasData) script = std::string("unset logscale\n") + kPendingPanel;
+  plot::Figure f(w, h);
+  f << script;
+  f.writePng(dir + "/" + stem + ".png");
+  plot::Figure g(w, h);
+  g << script;
+  writeFileAtomic(dir + "/" + stem + ".svg", g.svg(dir));
+}
+
+std::string cellText(const Metrics& m, const std::string& name, bool metres, int digits = 3) {
+  return m.done ? fmt((metres ? m.metres : m.norm).at(name), digits) : "pending";
+}
+
+struct Spread {
+  double mean = 0, sd = 0, lo = 0, hi = 0;
+  int n = 0;
+};
+
+Spread spreadOf(const std::vector<double>& v) {
+  Spread s;
+  s.n = static_cast<int>(v.size());
+  if (v.empty()) return s;
+  s.mean = std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+  s.lo = *std::min_element(v.begin(), v.end());
+  s.hi = *std::max_element(v.begin(), v.end());
+  double ss = 0;
+  for (double x : v) ss += (x - s.mean) * (x - s.mean);
+  s.sd = v.size() > 1 ? std::sqrt(ss / (v.size() - 1)) : 0.0;
+  return s;
+}
+
+std::string spreadText(const Spread& s, int digits = 3) {
+  if (s.n == 0) return "pending";
+  std::string t = fmt(s.mean, digits);
+  if (s.n > 1) t += " ± " + fmt(s.sd, digits) + " (" + fmt(s.lo, digits) + "-" + fmt(s.hi, digits) + ")";
+  return t;
+}
+
+void writeOutputs(const std::string& dir, const ExperimentRequest& request, const Scale& scale, Output& out,
+                  const std::string& planMd) {
+  makeDirectories(dir);
+  out.json["experiment"] = experimentName(request.kind);
+  out.json["scale"] = scaleName(request.scale);
+  out.json["cells"] = out.cells;
+  out.json["pending"] = out.pending;
+  out.json["pictures"] = out.pictures;
+  writeFileAtomic(dir + "/table.md", out.md.str());
+  writeFileAtomic(dir + "/table.csv", csvHeader() + out.csv.str());
+  writeFileAtomic(dir + "/table.json", out.json.dump(2) + "\n");
+  writeFileAtomic(dir + "/plan.md", planMd);
+  (void)scale;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The learning curve.
+
+struct LearningCurvePlan {
+  std::vector<DataSpec> domains;  // physical, calibrated
+  std::vector<std::string> inputs{"gcc", "waveform"};
+};
+
+std::string lcRunId(const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed) {
+  return d.key + "_" + input + "_n" + std::to_string(n) + "_s" + std::to_string(seed);
+}
+
+RunSpec lcRun(const Scale& s, const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed,
+              const std::string& arch = "rrdb", bool gan = false) {
+  RunSpec r;
+  r.id = arch == "rrdb" && !gan ? lcRunId(d, input, n, seed)
+                                : "st_" + d.key + "_" + arch + "_" + input + (gan ? "_gan" : "_gen") + "_n" +
+                                      std::to_string(n) + "_s" + std::to_string(seed);
+  r.data = d.key;
+  r.config = modelConfig(s, input, arch, gan);
+  r.samples = n;
+  r.config["seed"] = seed;
+  r.config["max_steps"] = s.steps;
+  r.description = std::string(arch) + " + " + inputLabel(input) + (gan ? " + GAN" : "") + " on " +
+                  std::to_string(n) + " samples of " + d.key + ", seed " + std::to_string(seed);
+  return r;
+}
+
+ProbeSpec lcProbe(const DataSpec& d, std::size_t n, std::uint64_t seed) {
+  ProbeSpec p;
+  p.id = d.key + "_n" + std::to_string(n) + "_s" + std::to_string(seed);
+  p.data = d.key;
+  p.samples = n;
+  p.seed = seed;
+  return p;
+}
+
+std::string sizeLabel(std::size_t n) {
+  return n >= 1000 && n % 1000 == 0 ? std::to_string(n / 1000) + "k" : std::to_string(n);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+ExperimentSummary runExperiment(const ExperimentRequest& request) {
+  if (request.outDir.empty()) throw InputError("no output folder given", {"--out"});
+  if (!request.targetDir.empty() && request.kind != ExperimentKind::Transfer)
+    throw InputError("--target is for the transfer experiment", {request.targetDir, "--target"});
+  makeDirectories(request.outDir);
+  DirectoryLock lock(request.outDir);
+  Engine engine(request, scaleFor(request.scale));
+  const Scale& sc = engine.scale();
+  const std::string name = experimentName(request.kind);
+  const std::string expDir = request.outDir + "/" + name;
+  const bool compute = !request.planOnly;
+  const auto started = std::chrono::steady_clock::now();
+
+  const DataSpec physical = sourceData(sc, false), calibrated = sourceData(sc, true);
+  DataSpec target;
+  if (request.kind == ExperimentKind::Transfer) {
+    if (request.targetDir.empty()) {
+      target = realLikeTarget(sc);
+    } else {
+      target.key = "target";
+      target.externalDir = request.targetDir;
+      target.description = "the dataset given with --target";
+    }
+  }
+  std::map<std::string, DataSpec> data{{physical.key, physical}, {calibrated.key, calibrated}};
+  if (!target.key.empty()) data[target.key] = target;
+
+  std::vector<DataSpec> needed;
+  if (request.kind == ExperimentKind::LearningCurve) needed = {calibrated, physical};
+  if (request.kind == ExperimentKind::Transfer) needed = {calibrated, target};
+  if (request.kind == ExperimentKind::SeedTable) needed = {calibrated};
+  // The learning curve makes each dataset when its first run needs it (the calibrated one's
+  // results come first); the others need theirs before planning.
+  if (compute && request.kind != ExperimentKind::LearningCurve)
+    for (const DataSpec& d : needed) engine.ensureData(d);
+  const std::size_t largest = sc.sizes.back();
+
+  // The plan: every run and evaluation, in the order they run (the probes go with the tables).
+  std::vector<RunSpec> runs;
+  std::vector<std::pair<std::string, std::string>> evals;  // (run id, data key)
+  if (request.kind == ExperimentKind::LearningCurve) {
+    for (const DataSpec& d : {calibrated, physical})
+      for (std::size_t n : sc.sizes) {
+        for (const std::string input : {"gcc", "waveform"}) {
+          runs.push_back(lcRun(sc, d, input, n, 0));
+          evals.emplace_back(runs.back().id, d.key);
+        }
+      }
+  } else if (request.kind == ExperimentKind::Transfer) {
+    const std::size_t targetTrain = engine.trainSize(target);
+    const double sourceDepth = engine.dataReady(calibrated) ? engine.maxDepth(calibrated) : 0;
+    for (std::uint64_t seed : sc.seeds) {
+      runs.push_back(lcRun(sc, calibrated, "gcc", largest, seed));
+      const std::string pretrain = runs.back().id;
+      evals.emplace_back(pretrain, target.key);
+      for (double f : sc.fractions) {
+        RunSpec ft;
+        ft.id = "tr_" + target.key + "_finetune_f" + percent(f) + "_s" + std::to_string(seed);
+        ft.data = target.key;
+        ft.from = pretrain;
+        ft.config = sc.train;
+        ft.config["fraction"] = f;
+        ft.config["seed"] = seed;
+        ft.config["max_steps"] = sc.transferSteps;
+        ft.description = "finetune " + pretrain + " on " + percent(f) + " % of the target (" +
+                         std::to_string(static_cast<std::size_t>(std::llround(f * targetTrain))) + " samples)";
+        runs.push_back(ft);
+        evals.emplace_back(ft.id, target.key);
+        RunSpec scratch;
+        scratch.id = "tr_" + target.key + "_scratch_f" + percent(f) + "_s" + std::to_string(seed);
+        scratch.data = target.key;
+        scratch.config = modelConfig(sc, "gcc", "rrdb", false);
+        scratch.config["fraction"] = f;
+        scratch.config["seed"] = seed;
+        scratch.config["max_steps"] = sc.transferSteps;
+        scratch.config["max_depth_m"] = sourceDepth;  // the source's depth scale, as the finetune has
+        scratch.description = "target-only from scratch on " + percent(f) + " % of the target";
+        runs.push_back(scratch);
+        evals.emplace_back(scratch.id, target.key);
+      }
+    }
+  } else {
+    for (const auto& [arch, input] : std::vector<std::pair<std::string, std::string>>{
+             {"direct", "waveform"}, {"direct", "spectrogram"}, {"direct", "gcc"}, {"rrdb", "waveform"}, {"rrdb", "gcc"}})
+      for (bool gan : {false, true}) {
+        runs.push_back(lcRun(sc, calibrated, input, largest, 0, arch, gan));
+        evals.emplace_back(runs.back().id, calibrated.key);
+      }
+  }
+  std::map<std::string, RunSpec> runById;
+  for (const RunSpec& r : runs) runById[r.id] = r;
+
+  // plan.md: the scale, the datasets and every run with its state.
+  auto planText = [&]() {
+    std::ostringstream p;
+    p << "# Plan: " << name << " at scale " << scaleName(request.scale) << "\n\n"
+      << "Expected time: " << sc.expected << ".\n\n## Datasets\n\n| key | folder | samples | scenes | state | what |\n|---|---|---|---|---|---|\n";
+    for (const DataSpec& d : needed)
+      p << "| " << d.key << " | " << engine.dataDir(d) << " | " << (d.externalDir.empty() ? std::to_string(d.options.samples) : "-")
+        << " | " << (d.externalDir.empty() ? std::to_string(d.options.scenes.size()) : "-") << " | "
+        << (engine.dataReady(d) ? "ready" : "to make") << " | " << d.description << " |\n";
+    p << "\n## Runs (" << runs.size() << ")\n\n| run | state | what |\n|---|---|---|\n";
+    for (const RunSpec& r : runs)
+      p << "| " << r.id << " | " << (engine.runDone(r) ? "done" : fileExists(engine.runDir(r.id) + "/last.ckpt") ? "started" : "pending")
+        << " | " << r.description << " |\n";
+    p << "\nEvery run's training config is its folder's plan.json (and config.json once it ran). Training configs"
+         " share: `" << sc.train.dump() << "`; model: `" << sc.model.dump() << "`.\n";
+    return p.str();
+  };
+
+  // The tables, from whatever is finished (computing evaluations and probes when asked).
+  auto tables = [&](bool computeMissing) {
+    Output out;
+    out.md << "# " << name << " (scale " << scaleName(request.scale) << ")\n\n";
+    std::map<std::pair<std::string, std::string>, std::optional<Evaluation>> ev;
+    for (const auto& [id, key] : evals) ev[{id, key}] = engine.evaluation(runById.at(id), data.at(key), computeMissing);
+    auto evalOf = [&](const std::string& id, const std::string& key) -> const std::optional<Evaluation>& { return ev.at({id, key}); };
+    const std::string figDir = expDir;
+    makeDirectories(figDir);
+
+    if (request.kind == ExperimentKind::LearningCurve) {
+      out.md << "Depth L1 and RMSE in metres on the held-out test scenes (whole scenes never seen in training)."
+                " Networks: RRDB generator, no GAN, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")
+             << " per run, best checkpoint on the val split. Baselines, fitted on the same training subset: the"
+                " mean depth image, the per-row mean, and a ridge probe on the log echo envelope (its strength chosen"
+                " on the val split).\n\n";
+      std::string plotData, plotCmd;
+      int panel = 0;
+      out.json["headline"] = Json::object();
+      for (const DataSpec& d : {calibrated, physical}) {
+        out.md << "## " << d.description << "\n\n"
+               << "| samples | GCC-PHAT L1 (m) | waveform L1 (m) | mean image L1 | per-row L1 | ridge probe L1 | GCC-PHAT RMSE | waveform RMSE | GCC-PHAT d1 | waveform d1 |\n"
+                  "|---|---|---|---|---|---|---|---|---|---|\n";
+        std::vector<std::vector<double>> rows;
+        std::map<std::string, std::string> firstBeat;
+        for (const std::string input : {"gcc", "waveform"}) firstBeat[input] = "";
+        for (std::size_t n : sc.sizes) {
+          const ProbeSpec ps = lcProbe(d, n, 0);
+          const Metrics probe = engine.probe(ps, d, computeMissing && engine.dataReady(d));
+          const auto& g = evalOf(lcRunId(d, "gcc", n, 0), d.key);
+          const auto& w = evalOf(lcRunId(d, "waveform", n, 0), d.key);
+          const Metrics none;
+          const Metrics& gm = g ? g->model : none;
+          const Metrics& wm = w ? w->model : none;
+          const Metrics& mean = g ? g->meanImage : w ? w->meanImage : none;
+          const Metrics& perRow = g ? g->perRow : w ? w->perRow : none;
+          const std::size_t size = engine.trainSize(d);
+          const std::size_t actual = size ? std::min(n, size) : n;
+          out.md << "| " << actual << " | " << cellText(gm, "l1", true) << " | " << cellText(wm, "l1", true) << " | "
+                 << cellText(mean, "l1", true) << " | " << cellText(perRow, "l1", true) << " | " << cellText(probe, "l1", true)
+                 << " | " << cellText(gm, "rmse", true) << " | " << cellText(wm, "rmse", true) << " | "
+                 << cellText(gm, "d1", false) << " | " << cellText(wm, "d1", false) << " |\n";
+          const double x = static_cast<double>(actual);
+          out.cell({{"group", d.key}, {"row", "gcc"}, {"x", x}, {"seed", 0}}, gm);
+          out.cell({{"group", d.key}, {"row", "waveform"}, {"x", x}, {"seed", 0}}, wm);
+          out.cell({{"group", d.key}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, mean);
+          out.cell({{"group", d.key}, {"row", "per_row"}, {"x", x}, {"seed", 0}}, perRow);
+          out.cell({{"group", d.key}, {"row", "ridge_probe"}, {"x", x}, {"seed", 0}}, probe);
+          auto l1 = [](const Metrics& m) { return m.done ? m.metres.at("l1") : std::nan(""); };
+          rows.push_back({x, l1(gm), l1(wm), l1(mean), l1(perRow), l1(probe)});
+          for (const auto& [input, model] : {std::pair<std::string, const Metrics*>{"gcc", &gm}, {"waveform", &wm}}) {
+            if (!firstBeat[input].empty() || !model->done || !mean.done || !perRow.done || !probe.done) continue;
+            const double best = std::min({l1(mean), l1(perRow), l1(probe)});
+            if (l1(*model) < best) firstBeat[input] = std::to_string(actual);
+          }
+        }
+        out.md << "\n";
+        for (const std::string input : {"gcc", "waveform"}) {
+          const std::string text = firstBeat[input].empty() ? "no tested size (up to " + sizeLabel(largest) + ")" : firstBeat[input] + " samples";
+          out.md << "- " << inputLabel(input) << " first beats every baseline (L1 in metres) at: **" << text << "**\n";
+          out.json["headline"][d.key][input] = firstBeat[input].empty() ? Json(nullptr) : Json(std::stoul(firstBeat[input]));
+        }
+        out.md << "\n";
+        const std::string block = "lc" + std::to_string(panel);
+        plotData += plot::dataBlock(block, rows);
+        if (!anyFinite(rows)) {
+          plotCmd += "set title " + plot::quoted(d.key) + "\n" + kPendingPanel;
+          ++panel;
+          continue;
+        }
+        plotCmd += "set title " + plot::quoted(d.key == "lc_calibrated" ? "calibrated defaults" : "physical defaults") +
+                   "\nplot $" + block + " using 1:2 with linespoints lw 2 pt 7 lc rgb '#1f5fa8' title 'GCC-PHAT', $" + block +
+                   " using 1:3 with linespoints lw 2 pt 5 lc rgb '#c03020' title 'waveform', $" + block +
+                   " using 1:4 with lines dt 2 lw 2 lc rgb '#555555' title 'mean image', $" + block +
+                   " using 1:5 with lines dt 3 lw 2 lc rgb '#888888' title 'per-row mean', $" + block +
+                   " using 1:6 with linespoints dt 4 lw 2 pt 9 lc rgb '#2a9d3a' title 'ridge probe'\n";
+        ++panel;
+      }
+      writePicture(figDir, "learning_curve",
+                   plotData + "set multiplot layout 1,2\nset logscale x 2\nset grid\nset xlabel 'training samples'\n"
+                              "set ylabel 'test depth L1 (m)'\nset key top right\n" + plotCmd + "unset multiplot\n",
+                   1200, 500);
+      out.pictures.push_back("learning_curve");
+      out.md << "![learning curve](learning_curve.png)\n";
+    } else if (request.kind == ExperimentKind::Transfer) {
+      out.md << "Target: " << target.description << " (" << engine.dataDir(target) << "). Source: " << calibrated.description
+             << ". Metrics on the target's test split; mean ± sd (min-max) over seeds " << sc.seeds.size()
+             << ". Pretrain: RRDB + GCC-PHAT on " << sizeLabel(largest) << " source samples; finetune and target-only: "
+             << (sc.transferSteps > 0 ? std::to_string(sc.transferSteps) + " steps" : "the epoch schedule")
+             << " each, best checkpoint on the target's val split.\n\n"
+             << "| target fraction | target samples | method | L1 (m) | RMSE (m) | Abs Rel | d1 | seeds |\n|---|---|---|---|---|---|---|---|\n";
+      const std::size_t targetTrain = engine.trainSize(target);
+      std::vector<std::vector<double>> curve;
+      std::ostringstream gains;
+      for (double f : sc.fractions) {
+        std::map<std::string, std::map<std::string, std::vector<double>>> values;  // method -> metric -> per seed
+        std::map<std::uint64_t, double> ftL1, scratchL1;
+        for (std::uint64_t seed : sc.seeds) {
+          const std::string pre = lcRunId(calibrated, "gcc", largest, seed);
+          const std::string ft = "tr_" + target.key + "_finetune_f" + percent(f) + "_s" + std::to_string(seed);
+          const std::string scratch = "tr_" + target.key + "_scratch_f" + percent(f) + "_s" + std::to_string(seed);
+          const Metrics none;
+          const auto& ez = evalOf(pre, target.key);
+          const auto& ef = evalOf(ft, target.key);
+          const auto& es = evalOf(scratch, target.key);
+          const Json keys{{"group", "fraction_" + percent(f)}, {"x", f}, {"seed", seed}};
+          auto add = [&](const std::string& method, const Metrics& m) {
+            Json k = keys;
+            k["row"] = method;
+            out.cell(k, m);
+            if (m.done)
+              for (const char* metric : {"l1", "rmse", "abs_rel", "d1"})
+                values[method][metric].push_back(std::string(metric) == "abs_rel" || std::string(metric) == "d1" ? m.norm.at(metric) : m.metres.at(metric));
+          };
+          add("target_only", es ? es->model : none);
+          add("pretrain_finetune", ef ? ef->model : none);
+          add("source_only", ez ? ez->model : none);
+          add("target_mean_image", es ? es->meanImage : none);
+          if (ef) ftL1[seed] = ef->model.metres.at("l1");
+          if (es) scratchL1[seed] = es->model.metres.at("l1");
+        }
+        const std::size_t n = targetTrain ? std::max<std::size_t>(2, std::llround(f * targetTrain)) : 0;
+        std::vector<double> row{f};
+        for (const auto& [method, label] : std::vector<std::pair<std::string, std::string>>{
+                 {"target_only", "target-only (from scratch)"}, {"pretrain_finetune", "pretrain + finetune"},
+                 {"source_only", "source-only (zero-shot)"}, {"target_mean_image", "baseline: mean image of the target subset"}}) {
+          auto& v = values[method];
+          out.md << "| " << percent(f) << " % | " << (n ? std::to_string(n) : "-") << " | " << label << " | "
+                 << spreadText(spreadOf(v["l1"])) << " | " << spreadText(spreadOf(v["rmse"])) << " | "
+                 << spreadText(spreadOf(v["abs_rel"])) << " | " << spreadText(spreadOf(v["d1"])) << " | " << v["l1"].size() << " |\n";
+          const Spread s = spreadOf(v["l1"]);
+          row.insert(row.end(), {s.n ? s.mean : std::nan(""), s.n ? s.lo : std::nan(""), s.n ? s.hi : std::nan("")});
+        }
+        curve.push_back(row);
+        std::vector<double> diff;
+        for (const auto& [seed, l] : ftL1)
+          if (scratchL1.count(seed)) diff.push_back(scratchL1[seed] - l);
+        const Spread g = spreadOf(diff);
+        gains << "- " << percent(f) << " %: pretrain + finetune is ";
+        if (g.n == 0) {
+          gains << "pending\n";
+        } else {
+          const bool consistent = g.lo > 0 || g.hi < 0;
+          gains << fmt(std::abs(g.mean)) << " m " << (g.mean > 0 ? "better" : "worse") << " than target-only in L1"
+                << (g.n > 1 ? " (per-seed differences " + fmt(g.lo) + " to " + fmt(g.hi) + " m; " +
+                                  (consistent ? "the same sign for every seed" : "inside the spread: the sign changes between seeds") + ")"
+                            : " (one seed: no spread)")
+                << "\n";
+        }
+        out.json["gain_m"][percent(f)] = g.n ? Json{{"mean", g.mean}, {"sd", g.sd}, {"min", g.lo}, {"max", g.hi}, {"seeds", g.n}} : Json(nullptr);
+      }
+      out.md << "\nGain of pretraining (target-only L1 minus pretrain + finetune L1, paired by seed):\n\n" << gains.str() << "\n";
+      writePicture(figDir, "transfer_curve",
+                   plot::dataBlock("t", curve) +
+                       "set logscale x\nset grid\nset xlabel 'target fraction of its training split'\nset ylabel 'test depth L1 (m)'\n"
+                       "set xtics (" + [&] {
+                         std::string t;
+                         for (double f : sc.fractions) t += (t.empty() ? "" : ", ") + plot::quoted(percent(f) + " %%") + " " + plot::number(f);  // tic labels are formats
+                         return t;
+                       }() + ")\nset key top right\nset offsets graph 0.05, graph 0.05, 0, 0\n"
+                       "plot $t using 1:2:3:4 with yerrorlines lw 2 pt 7 lc rgb '#c03020' title 'target-only', "
+                       "$t using 1:5:6:7 with yerrorlines lw 2 pt 5 lc rgb '#1f5fa8' title 'pretrain + finetune', "
+                       "$t using 1:8:9:10 with yerrorlines lw 2 pt 9 lc rgb '#2a9d3a' title 'source-only (zero-shot)', "
+                       "$t using 1:11 with lines dt 2 lw 2 lc rgb '#555555' title 'mean image of the target subset'\n",
+                   900, 520, anyFinite(curve));
+      out.pictures.push_back("transfer_curve");
+      // Validation L1 against the optimiser step (seed 0): how fast each starts and where it ends.
+      std::string loss, lossCmd;
+      int k = 0;
+      for (double f : sc.fractions)
+        for (const std::string method : {"finetune", "scratch"}) {
+          const std::string id = "tr_" + target.key + "_" + method + "_f" + percent(f) + "_s" + std::to_string(sc.seeds.front());
+          std::vector<std::vector<double>> pts;
+          const std::string path = engine.runDir(id) + "/metrics.jsonl";
+          if (fileExists(path)) {
+            std::istringstream in(readFile(path));
+            for (std::string line; std::getline(in, line);)
+              if (!line.empty()) {
+                const Json j = Json::parse(line);
+                if (j.contains("val_l1_m")) pts.push_back({j.at("step").get<double>(), j.at("val_l1_m").get<double>()});
+              }
+          }
+          if (pts.empty()) continue;
+          const std::string b = "loss" + std::to_string(k++);
+          loss += plot::dataBlock(b, pts);
+          lossCmd += std::string(lossCmd.empty() ? "plot " : ", ") + "$" + b + " using 1:2 with linespoints lw 2 " +
+                     (method == std::string("finetune") ? "dt 1 lc rgb '#1f5fa8'" : "dt 2 lc rgb '#c03020'") +
+                     " title " + plot::quoted((method == std::string("finetune") ? "finetune " : "target-only ") + percent(f) + " %");
+        }
+      if (!lossCmd.empty()) {
+        writePicture(figDir, "transfer_loss",
+                     loss + "set grid\nset xlabel 'optimiser step'\nset ylabel 'val depth L1 (m)'\nset key top right\n" + lossCmd + "\n");
+        out.pictures.push_back("transfer_loss");
+      }
+      out.md << "![transfer](transfer_curve.png)\n";
+      if (!lossCmd.empty()) out.md << "![validation L1 by step](transfer_loss.png)\n";
+    } else {
+      out.md << "The seed paper's Table 1 rows on the held-out test scenes of " << calibrated.description << ", "
+             << sizeLabel(largest) << " training samples, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")
+             << " per run. Metrics on normalised depth (depth / max depth, Table 1's scale) for the GAN rows as in"
+                " Table 1; L1 of both variants as Table 2; L1 and RMSE in metres for orientation.\n\n"
+             << "| model | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 gen-only | L1 GAN | L1 gen-only (m) | L1 GAN (m) | RMSE GAN (m) |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+      std::vector<std::vector<double>> bars;
+      std::vector<std::string> labels;
+      std::optional<Evaluation> baseline;
+      for (const auto& [arch, input] : std::vector<std::pair<std::string, std::string>>{
+               {"direct", "waveform"}, {"direct", "spectrogram"}, {"direct", "gcc"}, {"rrdb", "waveform"}, {"rrdb", "gcc"}}) {
+        const RunSpec gen = lcRun(sc, calibrated, input, largest, 0, arch, false);
+        const RunSpec gan = lcRun(sc, calibrated, input, largest, 0, arch, true);
+        const Metrics none;
+        const auto& eg = evalOf(gen.id, calibrated.key);
+        const auto& ea = evalOf(gan.id, calibrated.key);
+        if (!baseline && eg) baseline = eg;
+        const Metrics& mg = eg ? eg->model : none;
+        const Metrics& ma = ea ? ea->model : none;
+        const std::string label = std::string(arch == "direct" ? "BatVision" : "Ours (RRDB)") + " + " + inputLabel(input);
+        out.md << "| " << label;
+        for (const auto& metric : {"abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3"}) out.md << " | " << cellText(ma, metric, false);
+        out.md << " | " << cellText(mg, "l1", false, 4) << " | " << cellText(ma, "l1", false, 4) << " | " << cellText(mg, "l1", true)
+               << " | " << cellText(ma, "l1", true) << " | " << cellText(ma, "rmse", true) << " |\n";
+        out.cell({{"group", "seed_table"}, {"row", arch + "_" + input + "_gen"}, {"x", 0}, {"seed", 0}}, mg);
+        out.cell({{"group", "seed_table"}, {"row", arch + "_" + input + "_gan"}, {"x", 0}, {"seed", 0}}, ma);
+        labels.push_back(label);
+        bars.push_back({static_cast<double>(bars.size()), mg.done ? mg.metres.at("l1") : std::nan(""), ma.done ? ma.metres.at("l1") : std::nan("")});
+      }
+      const Metrics none;
+      const Metrics probe = engine.probe(lcProbe(calibrated, largest, 0), calibrated,
+                                         computeMissing && engine.dataReady(calibrated));
+      for (const auto& [label, row, m] : std::vector<std::tuple<std::string, std::string, Metrics>>{
+               {"baseline: mean depth image", "mean_image", baseline ? baseline->meanImage : none},
+               {"baseline: per-row mean", "per_row", baseline ? baseline->perRow : none},
+               {"baseline: ridge probe on the log echo envelope", "ridge_probe", probe}}) {
+        out.md << "| " << label;
+        for (const auto& metric : {"abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3"}) out.md << " | " << cellText(m, metric, false);
+        out.md << " | " << cellText(m, "l1", false, 4) << " | " << cellText(m, "l1", false, 4) << " | " << cellText(m, "l1", true) << " | "
+               << cellText(m, "l1", true) << " | " << cellText(m, "rmse", true) << " |\n";
+        out.cell({{"group", "seed_table"}, {"row", row}, {"x", 0}, {"seed", 0}}, m);
+      }
+      // Which row is best, and does any beat every baseline?
+      std::string best;
+      double bestL1 = 1e300;
+      for (std::size_t i = 0; i < labels.size(); ++i)
+        for (int v : {1, 2})
+          if (std::isfinite(bars[i][v]) && bars[i][v] < bestL1) bestL1 = bars[i][v], best = labels[i] + (v == 1 ? " (gen-only)" : " (GAN)");
+      const double baseL1 = baseline && probe.done ? std::min({baseline->meanImage.metres.at("l1"), baseline->perRow.metres.at("l1"), probe.metres.at("l1")}) : std::nan("");
+      out.md << "\n- Best row by L1 (m): **" << (best.empty() ? "pending" : best + ", " + fmt(bestL1) + " m") << "**; best baseline: "
+             << (std::isfinite(baseL1) ? fmt(baseL1) + " m" : "pending") << "\n";
+      if (!best.empty() && std::isfinite(baseL1))
+        out.md << "- " << (bestL1 < baseL1 ? "It beats every baseline by " + fmt(baseL1 - bestL1) + " m (" + fmt(100 * (baseL1 - bestL1) / baseL1, 1) + " %)."
+                                           : "No row beats every baseline (the best is " + fmt(bestL1 - baseL1) + " m worse).")
+               << "\n";
+      out.json["best_row"] = best;
+      out.md << "\nThe seed paper's Table 1 (GAN models, its real data; normalised depth) and Table 2's L1, for orientation only:\n\n"
+                "| model | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 gen-only | L1 GAN |\n|---|---|---|---|---|---|---|---|---|---|\n"
+                "| BatVision + waveforms | 1.670 | 0.488 | 0.259 | 3.118 | 0.249 | 0.359 | 0.484 | 0.0880 | 0.0930 |\n"
+                "| BatVision + spectrograms | 1.544 | 0.398 | 0.241 | 3.177 | 0.256 | 0.369 | 0.521 | 0.0742 | 0.0878 |\n"
+                "| BatVision + GCC | 1.782 | 0.464 | 0.252 | 3.231 | 0.236 | 0.330 | 0.454 | 0.0678 | 0.0758 |\n"
+                "| Ours + waveforms | 1.839 | 0.472 | 0.245 | 3.253 | 0.252 | 0.357 | 0.471 | 0.0698 | 0.0773 |\n"
+                "| Ours + GCC | 1.542 | 0.454 | 0.235 | 3.168 | 0.290 | 0.424 | 0.556 | 0.0645 | 0.0732 |\n\n";
+      std::string xt;
+      for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
+      const double baseLine = std::isfinite(baseL1) ? baseL1 : 0;
+      writePicture(figDir, "seed_table",
+                   plot::dataBlock("b", bars) + "set style data histograms\nset style histogram clustered gap 1\n"
+                   "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\nset ylabel 'test depth L1 (m)'\n"
+                   "set xtics (" + xt + ") rotate by -20\nset xrange [-0.6:" + std::to_string(labels.size() - 0.4) + "]\nset yrange [0:*]\n"
+                   "plot $b using ($1-0.18):2 with boxes lc rgb '#1f5fa8' title 'generator only', "
+                   "$b using ($1+0.18):3 with boxes lc rgb '#c03020' title 'with the GAN', " +
+                   plot::number(baseLine) + " with lines dt 2 lw 2 lc rgb '#555555' title 'best baseline'\n",
+                   1100, 520, anyFinite(bars));
+      out.pictures.push_back("seed_table");
+      out.md << "![seed table](seed_table.png)\n";
+    }
+    out.md << "\n" << (out.pending ? std::to_string(out.pending) + " cell(s) pending: run the command again to continue.\n" : "All cells done.\n");
+    writeOutputs(expDir, request, sc, out, planText());
+    return out;
+  };
+
+  ExperimentSummary summary;
+  summary.runs = static_cast<int>(runs.size());
+  if (compute) {
+    std::size_t k = 0;
+    for (const RunSpec& r : runs) {
+      ++k;
+      if (engine.runDone(r)) continue;
+      if (!r.from.empty() && !engine.runDone(runById.at(r.from)))
+        throw InputError("internal plan order: " + r.from + " must run before " + r.id, {expDir});
+      const bool trained = engine.ensureRun(r, data);
+      if (trained) {
+        const double perRun = engine.secondsTrained() / engine.trainedNow();
+        std::size_t left = 0;
+        for (const RunSpec& q : runs) left += engine.runDone(q) ? 0 : 1;
+        log::info("experiment {}: run {}/{} done ({}); {} left, about {:.0f} min at this pace", name, k, runs.size(), r.id,
+                  left, left * perRun / 60.0);
+        tables(true);  // the tables so far (evaluations of finished runs included)
+      }
+    }
+  }
+  const Output out = tables(compute);
+  for (const RunSpec& r : runs) summary.runsDone += engine.runDone(r) ? 1 : 0;
+  summary.runsTrainedNow = engine.trainedNow();
+  summary.markdown = out.md.str();
+
+  // The transfer study's domains side by side (the sim-vs-real report, the target as "real"), with
+  // every experiment table of this root.
+  if (compute && out.pending == 0 && request.kind == ExperimentKind::Transfer) {
+    dataset::ReportRequest rr;
+    rr.simDir = engine.dataDir(calibrated);
+    rr.realDir = engine.dataDir(target);
+    for (const char* e : {"learning-curve", "transfer", "seed-table"})
+      if (fileExists(request.outDir + "/" + e + "/table.md")) rr.experiments.push_back(request.outDir + "/" + e);
+    rr.runs.push_back(engine.runDir(runs.front().id));
+    rr.outDir = expDir + "/report";
+    dataset::writeReport(rr);
+  }
+  log::info("experiment {}: {} of {} runs done ({} trained now) in {:.0f} s; tables in {}/table.md", name,
+            summary.runsDone, summary.runs, summary.runsTrainedNow,
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count(), expDir);
+  return summary;
+}
+
+}  // namespace bv::model

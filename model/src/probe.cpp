@@ -1,0 +1,158 @@
+// The linear probe (probe.h): ridge regression on the log echo envelope. libtorch-free (Eigen).
+#include "bv/model/probe.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+
+#include "bv/core/error.h"
+#include "bv/core/log.h"
+#include "bv/dataset/pipeline.h"
+#include "bv/dataset/reader.h"
+#include "bv/model/loader.h"
+
+namespace bv::model {
+
+namespace {
+
+struct Rows {
+  Eigen::MatrixXd features;       // samples x 2 bins
+  std::vector<float> depth, mask;  // samples x pixels
+  std::size_t count = 0;
+};
+
+// The features and targets of `samples` of one split, read by the batch loader's workers.
+Rows readRows(const dataset::DatasetReader& reader, const std::vector<std::size_t>& samples, int bins, int workers) {
+  dataset::PipelineConfig pc;
+  pc.encoding = dataset::AudioEncoding::Waveform;
+  const dataset::SamplePipeline pipeline(reader, pc, {});
+  LoaderConfig lc;
+  lc.batchSize = 32;
+  lc.workers = std::max(1, workers);
+  lc.shuffle = false;
+  lc.dropLast = false;
+  BatchLoader loader(pipeline, samples, lc);
+  loader.startEpoch(0);
+  Rows rows;
+  rows.features.resize(static_cast<Eigen::Index>(samples.size()), 2 * bins);
+  while (auto batch = loader.next()) {
+    const int n = batch->audioShape.at(1);
+    const int width = n / bins;
+    if (width < 1) throw InputError("the window is shorter than the probe's envelope bins", {reader.root()});
+    const std::size_t per = 2 * static_cast<std::size_t>(n);
+    for (int i = 0; i < batch->size; ++i) {
+      const float* a = batch->audio.data() + i * per;
+      for (int ear = 0; ear < 2; ++ear)
+        for (int b = 0; b < bins; ++b) {
+          double e = 0;
+          for (int k = 0; k < width; ++k) {
+            const double v = a[ear * n + b * width + k];
+            e += v * v;
+          }
+          rows.features(static_cast<Eigen::Index>(rows.count), ear * bins + b) = std::log(e / width + 1e-12);
+        }
+      ++rows.count;
+    }
+    rows.depth.insert(rows.depth.end(), batch->depth.begin(), batch->depth.end());
+    rows.mask.insert(rows.mask.end(), batch->mask.begin(), batch->mask.end());
+  }
+  return rows;
+}
+
+std::vector<std::size_t> everything(std::size_t n) {
+  std::vector<std::size_t> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = i;
+  return v;
+}
+
+}  // namespace
+
+ProbeResult ridgeProbe(const ProbeRequest& request) {
+  if (request.envelopeBins < 1) throw InputError("the probe needs at least one envelope bin", {request.dataDir});
+  if (request.lambdas.empty()) throw InputError("the probe needs at least one ridge strength", {request.dataDir});
+  dataset::ReaderConfig rc;
+  rc.maxDepthM = request.maxDepthM;
+  rc.depthResize.width = request.outputSize;
+  rc.depthResize.height = request.outputSize;
+  auto train = dataset::openDataset(request.dataDir, dataset::Split::Train, rc);
+  auto val = dataset::openDataset(request.dataDir, dataset::Split::Val, rc);
+  auto test = dataset::openDataset(request.dataDir, dataset::Split::Test, rc);
+  if (train->size() < 2) throw InputError("the probe needs at least two training samples", {request.dataDir, "train.csv"});
+  if (test->size() == 0) throw InputError("the test split is empty", {request.dataDir, "test.csv"});
+  const int bins = request.envelopeBins;
+  const std::vector<std::size_t> subset = trainingSubset(train->size(), request.fraction, request.seed);
+  Rows tr = readRows(*train, subset, bins, request.workers);
+  const Eigen::Index n = static_cast<Eigen::Index>(tr.count), d = 2 * bins;
+  const std::size_t pixels = static_cast<std::size_t>(request.outputSize) * request.outputSize;
+
+  // Standardise the features; the targets' per-pixel training mean (over valid pixels) is Ybar.
+  const Eigen::RowVectorXd mu = tr.features.colwise().mean();
+  Eigen::RowVectorXd sd = ((tr.features.rowwise() - mu).array().square().colwise().sum() / static_cast<double>(n)).sqrt();
+  for (Eigen::Index j = 0; j < d; ++j) sd(j) = sd(j) > 1e-9 ? sd(j) : 1.0;
+  auto standardise = [&](Eigen::MatrixXd& x) { x = ((x.rowwise() - mu).array().rowwise() / sd.array()).matrix(); };
+  standardise(tr.features);
+  Eigen::RowVectorXd ybar = Eigen::RowVectorXd::Zero(static_cast<Eigen::Index>(pixels));
+  double globalSum = 0, globalCount = 0;
+  {
+    Eigen::RowVectorXd count = Eigen::RowVectorXd::Zero(static_cast<Eigen::Index>(pixels));
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (std::size_t p = 0; p < pixels; ++p)
+        if (tr.mask[i * pixels + p] > 0) ybar(p) += tr.depth[i * pixels + p], count(p) += 1;
+    globalSum = ybar.sum(), globalCount = count.sum();
+    const double global = globalCount > 0 ? globalSum / globalCount : 0.5;
+    for (std::size_t p = 0; p < pixels; ++p) ybar(p) = count(p) > 0 ? ybar(p) / count(p) : global;
+  }
+  Eigen::MatrixXd y(n, static_cast<Eigen::Index>(pixels));
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (std::size_t p = 0; p < pixels; ++p)
+      y(i, p) = (tr.mask[i * pixels + p] > 0 ? tr.depth[i * pixels + p] : ybar(p)) - ybar(p);
+  const Eigen::MatrixXd xtx = tr.features.transpose() * tr.features;
+  const Eigen::MatrixXd xty = tr.features.transpose() * y;
+  y.resize(0, 0);
+
+  const double maxDepthM = train->maxDepthM();
+  auto solve = [&](double lambda) {
+    Eigen::MatrixXd a = xtx;
+    a.diagonal().array() += lambda * static_cast<double>(n);
+    return Eigen::MatrixXd(a.ldlt().solve(xty));
+  };
+  auto score = [&](const Rows& rows, const Eigen::MatrixXd& w) {
+    MetricsAccumulator acc(maxDepthM);
+    const Eigen::MatrixXd pred = (rows.features * w).rowwise() + ybar;
+    std::vector<float> image(pixels);
+    for (std::size_t i = 0; i < rows.count; ++i) {
+      for (std::size_t p = 0; p < pixels; ++p) image[p] = static_cast<float>(pred(static_cast<Eigen::Index>(i), p));
+      acc.add(image.data(), rows.depth.data() + i * pixels, rows.mask.data() + i * pixels, pixels);
+    }
+    return acc;
+  };
+
+  ProbeResult r;
+  r.trainSamples = tr.count;
+  r.maxDepthM = maxDepthM;
+  r.lambda = request.lambdas.front();
+  r.valL1 = std::numeric_limits<double>::quiet_NaN();
+  if (val->size() > 0) {
+    Rows va = readRows(*val, everything(val->size()), bins, request.workers);
+    standardise(va.features);
+    double best = std::numeric_limits<double>::infinity();
+    for (double lambda : request.lambdas) {
+      const double l1 = score(va, solve(lambda)).normalised().l1;
+      r.valL1ByLambda.push_back(l1);
+      if (l1 < best) best = l1, r.lambda = lambda, r.valL1 = l1;
+    }
+  } else {
+    log::warn("{}: no val split; the probe keeps its first ridge strength {}", request.dataDir, r.lambda);
+  }
+  Rows te = readRows(*test, everything(test->size()), bins, request.workers);
+  standardise(te.features);
+  const MetricsAccumulator acc = score(te, solve(r.lambda));
+  r.testNorm = acc.normalised();
+  r.testMetres = acc.metres();
+  r.testImages = acc.images();
+  log::info("{}: ridge probe on {} training samples ({} features), lambda {} (val L1 {:.4f}); test L1 {:.4f} ({:.3f} m)",
+            request.dataDir, r.trainSamples, d, r.lambda, r.valL1, r.testNorm.l1, r.testMetres.l1);
+  return r;
+}
+
+}  // namespace bv::model

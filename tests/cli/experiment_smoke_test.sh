@@ -1,0 +1,69 @@
+#!/bin/sh
+# The three learning experiments at the smoke scale (a few samples, one step per run): every table
+# cell and curve point is produced and finite, the pictures are written, a second invocation trains
+# nothing and rewrites the same tables, a run folder re-evaluates (batvision evaluate) to the numbers
+# in its table, the transfer report embeds the experiments, and a run folder made by another plan
+# is refused.
+# Usage: experiment_smoke_test.sh BATVISION_EXE
+set -e
+exe="$1"
+d=$(mktemp -d)
+trap 'rm -rf "$d"' EXIT
+for e in learning-curve transfer seed-table; do
+  "$exe" -q experiment "$e" --scale smoke --out "$d/x" > "$d/$e.out"
+  cp "$d/x/$e/table.json" "$d/$e.first.json"
+done
+for e in learning-curve transfer seed-table; do
+  "$exe" -q experiment "$e" --scale smoke --out "$d/x" > "$d/$e.again"
+  grep -q "(0 trained now)" "$d/$e.again" || { echo "$e trained again on a second invocation"; exit 1; }
+  cmp "$d/x/$e/table.json" "$d/$e.first.json" || { echo "$e: the tables changed on a second invocation"; exit 1; }
+  for p in $(/usr/bin/python3 -c "import json,sys; print(' '.join(json.load(open(sys.argv[1]))['pictures']))" "$d/x/$e/table.json"); do
+    test -s "$d/x/$e/$p.png" && test -s "$d/x/$e/$p.svg" || { echo "$e: picture $p missing"; exit 1; }
+  done
+done
+# Re-evaluate one run of each experiment.
+"$exe" -q evaluate --ckpt "$d/x/runs/lc_physical_waveform_n8_s0/best.ckpt" --data "$d/x/data/lc_physical" --out "$d/e1" > /dev/null
+"$exe" -q evaluate --ckpt "$d/x/runs/tr_reallike_finetune_f30_s0/best.ckpt" --data "$d/x/data/reallike" --out "$d/e2" > /dev/null
+"$exe" -q evaluate --ckpt "$d/x/runs/st_lc_calibrated_direct_spectrogram_gan_n8_s0/best.ckpt" --data "$d/x/data/lc_calibrated" --out "$d/e3" > /dev/null
+/usr/bin/python3 - "$d" <<'PY'
+import json, math, sys
+d = sys.argv[1]
+metrics = ["abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3", "l1"]
+expected_cells = {"learning-curve": 2 * 2 * 5, "transfer": 3 * 4, "seed-table": 10 + 3}
+for e, n in expected_cells.items():
+    t = json.load(open(f"{d}/x/{e}/table.json"))
+    cells = t["cells"]
+    assert len(cells) == n, f"{e}: {len(cells)} cells, expected {n}"
+    assert t["pending"] == 0, f"{e}: {t['pending']} pending"
+    for c in cells:
+        assert c["status"] == "done", f"{e}: {c} not done"
+        for scale in ("normalised", "metres"):
+            for m in metrics:
+                v = c["metrics"][scale][m]
+                assert math.isfinite(v), f"{e}: {c['group']}/{c['row']} {scale} {m} = {v}"
+    md = open(f"{d}/x/{e}/table.md").read()
+    assert "pending" not in md, f"{e}: table.md says pending"
+def cell(e, group, row, x=None):
+    for c in json.load(open(f"{d}/x/{e}/table.json"))["cells"]:
+        if c["group"] == group and c["row"] == row and (x is None or c["x"] == x):
+            return c["metrics"]
+    raise SystemExit(f"no cell {e} {group} {row} {x}")
+checks = [("e1", cell("learning-curve", "lc_physical", "waveform", 8)),
+          ("e2", cell("transfer", "fraction_30", "pretrain_finetune")),
+          ("e3", cell("seed-table", "seed_table", "direct_spectrogram_gan"))]
+for folder, want in checks:
+    got = json.load(open(f"{d}/{folder}/eval.json"))["rows"][0]
+    for scale in ("normalised", "metres"):
+        for m in metrics:
+            assert abs(got[scale][m] - want[scale][m]) <= 1e-9 * max(1, abs(want[scale][m])), \
+                f"{folder}: {scale} {m} re-evaluates to {got[scale][m]}, the table has {want[scale][m]}"
+page = open(f"{d}/x/transfer/report/report.html").read()
+assert page.count("<h2>Experiment:") >= 2 and "<svg" in page, "the transfer report does not embed the experiments"
+print("every cell done and finite; re-evaluation matches; report embeds", page.count("<h2>Experiment:"), "experiments")
+PY
+# A run folder made by another plan is refused, naming its plan.json.
+run="$d/x/runs/tr_reallike_scratch_f10_s0"
+rm "$run/done.json"
+sed -i 's/"max_steps": 1/"max_steps": 2/' "$run/plan.json"
+if "$exe" -q experiment transfer --scale smoke --out "$d/x" 2> "$d/err"; then echo "a changed plan was accepted"; exit 1; fi
+grep -q "plan.json: this run folder was made by another plan" "$d/err" || { cat "$d/err"; exit 1; }
