@@ -10,6 +10,7 @@
 #   7. evaluate:     both on the real-like test split, with the mean-depth baselines
 #   8. predict:      the real BatVision V2 recording in ../shared/realdata, when present
 #   9. report:       the source domain against that real recording (report.html, .md, .json)
+#  10. experiment:   the learning curve, transfer study and seed table at the smoke scale
 # Outputs go to OUT_DIR (default: out/demo). SAMPLES (default 240) and TARGET_SAMPLES (default 120)
 # set the dataset sizes. Under 15 minutes on 2 cores with the defaults.
 set -euo pipefail
@@ -74,6 +75,12 @@ if [ -f "$real" ]; then
   "$bv" report --sim "$out/calibrated" --real "$(dirname "$real")" --out "$out/report_calibrated"
 fi
 
+echo "== experiment: the three learning experiments at the smoke scale (scripts the small and paper scales share)"
+rm -rf "$out/experiments"
+for e in learning-curve transfer seed-table; do
+  "$bv" -q experiment "$e" --scale smoke --out "$out/experiments" > /dev/null
+done
+
 echo
 echo "demo: done in $(( $(date +%s) - start )) s; outputs in $out"
 echo "  office.glb, office_plan.png        the scene and its plan with rig poses"
@@ -83,5 +90,7 @@ echo "  pretrain/, finetune/, target_only/ runs: config.json, best.ckpt, last.ck
 echo "                                     metrics.csv, metrics.jsonl, val_<epoch>.png (camera, depth, prediction)"
 echo "  eval/eval.md                       the evaluation table (also eval.csv, eval.json)"
 [ -f "$real" ] && echo "  predict/                           depth of the real BV2 recording: .png, .exr (metres), _gray.png"
+echo "  experiments/<experiment>/          learning-curve, transfer, seed-table at the smoke scale: table.md, pictures;"
+echo "                                     'batvision experiment learning-curve --scale small --out DIR' runs the real one"
 [ -f "$real" ] && echo "  report/report.html                 synthetic vs real: envelopes, spectra, noise, interaural, GCC, depth (also .md, .json)"
 exit 0
