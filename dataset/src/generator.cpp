@@ -71,6 +71,8 @@ std::string stemOf(std::uint64_t sample) {
 std::string folderName(const std::string& name) {
   std::string out;
   for (char ch : name) out += (std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '.' || ch == '_') ? ch : '_';
+  // Never ".", ".." or a hidden folder: a scene named ".." must not write outside the dataset.
+  if (!out.empty() && out[0] == '.') out[0] = '_';
   return out.empty() ? "scene" : out;
 }
 
@@ -134,6 +136,21 @@ bool readVerifiedRecord(const std::string& outDir, const std::string& folder, st
     for (const auto& f : j.at("files")) record.files.emplace_back(f.at(0).get<std::string>(), f.at(1).get<std::string>());
   } catch (const Json::exception& e) {
     why = "unreadable record " + path + ": " + e.what();
+    return false;
+  }
+  // The record names exactly this sample's three files in its own folder (a record edited to name
+  // other paths, "../" included, is not trusted: the sample is made again).
+  const char* const subfolders[3] = {"audio", "depth", "camera"};
+  const std::string stem = stemOf(sample);
+  bool consistent = record.row.size() >= 8 && record.files.size() == 3 && record.row[6] == std::to_string(sample) &&
+                    record.row[7] == folder;
+  for (int f = 0; consistent && f < 3; ++f) {
+    const std::string& name = record.row[2 * f + 1];
+    consistent = record.row[2 * f] == subfolders[f] && name.find('/') == std::string::npos &&
+                 name.rfind(stem + ".", 0) == 0 && record.files[f].first == folder + "/" + subfolders[f] + "/" + name;
+  }
+  if (!consistent) {
+    why = "record " + path + " does not name this sample's files";
     return false;
   }
   for (const auto& [rel, checksum] : record.files) {

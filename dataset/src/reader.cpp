@@ -185,6 +185,23 @@ std::string requireField(const CsvTable& table, std::size_t row, std::size_t col
   return v;
 }
 
+// Every file a split's CSVs name lies inside the dataset folder (lexically, after normalising
+// "." and ".."; an absolute path or one climbing out with ".." is refused, naming the CSV line).
+void checkConfined(const std::vector<SampleInfo>& infos, const std::string& root) {
+  const stdfs::path base = stdfs::absolute(root).lexically_normal();
+  for (const SampleInfo& info : infos)
+    for (const std::string* path : {&info.audioPath, &info.audioRightPath, &info.depthPath, &info.cameraPath}) {
+      if (path->empty()) continue;
+      const stdfs::path p = stdfs::absolute(*path).lexically_normal();
+      const stdfs::path rel = p.lexically_relative(base);
+      if (rel.empty() || *rel.begin() == "..")
+        throw InputError("names " + *path + ", outside the dataset folder " + base.string() +
+                             " (a dataset's CSVs name files inside it; the reader option allow_paths_outside_root "
+                             "reads such a dataset anyway)",
+                         {info.csvPath, "", "a path inside the dataset", info.csvLine});
+    }
+}
+
 std::vector<SampleInfo> indexV1(const std::string& root, Split split) {
   const std::string csv = csvOf(root, split);
   const CsvTable table = CsvTable::read(csv);
@@ -332,6 +349,7 @@ ReaderConfig ReaderConfig::fromConfig(const ConfigNode& node) {
   c.depthResize.width = c.depthResize.height = size;
   c.depthResize.minValidFraction = node.get("min_valid_fraction", c.depthResize.minValidFraction);
   c.checkFilesExist = node.get("check_files_exist", c.checkFilesExist);
+  c.allowPathsOutsideRoot = node.get("allow_paths_outside_root", c.allowPathsOutsideRoot);
   if (c.maxDepthM < 0) node.fail("max_depth_m", "must not be negative", "metres > 0, or 0 for the dataset's own");
   if (c.sampleRate <= 0) node.fail("sample_rate", "must be positive", "Hz > 0");
   if (size <= 0) node.fail("target_size", "must be positive", "pixels > 0");
@@ -414,6 +432,7 @@ std::unique_ptr<DatasetReader> openDataset(const std::string& root, Split split,
                      {root, "max_depth_m", "metres > 0"});
   std::vector<SampleInfo> infos =
       format == DatasetFormat::BatVisionV1 ? indexV1(root, split) : indexLocations(root, split, format);
+  if (!config.allowPathsOutsideRoot) checkConfined(infos, root);
   if (config.checkFilesExist) checkFiles(infos, format);
   switch (format) {
     case DatasetFormat::BatVisionV1:

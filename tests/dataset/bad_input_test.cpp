@@ -174,5 +174,61 @@ TEST_F(DamagedDataset, CsvNamingAMissingFileAtAnotherRow) {
   EXPECT_NE(message.find("000042"), std::string::npos) << message;
 }
 
+TEST_F(DamagedDataset, CsvPathsOutsideTheDatasetAreRefused) {
+  // A CSV that climbs out of the dataset ("../") or names an absolute path is refused at its line,
+  // before any file is opened; the reader option allow_paths_outside_root lifts it.
+  const std::string root = copy(DatasetFormat::Synthetic);
+  const std::string csv = root + "/shoebox/train.csv";
+  const std::string original = readFile(csv);
+  for (const std::string& hostile : {std::string("../../../../etc"), std::string("/etc")}) {
+    std::string text = original;
+    const auto rowStart = text.find('\n') + 1;
+    const auto comma = text.find(',', rowStart);
+    text.replace(rowStart, comma - rowStart, hostile);  // the row's "audio path" column
+    writeFileAtomic(csv, text);
+    const std::string message = inputErrorOf([&] { openDataset(root, Split::Train); });
+    EXPECT_NE(message.find(csv + ":2:"), std::string::npos) << message;
+    EXPECT_NE(message.find("outside the dataset folder"), std::string::npos) << message;
+    ReaderConfig allow;
+    allow.allowPathsOutsideRoot = true;
+    allow.checkFilesExist = false;
+    EXPECT_NO_THROW(openDataset(root, Split::Train, allow)) << hostile;
+  }
+}
+
+TEST_F(DamagedDataset, MergeDoesNotTrustEditedRecords) {
+  // A sample record edited to name a file outside its folder is not done: merge refuses, naming it.
+  const std::string root = copy(DatasetFormat::Synthetic);
+  const std::string meta = root + "/shoebox/meta/000001.json";
+  std::string text = readFile(meta);
+  const auto p = text.find("shoebox/audio/000001");
+  ASSERT_NE(p, std::string::npos) << text;
+  text.replace(p, std::string("shoebox/audio/000001").size(), "shoebox/../../000001");
+  writeFileAtomic(meta, text);
+  const std::string message = inputErrorOf([&] { mergeDataset(root); });
+  EXPECT_NE(message.find("000001.json does not name this sample's files"), std::string::npos) << message;
+}
+
+TEST(HostileSceneNames, ADotDotSceneStaysInsideTheDataset) {
+  // A plan named ".." becomes the folder "_." inside --out, never the folder above it.
+  TempDir tmp;
+  std::string plan = readFile(std::string(BV_SCENES_DATA_DIR) + "/scenes/shoebox.plan.json");
+  const auto p = plan.find("\"name\": \"shoebox\"");
+  ASSERT_NE(p, std::string::npos);
+  plan.replace(p, std::string("\"name\": \"shoebox\"").size(), "\"name\": \"..\"");
+  writeFileAtomic(tmp.file("dots.plan.json"), plan);
+  GeneratorOptions o;
+  o.scenes = {tmp.file("dots.plan.json")};
+  o.samples = 1;
+  o.configText = kFastConfig;
+  o.threads = 1;
+  const std::string out = tmp.file("inner/out");
+  generateShard(o, out, {});
+  mergeDataset(out);
+  EXPECT_TRUE(fs::exists(out + "/_./train.csv"));
+  EXPECT_FALSE(fs::exists(tmp.file("inner/audio")));
+  EXPECT_FALSE(fs::exists(tmp.file("inner/train.csv")));
+}
+
 }  // namespace
 }  // namespace bv::dataset

@@ -56,9 +56,11 @@ struct ReaderConfig {
   int sampleRate = 44100;               // Hz; every recording must have it
   DepthResize depthResize;              // target size (128x128) and the valid-coverage rule
   bool checkFilesExist = true;          // stat every file of the split when opening
+  bool allowPathsOutsideRoot = false;   // read files a CSV names outside the dataset folder (refused by default)
 
   // Reads the keys "format" ("bv1" | "bv2" | "synthetic"), "max_depth_m", "sample_rate",
-  // "target_size", "min_valid_fraction", "check_files_exist" of `node` (all optional).
+  // "target_size", "min_valid_fraction", "check_files_exist", "allow_paths_outside_root" of `node`
+  // (all optional).
   static ReaderConfig fromConfig(const ConfigNode& node);
 };
 
