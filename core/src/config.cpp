@@ -188,8 +188,9 @@ ConfigNode ConfigNode::parseString(const std::string& text, const std::string& s
   Json j;
   try {
     j = Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    // nlohmann's message carries the line and column.
+  } catch (const Json::exception& e) {
+    // A syntax error (nlohmann's message carries the line and column) or a number out of range
+    // (1e999): either way the file is named.
     throw ConfigError(std::string("not valid JSON: ") + e.what(), {sourceName, "", "", -1});
   }
   if (!j.is_object()) throw ConfigError(std::string("top level is ") + typeName(j), {sourceName, "", "an object"});

@@ -194,14 +194,18 @@ struct Metrics {
   std::size_t images = 0;
 };
 
-Metrics metricsFromJson(const Json& row) {
+Metrics metricsFromJson(const Json& row, const std::string& source) {
   Metrics m;
   m.done = true;
-  for (const auto& name : metricNames()) {
-    m.norm[name] = row.at("normalised").at(name).get<double>();
-    m.metres[name] = row.at("metres").at(name).get<double>();
+  try {
+    for (const auto& name : metricNames()) {
+      m.norm[name] = row.at("normalised").at(name).get<double>();
+      m.metres[name] = row.at("metres").at(name).get<double>();
+    }
+    m.images = row.value("images", std::size_t{0});
+  } catch (const Json::exception& e) {
+    throw InputError(std::string("damaged metrics (delete it to redo that step): ") + e.what(), {source});
   }
-  m.images = row.value("images", std::size_t{0});
   return m;
 }
 
@@ -223,6 +227,15 @@ Metrics metricsFrom(const DepthMetrics& norm, const DepthMetrics& metres, std::s
 struct Evaluation {
   Metrics model, meanImage, perRow;
 };
+
+// A JSON file the experiment wrote earlier; damage is an InputError naming it.
+Json readJson(const std::string& path) {
+  try {
+    return Json::parse(readFile(path));
+  } catch (const Json::exception& e) {
+    throw InputError(std::string("not valid JSON (delete it to redo that step): ") + e.what(), {path});
+  }
+}
 
 std::string fmt(double v, int digits = 3) {
   if (!std::isfinite(v)) return "nan";
@@ -298,7 +311,7 @@ class Engine {
     const Json record = runRecord(r, data);
     const std::string planPath = dir + "/plan.json";
     if (fileExists(planPath)) {
-      const Json saved = Json::parse(readFile(planPath));
+      const Json saved = readJson(planPath);
       if (saved != record)
         throw InputError("this run folder was made by another plan (its plan.json differs): use another --out",
                          {planPath});
@@ -338,12 +351,15 @@ class Engine {
       e.outDir = dir;
       evaluate(e);
     }
-    const Json j = Json::parse(readFile(dir + "/eval.json"));
+    const std::string path = dir + "/eval.json";
+    const Json j = readJson(path);
+    if (!j.contains("rows") || !j["rows"].is_array() || j["rows"].size() < 3)
+      throw InputError("damaged evaluation: expected the model's row and two baseline rows (delete it to redo it)", {path});
     const Json& rows = j.at("rows");
     Evaluation ev;
-    ev.model = metricsFromJson(rows.at(0));
-    ev.meanImage = metricsFromJson(rows.at(1));
-    ev.perRow = metricsFromJson(rows.at(2));
+    ev.model = metricsFromJson(rows.at(0), path);
+    ev.meanImage = metricsFromJson(rows.at(1), path);
+    ev.perRow = metricsFromJson(rows.at(2), path);
     return ev;
   }
 
@@ -366,7 +382,8 @@ class Engine {
       makeDirectories(dir);
       writeFileAtomic(path, j.dump(2) + "\n");
     }
-    return metricsFromJson(Json::parse(readFile(path)).at("test"));
+    const Json j = readJson(path);
+    return metricsFromJson(j.contains("test") ? j["test"] : Json(nullptr), path);
   }
 
   int trainedNow() const { return trainedNow_; }

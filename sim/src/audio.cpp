@@ -3,6 +3,8 @@
 #include <sndfile.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <cstdint>
 #include <fstream>
 
@@ -122,9 +124,15 @@ void writeWav(const std::string& path, const AudioBuffer& audio, SampleFormat fo
     // Float WAVs get a PEAK chunk by default, and it holds the time of writing: no PEAK chunk, so
     // the same audio always gives the same bytes.
     sf_command(file.get(), SFC_SET_ADD_PEAK_CHUNK, nullptr, SF_FALSE);
+    errno = 0;
     const sf_count_t wrote = sf_writef_float(file.get(), interleaved.data(), static_cast<sf_count_t>(frames));
-    if (wrote != static_cast<sf_count_t>(frames) || file.close() != 0)
-      throw IoError("cannot write audio data", {path});
+    // The reason (a full disk: "No space left on device") from the system when it set one, else libsndfile's.
+    const int writeErrno = errno;
+    const std::string why = writeErrno ? std::strerror(writeErrno) : sf_strerror(file.get());
+    if (wrote != static_cast<sf_count_t>(frames)) throw IoError("cannot write audio data: " + why, {path});
+    errno = 0;
+    if (file.close() != 0)
+      throw IoError(std::string("cannot write audio data: ") + (errno ? std::strerror(errno) : "closing the file failed"), {path});
   }
   target.commit();
 }

@@ -144,3 +144,21 @@ TEST(Config, ArraysAndMembers) {
 
 }  // namespace
 }  // namespace bv
+
+namespace bv {
+namespace {
+
+TEST(ConfigNumbers, AnOverflowingNumberIsAConfigErrorNamingTheFile) {
+  // nlohmann reports 1e999 as out_of_range, not as a parse error: it must still name the file.
+  try {
+    ConfigNode::parseString(R"({"rays": 1e999})", "huge.json");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.rfind("huge.json", 0), 0u) << m;
+    EXPECT_NE(m.find("1e999"), std::string::npos) << m;
+  }
+}
+
+}  // namespace
+}  // namespace bv

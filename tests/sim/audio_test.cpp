@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -38,6 +41,28 @@ TEST(Wav, FloatRoundTripIsExact) {
   const AudioBuffer b = readWav((dir / "a.wav").string(), 44100, 2);
   EXPECT_EQ(b.channels, a.channels);
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), {}), 1);  // no temporary left
+}
+
+TEST(Wav, AFailedWriteSaysWhyAndLeavesNothing) {
+  // A disk that takes no more bytes (here a file-size limit, as a full disk would): the error names
+  // the file and the system's reason, and neither the file nor a temporary is left. In a child
+  // process, so the limit and the ignored SIGXFSZ do not reach the other tests.
+  const auto dir = tempDir("full");
+  const std::string path = (dir / "a.wav").string();
+  auto child = [&] {
+    std::signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{4096, 4096};
+    setrlimit(RLIMIT_FSIZE, &limit);
+    try {
+      writeWav(path, tone(100000));
+    } catch (const IoError& e) {
+      const std::string m = e.what();
+      const bool named = m.find(path) != std::string::npos && m.find("File too large") != std::string::npos;
+      std::exit(named && std::distance(std::filesystem::directory_iterator(dir), {}) == 0 ? 0 : 2);
+    }
+    std::exit(3);
+  };
+  EXPECT_EXIT(child(), ::testing::ExitedWithCode(0), "");
 }
 
 TEST(Wav, SameAudioSameBytes) {
