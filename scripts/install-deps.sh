@@ -25,6 +25,8 @@ PACKAGES=(
   python3-torch
   # tests and benchmarks
   libgtest-dev libbenchmark-dev
+  # cluster generation: the test starts a one-node Slurm cluster (scripts/slurm/)
+  slurm-wlm munge
 )
 
 missing=()

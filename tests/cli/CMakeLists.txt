@@ -143,3 +143,12 @@ endif()
 add_test(NAME cli.config_from_a_device_is_refused
   COMMAND sh -c "'${BV_EXE}' simulate --scene shoebox --pose 3,2,0.3,0 --config /dev/zero --out /tmp/bv-never-written 2>&1; echo rc=$?")
 set_tests_properties(cli.config_from_a_device_is_refused PROPERTIES PASS_REGULAR_EXPRESSION "/dev/zero: is not a regular file.*rc=1")
+
+# Cluster generation (scripts/slurm/): the array script with the Slurm variables set by hand, and a
+# real one-node Slurm cluster (munged, slurmctld, slurmd on localhost) with a task requeued mid-way;
+# both give the bytes of one process. The cluster test is skipped (77) where the daemons cannot run.
+add_test(NAME cli.slurm_array_by_hand
+  COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh" by-hand "${BV_EXE}" "${PROJECT_SOURCE_DIR}/scripts/slurm")
+add_test(NAME cli.slurm_cluster_array_requeue_merge
+  COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh" cluster "${BV_EXE}" "${PROJECT_SOURCE_DIR}/scripts/slurm")
+set_tests_properties(cli.slurm_cluster_array_requeue_merge PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
