@@ -334,6 +334,28 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
   const sim::SimulationConfig config = parseSimulationConfig(options);
   checkGenerationFile(options, outDir);
 
+  // The disk: refuse up front what cannot fit, before anything is written. The estimate: the
+  // recording's bytes exactly, and 1 byte per camera pixel for the compressed depth and camera
+  // images together (measured: about 0.55).
+  {
+    std::uint64_t toMake = 0;
+    for (std::uint64_t i = shard.index; i < options.samples; i += shard.count) ++toMake;
+    const double pixels = static_cast<double>(config.camera.width) * config.camera.height;
+    const double perSample = 2.0 * 4.0 * config.recording.sensor.frames + pixels + 2048.0;
+    std::error_code ec;
+    fs::path existing = fs::absolute(outDir);
+    while (!fs::exists(existing) && existing.has_parent_path() && existing != existing.parent_path())
+      existing = existing.parent_path();
+    const fs::space_info space = fs::space(existing, ec);
+    const double needed = perSample * static_cast<double>(toMake);
+    if (!ec && needed > static_cast<double>(space.available)) {
+      char text[160];
+      std::snprintf(text, sizeof text, "%llu samples would take about %.1f GB (%.0f kB each) and the disk has %.1f GB free",
+                    static_cast<unsigned long long>(toMake), needed / 1e9, perSample / 1e3, space.available / 1e9);
+      throw InputError(std::string(text) + "; a resumed run keeps what is done, so free space and run it again",
+                       {outDir, "--samples", "a dataset that fits on its disk"});
+    }
+  }
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(std::max(1, threads)));
 

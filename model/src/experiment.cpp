@@ -745,7 +745,8 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
                   "|---|---|---|---|---|---|---|---|---|---|\n";
         std::vector<std::vector<double>> rows;
         std::map<std::string, std::string> firstBeat;
-        for (const std::string input : {"gcc", "waveform"}) firstBeat[input] = "";
+        std::map<std::string, bool> pendingFor;
+        for (const std::string input : {"gcc", "waveform"}) firstBeat[input] = "", pendingFor[input] = false;
         for (std::size_t n : sc.sizes) {
           const ProbeSpec ps = lcProbe(d, n, 0);
           const Metrics probe = engine.probe(ps, d, computeMissing && engine.dataReady(d));
@@ -771,6 +772,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
           auto l1 = [](const Metrics& m) { return m.done ? m.metres.at("l1") : std::nan(""); };
           rows.push_back({x, l1(gm), l1(wm), l1(mean), l1(perRow), l1(probe)});
           for (const auto& [input, model] : {std::pair<std::string, const Metrics*>{"gcc", &gm}, {"waveform", &wm}}) {
+            if (!model->done || !mean.done || !perRow.done || !probe.done) pendingFor[input] = true;
             if (!firstBeat[input].empty() || !model->done || !mean.done || !perRow.done || !probe.done) continue;
             const double best = std::min({l1(mean), l1(perRow), l1(probe)});
             if (l1(*model) < best) firstBeat[input] = std::to_string(actual);
@@ -778,7 +780,9 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
         }
         out.md << "\n";
         for (const std::string input : {"gcc", "waveform"}) {
-          const std::string text = firstBeat[input].empty() ? "no tested size (up to " + sizeLabel(largest) + ")" : firstBeat[input] + " samples";
+          const std::string text = !firstBeat[input].empty() ? firstBeat[input] + " samples"
+                                   : pendingFor[input]     ? "not at the sizes done so far (others pending)"
+                                                           : "no tested size (up to " + sizeLabel(largest) + ")";
           out.md << "- " << inputLabel(input) << " first beats every baseline (L1 in metres) at: **" << text << "**\n";
           out.json["headline"][d.key][input] = firstBeat[input].empty() ? Json(nullptr) : Json(std::stoul(firstBeat[input]));
         }

@@ -28,7 +28,8 @@ BinauralConfig BinauralConfig::fromConfig(const ConfigNode& node) {
   if (!(c.exactDiffuseUntilSeconds >= 0.0)) node.fail("exact_diffuse_until_s", "negative time", ">= 0");
   c.latePart = node.get("late_part", c.latePart);
   c.threads = node.get("threads", c.threads);
-  if (c.threads < 0) node.fail("threads", "negative thread count", ">= 0");
+  // A huge arena crashes TBB (1e6 slots): the same bound as every --threads flag.
+  if (c.threads < 0 || c.threads > 4096) node.fail("threads", "out of range", "0 (all) ... 4096");
   return c;
 }
 

@@ -541,7 +541,7 @@ void validate(const PropagationConfig& c) {
   if (!(c.air.relativeHumidity >= 0 && c.air.relativeHumidity <= 100)) fail("air.humidity_percent", "0 ... 100");
   if (!(c.air.temperatureC > -273.15)) fail("air.temperature_c", "> -273.15");
   if (!(c.air.pressureKPa > 0)) fail("air.pressure_kpa", "> 0");
-  if (c.threads < 0) fail("threads", ">= 0");
+  if (c.threads < 0 || c.threads > 4096) fail("threads", "0 (all) ... 4096");
 }
 
 Propagation propagate(const AcousticScene& scene, const Source& source, const Vec3& receiverWorld,

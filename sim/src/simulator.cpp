@@ -1,8 +1,13 @@
 #include "bv/sim/simulator.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <cmath>
+#include <thread>
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
@@ -51,7 +56,64 @@ SimulationConfig SimulationConfig::fromConfig(const ConfigNode& root) {
     for (std::string* path : paths)
       if (!path->empty() && std::filesystem::path(*path).is_relative()) *path = (base / *path).lexically_normal().string();
   }
+  refuseExhaustingRequests(c, root.file());
   return c;
+}
+
+ResourceEstimate estimateResources(const SimulationConfig& c) {
+  ResourceEstimate e;
+  e.cores = std::max(1u, std::thread::hardware_concurrency());
+  const int threads = c.acoustics.propagation.threads;
+  if (threads > 0) e.cores = std::min(e.cores, threads);
+  const double fs = c.acoustics.synthesis.sampleRate;
+  const double rays = static_cast<double>(c.acoustics.propagation.rays);
+  const double cameraRays = static_cast<double>(c.camera.width) * c.camera.height * c.camera.supersample * c.camera.supersample;
+  e.secondsByKey = {{"rays", rays / (2.0e4 * e.cores)}, {"camera", cameraRays / (1.0e7 * e.cores)}};
+  e.bytesByKey = {{"duration_s", c.acoustics.propagation.durationSeconds * fs * 80.0},
+                  {"recording.sensor.frames", static_cast<double>(c.recording.sensor.frames) * 320.0},
+                  {"camera", cameraRays * 48.0},
+                  {"rays", std::min(rays, static_cast<double>(c.acoustics.propagation.batchRays) * e.cores) * 512.0}};
+  for (const auto& [key, v] : e.secondsByKey) e.seconds += v;
+  e.bytes = 64.0e6;  // the program, the scene and the HRIRs
+  for (const auto& [key, v] : e.bytesByKey) e.bytes += v;
+  if (std::FILE* f = std::fopen("/proc/meminfo", "r")) {
+    char line[256];
+    while (std::fgets(line, sizeof line, f))
+      if (std::strncmp(line, "MemAvailable:", 13) == 0) e.availableBytes = std::atof(line + 13) * 1024.0;
+    std::fclose(f);
+  }
+  return e;
+}
+
+namespace {
+std::string human(double bytes) {
+  char b[48];
+  std::snprintf(b, sizeof b, bytes >= 1e9 ? "%.1f GB" : "%.0f MB", bytes >= 1e9 ? bytes / 1e9 : bytes / 1e6);
+  return b;
+}
+std::string duration(double s) {
+  char b[48];
+  if (s >= 86400 * 365.0) std::snprintf(b, sizeof b, "%.3g years", s / (86400 * 365.0));
+  else if (s >= 86400) std::snprintf(b, sizeof b, "%.1f days", s / 86400);
+  else std::snprintf(b, sizeof b, "%.1f hours", s / 3600);
+  return b;
+}
+}  // namespace
+
+void refuseExhaustingRequests(const SimulationConfig& config, const std::string& source) {
+  constexpr double kMaxSecondsPerPose = 86400;
+  const ResourceEstimate e = estimateResources(config);
+  auto dominant = [](const std::vector<std::pair<std::string, double>>& terms) {
+    return std::max_element(terms.begin(), terms.end(), [](const auto& a, const auto& b) { return a.second < b.second; })->first;
+  };
+  if (e.seconds > kMaxSecondsPerPose)
+    throw InputError("one pose would take about " + duration(e.seconds) + " on " + std::to_string(e.cores) +
+                         " core(s) (at about 20 000 source rays and 10 M camera rays per second per core); the limit is a day per pose",
+                     {source, dominant(e.secondsByKey), "a request that finishes within a day per pose"});
+  if (e.availableBytes > 0 && e.bytes > 0.9 * e.availableBytes)
+    throw InputError("one pose would need about " + human(e.bytes) + " of memory, and this machine has " +
+                         human(e.availableBytes) + " available",
+                     {source, dominant(e.bytesByKey), "a request that fits in memory"});
 }
 
 SimulationConfig SimulationConfig::fromFile(const std::string& path) { return fromConfig(ConfigNode::parseFile(path)); }

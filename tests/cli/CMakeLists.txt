@@ -152,3 +152,21 @@ add_test(NAME cli.slurm_array_by_hand
 add_test(NAME cli.slurm_cluster_array_requeue_merge
   COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh" cluster "${BV_EXE}" "${PROJECT_SOURCE_DIR}/scripts/slurm")
 set_tests_properties(cli.slurm_cluster_array_requeue_merge PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+
+# Requests that would exhaust time, memory or disk are refused up front with the estimate and the
+# key that causes it; nothing is written.
+foreach(case "rays_1e12|{\\\"rays\\\": 1000000000000}|rays: one pose would take about .* days"
+              "duration_1e6|{\\\"duration_s\\\": 1000000}|duration_s: one pose would need about .* GB of memory"
+              "frames_1e9|{\\\"recording\\\": {\\\"sensor\\\": {\\\"frames\\\": 1000000000}}}|recording.sensor.frames: one pose would need about"
+              "binaural_threads_1e6|{\\\"binaural\\\": {\\\"threads\\\": 1000000}}|binaural.threads: out of range")
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(GET parts 1 json)
+  list(GET parts 2 expected)
+  add_test(NAME cli.refuses_exhausting_${name}
+    COMMAND sh -c "d=$(mktemp -d) && echo \"${json}\" > $d/c.json && '${BV_EXE}' simulate --scene shoebox --pose 3,2,0.3,0 --config $d/c.json --out $d/o 2>&1; echo rc=$?; test ! -e $d/o; rm -r $d")
+  set_tests_properties(cli.refuses_exhausting_${name} PROPERTIES PASS_REGULAR_EXPRESSION "c.json: ${expected}.*rc=1")
+endforeach()
+add_test(NAME cli.refuses_a_dataset_larger_than_the_disk
+  COMMAND sh -c "d=$(mktemp -d) && '${BV_EXE}' make-dataset --samples 1000000000 --out $d/o/ds 2>&1; echo rc=$?; test ! -e $d/o; rm -r $d")
+set_tests_properties(cli.refuses_a_dataset_larger_than_the_disk PROPERTIES PASS_REGULAR_EXPRESSION "--samples: 1000000000 samples would take about .* GB .* free.*rc=1")

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "bv/core/config.h"
 #include "bv/hrtf/hrir_set.h"
@@ -41,6 +42,22 @@ struct SimulationConfig {
   static SimulationConfig fromFile(const std::string& path);
   static SimulationConfig defaults();
 };
+
+// What one pose costs, estimated from the configuration before anything runs (the coefficients are
+// measured on an office with this code: about 20 000 source rays per second per core, 3.5 MB of
+// impulse-response buffers per second of duration, 320 bytes per recording frame with its
+// pictures, 10 M camera rays per second per core). SimulationConfig::fromConfig refuses a request
+// above a day per pose or above the memory this machine has available, with these numbers.
+struct ResourceEstimate {
+  double seconds = 0;     // one pose, on `cores` cores
+  double bytes = 0;       // peak memory of one pose
+  int cores = 1;
+  double availableBytes = 0;  // MemAvailable (0: unknown)
+  std::vector<std::pair<std::string, double>> secondsByKey, bytesByKey;  // the terms, by config key
+};
+ResourceEstimate estimateResources(const SimulationConfig& config);
+// Throws InputError naming `source` and the dominant key, with the estimate and the limit.
+void refuseExhaustingRequests(const SimulationConfig& config, const std::string& source);
 
 // What every scene shares: the HRIRs, the source signal and sensor responses.
 class SimulationResources {
