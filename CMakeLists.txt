@@ -16,6 +16,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(BV_BUILD_TESTS "Build the unit tests" ON)
 option(BV_BUILD_BENCH "Build the benchmarks (Google Benchmark)" ON)
 option(BV_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(BV_FUZZ "Build the libFuzzer targets (tests/fuzz; clang; scripts/fuzz.sh)" OFF)
 # BV_WITH_TORCH defaults to ON when libtorch is found (see cmake/BvDependencies.cmake).
 
 include(BvCompilerSettings)
@@ -36,6 +37,9 @@ endif()
 if(BV_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+if(BV_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 message(STATUS "batvision ${PROJECT_VERSION}: build type ${CMAKE_BUILD_TYPE}, tests ${BV_BUILD_TESTS}, "
-               "torch ${BV_WITH_TORCH}, sanitize ${BV_SANITIZE}")
+               "torch ${BV_WITH_TORCH}, sanitize ${BV_SANITIZE}, fuzz ${BV_FUZZ}")

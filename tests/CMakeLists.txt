@@ -43,3 +43,6 @@ if(TARGET model_tests)
   target_link_libraries(model_tests PRIVATE bv_torch_warnings)  # libtorch's headers, see model/
 endif()
 add_subdirectory(cli)
+if(NOT BV_FUZZ)
+  add_subdirectory(fuzz)  # the fuzz targets driven by replay_main.cpp (tests/fuzz/CMakeLists.txt)
+endif()

@@ -1,0 +1,11 @@
+// libFuzzer target: the .npy parser (depth maps of the BatVision datasets).
+#include "bv/dataset/npy.h"
+#include "fuzz_target.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  return bv::fuzz::guarded([&] {
+    const bv::dataset::NpyArray a = bv::dataset::parseNpy(
+        std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.npy");
+    (void)a;
+  });
+}
