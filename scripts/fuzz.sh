@@ -14,9 +14,10 @@ seconds="${1:-10}"
 shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(npy csv wav config plan mesh)
+mkdir -p "$build"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
-  -DBV_FUZZ=ON -DBV_SANITIZE=ON -DBV_WITH_TORCH=OFF -DBV_BUILD_TESTS=OFF -DBV_BUILD_BENCH=OFF > "$build.configure.log" 2>&1 ||
-  { cat "$build.configure.log"; exit 1; }
+  -DBV_FUZZ=ON -DBV_SANITIZE=ON -DBV_WITH_TORCH=OFF -DBV_BUILD_TESTS=OFF -DBV_BUILD_BENCH=OFF > "$build/configure.log" 2>&1 ||
+  { cat "$build/configure.log"; exit 1; }
 cmake --build "$build" -j "${JOBS:-2}" --target $(printf 'fuzz_%s ' "${targets[@]}")
 corpus="$build/corpus"
 mkdir -p "$corpus"
