@@ -1,6 +1,7 @@
 #include "bv/scenes/mesh_io.h"
 
 #include <assimp/Exporter.hpp>
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
@@ -20,6 +21,36 @@
 
 namespace bv::scenes {
 namespace {
+
+// The files a mesh refers to (glTF buffers and images, an OBJ's material library) are read only
+// from the mesh's own folder or below it: a URI such as "../../etc/passwd" or "/etc/passwd" is
+// refused (and remembered, so the import fails naming it) instead of followed.
+class ConfinedIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  explicit ConfinedIOSystem(const std::filesystem::path& base)
+      : base_(std::filesystem::absolute(base.empty() ? std::filesystem::path(".") : base).lexically_normal()) {}
+  bool Exists(const char* file) const override { return inside(file) && Assimp::DefaultIOSystem::Exists(file); }
+  Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
+    if (!inside(file)) {
+      if (refused_.empty()) refused_ = file;
+      return nullptr;
+    }
+    return Assimp::DefaultIOSystem::Open(file, mode);
+  }
+  const std::string& refused() const { return refused_; }
+  const std::filesystem::path& base() const { return base_; }
+
+ private:
+  bool inside(const char* file) const {
+    const std::filesystem::path rel = std::filesystem::absolute(file).lexically_normal().lexically_relative(base_);
+    const bool ok = !rel.empty() && *rel.begin() != "..";
+    if (!ok && refused_.empty()) refused_ = file;
+    return ok;
+  }
+  std::filesystem::path base_;
+  mutable std::string refused_;
+};
+
 
 namespace fs = std::filesystem;
 
@@ -315,7 +346,13 @@ Scene importMesh(const std::string& path, const ImportOptions& options, ImportRe
 
   Assimp::Importer importer;
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
+  auto* io = new ConfinedIOSystem(std::filesystem::path(path).parent_path());
+  importer.SetIOHandler(io);  // the importer owns it
   const aiScene* ai = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_SortByPType);
+  if (!io->refused().empty())
+    throw InputError("names " + io->refused() + ", outside the mesh's folder " + io->base().string() +
+                         " (a mesh's buffers, images and material files must lie beside it)",
+                     {path});
   if (!ai || !ai->mRootNode) throw InputError(std::string("cannot read mesh: ") + importer.GetErrorString(), {path});
 
   const MaterialLibrary loadedLib =

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -252,6 +253,39 @@ TEST(MeshIo, SidecarMaterialValuesOutOfRangeAreRefused) {
 }
 
 // A bare preset name is the preset.
+TEST(MeshIo, BufferUrisOutsideTheMeshFolderAreRefused) {
+  // A glTF whose buffer lies outside its folder ("../", or an absolute path) is refused, naming the
+  // URI; the same mesh with the buffer beside it imports.
+  const std::string dir = tempDir("uri");
+  fs::create_directories(dir + "/model");
+  // One triangle: 3 float3 positions (36 bytes), base64-free external buffer.
+  std::string bin(36, '\0');
+  const float v[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  std::memcpy(bin.data(), v, sizeof v);
+  write(dir + "/outside.bin", bin);
+  write(dir + "/model/inside.bin", bin);
+  auto gltf = [](const std::string& uri) {
+    return std::string(R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "scene": 0,
+      "nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+      "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}],
+      "bufferViews": [{"buffer": 0, "byteLength": 36}], "buffers": [{"uri": ")") + uri + R"(", "byteLength": 36}]})";
+  };
+  ImportOptions o;
+  o.defaultMaterial = "painted_plasterboard";
+  o.minExtentM = 0.01;
+  write(dir + "/model/m.gltf", gltf("../outside.bin"));
+  const std::string message = errorOf(dir + "/model/m.gltf", o);
+  EXPECT_NE(message.find("outside the mesh's folder"), std::string::npos) << message;
+  EXPECT_NE(message.find("outside.bin"), std::string::npos) << message;
+  // assimp joins an absolute URI to the mesh's folder: it names a file that does not exist there,
+  // and the one outside is not read either.
+  write(dir + "/model/m.gltf", gltf(dir + "/outside.bin"));
+  const std::string absolute = errorOf(dir + "/model/m.gltf", o);
+  EXPECT_NE(absolute.find("outside.bin"), std::string::npos) << absolute;
+  write(dir + "/model/m.gltf", gltf("inside.bin"));
+  EXPECT_EQ(importMesh(dir + "/model/m.gltf", o).triangleCount(), 1u);
+}
+
 TEST(LoadScene, BarePresetNameIsThePreset) {
   const Scene a = loadScene("office?seed=3"), b = loadScene("preset:office?seed=3");
   EXPECT_EQ(a.triangleCount(), b.triangleCount());
