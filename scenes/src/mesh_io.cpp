@@ -10,6 +10,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <csignal>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -308,21 +311,35 @@ void exportScene(const Scene& scene, const std::string& path) {
   const fs::path target = fs::absolute(path);
   const fs::path dir = target.parent_path();
   makeDirectories(dir.string());
-  const fs::path temp = dir / ("." + target.filename().string() + ".export-" + std::to_string(::getpid()));
+  const std::string prefix = "." + target.filename().string() + ".export-";
+  const fs::path temp = dir / (prefix + std::to_string(::getpid()));
   std::error_code ec;
+  // A killed export left its private directory: remove those whose process is gone.
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
+    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(it->path(), ec), ec.clear();
+  }
+  ec.clear();
   fs::remove_all(temp, ec);
   fs::create_directories(temp, ec);
   if (ec) throw IoError("cannot create a temporary directory: " + ec.message(), {temp.string()});
+  // Whatever fails below (assimp, a rename, memory), the private directory goes with it.
+  struct RemoveOnExit {
+    fs::path dir;
+    ~RemoveOnExit() {
+      std::error_code e;
+      fs::remove_all(dir, e);
+    }
+  } guard{temp};
   Assimp::Exporter exporter;
-  if (exporter.Export(ai.get(), format, (temp / target.filename()).string()) != AI_SUCCESS) {
-    fs::remove_all(temp, ec);
+  if (exporter.Export(ai.get(), format, (temp / target.filename()).string()) != AI_SUCCESS)
     throw IoError(std::string("assimp could not export: ") + exporter.GetErrorString(), {path});
-  }
   for (const auto& entry : fs::directory_iterator(temp)) {
     fs::rename(entry.path(), dir / entry.path().filename(), ec);
     if (ec) throw IoError("cannot move the exported file into place: " + ec.message(), {path});
   }
-  fs::remove_all(temp, ec);
   writeFileAtomic(sidecarPath(path), sidecarJson(scene, target.filename().string(), yUp));
 }
 

@@ -1,4 +1,6 @@
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
@@ -284,6 +286,25 @@ TEST(MeshIo, BufferUrisOutsideTheMeshFolderAreRefused) {
   EXPECT_NE(absolute.find("outside.bin"), std::string::npos) << absolute;
   write(dir + "/model/m.gltf", gltf("inside.bin"));
   EXPECT_EQ(importMesh(dir + "/model/m.gltf", o).triangleCount(), 1u);
+}
+
+TEST(MeshIo, ExportLeavesNoPrivateDirectoryAndCleansAKilledOnesUp) {
+  // A killed export leaves ".<name>.export-<pid>"; the next export to that target removes it once
+  // its process is gone, and an export never leaves its own.
+  const std::string dir = tempDir("export_leftovers");
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  ::waitpid(child, nullptr, 0);  // a pid whose process is gone
+  const std::string stale = dir + "/.m.glb.export-" + std::to_string(child);
+  fs::create_directories(stale);
+  write(stale + "/m.glb", "half");
+  OfficeParams p;
+  exportScene(generateOffice(p, 2), dir + "/m.glb");
+  EXPECT_FALSE(fs::exists(stale));
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".export-"), std::string::npos) << e.path();
+  EXPECT_TRUE(fs::exists(dir + "/m.glb"));
 }
 
 TEST(LoadScene, BarePresetNameIsThePreset) {
