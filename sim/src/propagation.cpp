@@ -433,7 +433,7 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
       r.pureSpecular = r.pureSpecular && !diffuse;
       r.sphereSegment = !diffuse && (!r.pureSpecular || r.order > cfg.specularOrder);
       r.origin = x + kSurfaceEps * n;
-      if (r.order >= cfg.maxOrder || r.length >= maxLength || belowFloor(ctx, maxEnergy, r)) continue;
+      if ((cfg.maxOrder > 0 && r.order >= cfg.maxOrder) || r.length >= maxLength || belowFloor(ctx, maxEnergy, r)) continue;
       active[kept++] = active[k];
     }
     active.resize(kept);
@@ -530,7 +530,7 @@ void validate(const PropagationConfig& c) {
   };
   if (c.rays < 1) fail("rays", "at least 1");
   if (c.batchRays < 1) fail("batch_rays", "at least 1");
-  if (c.maxOrder < 0) fail("max_order", ">= 0");
+  if (c.maxOrder < 0) fail("max_order", ">= 0 (0: no limit)");
   if (c.specularOrder < 0 || c.specularOrder > PropagationConfig::kMaxSpecularOrder)
     fail("specular_order", "0 ... " + std::to_string(PropagationConfig::kMaxSpecularOrder));
   if (!(c.durationSeconds > 0)) fail("duration_s", "> 0");

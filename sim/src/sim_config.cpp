@@ -10,7 +10,8 @@ namespace bv::sim {
 //   duration_s           seconds   0.5     length of the impulse response; later arrivals dropped
 //   rays                 integer   20000   rays from the speaker
 //   batch_rays           integer   256     rays per parallel batch (the unit of the fixed-order reduction)
-//   max_order            integer   200     reflections after which a ray stops
+//   max_order            integer   0       reflections after which a ray stops (0: none; a ray
+//                                          stops past duration_s or below energy_threshold_db)
 //   specular_order       integer   3       highest order of exact image-source paths, 0 ... 8
 //   energy_threshold_db  dB        -60     a ray stops this far below its starting energy
 //   split_time_s         seconds   0.08    statistical (diffuse) arrivals after this time form the

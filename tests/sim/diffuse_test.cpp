@@ -309,6 +309,50 @@ TEST(Reverberation, DecayMatchesEyringAndParticleReference) {
   }
 }
 
+// The tail of a low-absorption room (alpha 0.03) over 1.75-2.5 s at 1 kHz, relative to 0.25-0.5 s,
+// equals the particle reference within 1.5 dB with the default stopping rule (duration and energy
+// threshold). A fixed reflection count of 200 (the former default) cut it by more than 6 dB.
+TEST(Reverberation, LongTailsAreNotCutByAReflectionCount) {
+  const Vec3 size(3, 4, 5);
+  const scenes::Scene box = scenes::makeShoebox(size, material("walls", 0.03, 1.0));
+  const EmbreeDevice device;
+  const AcousticScene scene(device, box);
+  PropagationConfig cfg;
+  cfg.rays = 2000;
+  cfg.durationSeconds = 2.5;
+  cfg.splitTimeSeconds = 0.03;
+  cfg.receiverRadiusMetres = 0.4;
+  Source source;
+  source.positionWorld = Vec3(0.9, 1.3, 1.7);
+  const Vec3 receiver(2.1, 2.6, 3.2);
+  const double bin = 0.01;
+  constexpr int kBand = 3;  // 1 kHz
+  auto tailDb = [&](const std::vector<double>& e) {
+    double early = 0, late = 0;
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      const double t = (i + 0.5) * bin;
+      if (t >= 0.25 && t < 0.5) early += e[i];
+      if (t >= 1.75 && t < 2.5) late += e[i];
+    }
+    return 10 * std::log10(late / early);
+  };
+  const Propagation p = propagate(scene, source, receiver, cfg);
+  const double c = p.speedOfSound;
+  const auto reference = particleDecay(size, 0.03, 1.0, airAbsorptionPerMetre(cfg.air), c, source.positionWorld, 4000,
+                                       cfg.durationSeconds, bin);
+  std::vector<double> ref(reference.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) ref[i] = reference[i][kBand];
+  const double want = tailDb(ref);
+  const double got = tailDb(bandOf(envelope(p, cfg.durationSeconds, bin), kBand));
+  EXPECT_NEAR(got, want, 1.5);
+  std::printf("tail re 0.25-0.5 s: reference %.2f dB, renderer %.2f dB\n", want, got);
+  cfg.maxOrder = 200;
+  const Propagation cut = propagate(scene, source, receiver, cfg);
+  const double cutDb = tailDb(bandOf(envelope(cut, cfg.durationSeconds, bin), kBand));
+  EXPECT_LT(cutDb, want - 6.0);
+  std::printf("with max_order 200: %.2f dB\n", cutDb);
+}
+
 // Without absorption and air, the energy arriving per second in a closed room stays at the
 // diffuse-field value 4 pi c / V (power 4 pi spread over the volume, swept at speed c).
 TEST(Reverberation, EnergyIsConservedWithoutAbsorption) {

@@ -55,7 +55,10 @@ struct Source {
 struct PropagationConfig {
   std::uint64_t rays = 20000;          // rays from the source
   int batchRays = 256;                 // rays per batch (the unit of parallel work and of reduction)
-  int maxOrder = 200;                  // reflections after which a ray stops
+  // Reflections after which a ray stops; 0 (the default): no count limit, a ray stops when it
+  // outlives the duration or falls below the energy threshold (a fixed 200 cut reverberant tails
+  // after about 1.5 s in a low-absorption room).
+  int maxOrder = 0;
   int specularOrder = 3;               // image-source order, [0, kMaxSpecularOrder]
   double energyThresholdDb = -60.0;    // a ray stops when its energy falls this far below its start
   double durationSeconds = 0.5;        // arrivals after this time are dropped
