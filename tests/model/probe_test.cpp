@@ -7,10 +7,9 @@
 #include <filesystem>
 #include <unistd.h>
 
-#include "../dataset/fast_config.h"
 #include "../dataset/temp_dir.h"
+#include "tiny_dataset.h"
 #include "bv/core/error.h"
-#include "bv/dataset/generator.h"
 #include "bv/dataset/reader.h"
 #include "bv/model/loader.h"
 #include "bv/model/metrics.h"
@@ -23,17 +22,9 @@ using dataset::testing::TempDir;
 
 constexpr int kSize = 16;
 
-// 24 samples of three offices, one scene per split.
 std::string makeDataset(const TempDir& tmp) {
   const std::string d = tmp.file("ds");
-  dataset::GeneratorOptions o;
-  o.scenes = {"preset:office?seed=1", "preset:office?seed=2", "preset:office?seed=3"};
-  o.samples = 24;
-  o.splits = {0.34, 0.33, 0.33};
-  o.threads = 2;
-  o.configText = dataset::testing::kFastConfig;
-  dataset::generateShard(o, d, {});
-  dataset::mergeDataset(d);
+  testing::makeTinyOffices(d);
   return d;
 }
 

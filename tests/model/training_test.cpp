@@ -12,6 +12,7 @@
 
 #include "../dataset/fast_config.h"
 #include "../dataset/temp_dir.h"
+#include "tiny_dataset.h"
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
@@ -41,14 +42,7 @@ const std::string& tinyDataset() {
   static const std::string dir = [] {
     const std::string d = (std::filesystem::temp_directory_path() / ("bv_model_tiny_" + std::to_string(::getpid()))).string();
     std::filesystem::remove_all(d);
-    dataset::GeneratorOptions o;
-    o.scenes = {"preset:office?seed=1", "preset:office?seed=2", "preset:office?seed=3"};
-    o.samples = 24;
-    o.splits = {0.34, 0.33, 0.33};
-    o.threads = 2;
-    o.configText = dataset::testing::kFastConfig;
-    dataset::generateShard(o, d, {});
-    dataset::mergeDataset(d);
+    testing::makeTinyOffices(d);
     static const std::string removeAtExit = d;
     std::atexit([] {
       std::error_code ec;
