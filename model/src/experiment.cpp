@@ -802,10 +802,13 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
                    " using 1:6 with linespoints dt 4 lw 2 pt 9 lc rgb '#2a9d3a' title 'ridge probe'\n";
         ++panel;
       }
+      std::string ticks;
+      for (std::size_t n : sc.sizes) ticks += (ticks.empty() ? "" : ", ") + plot::quoted(sizeLabel(n)) + " " + std::to_string(n);
       writePicture(figDir, "learning_curve",
                    plotData + "set multiplot layout 1,2\nset logscale x 2\nset grid\nset xlabel 'training samples'\n"
-                              "set ylabel 'test depth L1 (m)'\nset key top right\n" + plotCmd + "unset multiplot\n",
-                   1200, 500);
+                              "set xtics (" + ticks + ")\nset offsets graph 0.05, graph 0.05, 0, 0\n"
+                              "set ylabel 'test depth L1 (m)'\nset key below\n" + plotCmd + "unset multiplot\n",
+                   1200, 560);
       out.pictures.push_back("learning_curve");
       out.md << "![learning curve](learning_curve.png)\n";
     } else if (request.kind == ExperimentKind::Transfer) {
