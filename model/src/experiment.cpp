@@ -550,8 +550,7 @@ std::string spreadText(const Spread& s, int digits = 3) {
   return t;
 }
 
-void writeOutputs(const std::string& dir, const ExperimentRequest& request, const Scale& scale, Output& out,
-                  const std::string& planMd) {
+void writeOutputs(const std::string& dir, const ExperimentRequest& request, Output& out, const std::string& planMd) {
   makeDirectories(dir);
   out.json["experiment"] = experimentName(request.kind);
   out.json["scale"] = scaleName(request.scale);
@@ -562,16 +561,10 @@ void writeOutputs(const std::string& dir, const ExperimentRequest& request, cons
   writeFileAtomic(dir + "/table.csv", csvHeader() + out.csv.str());
   writeFileAtomic(dir + "/table.json", out.json.dump(2) + "\n");
   writeFileAtomic(dir + "/plan.md", planMd);
-  (void)scale;
 }
 
 // ---------------------------------------------------------------------------------------------
 // The learning curve.
-
-struct LearningCurvePlan {
-  std::vector<DataSpec> domains;  // physical, calibrated
-  std::vector<std::string> inputs{"gcc", "waveform"};
-};
 
 std::string lcRunId(const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed) {
   return d.key + "_" + input + "_n" + std::to_string(n) + "_s" + std::to_string(seed);
@@ -1002,7 +995,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
       out.md << "![seed table](seed_table.png)\n";
     }
     out.md << "\n" << (out.pending ? std::to_string(out.pending) + " cell(s) pending: run the command again to continue.\n" : "All cells done.\n");
-    writeOutputs(expDir, request, sc, out, planText());
+    writeOutputs(expDir, request, out, planText());
     return out;
   };
 
