@@ -148,7 +148,7 @@ Command addSimulateCommand(CLI::App& app) {
 
     const sim::PropagationStats& st = s.propagation.stats;
     std::printf(
-        "scene %s (%zu triangles), pose %.3f,%.3f,%.3f,%.1f: %zu arrivals (%llu specular paths)\n"
+        "scene %s (%zu triangles), pose %.3f,%.3f,%.3f,%.1f: %zu arrivals (%llu specular paths, complete to order %d)\n"
         "  propagation %.3f s (%.2f M Embree rays/s), binaural %.3f s, recording %.3f s, camera %.3f s; %zu clipped "
         "samples\n"
         "  wall: set-up %.2f s, the pose %.2f s, files %.2f s, pictures %.2f s\n"
@@ -156,7 +156,7 @@ Command addSimulateCommand(CLI::App& app) {
         "depth.exr,depth.png,camera.png}\n",
         scene.name.c_str(), scene.triangleCount(), pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
         radToDeg(pose.yawRadians), s.propagation.arrivals.size(), static_cast<unsigned long long>(st.specularPaths),
-        s.timings.propagationSeconds, st.embreeQueries() / std::max(1e-9, st.seconds) / 1e6, s.timings.synthesisSeconds,
+        st.specularCompleteOrder, s.timings.propagationSeconds, st.embreeQueries() / std::max(1e-9, st.seconds) / 1e6, s.timings.synthesisSeconds,
         s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples, setupSeconds, poseSeconds,
         filesSeconds, picturesSeconds, out.c_str(),
         options->arrivals ? "arrivals.csv," : "");

@@ -130,6 +130,7 @@ struct Context {
   LateField* lateShape;
   double receiverVolume;
   const std::vector<MaterialTerms>* materials;  // per Scene::materials entry
+  int completeOrder = 0;  // image-source sequences up to this order are enumerated, not proposed by rays
 };
 
 void deposit(const Context& ctx, BatchResult& out, double delaySeconds, const Bands& energy, const Vec3& direction,
@@ -373,7 +374,7 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
         r.sequence.planes[r.order - 1] = plane;
         r.sequence.order = r.order;
         const bool repeated = r.order > 1 && r.sequence.planes[r.order - 2] == plane;
-        if (!repeated && seen.insert(r.sequence).second) {
+        if (r.order > ctx.completeOrder && !repeated && seen.insert(r.sequence).second) {
           ++out.stats.candidatesTested;
           SpecularPath path;
           if (validateSpecular(ctx, r.sequence, path, out.stats)) out.specular.push_back(path);
@@ -450,6 +451,132 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
     }
   }
   scratch.earlyHint = out.early.size() + out.early.size() / 8;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Exhaustive image-source enumeration up to the complete order.
+
+// The highest order k <= specularOrder whose unpruned enumeration, sum over j <= k of
+// P (P - 1)^(j - 1) sequences, fits the budget.
+int completeOrderFor(std::size_t planeCount, const PropagationConfig& cfg) {
+  const double p = static_cast<double>(planeCount);
+  double level = p, total = 0;
+  int k = 0;
+  while (k < cfg.specularOrder && p > 0) {
+    total += level;
+    if (total > static_cast<double>(cfg.specularCompleteBudget)) break;
+    ++k;
+    level *= std::max(0.0, p - 1);
+  }
+  return k;
+}
+
+// For planes p, q: the range of the signed distances to p of q's vertices. A reflection on p
+// followed by one on q needs q's reflection point on the side of p the sound arrived from, and p's
+// on the side of q it arrives at q from (the backward extension of the leg p -> q stays on that
+// side of q, and ends at the image that was mirrored in q). Points within kSurfaceEps of a plane
+// count as on both sides, so an edge or a corner path is never pruned.
+class PlaneReach {
+ public:
+  explicit PlaneReach(const AcousticScene& as) : count_(as.planes().size()), range_(count_ * count_) {
+    const scenes::Scene& scene = as.scene();
+    const auto& planes = as.planes();
+    std::vector<std::vector<Vec3>> vertices(count_);
+    for (std::size_t q = 0; q < count_; ++q) {
+      std::vector<std::uint32_t> ids;
+      for (std::uint32_t t : planes[q].triangles)
+        for (int k = 0; k < 3; ++k) ids.push_back(scene.triangles[t][k]);
+      std::sort(ids.begin(), ids.end());
+      ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+      for (std::uint32_t v : ids) vertices[q].push_back(scene.vertex(v));
+    }
+    tbb::parallel_for(std::size_t{0}, count_, [&](std::size_t p) {
+      const AcousticScene::Plane& plane = planes[p];
+      for (std::size_t q = 0; q < count_; ++q) {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        for (const Vec3& v : vertices[q]) {
+          const double d = plane.normal.dot(v) - plane.offset;
+          lo = std::min(lo, d);
+          hi = std::max(hi, d);
+        }
+        range_[p * count_ + q] = {lo, hi};
+      }
+    });
+  }
+  // Whether some vertex of q lies on side `sign` of p, or on p.
+  bool reaches(std::size_t p, std::size_t q, double sign) const {
+    const auto& [lo, hi] = range_[p * count_ + q];
+    return sign > 0 ? hi > -kSurfaceEps : lo < kSurfaceEps;
+  }
+
+ private:
+  std::size_t count_;
+  std::vector<std::pair<double, double>> range_;
+};
+
+struct Enumeration {
+  const Context* ctx;
+  const PlaneReach* reach;
+  std::vector<SpecularPath>* out;
+  PropagationStats* stats;
+  PlaneSequence sequence;
+  std::array<Vec3, PropagationConfig::kMaxSpecularOrder + 1> images;
+
+  // Extends sequence (order j, last image images[j]) by every plane that can follow.
+  void extend(int j) {
+    const auto& planes = ctx->scene->planes();
+    for (std::uint32_t q = 0; q < planes.size(); ++q) {
+      if (j > 0 && q == sequence.planes[j - 1]) continue;
+      const AcousticScene::Plane& plane = planes[q];
+      const double side = plane.normal.dot(images[j]) - plane.offset;
+      if (std::abs(side) < kSurfaceEps) continue;  // the image on the plane: no reflection
+      if (j > 0) {
+        const std::uint32_t p = sequence.planes[j - 1];
+        const AcousticScene::Plane& prev = planes[p];
+        const double arrivedFrom = prev.normal.dot(images[j - 1]) - prev.offset;
+        if (!reach->reaches(p, q, arrivedFrom) || !reach->reaches(q, p, side)) continue;
+      }
+      sequence.planes[j] = q;
+      sequence.order = j + 1;
+      images[j + 1] = mirror(images[j], plane);
+      ++stats->candidatesTested;
+      SpecularPath path;
+      if (validateSpecular(*ctx, sequence, path, *stats)) out->push_back(path);
+      if (j + 1 < ctx->completeOrder) extend(j + 1);
+    }
+    sequence.order = j;
+  }
+};
+
+// Every valid image-source path up to ctx.completeOrder, in a fixed order whatever the threads.
+std::vector<SpecularPath> enumerateSpecular(const Context& ctx, PropagationStats& stats) {
+  const std::size_t count = ctx.scene->planes().size();
+  if (ctx.completeOrder < 1 || count == 0) return {};
+  std::optional<PlaneReach> reach;
+  if (ctx.completeOrder >= 2) reach.emplace(*ctx.scene);
+  std::vector<std::vector<SpecularPath>> byFirst(count);
+  std::vector<PropagationStats> statsByFirst(count);
+  tbb::parallel_for(std::size_t{0}, count, [&](std::size_t first) {
+    const AcousticScene::Plane& plane = ctx.scene->planes()[first];
+    const Vec3& source = ctx.source->positionWorld;
+    if (std::abs(plane.normal.dot(source) - plane.offset) < kSurfaceEps) return;
+    Enumeration e{&ctx, reach ? &*reach : nullptr, &byFirst[first], &statsByFirst[first], {}, {}};
+    e.images[0] = source;
+    e.images[1] = mirror(source, plane);
+    e.sequence.planes[0] = static_cast<std::uint32_t>(first);
+    e.sequence.order = 1;
+    ++e.stats->candidatesTested;
+    SpecularPath path;
+    if (validateSpecular(ctx, e.sequence, path, *e.stats)) e.out->push_back(path);
+    if (ctx.completeOrder >= 2) e.extend(1);
+  });
+  std::vector<SpecularPath> all;
+  for (std::size_t i = 0; i < count; ++i) {
+    all.insert(all.end(), byFirst[i].begin(), byFirst[i].end());
+    stats.candidatesTested += statsByFirst[i].candidatesTested;
+    stats.validationRays += statsByFirst[i].validationRays;
+  }
+  return all;
 }
 
 }  // namespace
@@ -533,6 +660,7 @@ void validate(const PropagationConfig& c) {
   if (c.maxOrder < 0) fail("max_order", ">= 0 (0: no limit)");
   if (c.specularOrder < 0 || c.specularOrder > PropagationConfig::kMaxSpecularOrder)
     fail("specular_order", "0 ... " + std::to_string(PropagationConfig::kMaxSpecularOrder));
+  if (c.specularCompleteBudget > 100'000'000) fail("specular_complete_budget", "0 ... 1e8 plane sequences");
   if (!(c.durationSeconds > 0)) fail("duration_s", "> 0");
   if (!(c.splitTimeSeconds >= 0)) fail("split_time_s", ">= 0");
   if (!(c.lateBinSeconds > 0)) fail("late_bin_s", "> 0");
@@ -602,6 +730,8 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     }
   }
   ctx.materials = &materials;
+  ctx.completeOrder = completeOrderFor(scene.planes().size(), config);
+  result.stats.specularCompleteOrder = ctx.completeOrder;
 
   const std::uint64_t batchSize = static_cast<std::uint64_t>(config.batchRays);
   const std::size_t batchCount = static_cast<std::size_t>((config.rays + batchSize - 1) / batchSize);
@@ -632,10 +762,13 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
                           for (std::size_t k = range.begin(); k < range.end(); ++k) late.energy[k] += b.late[k];
                       });
   };
-  inArena(traceAll);
+  std::vector<SpecularPath> specular;
+  inArena([&] {
+    traceAll();
+    specular = enumerateSpecular(ctx, result.stats);
+  });
 
   // Fixed-order reduction.
-  std::vector<SpecularPath> specular;
   for (BatchResult& b : batches) {
     specular.insert(specular.end(), b.specular.begin(), b.specular.end());
     PropagationStats& s = result.stats;

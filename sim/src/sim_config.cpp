@@ -13,6 +13,9 @@ namespace bv::sim {
 //   max_order            integer   0       reflections after which a ray stops (0: none; a ray
 //                                          stops past duration_s or below energy_threshold_db)
 //   specular_order       integer   3       highest order of exact image-source paths, 0 ... 8
+//   specular_complete_budget  integer 1e6  image-source paths are complete up to the highest
+//                                          order whose exhaustive enumeration (P (P-1)^(k-1)
+//                                          sequences per order k for P planes) fits this budget
 //   energy_threshold_db  dB        -60     a ray stops this far below its starting energy
 //   split_time_s         seconds   0.08    statistical (diffuse) arrivals after this time form the
 //                                          late field and are synthesised as noise; image-source
@@ -45,6 +48,7 @@ SimConfig readKeys(const ConfigNode& node) {
   p.batchRays = node.get("batch_rays", p.batchRays);
   p.maxOrder = node.get("max_order", p.maxOrder);
   p.specularOrder = node.get("specular_order", p.specularOrder);
+  p.specularCompleteBudget = node.get<std::uint64_t>("specular_complete_budget", p.specularCompleteBudget);
   p.energyThresholdDb = node.get("energy_threshold_db", p.energyThresholdDb);
   p.splitTimeSeconds = node.get("split_time_s", p.splitTimeSeconds);
   p.lateBinSeconds = node.get("late_bin_s", p.lateBinSeconds);

@@ -5,7 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "bv/scenes/load.h"
@@ -142,28 +145,21 @@ std::vector<ReferencePath> referenceImages(const Box& box, const Vec3& s, const 
   return out;
 }
 
-void checkShoebox(const Box& box, const Vec3& src, const Vec3& rcv) {
-  const scenes::Scene room = boxScene(box);
-  const EmbreeDevice device;
-  const AcousticScene scene(device, room);
-  EXPECT_EQ(scene.planes().size(), 6u);  // two triangles per wall, one plane
-  PropagationConfig cfg;
-  cfg.rays = 6000;
-  cfg.specularOrder = 3;
-  cfg.maxOrder = 3;
-  cfg.durationSeconds = 0.2;
-  const double c = speedOfSound(cfg.air.temperatureC);
-  const scenes::BandArray air = airAbsorptionPerMetre(cfg.air);
-  Source source;
-  source.positionWorld = src;
-  const Propagation p = propagate(scene, source, rcv, cfg);
-
+// The specular arrivals of a propagation.
+std::vector<Arrival> specularOf(const Propagation& p) {
   std::vector<Arrival> found;
   for (const Arrival& a : p.arrivals)
     if (a.kind == ArrivalKind::Specular) found.push_back(a);
-  const std::vector<ReferencePath> ref = referenceImages(box, src, rcv, 3);
-  ASSERT_EQ(ref.size(), 62u);  // 6 + 18 + 38: every image of a convex box is visible
-  EXPECT_EQ(found.size(), ref.size()) << "source " << src.transpose() << ", receiver " << rcv.transpose();
+  return found;
+}
+
+// Every reference path found exactly once (delay within 0.05 samples, direction within 1e-6,
+// amplitude per band within 1 %) and nothing else.
+void expectSameSpecularPaths(const std::vector<Arrival>& found, const std::vector<ReferencePath>& ref, const Vec3& rcv,
+                             const PropagationConfig& cfg, const std::string& what) {
+  const double c = speedOfSound(cfg.air.temperatureC);
+  const scenes::BandArray air = airAbsorptionPerMetre(cfg.air);
+  EXPECT_EQ(found.size(), ref.size()) << what;
   std::vector<int> matched(found.size(), 0);
   for (const ReferencePath& rp : ref) {
     int hits = 0;
@@ -179,9 +175,36 @@ void checkShoebox(const Box& box, const Vec3& src, const Vec3& rcv) {
         EXPECT_NEAR(std::sqrt(a.energy[b]), amp, 0.01 * amp);
       }
     }
-    EXPECT_EQ(hits, 1) << "image " << rp.image.transpose() << " (order " << rp.order << ")";
+    EXPECT_EQ(hits, 1) << what << ": image " << rp.image.transpose() << " (order " << rp.order << ")";
   }
-  for (int m : matched) EXPECT_EQ(m, 1);
+  for (int m : matched) EXPECT_EQ(m, 1) << what;
+}
+
+// Paths of order 1 ... k in a box: 4 k^2 + 2 lattice images of each order.
+std::size_t latticeCount(int order) {
+  std::size_t n = 0;
+  for (int k = 1; k <= order; ++k) n += 4 * k * k + 2;
+  return n;
+}
+
+void checkShoebox(const Box& box, const Vec3& src, const Vec3& rcv, int order = 3, std::uint64_t rays = 6000) {
+  const scenes::Scene room = boxScene(box);
+  const EmbreeDevice device;
+  const AcousticScene scene(device, room);
+  EXPECT_EQ(scene.planes().size(), 6u);  // two triangles per wall, one plane
+  PropagationConfig cfg;
+  cfg.rays = rays;
+  cfg.specularOrder = order;
+  cfg.durationSeconds = 0.3;
+  Source source;
+  source.positionWorld = src;
+  const Propagation p = propagate(scene, source, rcv, cfg);
+  EXPECT_EQ(p.stats.specularCompleteOrder, order);
+  const std::vector<ReferencePath> ref = referenceImages(box, src, rcv, order);
+  ASSERT_EQ(ref.size(), latticeCount(order));  // every image of a convex box is visible
+  std::ostringstream what;
+  what << "source " << src.transpose() << ", receiver " << rcv.transpose() << ", order " << order;
+  expectSameSpecularPaths(specularOf(p), ref, rcv, cfg, what.str());
 }
 
 TEST(Propagation, ShoeboxSpecularPathsMatchImageSources) {
@@ -198,6 +221,193 @@ TEST(Propagation, ShoeboxSymmetricPositionsCountEachPathOnce) {
   checkShoebox(box, Vec3(1.5, 2.0, 1.0), Vec3(1.5, 2.0, 4.0));  // on the vertical axis
   const Box cube{Vec3(4, 4, 4), {0.1, 0.1, 0.1, 0.1, 0.1, 0.1}};
   checkShoebox(cube, Vec3(1, 1, 1), Vec3(3, 3, 3));             // on the diagonal of a cube
+}
+
+// The room: 3.2 x 2.7 x 2.4 m, six materials, order 5 at the default 20,000 rays. The
+// rays alone missed 2 of the 230 paths; the enumeration makes them complete whatever the rays.
+TEST(Propagation, ShoeboxOrderFivePathsAreCompleteAtTheDefaultRays) {
+  const Box box{Vec3(3.2, 2.7, 2.4), {0.05, 0.12, 0.3, 0.08, 0.2, 0.6}};
+  checkShoebox(box, Vec3(0.9, 1.1, 1.3), Vec3(2.3, 1.9, 0.7), 5, PropagationConfig{}.rays);
+  checkShoebox(box, Vec3(0.9, 1.1, 1.3), Vec3(2.3, 1.9, 0.7), 5, 50);  // 50 rays: still all of them
+}
+
+// The check above can fail: with the enumeration off, 50 rays find only part of the paths.
+TEST(Propagation, RaysAloneMissSpecularPaths) {
+  const Box box{Vec3(3.2, 2.7, 2.4), {0.05, 0.12, 0.3, 0.08, 0.2, 0.6}};
+  const scenes::Scene room = boxScene(box);
+  const EmbreeDevice device;
+  const AcousticScene scene(device, room);
+  PropagationConfig cfg;
+  cfg.rays = 50;
+  cfg.specularOrder = 5;
+  cfg.durationSeconds = 0.3;
+  cfg.specularCompleteBudget = 0;
+  Source source;
+  source.positionWorld = Vec3(0.9, 1.1, 1.3);
+  const Propagation p = propagate(scene, source, Vec3(2.3, 1.9, 0.7), cfg);
+  EXPECT_EQ(p.stats.specularCompleteOrder, 0);
+  EXPECT_LT(specularOf(p).size(), latticeCount(5) / 2);
+}
+
+// The complete order follows the budget: sum over j <= k of P (P - 1)^(j - 1) sequences.
+TEST(Propagation, CompleteOrderFollowsTheBudget) {
+  const Box box{Vec3(3, 4, 5), {0.1, 0.2, 0.3, 0.05, 0.4, 0.15}};
+  const scenes::Scene room = boxScene(box);
+  const EmbreeDevice device;
+  const AcousticScene scene(device, room);
+  Source source;
+  source.positionWorld = Vec3(1.1, 1.7, 2.3);
+  PropagationConfig cfg;
+  cfg.rays = 100;
+  cfg.specularOrder = 4;
+  // 6, 36, 186, 936 sequences up to orders 1 ... 4.
+  for (const auto& [budget, order] : std::vector<std::pair<std::uint64_t, int>>{{0, 0}, {5, 0}, {6, 1}, {185, 2}, {186, 3}, {936, 4}, {1'000'000, 4}}) {
+    cfg.specularCompleteBudget = budget;
+    EXPECT_EQ(propagate(scene, source, Vec3(2.2, 2.9, 1.4), cfg).stats.specularCompleteOrder, order) << budget;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// An L-shaped room: the box [0, A] x [0, B] x [0, H] without the notch (a, A) x (b, B). Not a
+// lattice (the notch's walls make images a box has not and hide some a box has): the reference is
+// a brute-force enumeration written here, with the faces as analytic polygons and visibility as a
+// 2D segment-notch test, sharing nothing with the renderer's triangles and Embree.
+
+struct LRoom {
+  double A = 5.0, B = 4.0, H = 2.6, a = 2.2, b = 1.7;
+  // Faces: 0 x = 0, 1 y = 0, 2 x = A (y < b), 3 y = b (x > a), 4 x = a (y > b), 5 y = B (x < a),
+  // 6 floor, 7 ceiling.
+  std::array<double, 8> absorption{0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4};
+
+  bool insideL(double x, double y, double eps) const {
+    if (x < -eps || y < -eps || x > A + eps || y > B + eps) return false;
+    return !(x > a + eps && y > b + eps);
+  }
+  // The plane of face f: axis and coordinate.
+  int axis(int f) const { return f == 0 || f == 2 || f == 4 ? 0 : f == 6 || f == 7 ? 2 : 1; }
+  double coordinate(int f) const {
+    const double c[8] = {0, 0, A, b, a, B, 0, H};
+    return c[f];
+  }
+  bool onFace(int f, const Vec3& p, double eps) const {
+    switch (f) {
+      case 0: return p.y() > -eps && p.y() < B + eps;
+      case 1: return p.x() > -eps && p.x() < A + eps;
+      case 2: return p.y() > -eps && p.y() < b + eps;
+      case 3: return p.x() > a - eps && p.x() < A + eps;
+      case 4: return p.y() > b - eps && p.y() < B + eps;
+      case 5: return p.x() > -eps && p.x() < a + eps;
+      default: return insideL(p.x(), p.y(), eps);
+    }
+  }
+  // A segment between two points of the room stays inside iff its plan view misses the open notch.
+  bool segmentInside(const Vec3& p, const Vec3& q) const {
+    double t0 = 0, t1 = 1;
+    const double lo[2] = {a, b}, hi[2] = {A, B};
+    for (int k = 0; k < 2; ++k) {
+      const double d = q[k] - p[k];
+      if (std::abs(d) < 1e-15) {
+        if (p[k] <= lo[k] + 1e-9 || p[k] >= hi[k] - 1e-9) return true;
+        continue;
+      }
+      double ta = (lo[k] - p[k]) / d, tb = (hi[k] - p[k]) / d;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+    }
+    return t1 - t0 <= 1e-9;  // no open stretch inside the notch
+  }
+
+  scenes::Scene scene() const {
+    scenes::Scene s;
+    std::array<std::uint16_t, 8> m;
+    for (int f = 0; f < 8; ++f) m[f] = s.addMaterial(material("face" + std::to_string(f), absorption[f], 0.0));
+    auto v = [](double x, double y, double z) { return Vec3(x, y, z); };
+    using scenes::Label;
+    s.addQuad(v(0, 0, 0), v(0, 0, H), v(0, B, H), v(0, B, 0), m[0], Label::Wall);
+    s.addQuad(v(0, 0, 0), v(A, 0, 0), v(A, 0, H), v(0, 0, H), m[1], Label::Wall);
+    s.addQuad(v(A, 0, 0), v(A, b, 0), v(A, b, H), v(A, 0, H), m[2], Label::Wall);
+    s.addQuad(v(a, b, 0), v(a, b, H), v(A, b, H), v(A, b, 0), m[3], Label::Wall);
+    s.addQuad(v(a, b, 0), v(a, B, 0), v(a, B, H), v(a, b, H), m[4], Label::Wall);
+    s.addQuad(v(0, B, 0), v(0, B, H), v(a, B, H), v(a, B, 0), m[5], Label::Wall);
+    for (double z : {0.0, H}) {
+      const int f = z == 0 ? 6 : 7;
+      const Label label = z == 0 ? Label::Floor : Label::Ceiling;
+      s.addQuad(v(0, 0, z), v(a, 0, z), v(a, B, z), v(0, B, z), m[f], label);
+      s.addQuad(v(a, 0, z), v(A, 0, z), v(A, b, z), v(a, b, z), m[f], label);
+    }
+    return s;
+  }
+
+  // Every valid specular path up to `maxOrder`, by trying every face sequence.
+  std::vector<ReferencePath> reference(const Vec3& src, const Vec3& rcv, int maxOrder) const {
+    std::vector<ReferencePath> out;
+    std::vector<int> seq;
+    std::function<void(int)> grow = [&](int order) {
+      if (order > 0) {
+        std::vector<Vec3> images{src};
+        for (int f : seq) {
+          Vec3 m = images.back();
+          m[axis(f)] = 2 * coordinate(f) - m[axis(f)];
+          images.push_back(m);
+        }
+        Vec3 x = rcv;
+        bool valid = true;
+        double factor = 1;
+        for (int j = order; j >= 1 && valid; --j) {
+          const int f = seq[j - 1], k = axis(f);
+          const double sx = x[k] - coordinate(f), st = images[j][k] - coordinate(f);
+          if (!(sx * st < 0)) {
+            valid = false;
+            break;
+          }
+          const Vec3 p = x + (sx / (sx - st)) * (images[j] - x);
+          valid = onFace(f, p, 1e-9) && segmentInside(x, p);
+          factor *= 1 - absorption[f];
+          x = p;
+        }
+        if (valid && segmentInside(x, src)) {
+          const Vec3& image = images.back();
+          out.push_back({(image - rcv).norm(), factor, image, order});
+        }
+      }
+      if (order == maxOrder) return;
+      for (int f = 0; f < 8; ++f) {
+        if (!seq.empty() && seq.back() == f) continue;
+        seq.push_back(f);
+        grow(order + 1);
+        seq.pop_back();
+      }
+    };
+    grow(0);
+    return out;
+  }
+};
+
+TEST(Propagation, LShapedRoomSpecularPathsMatchBruteForce) {
+  const LRoom room;
+  const scenes::Scene mesh = room.scene();
+  const EmbreeDevice device;
+  const AcousticScene scene(device, mesh);
+  ASSERT_EQ(scene.planes().size(), 8u);
+  // Around the notch's corner from each other (no direct path), then both in the same arm.
+  const std::vector<std::pair<Vec3, Vec3>> poses = {{Vec3(0.8, 3.1, 1.2), Vec3(4.1, 0.6, 0.9)},
+                                                    {Vec3(0.7, 0.5, 1.5), Vec3(1.6, 3.3, 0.4)}};
+  for (const auto& [src, rcv] : poses) {
+    PropagationConfig cfg;
+    cfg.rays = 500;
+    cfg.specularOrder = 4;
+    cfg.durationSeconds = 0.3;
+    Source source;
+    source.positionWorld = src;
+    const Propagation p = propagate(scene, source, rcv, cfg);
+    EXPECT_EQ(p.stats.specularCompleteOrder, 4);
+    const std::vector<ReferencePath> ref = room.reference(src, rcv, 4);
+    ASSERT_GT(ref.size(), 40u);
+    std::ostringstream what;
+    what << "L-room, source " << src.transpose() << ", receiver " << rcv.transpose();
+    expectSameSpecularPaths(specularOf(p), ref, rcv, cfg, what.str());
+  }
 }
 
 }  // namespace

@@ -60,6 +60,11 @@ struct PropagationConfig {
   // after about 1.5 s in a low-absorption room).
   int maxOrder = 0;
   int specularOrder = 3;               // image-source order, [0, kMaxSpecularOrder]
+  // Image-source paths are complete (every valid one found, none left to the rays' luck) up to
+  // the highest order k <= specularOrder whose exhaustive enumeration, sum over j <= k of
+  // P (P - 1)^(j - 1) plane sequences for P planes, fits this budget (a shoebox: order 8; the
+  // default office, 614 planes: order 2). Above it, the rays propose the sequences.
+  std::uint64_t specularCompleteBudget = 1'000'000;
   double energyThresholdDb = -60.0;    // a ray stops when its energy falls this far below its start
   double durationSeconds = 0.5;        // arrivals after this time are dropped
   double splitTimeSeconds = 0.08;      // statistical arrivals after this go to the LateField
@@ -100,6 +105,7 @@ struct PropagationStats {
   std::uint64_t validationRays = 0;   // image-source validation queries
   std::uint64_t candidatesTested = 0; // plane sequences validated
   std::uint64_t specularPaths = 0;    // distinct valid image-source paths
+  int specularCompleteOrder = 0;      // image-source paths up to this order were enumerated exhaustively
   double seconds = 0.0;               // wall time of the propagation
   std::uint64_t embreeQueries() const { return closestHitRays + shadowRays + validationRays; }
 };
