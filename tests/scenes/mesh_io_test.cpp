@@ -288,6 +288,64 @@ TEST(MeshIo, BufferUrisOutsideTheMeshFolderAreRefused) {
   EXPECT_EQ(importMesh(dir + "/model/m.gltf", o).triangleCount(), 1u);
 }
 
+// A glTF of one triangle at the end of a chain of `depth` nodes (the last one's child is `cycleTo`
+// when given), as a .gltf and as a .glb.
+std::string chainGltf(std::size_t depth, long cycleTo = -1) {
+  std::string nodes;
+  for (std::size_t i = 0; i + 1 < depth; ++i) nodes += "{\"children\": [" + std::to_string(i + 1) + "]},";
+  nodes += cycleTo >= 0 ? "{\"mesh\": 0, \"children\": [" + std::to_string(cycleTo) + "]}" : "{\"mesh\": 0}";
+  return R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "scene": 0, "nodes": [)" + nodes +
+         R"(], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+      "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}],
+      "bufferViews": [{"buffer": 0, "byteLength": 36}],
+      "buffers": [{"uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA", "byteLength": 36}]})";
+}
+
+// The same as a glb: the buffer moves from the data URI into the binary chunk.
+std::string glbOf(std::string json) {
+  const std::string uri = R"("uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA", )";
+  json.erase(json.find(uri), uri.size());
+  while (json.size() % 4) json += ' ';
+  std::string bin(36, '\0');
+  const float v[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  std::memcpy(bin.data(), v, sizeof v);
+  auto u32 = [](std::uint32_t x) { return std::string(reinterpret_cast<const char*>(&x), 4); };
+  const auto total = static_cast<std::uint32_t>(12 + 8 + json.size() + 8 + bin.size());
+  return "glTF" + u32(2) + u32(total) + u32(static_cast<std::uint32_t>(json.size())) + "JSON" + json +
+         u32(static_cast<std::uint32_t>(bin.size())) + "BIN" + std::string(1, '\0') + bin;
+}
+
+TEST(MeshIo, DeepOrCyclicNodeHierarchiesAreRefusedNotACrash) {
+  // assimp imports (and frees) the hierarchy recursively: 100,000 nested nodes overflowed the
+  // stack. Now a clear error; a 200-deep chain still imports.
+  const std::string dir = tempDir("deep");
+  ImportOptions o;
+  o.defaultMaterial = "painted_plasterboard";
+  o.minExtentM = 0.01;
+  for (const std::string ext : {".gltf", ".glb"}) {
+    auto file = [&](const std::string& stem, const std::string& json) {
+      const std::string path = dir + "/" + stem + ext;
+      write(path, ext == ".glb" ? glbOf(json) : json);
+      return path;
+    };
+    EXPECT_EQ(importMesh(file("chain200", chainGltf(200)), o).triangleCount(), 1u) << ext;
+    const std::string deep = errorOf(file("chain100k", chainGltf(100000)), o);
+    EXPECT_NE(deep.find("more than 1000 levels deep"), std::string::npos) << deep;
+    EXPECT_NE(deep.find("chain100k" + ext), std::string::npos) << deep;
+    const std::string cycle = errorOf(file("cycle", chainGltf(5, 2)), o);
+    EXPECT_NE(cycle.find("cycle"), std::string::npos) << cycle;
+    const std::string selfParent = errorOf(file("self", chainGltf(1, 0)), o);
+    EXPECT_NE(selfParent.find("cycle"), std::string::npos) << selfParent;
+    const std::string badChild = errorOf(file("badchild", chainGltf(3, 7)), o);
+    EXPECT_NE(badChild.find("not a node"), std::string::npos) << badChild;
+  }
+  std::string cut = glbOf(chainGltf(3));
+  cut.resize(cut.size() - 60);  // into the JSON chunk
+  write(dir + "/cut.glb", cut);
+  const std::string truncated = errorOf(dir + "/cut.glb", o);
+  EXPECT_NE(truncated.find("truncated"), std::string::npos) << truncated;
+}
+
 TEST(MeshIo, ExportLeavesNoPrivateDirectoryAndCleansAKilledOnesUp) {
   // A killed export leaves ".<name>.export-<pid>"; the next export to that target removes it once
   // its process is gone, and an export never leaves its own.
