@@ -263,7 +263,7 @@ sim::SimulationConfig parseSimulationConfig(const GeneratorOptions& o, Json* eff
 }
 
 // Throws when `outDir` already holds a dataset made with other options.
-void checkGenerationFile(const GeneratorOptions& o, const std::string& outDir) {
+void checkGenerationFileImpl(const GeneratorOptions& o, const std::string& outDir) {
   const std::string path = outDir + "/" + kGenerationFile;
   if (!fileExists(path)) return;
   Json theirs;
@@ -304,6 +304,10 @@ Shard parseShard(const std::string& text) {
   throw InputError("bad shard '" + text + "'", {"", "--shard", "K/N with 0 <= K < N, e.g. 0/4"});
 }
 
+void checkGenerationRecord(const GeneratorOptions& options, const std::string& outDir) {
+  checkGenerationFileImpl(options, outDir);
+}
+
 GeneratorOptions readGenerationOptions(const std::string& outDir) {
   const std::string path = outDir + "/" + kGenerationFile;
   if (!fileExists(path)) throw InputError("no generation record: not a dataset made by make-dataset", {path});
@@ -332,7 +336,7 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
   BV_CHECK_LT(shard.index, shard.count);
   const auto wall0 = std::chrono::steady_clock::now();
   const sim::SimulationConfig config = parseSimulationConfig(options);
-  checkGenerationFile(options, outDir);
+  checkGenerationFileImpl(options, outDir);
 
   // The disk: refuse up front what cannot fit, before anything is written. The estimate: the
   // recording's bytes exactly, and 1 byte per camera pixel for the compressed depth and camera

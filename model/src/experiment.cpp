@@ -270,7 +270,11 @@ class Engine {
       if (!fs::is_directory(d.externalDir)) throw InputError("no such dataset folder", {d.externalDir, "--target"});
       return;
     }
-    if (dataReady(d)) return;
+    if (dataReady(d)) {
+      // A finished dataset is reused only if it is the one the plan asks for.
+      dataset::checkGenerationRecord(d.options, dataDir(d));
+      return;
+    }
     log::info("experiment: making dataset {} ({} samples from {} scenes: {})", d.key, d.options.samples,
               d.options.scenes.size(), d.description);
     dataset::GeneratorOptions o = d.options;

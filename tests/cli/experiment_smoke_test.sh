@@ -67,3 +67,9 @@ rm "$run/done.json"
 sed -i 's/"max_steps": 1/"max_steps": 2/' "$run/plan.json"
 if "$exe" -q experiment transfer --scale smoke --out "$d/x" 2> "$d/err"; then echo "a changed plan was accepted"; exit 1; fi
 grep -q "plan.json: this run folder was made by another plan" "$d/err" || { cat "$d/err"; exit 1; }
+# A finished dataset made with other options is not reused: refused, naming its generation.json.
+sed -i 's/"max_steps": 2/"max_steps": 1/' "$run/plan.json"
+/usr/bin/python3 -c "import json,sys; p=sys.argv[1]; j=json.load(open(p)); j['seed'] += 1; open(p,'w').write(json.dumps(j, indent=2))" "$d/x/data/reallike/generation.json"
+if "$exe" -q experiment transfer --scale smoke --out "$d/x" 2> "$d/err"; then echo "a dataset of other options was reused"; exit 1; fi
+grep -q "reallike/generation.json: this folder holds a dataset generated with other options" "$d/err" || { cat "$d/err"; exit 1; }
+echo "a changed plan and a dataset of other options are refused"

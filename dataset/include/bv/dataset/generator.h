@@ -67,4 +67,9 @@ void mergeDataset(const std::string& outDir);
 // Reads the options recorded in `<outDir>/generation.json` by generateShard.
 GeneratorOptions readGenerationOptions(const std::string& outDir);
 
+// Throws InputError naming `<outDir>/generation.json` when it records other options than
+// `options` (a folder without one passes): what reuses a finished dataset checks it is the one
+// it asked for.
+void checkGenerationRecord(const GeneratorOptions& options, const std::string& outDir);
+
 }  // namespace bv::dataset
