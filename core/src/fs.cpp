@@ -45,16 +45,32 @@ void AtomicFile::commit() {
   committed_ = true;
 }
 
+namespace {
+
+void writeTemporary(const AtomicFile& file, std::string_view bytes) {
+  std::ofstream out(file.tempPath(), std::ios::binary | std::ios::trunc);
+  if (!out) throwErrno("cannot create file", file.tempPath());
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.flush();
+  if (!out) throwErrno("cannot write file", file.tempPath());
+}
+
+}  // namespace
+
 void writeFileAtomic(const std::string& path, std::string_view bytes) {
   AtomicFile file(path);
-  {
-    std::ofstream out(file.tempPath(), std::ios::binary | std::ios::trunc);
-    if (!out) throwErrno("cannot create file", file.tempPath());
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) throwErrno("cannot write file", file.tempPath());
-  }
+  writeTemporary(file, bytes);
   file.commit();
+}
+
+void writeFilesAtomic(const std::vector<std::pair<std::string, std::string>>& files) {
+  std::vector<AtomicFile> staged;
+  staged.reserve(files.size());
+  for (const auto& [path, bytes] : files) {
+    staged.emplace_back(path);
+    writeTemporary(staged.back(), bytes);
+  }
+  for (AtomicFile& f : staged) f.commit();
 }
 
 std::string readFile(const std::string& path) {

@@ -473,12 +473,16 @@ void mergeDataset(const std::string& outDir) {
     rows[sample % k].push_back(record.row);
     for (const auto& [rel, checksum] : record.files) files.push_back({rel, checksum});
   }
+  // Every CSV and dataset.json are written as one (dataset.json last): a full disk changes none.
+  std::vector<std::pair<std::string, std::string>> outputs;
   Json sceneList = Json::array();
   for (std::uint64_t s = 0; s < k; ++s) {
     const SceneContext& c = contexts[s];
     const std::string locationDir = outDir + "/" + c.folder;
+    makeDirectories(locationDir);
     for (Split split : {Split::Train, Split::Val, Split::Test})
-      writeLocationCsv(locationDir, split, extraColumns(), split == c.split ? rows[s] : std::vector<std::vector<std::string>>{});
+      outputs.emplace_back(locationCsvPath(locationDir, split),
+                           locationCsvText(extraColumns(), split == c.split ? rows[s] : std::vector<std::vector<std::string>>{}));
     sceneList.push_back({{"folder", c.folder}, {"spec", c.spec}, {"split", splitName(c.split)}, {"samples", rows[s].size()}});
   }
   Json manifest = optionsJson(options);
@@ -486,7 +490,8 @@ void mergeDataset(const std::string& outDir) {
   manifest["versions"] = versionsJson();
   manifest["scene_folders"] = sceneList;
   manifest["files"] = files;
-  writeFileAtomic(outDir + "/dataset.json", manifest.dump(2) + "\n");
+  outputs.emplace_back(outDir + "/dataset.json", manifest.dump(2) + "\n");
+  writeFilesAtomic(outputs);
 }
 
 }  // namespace bv::dataset

@@ -57,12 +57,20 @@ std::vector<std::string> writeLocationSample(DatasetFormat format, const std::st
   return {"audio", audioFile, "depth", depthFile, "camera", cameraFile};
 }
 
-void writeLocationCsv(const std::string& locationDir, Split split, const std::vector<std::string>& extraColumns,
-                      const std::vector<std::vector<std::string>>& rows) {
+std::string locationCsvPath(const std::string& locationDir, Split split) {
+  return (std::filesystem::path(locationDir) / (std::string(splitName(split)) + ".csv")).string();
+}
+
+std::string locationCsvText(const std::vector<std::string>& extraColumns, const std::vector<std::vector<std::string>>& rows) {
   std::vector<std::string> columns = locationColumns();
   columns.insert(columns.end(), extraColumns.begin(), extraColumns.end());
+  return formatCsv(columns, rows);
+}
+
+void writeLocationCsv(const std::string& locationDir, Split split, const std::vector<std::string>& extraColumns,
+                      const std::vector<std::vector<std::string>>& rows) {
   makeDirectories(locationDir);
-  writeCsv((std::filesystem::path(locationDir) / (std::string(splitName(split)) + ".csv")).string(), columns, rows);
+  writeFileAtomic(locationCsvPath(locationDir, split), locationCsvText(extraColumns, rows));
 }
 
 }  // namespace bv::dataset

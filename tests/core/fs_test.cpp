@@ -1,6 +1,10 @@
 #include "bv/core/fs.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include <csignal>
+#include <cstdlib>
 
 #include <filesystem>
 #include <fstream>
@@ -32,6 +36,33 @@ TEST_F(FsTest, UncommittedFileLeavesNoTarget) {
   }
   EXPECT_FALSE(fileExists(path));
   EXPECT_TRUE(std::filesystem::is_empty(dir_));
+}
+
+TEST_F(FsTest, FilesWrittenAsOneChangeNothingWhenOneCannotBeWritten) {
+  const std::string a = (dir_ / "a.csv").string(), b = (dir_ / "b.csv").string(), marker = (dir_ / "done.json").string();
+  writeFileAtomic(a, "old a");
+  // A full disk (here a file-size limit, in a child process): the third file cannot be written,
+  // so none of the three changes and no temporary is left.
+  auto child = [&] {
+    std::signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{4096, 4096};
+    setrlimit(RLIMIT_FSIZE, &limit);
+    try {
+      writeFilesAtomic({{a, "new a"}, {b, "new b"}, {marker, std::string(100000, 'x')}});
+    } catch (const IoError& e) {
+      const bool named = std::string(e.what()).find("done.json") != std::string::npos;
+      const bool unchanged = readFile(a) == "old a" && !fileExists(b) && !fileExists(marker) &&
+                             std::distance(std::filesystem::directory_iterator(dir_), {}) == 1;
+      std::exit(named && unchanged ? 0 : 2);
+    }
+    std::exit(3);
+  };
+  EXPECT_EXIT(child(), ::testing::ExitedWithCode(0), "");
+  writeFilesAtomic({{a, "new a"}, {b, "new b"}, {marker, "{}"}});
+  EXPECT_EQ(readFile(a), "new a");
+  EXPECT_EQ(readFile(b), "new b");
+  EXPECT_EQ(readFile(marker), "{}");
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir_), {}), 3);
 }
 
 TEST_F(FsTest, UncommittedRewriteKeepsOldContent) {

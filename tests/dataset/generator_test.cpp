@@ -4,10 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -93,6 +96,31 @@ TEST(Generator, MergeRefusesIncompleteShards) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("sample 1 is not done"), std::string::npos) << e.what();
   }
+}
+
+TEST(Generator, MergeOnAFullDiskWritesNothingAndMergesLater) {
+  // merge-dataset on a full disk left CSVs without dataset.json: now every CSV and dataset.json are
+  // written as one, so the folder holds no CSV until a merge succeeds.
+  TempDir tmp;
+  const GeneratorOptions o = fastOptions();
+  generateShard(o, tmp.path(), {});
+  const auto before = snapshot(tmp.path());
+  auto child = [&] {
+    std::signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{2048, 2048};  // the CSVs fit, dataset.json does not
+    setrlimit(RLIMIT_FSIZE, &limit);
+    try {
+      mergeDataset(tmp.path());
+    } catch (const IoError& e) {
+      const bool named = std::string(e.what()).find("dataset.json") != std::string::npos;
+      std::exit(named && snapshot(tmp.path()) == before ? 0 : 2);
+    }
+    std::exit(3);
+  };
+  EXPECT_EXIT(child(), ::testing::ExitedWithCode(0), "");
+  mergeDataset(tmp.path());
+  EXPECT_TRUE(fileExists(tmp.file("dataset.json")));
+  EXPECT_TRUE(fileExists(tmp.file("shoebox/train.csv")));
 }
 
 TEST(Generator, CorruptedSampleIsDetectedAndRegenerated) {

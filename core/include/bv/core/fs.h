@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace bv {
 
@@ -31,6 +33,10 @@ class AtomicFile {
 
 // Whole-file helpers; IoError names the file and the OS error.
 void writeFileAtomic(const std::string& path, std::string_view bytes);
+// Several files as one: every (path, bytes) is written to its temporary first, and only when all
+// are written are they renamed into place, in the order given (put a completion marker last). A
+// failed write (a full disk) removes the temporaries and changes none of the targets.
+void writeFilesAtomic(const std::vector<std::pair<std::string, std::string>>& files);
 std::string readFile(const std::string& path);
 bool fileExists(const std::string& path);
 // Creates the directory and its parents (like mkdir -p).

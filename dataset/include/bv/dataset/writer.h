@@ -35,6 +35,10 @@ const std::vector<std::string>& locationColumns();
 std::vector<std::string> writeLocationSample(DatasetFormat format, const std::string& locationDir,
                                              const std::string& stem, const SampleFiles& sample);
 
+// `<locationDir>/<split>.csv` and its text: locationColumns() followed by `extraColumns`; every
+// row holds the six location values followed by one value per extra column.
+std::string locationCsvPath(const std::string& locationDir, Split split);
+std::string locationCsvText(const std::vector<std::string>& extraColumns, const std::vector<std::vector<std::string>>& rows);
 // Writes `<locationDir>/<split>.csv` with locationColumns() followed by `extraColumns`; every row
 // holds the six location values followed by one value per extra column.
 void writeLocationCsv(const std::string& locationDir, Split split, const std::vector<std::string>& extraColumns,
