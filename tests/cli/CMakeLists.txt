@@ -137,6 +137,10 @@ if(BV_WITH_TORCH)
   add_test(NAME cli.training_command_usage_error_is_forwarded
     COMMAND sh -c "'${BV_EXE}' pretrain --bogus 2>&1; echo rc=$?")
   set_tests_properties(cli.training_command_usage_error_is_forwarded PROPERTIES PASS_REGULAR_EXPRESSION "rc=2")
+  # Training SIGKILLed at six random moments resumes to the uninterrupted run (issue 11's faults).
+  add_test(NAME cli.training_killed_resumes_to_the_same_run
+    COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/training_kill_test.sh" "${BV_EXE}")
+  set_tests_properties(cli.training_killed_resumes_to_the_same_run PROPERTIES TIMEOUT 600)
 endif()
 
 # A config that is a device (read for ever) or huge is refused up front, naming the file.

@@ -1,0 +1,78 @@
+#!/bin/bash
+# Training killed (SIGKILL) at random points resumes to the uninterrupted run: the same losses in
+# every epoch's log row, the same checkpoint (evaluated to identical metrics), no corrupt or
+# half-written file. The kill times are printed (and can be replayed: KILL_DELAYS="1.3 0.4 ...").
+# Usage: training_kill_test.sh BATVISION_EXE
+set -e
+exe="$1"
+d=$(mktemp -d)
+trap 'kill -9 $pid 2>/dev/null || true; rm -rf "$d"' EXIT
+cat > "$d/sim.json" <<'JSON'
+{"rays": 400, "duration_s": 0.08, "specular_order": 2, "synthesis": {"filter_length": 1023},
+ "binaural": {"diffuse_directions": 16}, "camera": {"width": 48, "height": 27}, "recording": {"sensor": {"frames": 6000}}}
+JSON
+cat > "$d/train.json" <<'JSON'
+{"model": {"output_size": 32, "latent_dim": 64, "encoder_channels": [8, 8, 16, 16, 32, 32, 32, 64],
+  "rrdb_low_res": 8, "rrdb_nf": 8, "rrdb_gc": 4, "rrdb_blocks": 1, "disc_ndf": 8, "disc_layers": 3},
+ "batch_size": 4, "epochs": 30, "patience": 0, "val_batches": 1, "val_pictures": 1, "checkpoint_every_steps": 1,
+ "log_every_steps": 1, "gan": true, "seed": 5}
+JSON
+"$exe" -q make-dataset --scenes shoebox l-office "preset:office?seed=3&rooms=2" --samples 24 --config "$d/sim.json" \
+  --out "$d/data" --threads 2 > /dev/null
+"$exe" -q pretrain --data "$d/data" --out "$d/whole" --config "$d/train.json" --threads 1 > /dev/null
+
+# Kill the run at random moments, resume, until it finishes.
+delays=${KILL_DELAYS:-$(for i in 1 2 3 4 5 6; do printf '%d.%d ' $((RANDOM % 4)) $((RANDOM % 10)); done)}
+echo "kill delays (s): $delays"
+kills=0
+for delay in $delays; do
+  resume=""
+  [ -f "$d/part/last.ckpt" ] && resume="--resume"
+  "$exe" -q pretrain --data "$d/data" --out "$d/part" --config "$d/train.json" --threads 1 $resume > "$d/log" 2>&1 &
+  pid=$!
+  sleep "$delay"
+  if kill -9 $pid 2>/dev/null; then kills=$((kills + 1)); fi
+  wait $pid 2>/dev/null || true
+  # Nothing half-written is ever visible under its own name: every file present is complete.
+  for f in "$d"/part/*.ckpt; do
+    [ -f "$f" ] || continue
+    "$exe" -q evaluate --ckpt "$f" --data "$d/data" --split val --out "$d/probe" > /dev/null 2>&1 ||
+      { echo "after a kill at $delay s: $f is unreadable"; exit 1; }
+  done
+done
+resume=""
+[ -f "$d/part/last.ckpt" ] && resume="--resume"
+"$exe" -q pretrain --data "$d/data" --out "$d/part" --config "$d/train.json" --threads 1 $resume > "$d/log" 2>&1 ||
+  { cat "$d/log"; exit 1; }
+echo "killed $kills times"
+test $kills -ge 3 || { echo "fewer than 3 kills landed inside a run: the test proves too little"; exit 1; }
+
+# The same losses and validation metrics in every epoch (timing columns aside) ...
+/usr/bin/python3 - "$d/whole/metrics.jsonl" "$d/part/metrics.jsonl" <<'PY'
+import json, sys
+timing = {"seconds", "samples_per_s", "loader_wait_fraction"}
+rows = [[json.loads(l) for l in open(p)] for p in sys.argv[1:]]
+a, b = rows
+assert len(a) == len(b), f"{len(a)} epoch rows uninterrupted, {len(b)} after the kills"
+for ra, rb in zip(a, b):
+    for k in ra:
+        if k not in timing:
+            assert ra[k] == rb[k], f"epoch {ra['epoch']}: {k} {ra[k]} uninterrupted, {rb[k]} after the kills"
+print(len(a), "epoch rows identical")
+PY
+# ... and checkpoints that evaluate to identical metrics (every digit) on every split.
+for c in last best; do
+  for split in train test; do
+    "$exe" -q evaluate --ckpt "$d/whole/$c.ckpt" --data "$d/data" --split $split --out "$d/ew_$c$split" > /dev/null
+    "$exe" -q evaluate --ckpt "$d/part/$c.ckpt" --data "$d/data" --split $split --out "$d/ep_$c$split" > /dev/null
+    /usr/bin/python3 - "$d/ew_$c$split/eval.json" "$d/ep_$c$split/eval.json" "$c.ckpt on $split" <<'PY'
+import json, sys
+a, b = (json.load(open(p))["rows"][0] for p in sys.argv[1:3])
+for k in ("normalised", "metres", "error_by_distance_m"):
+    assert a[k] == b[k], f"{sys.argv[3]}: {k} {a[k]} uninterrupted, {b[k]} after the kills"
+PY
+  done
+done
+cmp "$d/whole/best.weights.pt" "$d/part/best.weights.pt" || { echo "best.weights.pt differs after the kills"; exit 1; }
+ls "$d/part" | grep -q 'tmp-' && { echo "temporaries left in the run folder"; ls "$d/part"; exit 1; }
+echo "resumed to the uninterrupted run"
