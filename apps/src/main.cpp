@@ -3,11 +3,25 @@
 // what is wrong), 2 a usage error (unknown command or flag), 3 an internal error (a bug).
 #include <cstdio>
 #include <exception>
+#include <new>
+#include <stdexcept>
+#include <system_error>
+#include <string>
 
 #include "bv/core/check.h"
 #include "bv/core/error.h"
 #include "bv/core/log.h"
 #include "commands.h"
+
+namespace {
+
+std::string commandLine(int argc, char** argv) {
+  std::string line = "batvision";
+  for (int i = 1; i < argc; ++i) line += std::string(" ") + argv[i];
+  return line.size() > 400 ? line.substr(0, 400) + " ..." : line;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"batvision: simulate two-ear echoes in office scenes and learn depth from them"};
@@ -44,6 +58,31 @@ int main(int argc, char** argv) {
   } catch (const bv::CheckFailure& e) {
     std::fprintf(stderr, "batvision: internal error (a bug, please report it): %s\n", e.what());
     return 3;
+  } catch (const std::bad_alloc& e) {
+    // Requests known to need too much memory are refused up front with the estimate; this one
+    // slipped through, so say what ran and what to do, not only "std::bad_alloc".
+    std::fprintf(stderr,
+                 "batvision: error: out of memory in '%s' (%s): a size in its options, config or input files needs more "
+                 "memory than is free; make it smaller or free memory (with plenty free, please report the command "
+                 "line: such a request should be refused up front with its estimate)\n",
+                 commandLine(argc, argv).c_str(), e.what());
+    return 1;
+  } catch (const std::system_error& e) {
+    if (e.code() != std::errc::resource_unavailable_try_again) {
+      std::fprintf(stderr, "batvision: error: %s\n", e.what());
+      return 1;
+    }
+    std::fprintf(stderr,
+                 "batvision: error: cannot start a thread in '%s' (%s): out of memory for its stack, or the process "
+                 "limit (ulimit -u) is reached; free memory or use fewer threads (--threads)\n",
+                 commandLine(argc, argv).c_str(), e.what());
+    return 1;
+  } catch (const std::length_error& e) {
+    std::fprintf(stderr,
+                 "batvision: error: a size too large to hold in '%s' (%s): a size in its options, config or input files "
+                 "is far beyond what the command can handle (please report the command line)\n",
+                 commandLine(argc, argv).c_str(), e.what());
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "batvision: error: %s\n", e.what());
     return 1;

@@ -4,6 +4,7 @@
 
 #include <cstring>
 #include <mutex>
+#include <new>
 
 #include "bv/core/check.h"
 
@@ -33,7 +34,11 @@ RealFft::RealFft(int size) : size_(size), plans_(std::make_unique<Plans>()) {
   // copies: the same plan, hence the same rounding, whatever buffers the caller passes.
   float* real = fftwf_alloc_real(size);
   fftwf_complex* spec = fftwf_alloc_complex(size / 2 + 1);
-  BV_CHECK(real && spec);
+  if (!real || !spec) {
+    fftwf_free(real);
+    fftwf_free(spec);
+    throw std::bad_alloc();  // out of memory, not a bug
+  }
   {
     std::lock_guard<std::mutex> lock(plannerMutex());
     plans_->forward = fftwf_plan_dft_r2c_1d(size, real, spec, FFTW_ESTIMATE);
@@ -41,7 +46,7 @@ RealFft::RealFft(int size) : size_(size), plans_(std::make_unique<Plans>()) {
   }
   fftwf_free(real);
   fftwf_free(spec);
-  BV_CHECK(plans_->forward && plans_->inverse);
+  if (!plans_->forward || !plans_->inverse) throw std::bad_alloc();  // FFTW plans fail only for want of memory
 }
 
 RealFft::~RealFft() = default;
@@ -65,7 +70,14 @@ struct AlignedScratch {
     fftwf_free(spec);
     real = fftwf_alloc_real(size);
     spec = fftwf_alloc_complex(size / 2 + 1);
-    BV_CHECK(real && spec);
+    if (!real || !spec) {
+      fftwf_free(real);
+      fftwf_free(spec);
+      real = nullptr;
+      spec = nullptr;
+      capacity = 0;
+      throw std::bad_alloc();  // out of memory, not a bug
+    }
     capacity = size;
   }
 };

@@ -18,11 +18,24 @@ struct EmbreeDevice::State {
 
 namespace {
 
+// Embree's error codes (rtcore_device.h) in words.
+std::string errorName(RTCError code) {
+  switch (code) {
+    case RTC_ERROR_NONE: return "no error";
+    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "this CPU is not supported (Embree needs SSE2 at least)";
+    case RTC_ERROR_CANCELLED: return "cancelled";
+    default: return "unknown error (code " + std::to_string(static_cast<int>(code)) + ")";
+  }
+}
+
 void embreeErrorCallback(void* userPtr, RTCError code, const char* message) {
   auto* state = static_cast<EmbreeDevice::State*>(userPtr);
   std::lock_guard<std::mutex> lock(state->mutex);
   if (!state->lastError.empty()) state->lastError += "; ";
-  state->lastError += "code " + std::to_string(static_cast<int>(code)) + ": " + (message ? message : "");
+  state->lastError += errorName(code) + ": " + (message ? message : "");
 }
 
 // Embree processes streams of rays in chunks; this size keeps the chunk on the stack.
@@ -48,8 +61,8 @@ void toEmbree(const TraceRay& in, RTCRay& out) {
 EmbreeDevice::EmbreeDevice(const std::string& config) : state_(std::make_unique<State>()) {
   state_->device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
   if (!state_->device)
-    throw Error("cannot create an Embree device (config '" + config + "'): " +
-                std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))));
+    throw Error("cannot create an Embree device" + (config.empty() ? std::string() : " (config '" + config + "')") +
+                ": " + errorName(rtcGetDeviceError(nullptr)));
   rtcSetDeviceErrorFunction(state_->device, embreeErrorCallback, state_.get());
 }
 

@@ -143,6 +143,10 @@ if(BV_WITH_TORCH)
   set_tests_properties(cli.training_killed_resumes_to_the_same_run PROPERTIES TIMEOUT 600)
 endif()
 
+# Out of memory (address-space limits 120-420 MB) is one clear error, never a crash or a bug report.
+add_test(NAME cli.out_of_memory_is_an_error_not_a_crash
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/memory_limit_test.sh" "${BV_EXE}")
+
 # A config that is a device (read for ever) or huge is refused up front, naming the file.
 add_test(NAME cli.config_from_a_device_is_refused
   COMMAND sh -c "'${BV_EXE}' simulate --scene shoebox --pose 3,2,0.3,0 --config /dev/zero --out /tmp/bv-never-written 2>&1; echo rc=$?")
