@@ -143,6 +143,11 @@ if(BV_WITH_TORCH)
   set_tests_properties(cli.training_killed_resumes_to_the_same_run PROPERTIES TIMEOUT 600)
 endif()
 
+# The determinism suite through the commands: threads and shards change no byte; training repeats
+# bit for bit (and agrees to rounding across libtorch thread counts).
+add_test(NAME cli.determinism_threads_shards_training
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/determinism_test.sh" "${BV_EXE}")
+
 # Out of memory (address-space limits 120-420 MB) is one clear error, never a crash or a bug report.
 add_test(NAME cli.out_of_memory_is_an_error_not_a_crash
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/memory_limit_test.sh" "${BV_EXE}")
