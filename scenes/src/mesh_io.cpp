@@ -421,6 +421,12 @@ void exportScene(const Scene& scene, const std::string& path) {
   // assimp names companion files (.mtl, .bin) after the target, so it writes into a private
   // directory beside the target; the files are then renamed into place one by one.
   const fs::path target = fs::absolute(path);
+  // A folder where the mesh or its sidecar would go: refused before anything is written (the
+  // mesh was written, then its sidecar failed).
+  for (const std::string& p : {path, sidecarPath(path)}) {
+    std::error_code e;
+    if (fs::is_directory(p, e)) throw InputError("is a folder: cannot write the scene there", {p});
+  }
   const fs::path dir = target.parent_path();
   makeDirectories(dir.string());
   const std::string prefix = "." + target.filename().string() + ".export-";
@@ -453,11 +459,13 @@ void exportScene(const Scene& scene, const std::string& path) {
   } else {
     writeGltf(scene, meshes, yUp, temp / target.filename(), ext == ".gltf" ? target.stem().string() + ".bin" : "");
   }
+  // The sidecar is staged with the mesh's files, so a failed write (a full disk) leaves neither.
+  writeFileAtomic((temp / fs::path(sidecarPath(target.filename().string()))).string(),
+                  sidecarJson(scene, target.filename().string(), yUp));
   for (const auto& entry : fs::directory_iterator(temp)) {
     fs::rename(entry.path(), dir / entry.path().filename(), ec);
-    if (ec) throw IoError("cannot move the exported file into place: " + ec.message(), {path});
+    if (ec) throw IoError("cannot move the exported file into place: " + ec.message(), {(dir / entry.path().filename()).string()});
   }
-  writeFileAtomic(sidecarPath(path), sidecarJson(scene, target.filename().string(), yUp));
 }
 
 // assimp builds a glTF node hierarchy, and frees it, recursively: a deep one overflows the stack

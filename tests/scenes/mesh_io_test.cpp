@@ -365,6 +365,29 @@ TEST(MeshIo, ExportLeavesNoPrivateDirectoryAndCleansAKilledOnesUp) {
   EXPECT_TRUE(fs::exists(dir + "/m.glb"));
 }
 
+TEST(MeshIo, AFolderWhereTheSidecarGoesWritesNoMesh) {
+  // The mesh was written, then its sidecar failed: now the folder is refused before anything is
+  // written, and the sidecar is staged with the mesh so a failed write leaves neither.
+  const std::string dir = tempDir("sidecar_folder");
+  const Scene scene = generateOffice(OfficeParams{}, 2);
+  for (const std::string ext : {".glb", ".gltf", ".obj"}) {
+    const std::string mesh = dir + "/m" + ext;
+    fs::create_directories(sidecarPath(mesh));
+    try {
+      exportScene(scene, mesh);
+      FAIL() << "exported beside a folder named like its sidecar";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("is a folder"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(mesh)) << ext;
+    fs::remove_all(sidecarPath(mesh));
+    exportScene(scene, mesh);
+    EXPECT_TRUE(fileExists(mesh) && fileExists(sidecarPath(mesh))) << ext;
+  }
+  for (const auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".export-"), std::string::npos) << e.path();
+}
+
 TEST(LoadScene, BarePresetNameIsThePreset) {
   const Scene a = loadScene("office?seed=3"), b = loadScene("preset:office?seed=3");
   EXPECT_EQ(a.triangleCount(), b.triangleCount());
