@@ -11,6 +11,12 @@ target_link_libraries(bv_bench_dataset PRIVATE bv::warnings bv::dataset benchmar
 add_executable(bv_bench_sim bench_sim.cpp)
 target_link_libraries(bv_bench_sim PRIVATE bv::warnings bv::sim bv::scenes TBB::tbb)
 
+# Time to error (issue 13's headline): the error of the energy response against a 50x-rays
+# reference as a function of time, per ray cut-off; and the shoebox figures beside
+# pyroomacoustics. Run: bv_bench_time_to_error [out_dir]
+add_executable(bv_bench_time_to_error bench_time_to_error.cpp)
+target_link_libraries(bv_bench_time_to_error PRIVATE bv::warnings bv::sim bv::scenes)
+
 add_executable(bv_bench_scenes bench_scenes.cpp)
 target_link_libraries(bv_bench_scenes PRIVATE bv::warnings bv::scenes benchmark::benchmark benchmark::benchmark_main)
 

@@ -1,0 +1,354 @@
+// Time to error: how much time the renderer needs for a given accuracy, the figure users judge a
+// generator by (samples per hour at a quality they trust). For the default office and the
+// pyroomacoustics shoebox, in one run:
+//  - a reference made with 50 x the default rays and a -80 dB ray cut-off;
+//  - for each setting (rays x ray cut-off), the time of propagate() on one thread and the error of
+//    its energy response against the reference, per octave band, in the early window (0-20 ms)
+//    and in the tail (20 ms to the end);
+//  - the time at which each setting family reaches the error of today's defaults (log-log
+//    interpolation between its ray counts), as a ratio to the defaults' time;
+//  - the shoebox figures of the pyroomacoustics comparison (6 x 4 x 3 m, absorption 0.2 and
+//    scattering 0.5 in every band, air absorption off, source and receiver 10 cm apart 0.3 m above
+//    the floor, image sources to order 3, -70 dB cut-off, 1 s): CPU time per RIR at 10k, 30k and
+//    100k rays, propagation and synthesis of the omnidirectional RIR, one thread.
+// The errors are those of the energy-time response: energy per band, per 1 ms bin and per
+// direction of arrival (the six cube faces the late field uses), relative L2 over the window,
+//   e = sqrt(sum (E - E_ref)^2) / sqrt(sum E_ref^2),
+// and, the headline, the tail's level error in dB (10 ms bins within 60 dB of the loudest), which
+// also sees a tail cut short by the ray cut-off (the L2 is dominated by the loudest bins).
+// It is the Monte Carlo estimator's own error, before the diffuse arrivals get their random signs
+// (two renderings of the same energies differ in phase noise that no ray count removes). The
+// reference's own error is about 1/sqrt(50) = 14 % of the defaults'.
+// Usage: bv_bench_time_to_error [out_dir] (writes time_to_error.csv and time_to_error.png there)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "bv/core/fs.h"
+#include "bv/core/plot.h"
+#include "bv/scenes/generator.h"
+#include "bv/sim/propagation.h"
+#include "bv/sim/sim_config.h"
+#include "bv/sim/synthesis.h"
+
+namespace {
+
+using namespace bv;
+constexpr int kBands = scenes::kNumBands;
+constexpr double kBin = 0.001;       // seconds
+constexpr double kEarlyEnd = 0.020;  // seconds
+
+double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+struct Case {
+  std::string name;
+  scenes::Scene scene;
+  sim::Source source;
+  Vec3 receiver;
+  sim::PropagationConfig config;  // today's defaults for this case
+};
+
+// Energy per (band, direction, 1 ms bin) of the direct, image-source, early diffuse and late parts.
+std::vector<double> energyResponse(const sim::Propagation& p, double duration) {
+  const int bins = static_cast<int>(std::ceil(duration / kBin));
+  std::vector<double> e(static_cast<std::size_t>(kBands) * sim::LateField::kDirectionBins * bins, 0.0);
+  auto at = [&](int band, int dir, int bin) -> double& {
+    return e[(static_cast<std::size_t>(band) * sim::LateField::kDirectionBins + dir) * bins + bin];
+  };
+  for (const sim::Arrival& a : p.arrivals) {
+    const int bin = static_cast<int>(a.delaySeconds / kBin);
+    if (bin < 0 || bin >= bins) continue;
+    const int dir = sim::LateField::directionBin(a.directionWorld);
+    for (int b = 0; b < kBands; ++b) at(b, dir, bin) += a.energy[b];
+  }
+  const sim::LateField& late = p.late;
+  for (int i = 0; i < late.binCount; ++i) {
+    const int bin = static_cast<int>((late.startSeconds + (i + 0.5) * late.binSeconds) / kBin);
+    if (bin < 0 || bin >= bins) continue;
+    for (int d = 0; d < sim::LateField::kDirectionBins; ++d)
+      for (int b = 0; b < kBands; ++b) at(b, d, bin) += late.at(i, d, b);
+  }
+  return e;
+}
+
+// Relative L2 error per band over bins [from, to).
+std::vector<double> bandErrors(const std::vector<double>& e, const std::vector<double>& ref, double duration, double from,
+                               double to) {
+  const int bins = static_cast<int>(std::ceil(duration / kBin));
+  const int b0 = static_cast<int>(from / kBin), b1 = std::min(bins, static_cast<int>(std::ceil(to / kBin)));
+  std::vector<double> out(kBands);
+  for (int b = 0; b < kBands; ++b) {
+    double num = 0, den = 0;
+    for (int d = 0; d < sim::LateField::kDirectionBins; ++d)
+      for (int i = b0; i < b1; ++i) {
+        const std::size_t k = (static_cast<std::size_t>(b) * sim::LateField::kDirectionBins + d) * bins + i;
+        num += (e[k] - ref[k]) * (e[k] - ref[k]);
+        den += ref[k] * ref[k];
+      }
+    out[b] = den > 0 ? std::sqrt(num / den) : 0.0;
+  }
+  return out;
+}
+
+// The tail's error per band in dB: the energy envelope summed over directions in 10 ms bins from
+// `from` to the end, RMS over the bins where the reference lies within 60 dB of its loudest tail
+// bin of 10 log10(E / E_ref) (an empty bin counts as 60 dB low). Level-blind where the relative
+// L2 is not: a tail cut 40 dB down by the ray cut-off shows here, not in the L2.
+std::vector<double> tailDb(const std::vector<double>& e, const std::vector<double>& ref, double duration, double from) {
+  const int bins = static_cast<int>(std::ceil(duration / kBin));
+  constexpr int kCoarse = 10;
+  std::vector<double> out(kBands);
+  for (int b = 0; b < kBands; ++b) {
+    std::vector<double> a, r;
+    for (int i0 = static_cast<int>(from / kBin); i0 + kCoarse <= bins; i0 += kCoarse) {
+      double ea = 0, er = 0;
+      for (int d = 0; d < sim::LateField::kDirectionBins; ++d)
+        for (int i = i0; i < i0 + kCoarse; ++i) {
+          const std::size_t k = (static_cast<std::size_t>(b) * sim::LateField::kDirectionBins + d) * bins + i;
+          ea += e[k];
+          er += ref[k];
+        }
+      a.push_back(ea);
+      r.push_back(er);
+    }
+    const double loudest = r.empty() ? 0.0 : *std::max_element(r.begin(), r.end());
+    double sum = 0;
+    int n = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      if (!(r[i] > 1e-6 * loudest)) continue;
+      const double db = a[i] > 0 ? std::min(60.0, std::abs(10.0 * std::log10(a[i] / r[i]))) : 60.0;
+      sum += db * db;
+      ++n;
+    }
+    out[b] = n ? std::sqrt(sum / n) : 0.0;
+  }
+  return out;
+}
+
+double rms(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return std::sqrt(s / static_cast<double>(v.size()));
+}
+
+Case officeCase() {
+  Case c;
+  c.name = "office";
+  const scenes::OfficeParams params;
+  const scenes::FloorPlan plan = scenes::generateFloorPlan(params, 1);
+  c.scene = scenes::buildScene(plan);
+  const scenes::Room* room = &plan.rooms[0];
+  for (const scenes::Room& r : plan.rooms)
+    if (r.kind == scenes::RoomKind::Office) {
+      room = &r;
+      break;
+    }
+  RigPose pose;
+  pose.headWorld = Vec3(0.5 * (room->rect.lo.x() + room->rect.hi.x()) + 0.13,
+                        0.5 * (room->rect.lo.y() + room->rect.hi.y()) + 0.07, 0.30);
+  const sim::SimConfig config = sim::parseSimConfig(ConfigNode::empty("<defaults>"));
+  c.config = config.propagation;
+  c.source = sim::speakerAt(config, pose);
+  c.receiver = pose.headWorld;
+  return c;
+}
+
+// The pyroomacoustics comparison's room.
+Case shoeboxCase() {
+  Case c;
+  c.name = "shoebox";
+  scenes::Material m;
+  m.name = "wall";
+  m.absorption.fill(0.2f);
+  m.scattering.fill(0.5f);
+  const std::uint16_t mat = c.scene.addMaterial(m);
+  const Vec3 L(6, 4, 3);
+  auto p = [&](double x, double y, double z) { return Vec3(x * L.x(), y * L.y(), z * L.z()); };
+  using scenes::Label;
+  c.scene.addQuad(p(0, 0, 0), p(0, 0, 1), p(0, 1, 1), p(0, 1, 0), mat, Label::Wall);
+  c.scene.addQuad(p(1, 0, 0), p(1, 1, 0), p(1, 1, 1), p(1, 0, 1), mat, Label::Wall);
+  c.scene.addQuad(p(0, 0, 0), p(1, 0, 0), p(1, 0, 1), p(0, 0, 1), mat, Label::Wall);
+  c.scene.addQuad(p(0, 1, 0), p(0, 1, 1), p(1, 1, 1), p(1, 1, 0), mat, Label::Wall);
+  c.scene.addQuad(p(0, 0, 0), p(0, 1, 0), p(1, 1, 0), p(1, 0, 0), mat, Label::Floor);
+  c.scene.addQuad(p(0, 0, 1), p(1, 0, 1), p(1, 1, 1), p(0, 1, 1), mat, Label::Ceiling);
+  c.source.positionWorld = Vec3(2.45, 1.9, 0.3);
+  c.receiver = Vec3(2.55, 1.9, 0.3);
+  c.config.specularOrder = 3;
+  c.config.energyThresholdDb = -70;
+  c.config.durationSeconds = 1.0;
+  c.config.airAbsorption = false;
+  return c;
+}
+
+struct Measured {
+  std::string caseName;
+  double thresholdDb;
+  std::uint64_t rays;
+  double seconds;
+  std::vector<double> early, tail;  // relative L2 of the 1 ms energy response per band
+  std::vector<double> tailLevel;    // dB, the 10 ms envelope of the tail per band
+  double headline() const;          // the tail level error, RMS over bands (dB)
+};
+
+double Measured::headline() const { return rms(tailLevel); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string outDir = argc > 1 ? argv[1] : ".";
+  makeDirectories(outDir);
+  const sim::EmbreeDevice device;
+  std::vector<Measured> rows;
+  std::vector<std::pair<std::string, double>> reached;  // "case threshold" -> time ratio at the defaults' error
+
+  for (Case c : {officeCase(), shoeboxCase()}) {
+    const sim::AcousticScene acoustic(device, c.scene);
+    sim::PropagationConfig base = c.config;
+    base.threads = 1;
+    sim::PropagationConfig refConfig = base;
+    refConfig.rays = 50 * c.config.rays;
+    refConfig.energyThresholdDb = -80;
+    refConfig.threads = 0;
+    refConfig.seed = 977;
+    const double t0 = now();
+    const std::vector<double> ref = energyResponse(sim::propagate(acoustic, c.source, c.receiver, refConfig), base.durationSeconds);
+    std::printf("%s: %zu triangles; reference %llu rays, -80 dB, in %.1f s (all threads)\n", c.name.c_str(),
+                c.scene.triangleCount(), static_cast<unsigned long long>(refConfig.rays), now() - t0);
+
+    const std::uint64_t d = c.config.rays;
+    const std::vector<std::uint64_t> rayCounts = {d / 8, d / 4, d / 2, d, 2 * d};
+    std::vector<double> thresholds = {c.config.energyThresholdDb, c.config.energyThresholdDb + 10, c.config.energyThresholdDb - 10};
+    double defaultError = 0, defaultSeconds = 0;
+    for (double threshold : thresholds) {
+      std::vector<std::pair<double, double>> curve;  // (seconds, error)
+      for (std::uint64_t rays : rayCounts) {
+        sim::PropagationConfig cfg = base;
+        cfg.rays = rays;
+        cfg.energyThresholdDb = threshold;
+        double best = 1e30;
+        std::vector<double> e;
+        for (int rep = 0; rep < 2; ++rep) {  // the faster of two: the machine is shared
+          const double s0 = now();
+          const sim::Propagation p = sim::propagate(acoustic, c.source, c.receiver, cfg);
+          best = std::min(best, now() - s0);
+          if (rep == 0) e = energyResponse(p, base.durationSeconds);
+        }
+        Measured m{c.name, threshold, rays, best, bandErrors(e, ref, base.durationSeconds, 0, kEarlyEnd),
+                   bandErrors(e, ref, base.durationSeconds, kEarlyEnd, base.durationSeconds),
+                   tailDb(e, ref, base.durationSeconds, kEarlyEnd)};
+        const double err = m.headline();
+        curve.emplace_back(best, err);
+        if (threshold == c.config.energyThresholdDb && rays == d) {
+          defaultError = err;
+          defaultSeconds = best;
+        }
+        rows.push_back(m);
+      }
+      // The time this family needs for the defaults' error (log-log interpolation; beyond its
+      // largest ray count: not reached).
+      double t = NAN;
+      for (std::size_t i = 0; i + 1 < curve.size(); ++i) {
+        const auto [ta, ea] = curve[i];
+        const auto [tb, eb] = curve[i + 1];
+        if ((ea - defaultError) * (eb - defaultError) <= 0 && ea != eb) {
+          const double f = std::log(ea / defaultError) / std::log(ea / eb);
+          t = std::exp(std::log(ta) + f * (std::log(tb) - std::log(ta)));
+          break;
+        }
+      }
+      if (threshold != c.config.energyThresholdDb)
+        reached.emplace_back(c.name + " at " + std::to_string(static_cast<int>(threshold)) + " dB",
+                             std::isnan(t) ? NAN : t / defaultSeconds);
+    }
+    std::printf("%s defaults (%llu rays, %.0f dB): %.3f s on one thread, tail level error %.3f dB\n", c.name.c_str(),
+                static_cast<unsigned long long>(d), c.config.energyThresholdDb, defaultSeconds, defaultError);
+  }
+
+  std::printf("\n%-8s %7s %7s %8s %8s  %-48s  %-48s\n", "case", "cut dB", "rays", "time s", "tail dB",
+              "early (0-20 ms) rel. L2 per band 125 Hz..16 kHz", "tail rel. L2 per band");
+  std::ofstream csv(outDir + "/time_to_error.csv.tmp");
+  csv << "case,threshold_db,rays,seconds";
+  for (const char* w : {"early", "tail", "tail_db"})
+    for (int b = 0; b < kBands; ++b) csv << "," << w << "_band" << b;
+  csv << "\n";
+  for (const Measured& m : rows) {
+    std::string early, tail;
+    for (int b = 0; b < kBands; ++b) {
+      char buf[16];
+      std::snprintf(buf, sizeof buf, "%.3f ", m.early[b]);
+      early += buf;
+      std::snprintf(buf, sizeof buf, "%.3f ", m.tail[b]);
+      tail += buf;
+    }
+    std::printf("%-8s %7.0f %7llu %8.3f %8.3f  %-48s  %-48s\n", m.caseName.c_str(), m.thresholdDb,
+                static_cast<unsigned long long>(m.rays), m.seconds, m.headline(), early.c_str(), tail.c_str());
+    csv << m.caseName << "," << m.thresholdDb << "," << m.rays << "," << m.seconds;
+    for (double v : m.early) csv << "," << v;
+    for (double v : m.tail) csv << "," << v;
+    for (double v : m.tailLevel) csv << "," << v;
+    csv << "\n";
+  }
+  csv.close();
+  std::rename((outDir + "/time_to_error.csv.tmp").c_str(), (outDir + "/time_to_error.csv").c_str());
+  std::printf("\ntime to reach the defaults' error, as a ratio to the defaults' time (< 1: faster):\n");
+  for (const auto& [what, ratio] : reached)
+    std::printf("  %-24s %s\n", what.c_str(), std::isnan(ratio) ? "not reached within 2x the default rays" : (std::to_string(ratio)).c_str());
+
+  // The curve.
+  plot::Figure fig(1000, 620);
+  fig << "set logscale xy\nset grid\nset key outside right\nset xlabel 'time of propagate() on one thread (s)'\n"
+         "set ylabel 'tail level error, RMS over bands and 10 ms bins (dB)'\n"
+         "set title 'time to error: rays 1/8 ... 2 x the defaults, per ray cut-off'\n";
+  std::string plotCmd = "plot ";
+  int block = 0;
+  for (const std::string name : {"office", "shoebox"}) {
+    std::vector<double> thresholds;
+    for (const Measured& m : rows)
+      if (m.caseName == name && std::find(thresholds.begin(), thresholds.end(), m.thresholdDb) == thresholds.end())
+        thresholds.push_back(m.thresholdDb);
+    for (double th : thresholds) {
+      std::vector<std::vector<double>> pts;
+      for (const Measured& m : rows)
+        if (m.caseName == name && m.thresholdDb == th)
+          pts.push_back({m.seconds, m.headline()});
+      const std::string id = "$c" + std::to_string(block++);
+      fig << plot::dataBlock(id.substr(1), pts);
+      plotCmd += std::string(block > 1 ? ", " : "") + id + " with linespoints lw 2 title " +
+                 plot::quoted(name + ", cut-off " + std::to_string(static_cast<int>(th)) + " dB");
+    }
+  }
+  fig << plotCmd << "\n";
+  fig.writePng(outDir + "/time_to_error.png");
+  std::printf("wrote %s/time_to_error.csv and time_to_error.png\n", outDir.c_str());
+
+  // The pyroomacoustics figures: CPU time per RIR, one thread.
+  std::printf("\nshoebox 6 x 4 x 3 m (absorption 0.2, scattering 0.5, air off, ISM order 3, -70 dB, 1 s), one thread:\n");
+  Case box = shoeboxCase();
+  const sim::AcousticScene acoustic(device, box.scene);
+  const sim::SynthesisConfig synthesis;
+  for (std::uint64_t rays : {10000ull, 30000ull, 100000ull}) {
+    sim::PropagationConfig cfg = box.config;
+    cfg.rays = rays;
+    cfg.threads = 1;
+    double best = 1e30, bestTrace = 0;
+    for (int rep = 0; rep < 2; ++rep) {
+      const double s0 = now();
+      const sim::Propagation p = sim::propagate(acoustic, box.source, box.receiver, cfg);
+      const double s1 = now();
+      const sim::AudioBuffer ir = sim::synthesizeImpulseResponse(
+          p, synthesis, static_cast<std::size_t>(std::ceil(cfg.durationSeconds * synthesis.sampleRate)), cfg.seed);
+      if (now() - s0 < best) {
+        best = now() - s0;
+        bestTrace = s1 - s0;
+      }
+    }
+    std::printf("  %6llu rays: %.3f s per RIR (propagation %.3f s); pyroomacoustics %s s (issue 13's measurement on this machine kind, not rerun here)\n",
+                static_cast<unsigned long long>(rays), best, bestTrace,
+                rays == 10000 ? "0.19" : rays == 30000 ? "0.50" : "1.47");
+  }
+  return 0;
+}
