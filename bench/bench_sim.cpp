@@ -3,7 +3,7 @@
 //      rays generated outside the timed region),
 //  (b) the full renderer (propagate + synthesizeImpulseResponse) on the default office at the
 //      default quality.
-// Prints rays per second of both and their ratio (goal >= 0.5), time per simulated pose and the
+// Prints rays per second of both and their ratio (goal >= 0.7, issue 13), time per simulated pose and the
 // tracing / synthesis split. The renderer issues two kinds of queries: closest hits (bounces) and
 // occlusion tests (diffuse-rain shadow rays, image-source validation), which are cheaper; bare
 // Embree is timed on both, and the headline ratio compares the renderer's tracing time with the
@@ -163,7 +163,7 @@ int main(int argc, char** argv) {
               renderer / 1e6, static_cast<unsigned long long>(stats.closestHitRays),
               static_cast<unsigned long long>(stats.shadowRays), static_cast<unsigned long long>(stats.validationRays),
               static_cast<unsigned long long>(pc.rays));
-  std::printf("ratio renderer / bare   : %.2f (goal >= 0.5): bare Embree would trace the renderer's queries in %.3f s, "
+  std::printf("ratio renderer / bare   : %.2f (goal >= 0.7): bare Embree would trace the renderer's queries in %.3f s, "
               "the renderer took %.3f s\n",
               bareSeconds / bestTrace, bareSeconds, bestTrace);
   std::printf("ratio renderer / bare, bounce rays from surfaces as the renderer's are: %.2f (bare: %.3f s)\n",

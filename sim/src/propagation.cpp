@@ -131,7 +131,13 @@ struct Context {
   double receiverVolume;
   const std::vector<MaterialTerms>* materials;  // per Scene::materials entry
   int completeOrder = 0;  // image-source sequences up to this order are enumerated, not proposed by rays
+  bool convexInside = false;  // a convex room with source and receiver inside: nothing is ever occluded
 };
+
+// Whether the segment is clear: always, between points of a convex room with both ends inside.
+bool segmentClear(const Context& ctx, const Vec3& a, const Vec3& b) {
+  return ctx.convexInside || ctx.scene->tracer().segmentClear(a, b, kSurfaceEps);
+}
 
 void deposit(const Context& ctx, BatchResult& out, double delaySeconds, const Bands& energy, const Vec3& direction,
              float sign, int order) {
@@ -198,13 +204,13 @@ bool validateSpecular(const Context& ctx, const PlaneSequence& seq, SpecularPath
       }
     if (found == TraceHit::kNoHit) return false;
     ++stats.validationRays;
-    if (!as.tracer().segmentClear(x, p, kSurfaceEps)) return false;
+    if (!segmentClear(ctx, x, p)) return false;
     points[j - 1] = p;
     triangles[j - 1] = found;
     x = p;
   }
   ++stats.validationRays;
-  if (!as.tracer().segmentClear(x, ctx.source->positionWorld, kSurfaceEps)) return false;
+  if (!segmentClear(ctx, x, ctx.source->positionWorld)) return false;
 
   const Vec3 toImage = images[seq.order] - ctx.receiver;
   const double length = toImage.norm();
@@ -298,6 +304,7 @@ struct Scratch {
   std::vector<TraceRay> shadowRays;
   std::vector<std::uint8_t> blocked;
   std::unordered_set<PlaneSequence, PlaneSequenceHash> seen;
+  std::vector<std::uint32_t> fallback;  // rays the convex fast path leaves to Embree
   std::size_t earlyHint = 0;  // early arrivals of the last batch
 };
 
@@ -349,7 +356,14 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
       traceRays[k].tNear = 0.0f;
       traceRays[k].tFar = static_cast<float>(std::max(0.0, maxLength - r.length));
     }
-    as.tracer().closestHits(traceRays.data(), hits.data(), active.size());
+    if (ctx.convexInside) {
+      std::vector<std::uint32_t>& fallback = scratch.fallback;
+      fallback.clear();
+      as.convexClosestHits(traceRays.data(), hits.data(), active.size(), fallback);
+      for (std::uint32_t k : fallback) as.tracer().closestHits(&traceRays[k], &hits[k], 1);
+    } else {
+      as.tracer().closestHits(traceRays.data(), hits.data(), active.size());
+    }
     out.stats.closestHitRays += active.size();
     shadows.clear();
     shadowRays.clear();
@@ -439,8 +453,8 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
     }
     active.resize(kept);
 
-    blocked.resize(shadows.size());
-    as.tracer().occluded(shadowRays.data(), blocked.data(), shadows.size());
+    blocked.assign(shadows.size(), 0);
+    if (!ctx.convexInside) as.tracer().occluded(shadowRays.data(), blocked.data(), shadows.size());
     out.stats.shadowRays += shadows.size();
     for (std::size_t k = 0; k < shadows.size(); ++k) {
       if (blocked[k]) continue;
@@ -649,6 +663,89 @@ AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& sc
     planes_[found].triangles.push_back(static_cast<std::uint32_t>(t));
     planeOfTriangle_[t] = found;
   }
+
+  // Convex: every vertex on one side of every plane (stops at the first plane that is not).
+  constexpr double kConvexTol = 1e-6;  // metres
+  convex_ = !planes_.empty() && planes_.size() <= 64;  // the fast path scans every plane per ray
+  innerSign_.assign(planes_.size(), 0.0);
+  for (std::size_t p = 0; convex_ && p < planes_.size(); ++p) {
+    double lo = 0, hi = 0;
+    for (const scenes::Vertex& v : scene.vertices) {
+      const double d = planes_[p].normal.dot(Vec3(v.x, v.y, v.z)) - planes_[p].offset;
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+    }
+    if (lo < -kConvexTol && hi > kConvexTol) convex_ = false;
+    innerSign_[p] = hi > kConvexTol ? 1.0 : -1.0;
+    if (hi <= kConvexTol && lo >= -kConvexTol) convex_ = false;  // a flat scene: no inside
+  }
+  if (convex_) {
+    planeTriangles_.resize(planes_.size());
+    for (std::size_t p = 0; p < planes_.size(); ++p)
+      for (std::uint32_t t : planes_[p].triangles) {
+        const auto& tri = scene.triangles[t];
+        FastTriangle f;
+        f.a = scene.vertex(tri[0]);
+        f.e0 = scene.vertex(tri[1]) - f.a;
+        f.e1 = scene.vertex(tri[2]) - f.a;
+        f.d00 = f.e0.dot(f.e0);
+        f.d01 = f.e0.dot(f.e1);
+        f.d11 = f.e1.dot(f.e1);
+        const double det = f.d00 * f.d11 - f.d01 * f.d01;
+        if (det <= 0) continue;  // degenerate: never hit
+        f.invDet = 1.0 / det;
+        f.normal = scene.normal(t).cast<float>();
+        f.id = t;
+        planeTriangles_[p].push_back(f);
+      }
+  }
+}
+
+bool AcousticScene::insideConvex(const Vec3& p, double margin) const {
+  if (!convex_) return false;
+  for (std::size_t i = 0; i < planes_.size(); ++i)
+    if (innerSign_[i] * (planes_[i].normal.dot(p) - planes_[i].offset) <= margin) return false;
+  return true;
+}
+
+void AcousticScene::convexClosestHits(const TraceRay* rays, TraceHit* hits, std::size_t count,
+                                      std::vector<std::uint32_t>& fallback) const {
+  for (std::size_t k = 0; k < count; ++k) {
+    const Vec3 o = rays[k].origin.cast<double>(), d = rays[k].direction.cast<double>();
+    // The nearest plane the ray leaves through: the room lies on the inner side of each.
+    double best = std::numeric_limits<double>::infinity();
+    std::size_t plane = planes_.size();
+    for (std::size_t i = 0; i < planes_.size(); ++i) {
+      const double towards = innerSign_[i] * planes_[i].normal.dot(d);
+      if (towards >= 0) continue;  // moving away from this wall
+      const double t = innerSign_[i] * (planes_[i].normal.dot(o) - planes_[i].offset) / -towards;
+      if (t < best) {
+        best = t;
+        plane = i;
+      }
+    }
+    TraceHit& h = hits[k];
+    h = TraceHit{};
+    if (plane == planes_.size() || !(best >= rays[k].tNear)) {
+      fallback.push_back(static_cast<std::uint32_t>(k));
+      continue;
+    }
+    if (best > rays[k].tFar) continue;  // no hit within the segment
+    const Vec3 x = o + best * d;
+    for (const FastTriangle& f : planeTriangles_[plane]) {
+      const Vec3 w = x - f.a;
+      const double d20 = w.dot(f.e0), d21 = w.dot(f.e1);
+      const double v = (f.d11 * d20 - f.d01 * d21) * f.invDet;
+      const double u = (f.d00 * d21 - f.d01 * d20) * f.invDet;
+      if (v >= -kBaryEps && u >= -kBaryEps && u + v <= 1.0 + kBaryEps) {
+        h.t = static_cast<float>(best);
+        h.triangle = f.id;
+        h.geometricNormal = f.normal;
+        break;
+      }
+    }
+    if (!h.hit()) fallback.push_back(static_cast<std::uint32_t>(k));  // a hole in the wall
+  }
 }
 
 void validate(const PropagationConfig& c) {
@@ -691,6 +788,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   ctx.receiver = receiverWorld;
   ctx.config = &config;
   ctx.c = result.speedOfSound;
+  ctx.convexInside = scene.insideConvex(source.positionWorld, kSurfaceEps) && scene.insideConvex(receiverWorld, kSurfaceEps);
   if (config.airAbsorption) {
     const scenes::BandArray m = airAbsorptionPerMetre(config.air);
     for (int b = 0; b < kBands; ++b) ctx.air[b] = m[b];
@@ -703,8 +801,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   if (config.direct) {
     const Vec3 d = receiverWorld - source.positionWorld;
     const double r = d.norm();
-    if (r > 0 && r / ctx.c < config.durationSeconds &&
-        scene.tracer().segmentClear(source.positionWorld, receiverWorld, kSurfaceEps)) {
+    if (r > 0 && r / ctx.c < config.durationSeconds && segmentClear(ctx, source.positionWorld, receiverWorld)) {
       Arrival a;
       a.delaySeconds = r / ctx.c;
       const double g = source.directivity.energyGain(source.forwardWorld, d / r);
@@ -745,22 +842,33 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
       f();
   };
   tbb::enumerable_thread_specific<Scratch> scratch;
+  // Batches run in waves of a few per thread, so that only a wave's late-field buffers exist at a
+  // time (reused from wave to wave: memory no longer grows with the rays, and no fresh pages are
+  // zeroed for every batch). Each wave is added to the late field in batch order, bin by bin, as
+  // one pass over all batches would: the sums, and the bytes, are the same for any wave size and
+  // thread count.
   auto traceAll = [&] {
-    tbb::parallel_for(std::size_t{0}, batchCount, [&](std::size_t i) {
-      BatchResult& out = batches[i];
-      out.late.assign(late.energy.size(), 0.0);
-      traceBatch(ctx, i * batchSize, std::min<std::uint64_t>(config.rays, (i + 1) * batchSize), scratch.local(), out);
-      // Sorted here, in parallel, so that the reduction only merges.
-      std::stable_sort(out.early.begin(), out.early.end(),
-                       [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
-    });
-    // The late field summed over batches in batch order, bin by bin (the order of each sum is fixed,
-    // so splitting the bins between threads changes nothing).
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, late.energy.size(), 4096),
-                      [&](const tbb::blocked_range<std::size_t>& range) {
-                        for (const BatchResult& b : batches)
-                          for (std::size_t k = range.begin(); k < range.end(); ++k) late.energy[k] += b.late[k];
-                      });
+    const std::size_t wave = std::min<std::size_t>(
+        batchCount, 4 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency())));
+    std::vector<std::vector<double>> lateBuffers(wave);
+    for (std::size_t w0 = 0; w0 < batchCount; w0 += wave) {
+      const std::size_t w1 = std::min(batchCount, w0 + wave);
+      tbb::parallel_for(w0, w1, [&](std::size_t i) {
+        BatchResult& out = batches[i];
+        out.late.swap(lateBuffers[i - w0]);
+        out.late.assign(late.energy.size(), 0.0);
+        traceBatch(ctx, i * batchSize, std::min<std::uint64_t>(config.rays, (i + 1) * batchSize), scratch.local(), out);
+        // Sorted here, in parallel, so that the reduction only merges.
+        std::stable_sort(out.early.begin(), out.early.end(),
+                         [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
+      });
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, late.energy.size(), 4096),
+                        [&](const tbb::blocked_range<std::size_t>& range) {
+                          for (std::size_t b = w0; b < w1; ++b)
+                            for (std::size_t k = range.begin(); k < range.end(); ++k) late.energy[k] += batches[b].late[k];
+                        });
+      for (std::size_t i = w0; i < w1; ++i) batches[i].late.swap(lateBuffers[i - w0]);
+    }
   };
   std::vector<SpecularPath> specular;
   inArena([&] {

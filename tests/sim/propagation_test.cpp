@@ -7,10 +7,12 @@
 #include <algorithm>
 #include <functional>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "bv/core/rng.h"
 #include "bv/scenes/load.h"
 #include "test_materials.h"
 
@@ -407,6 +409,94 @@ TEST(Propagation, LShapedRoomSpecularPathsMatchBruteForce) {
     std::ostringstream what;
     what << "L-room, source " << src.transpose() << ", receiver " << rcv.transpose();
     expectSameSpecularPaths(specularOf(p), ref, rcv, cfg, what.str());
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The convex fast path: a convex room is found as such, its analytic wall hits agree with
+// Embree's, and a propagation through it agrees with one through Embree in every statistic.
+
+TEST(ConvexRoom, DetectedOnlyForConvexRooms) {
+  const EmbreeDevice device;
+  const scenes::Scene box = boxScene({Vec3(3, 4, 5), {0.1, 0.2, 0.3, 0.05, 0.4, 0.15}});
+  const AcousticScene a(device, box);
+  EXPECT_TRUE(a.convex());
+  EXPECT_TRUE(a.insideConvex(Vec3(1, 1, 1), 1e-4));
+  EXPECT_FALSE(a.insideConvex(Vec3(1, 1, 5.5), 1e-4));
+  EXPECT_FALSE(a.insideConvex(Vec3(1, 1, 4.99999), 1e-4));  // within the margin of the ceiling
+  const LRoom room;
+  const scenes::Scene l = room.scene();
+  EXPECT_FALSE(AcousticScene(device, l).convex());
+  const scenes::Scene plate = scenes::loadScene("plate");
+  EXPECT_FALSE(AcousticScene(device, plate).convex());  // flat: no inside
+}
+
+// A box with one triangle far outside it: the same room for every ray, but not convex, so Embree.
+scenes::Scene withFarTriangle(scenes::Scene s) {
+  s.addTriangle(Vec3(50, 50, 50), Vec3(51, 50, 50), Vec3(50, 51, 50), 0, scenes::Label::Wall);
+  return s;
+}
+
+TEST(ConvexRoom, AnalyticHitsMatchEmbree) {
+  const EmbreeDevice device;
+  const scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
+  const AcousticScene a(device, box);
+  ASSERT_TRUE(a.convex());
+  Rng rng = Rng::keyed(5, 1);
+  std::vector<TraceRay> rays(20000);
+  for (TraceRay& r : rays) {
+    const Vec3 o(6 * rng.uniform(), 4 * rng.uniform(), 3 * rng.uniform());
+    const Vec3 d = Vec3(rng.normal(), rng.normal(), rng.normal()).normalized();
+    r.origin = o.cast<float>();
+    r.direction = d.cast<float>();
+    r.tNear = 0.0f;
+    r.tFar = 1e30f;
+  }
+  std::vector<TraceHit> fast(rays.size()), embree(rays.size());
+  std::vector<std::uint32_t> fallback;
+  a.convexClosestHits(rays.data(), fast.data(), rays.size(), fallback);
+  a.tracer().closestHits(rays.data(), embree.data(), rays.size());
+  EXPECT_TRUE(fallback.empty());  // a closed box: every ray placed
+  for (std::size_t k = 0; k < rays.size(); ++k) {
+    ASSERT_TRUE(embree[k].hit() && fast[k].hit()) << k;
+    EXPECT_NEAR(fast[k].t, embree[k].t, 1e-5 * std::max(1.0f, embree[k].t)) << k;
+    EXPECT_EQ(a.planeOf(fast[k].triangle), a.planeOf(embree[k].triangle)) << k;
+    EXPECT_NEAR(std::abs(fast[k].geometricNormal.normalized().dot(embree[k].geometricNormal.normalized())), 1.0, 1e-6);
+  }
+}
+
+TEST(ConvexRoom, PropagationAgreesWithEmbreesInEveryStatistic) {
+  const EmbreeDevice device;
+  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
+  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  const scenes::Scene far = withFarTriangle(box);
+  const AcousticScene fast(device, box), slow(device, far);
+  ASSERT_TRUE(fast.convex());
+  ASSERT_FALSE(slow.convex());
+  PropagationConfig cfg;
+  cfg.rays = 6000;
+  cfg.durationSeconds = 0.6;
+  Source source;
+  source.positionWorld = Vec3(2.45, 1.9, 0.3);
+  const Vec3 rcv(2.55, 1.9, 0.3);
+  const Propagation a = propagate(fast, source, rcv, cfg), b = propagate(slow, source, rcv, cfg);
+  // The exact parts are the same paths.
+  const std::vector<Arrival> sa = specularOf(a), sb = specularOf(b);
+  ASSERT_EQ(sa.size(), sb.size());
+  for (std::size_t i = 0; i < sa.size(); ++i) {
+    EXPECT_NEAR(sa[i].delaySeconds, sb[i].delaySeconds, 1e-12);
+    EXPECT_NEAR(sa[i].energy[3], sb[i].energy[3], 1e-9 * sb[i].energy[3]);
+  }
+  // The Monte Carlo parts agree within 1 % (measured: 4 digits): early diffuse energy and the late
+  // field per band (the rays start alike and part ways after float-rounding differences in the hits).
+  for (int band = 0; band < kBands; ++band) {
+    double ea = 0, eb = 0;
+    for (const Arrival& x : a.arrivals)
+      if (x.kind == ArrivalKind::Diffuse) ea += x.energy[band];
+    for (const Arrival& x : b.arrivals)
+      if (x.kind == ArrivalKind::Diffuse) eb += x.energy[band];
+    EXPECT_NEAR(ea, eb, 0.01 * eb) << "early diffuse, band " << band;
+    EXPECT_NEAR(a.late.totalEnergy(band), b.late.totalEnergy(band), 0.01 * b.late.totalEnergy(band)) << "late, band " << band;
   }
 }
 

@@ -137,10 +137,30 @@ class AcousticScene {
   const std::vector<Plane>& planes() const { return planes_; }
   std::uint32_t planeOf(std::uint32_t triangle) const { return planeOfTriangle_[triangle]; }
 
+  // A convex room (every vertex on one side of every plane, within 1e-6 m; a shoebox), for which
+  // propagate() finds a ray's next wall by intersecting the few planes (its point checked to lie
+  // on one of the plane's triangles, Embree otherwise) and skips the occlusion tests between
+  // points inside, which nothing can block.
+  bool convex() const { return convex_; }
+  // Whether `p` lies strictly inside the convex room (by more than `margin` metres).
+  bool insideConvex(const Vec3& p, double margin) const;
+  // The convex fast path of closestHits for rays from inside: fills `hits` (Embree's conventions)
+  // and returns the indices of rays it could not place, for Embree.
+  void convexClosestHits(const TraceRay* rays, TraceHit* hits, std::size_t count, std::vector<std::uint32_t>& fallback) const;
+
  private:
   RayTracer tracer_;
   std::vector<Plane> planes_;
   std::vector<std::uint32_t> planeOfTriangle_;
+  bool convex_ = false;
+  std::vector<double> innerSign_;  // per plane: the side (+1 / -1) the room lies on
+  struct FastTriangle {              // the inside-triangle test's terms, precomputed
+    Vec3 a, e0, e1;
+    double d00, d01, d11, invDet;
+    Vec3f normal;
+    std::uint32_t id;
+  };
+  std::vector<std::vector<FastTriangle>> planeTriangles_;  // per plane (convex rooms only)
 };
 
 // All arrivals from `source` at `receiverWorld`. Throws bv::InputError for an invalid config.
