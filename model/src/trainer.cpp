@@ -190,7 +190,11 @@ TrainResult train(const TrainRequest& request) {
   const std::unique_ptr<Distributed> dist = Distributed::fromEnvironment();
   const bool writer = !dist || dist->rank() == 0;
   std::optional<DirectoryLock> lock;
-  if (writer) lock.emplace(out);
+  if (writer) {
+    lock.emplace(out);
+    // A run killed while writing a checkpoint left its temporary: gone before anything else.
+    removeStaleTemporaries(out);
+  }
   const std::string lastPath = out + "/last.ckpt", bestPath = out + "/best.ckpt";
   if (!request.resume && fileExists(lastPath))
     throw InputError("the run folder already holds a run (last.ckpt): pass --resume to continue it, or another --out",

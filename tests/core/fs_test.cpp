@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <csignal>
 #include <cstdlib>
@@ -63,6 +65,23 @@ TEST_F(FsTest, FilesWrittenAsOneChangeNothingWhenOneCannotBeWritten) {
   EXPECT_EQ(readFile(b), "new b");
   EXPECT_EQ(readFile(marker), "{}");
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir_), {}), 3);
+}
+
+TEST_F(FsTest, StaleTemporariesOfDeadProcessesAreRemoved) {
+  // A process killed in the middle of an AtomicFile write leaves "<name>.tmp-<pid>": removed once
+  // that process is gone; this process's own, a live one's and other files stay.
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  ::waitpid(child, nullptr, 0);
+  const std::string dead = (dir_ / ("last.ckpt.tmp-" + std::to_string(child))).string();
+  const std::string own = (dir_ / ("best.ckpt.tmp-" + std::to_string(::getpid()))).string();
+  const std::string live = (dir_ / ("a.tmp-" + std::to_string(::getppid()))).string();
+  const std::string other = (dir_ / "notes.tmp-x").string(), plain = (dir_ / "last.ckpt").string();
+  for (const std::string& p : {dead, own, live, other, plain}) std::ofstream(p) << "x";
+  EXPECT_EQ(removeStaleTemporaries(dir_.string()), 1);
+  EXPECT_FALSE(fileExists(dead));
+  for (const std::string& p : {own, live, other, plain}) EXPECT_TRUE(fileExists(p)) << p;
 }
 
 TEST_F(FsTest, UncommittedRewriteKeepsOldContent) {

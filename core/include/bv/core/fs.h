@@ -60,4 +60,9 @@ class DirectoryLock {
 };
 std::string bytesChecksum(std::string_view bytes);
 
+// Removes the temporaries "<name>.tmp-<pid>" that AtomicFile left in `dir` (not below) when its
+// process was killed: those of another pid that no longer runs on this machine. For a folder with
+// one writer on one machine (held under DirectoryLock); returns how many it removed.
+int removeStaleTemporaries(const std::string& dir);
+
 }  // namespace bv
