@@ -20,10 +20,10 @@
 #include <vector>
 
 #include "bv/core/rng.h"
-#include "bv/scenes/generator.h"
 #include "bv/sim/propagation.h"
 #include "bv/sim/sim_config.h"
 #include "bv/sim/synthesis.h"
+#include "bench_office.h"
 
 namespace {
 
@@ -38,18 +38,9 @@ int main(int argc, char** argv) {
   std::unique_ptr<tbb::global_control> limit;
   if (threads > 0) limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
 
-  // The default office and a pose at the centre of its first office room, head 0.30 m up.
-  const scenes::OfficeParams params;
-  const scenes::FloorPlan plan = scenes::generateFloorPlan(params, 1);
-  const scenes::Scene scene = scenes::buildScene(plan);
-  const scenes::Room* room = &plan.rooms[0];
-  for (const scenes::Room& r : plan.rooms)
-    if (r.kind == scenes::RoomKind::Office) {
-      room = &r;
-      break;
-    }
-  RigPose pose;
-  pose.headWorld = Vec3(0.5 * (room->rect.lo.x() + room->rect.hi.x()) + 0.13, 0.5 * (room->rect.lo.y() + room->rect.hi.y()) + 0.07, 0.30);
+  const bench::Office office = bench::defaultOffice();
+  const scenes::Scene& scene = office.scene;
+  const RigPose& pose = office.pose;
   const sim::SimConfig config = sim::parseSimConfig(ConfigNode::empty("<defaults>"));
   sim::PropagationConfig pc = config.propagation;
   pc.threads = threads;

@@ -30,10 +30,10 @@
 
 #include "bv/core/fs.h"
 #include "bv/core/plot.h"
-#include "bv/scenes/generator.h"
 #include "bv/sim/propagation.h"
 #include "bv/sim/sim_config.h"
 #include "bv/sim/synthesis.h"
+#include "bench_office.h"
 
 namespace {
 
@@ -138,18 +138,9 @@ double rms(const std::vector<double>& v) {
 Case officeCase() {
   Case c;
   c.name = "office";
-  const scenes::OfficeParams params;
-  const scenes::FloorPlan plan = scenes::generateFloorPlan(params, 1);
-  c.scene = scenes::buildScene(plan);
-  const scenes::Room* room = &plan.rooms[0];
-  for (const scenes::Room& r : plan.rooms)
-    if (r.kind == scenes::RoomKind::Office) {
-      room = &r;
-      break;
-    }
-  RigPose pose;
-  pose.headWorld = Vec3(0.5 * (room->rect.lo.x() + room->rect.hi.x()) + 0.13,
-                        0.5 * (room->rect.lo.y() + room->rect.hi.y()) + 0.07, 0.30);
+  bench::Office office = bench::defaultOffice();
+  c.scene = std::move(office.scene);
+  const RigPose pose = office.pose;
   const sim::SimConfig config = sim::parseSimConfig(ConfigNode::empty("<defaults>"));
   c.config = config.propagation;
   c.source = sim::speakerAt(config, pose);

@@ -7,10 +7,8 @@ set -e
 exe="$1"
 d=$(mktemp -d)
 trap 'rm -rf "$d"' EXIT
-cat > "$d/sim.json" <<'JSON'
-{"rays": 600, "duration_s": 0.08, "specular_order": 2, "synthesis": {"filter_length": 1023},
- "binaural": {"diffuse_directions": 16}, "camera": {"width": 48, "height": 27}, "recording": {"sensor": {"frames": 6000}}}
-JSON
+. "$(dirname "$0")/tiny_configs.sh"
+tiny_sim_config "$d/sim.json" 600
 same_tree() {  # every file of $1 and $2 byte-identical, none missing (locks and logs aside)
   diff -r -x .lock "$1" "$2" > "$d/diff" || { echo "$3:"; head -5 "$d/diff"; exit 1; }
 }
@@ -38,11 +36,8 @@ same_tree "$d/one" "$d/sharded" "make-dataset: three shards merged differ from o
 # weights, run after run. Another libtorch thread count splits its reductions differently, so
 # there the losses agree to rounding (within 1e-6 relative), not bit for bit.
 if "$exe" pretrain --help > /dev/null 2>&1; then
-  cat > "$d/train.json" <<'JSON'
-{"model": {"output_size": 32, "latent_dim": 64, "encoder_channels": [8, 8, 16, 16, 32, 32, 32, 64],
-  "rrdb_low_res": 8, "rrdb_nf": 8, "rrdb_gc": 4, "rrdb_blocks": 1, "disc_ndf": 8, "disc_layers": 3},
- "batch_size": 2, "epochs": 3, "patience": 0, "val_batches": 1, "val_pictures": 1, "gan": true, "seed": 7}
-JSON
+  tiny_train_config "$d/train.json" '"batch_size": 2, "epochs": 3, "patience": 0, "val_batches": 1, "val_pictures": 1,
+ "gan": true, "seed": 7'
   for run in 2a 2b 1; do
     "$exe" -q pretrain --data "$d/one" --out "$d/run$run" --config "$d/train.json" --threads ${run:0:1} > /dev/null
     "$exe" -q evaluate --ckpt "$d/run$run/last.ckpt" --data "$d/one" --split train --out "$d/eval$run" > /dev/null

@@ -7,16 +7,10 @@ set -e
 exe="$1"
 d=$(mktemp -d)
 trap 'kill -9 $pid 2>/dev/null || true; rm -rf "$d"' EXIT
-cat > "$d/sim.json" <<'JSON'
-{"rays": 400, "duration_s": 0.08, "specular_order": 2, "synthesis": {"filter_length": 1023},
- "binaural": {"diffuse_directions": 16}, "camera": {"width": 48, "height": 27}, "recording": {"sensor": {"frames": 6000}}}
-JSON
-cat > "$d/train.json" <<'JSON'
-{"model": {"output_size": 32, "latent_dim": 64, "encoder_channels": [8, 8, 16, 16, 32, 32, 32, 64],
-  "rrdb_low_res": 8, "rrdb_nf": 8, "rrdb_gc": 4, "rrdb_blocks": 1, "disc_ndf": 8, "disc_layers": 3},
- "batch_size": 4, "epochs": 30, "patience": 0, "val_batches": 1, "val_pictures": 1, "checkpoint_every_steps": 1,
- "log_every_steps": 1, "gan": true, "seed": 5}
-JSON
+. "$(dirname "$0")/tiny_configs.sh"
+tiny_sim_config "$d/sim.json" 400
+tiny_train_config "$d/train.json" '"batch_size": 4, "epochs": 30, "patience": 0, "val_batches": 1, "val_pictures": 1,
+ "checkpoint_every_steps": 1, "log_every_steps": 1, "gan": true, "seed": 5'
 "$exe" -q make-dataset --scenes shoebox l-office "preset:office?seed=3&rooms=2" --samples 24 --config "$d/sim.json" \
   --out "$d/data" --threads 2 > /dev/null
 "$exe" -q pretrain --data "$d/data" --out "$d/whole" --config "$d/train.json" --threads 1 > /dev/null
