@@ -4,9 +4,22 @@
 
 #include <cmath>
 
+#include <spdlog/spdlog.h>
+
 namespace bv {
 
-Progress::Progress(std::string label, std::uint64_t total) : Progress(std::move(label), total, Options{}) {}
+namespace {
+
+// The default: stderr, silent under -q (the log level above info) like every info line.
+Progress::Options defaultOptions() {
+  Progress::Options o;
+  if (!spdlog::default_logger_raw()->should_log(spdlog::level::info)) o.out = nullptr;
+  return o;
+}
+
+}  // namespace
+
+Progress::Progress(std::string label, std::uint64_t total) : Progress(std::move(label), total, defaultOptions()) {}
 
 Progress::Progress(std::string label, std::uint64_t total, Options options)
     : label_(std::move(label)), total_(total), options_(options), start_(std::chrono::steady_clock::now()) {

@@ -143,6 +143,10 @@ if(BV_WITH_TORCH)
   set_tests_properties(cli.training_killed_resumes_to_the_same_run PROPERTIES TIMEOUT 600)
 endif()
 
+# -q silences the progress line too: nothing on stderr from a successful make-dataset.
+add_test(NAME cli.quiet_make_dataset_prints_nothing_on_stderr
+  COMMAND sh -c "d=\$(mktemp -d) && '${BV_EXE}' -q make-dataset --samples 2 --scenes shoebox --out \$d/x 2>\$d/err >/dev/null && test ! -s \$d/err; r=\$?; cat \$d/err; rm -rf \$d; exit \$r")
+
 # The determinism suite through the commands: threads and shards change no byte; training repeats
 # bit for bit (and agrees to rounding across libtorch thread counts).
 add_test(NAME cli.determinism_threads_shards_training

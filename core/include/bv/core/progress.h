@@ -1,7 +1,8 @@
 #pragma once
 // Progress of a long job on stderr: "simulate: 120/1000 (12.0 %) 8.3/s, elapsed 14 s, ETA 1 min 46 s".
 // On a terminal the line is redrawn in place; otherwise (a log file, CI) one line is printed per
-// interval. advance() is thread-safe and cheap; it never blocks on printing.
+// interval; silent under -q (a log level above info). advance() is thread-safe and cheap; it never
+// blocks on printing.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
