@@ -132,7 +132,11 @@ struct Context {
   const std::vector<MaterialTerms>* materials;  // per Scene::materials entry
   int completeOrder = 0;  // image-source sequences up to this order are enumerated, not proposed by rays
   bool convexInside = false;  // a convex room with source and receiver inside: nothing is ever occluded
+  bool noAir = true;          // air absorption off: every attenuation is exp(-0) = 1, skipped
 };
+
+// Air attenuation of band b over `metres`: exactly 1 (no exp) without air absorption.
+double airFactor(const Context& ctx, int b, double metres) { return ctx.noAir ? 1.0 : std::exp(-ctx.air[b] * metres); }
 
 // Whether the segment is clear: always, between points of a convex room with both ends inside.
 bool segmentClear(const Context& ctx, const Vec3& a, const Vec3& b) {
@@ -264,7 +268,7 @@ void sphereDeposit(const Context& ctx, const RayState& ray, double tEnd, BatchRe
   const double chord = t1 - t0;
   Bands e;
   for (int b = 0; b < kBands; ++b)
-    e[b] = ray.energy[b] * std::exp(-ctx.air[b] * (ray.length + tMid)) * chord / ctx.receiverVolume;
+    e[b] = ray.energy[b] * airFactor(ctx, b, ray.length + tMid) * chord / ctx.receiverVolume;
   Rng signRng = Rng(ray.rng.key() ^ 0x5bd1e995ull, static_cast<std::uint64_t>(ray.order));
   const float sign = (signRng.nextU32() & 1u) ? 1.0f : -1.0f;
   deposit(ctx, out, (ray.length + tMid) / ctx.c, e, -ray.direction, sign, ray.order);
@@ -460,7 +464,7 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
       if (blocked[k]) continue;
       Shadow& s = shadows[k];
       const double area = kPi * s.distance * s.distance;
-      for (int b = 0; b < kBands; ++b) s.energy[b] = s.energy[b] / area * std::exp(-ctx.air[b] * s.length);
+      for (int b = 0; b < kBands; ++b) s.energy[b] = s.energy[b] / area * airFactor(ctx, b, s.length);
       deposit(ctx, out, s.length / ctx.c, s.energy, (s.point - ctx.receiver) / s.distance, s.sign, s.order);
     }
   }
@@ -793,6 +797,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     const scenes::BandArray m = airAbsorptionPerMetre(config.air);
     for (int b = 0; b < kBands; ++b) ctx.air[b] = m[b];
     ctx.minAir = *std::min_element(ctx.air.begin(), ctx.air.end());
+    ctx.noAir = std::all_of(ctx.air.begin(), ctx.air.end(), [](double a) { return a == 0.0; });
   }
   ctx.lateShape = &late;
   ctx.receiverVolume = 4.0 / 3.0 * kPi * std::pow(config.receiverRadiusMetres, 3);
