@@ -263,20 +263,6 @@ sim::SimulationConfig parseSimulationConfig(const GeneratorOptions& o, Json* eff
 }
 
 // Throws when `outDir` already holds a dataset made with other options.
-void checkGenerationFileImpl(const GeneratorOptions& o, const std::string& outDir) {
-  const std::string path = outDir + "/" + kGenerationFile;
-  if (!fileExists(path)) return;
-  Json theirs;
-  try {
-    theirs = Json::parse(readFile(path));
-  } catch (const Json::exception& e) {
-    throw InputError(std::string("unreadable generation record: ") + e.what(), {path});
-  }
-  if (theirs != optionsJson(o))
-    throw InputError("this folder holds a dataset generated with other options (scenes, samples, seed, format, "
-                     "splits or configuration); use another --out or the same options",
-                     {path});
-}
 
 void writeGenerationFileIfAbsent(const GeneratorOptions& o, const std::string& outDir) {
   const std::string path = outDir + "/" + kGenerationFile;
@@ -304,8 +290,19 @@ Shard parseShard(const std::string& text) {
   throw InputError("bad shard '" + text + "'", {"", "--shard", "K/N with 0 <= K < N, e.g. 0/4"});
 }
 
-void checkGenerationRecord(const GeneratorOptions& options, const std::string& outDir) {
-  checkGenerationFileImpl(options, outDir);
+void checkGenerationRecord(const GeneratorOptions& o, const std::string& outDir) {
+  const std::string path = outDir + "/" + kGenerationFile;
+  if (!fileExists(path)) return;
+  Json theirs;
+  try {
+    theirs = Json::parse(readFile(path));
+  } catch (const Json::exception& e) {
+    throw InputError(std::string("unreadable generation record: ") + e.what(), {path});
+  }
+  if (theirs != optionsJson(o))
+    throw InputError("this folder holds a dataset generated with other options (scenes, samples, seed, format, "
+                     "splits or configuration); use another --out or the same options",
+                     {path});
 }
 
 GeneratorOptions readGenerationOptions(const std::string& outDir) {
@@ -336,7 +333,7 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
   BV_CHECK_LT(shard.index, shard.count);
   const auto wall0 = std::chrono::steady_clock::now();
   const sim::SimulationConfig config = parseSimulationConfig(options);
-  checkGenerationFileImpl(options, outDir);
+  checkGenerationRecord(options, outDir);
 
   // The disk: refuse up front what cannot fit, before anything is written. The estimate: the
   // recording's bytes exactly, and 1 byte per camera pixel for the compressed depth and camera

@@ -519,8 +519,7 @@ void checkGltfNodeHierarchy(const std::string& path) {
   // Depth-first from every root with an explicit stack; a node met twice on one branch is a cycle.
   std::vector<char> state(n, 0);  // 0 unseen, 1 on the current branch, 2 done
   for (std::size_t root = 0; root < n; ++root) {
-    if (hasParent[root] && state[root] == 0) continue;  // reached from its root (or part of a cycle, below)
-    if (state[root] != 0) continue;
+    if (hasParent[root] || state[root] != 0) continue;  // reached from its root, or in a cycle (below)
     std::vector<std::pair<std::size_t, std::size_t>> stack{{root, 0}};  // (node, next child)
     state[root] = 1;
     while (!stack.empty()) {

@@ -517,7 +517,7 @@ class PlaneReach {
           lo = std::min(lo, d);
           hi = std::max(hi, d);
         }
-        range_[p * count_ + q] = {lo, hi};
+        range_[p * count_ + q] = {static_cast<float>(lo), static_cast<float>(hi)};
       }
     });
   }
@@ -529,7 +529,7 @@ class PlaneReach {
 
  private:
   std::size_t count_;
-  std::vector<std::pair<double, double>> range_;
+  std::vector<std::pair<float, float>> range_;  // P^2 pairs: floats (1e-6 m at 10 m, far below kSurfaceEps)
 };
 
 struct Enumeration {
@@ -761,7 +761,8 @@ void validate(const PropagationConfig& c) {
   if (c.maxOrder < 0) fail("max_order", ">= 0 (0: no limit)");
   if (c.specularOrder < 0 || c.specularOrder > PropagationConfig::kMaxSpecularOrder)
     fail("specular_order", "0 ... " + std::to_string(PropagationConfig::kMaxSpecularOrder));
-  if (c.specularCompleteBudget > 100'000'000) fail("specular_complete_budget", "0 ... 1e8 plane sequences");
+  // The enumeration keeps a P x P table (8 bytes a pair): 1e7 bounds it at 80 MB.
+  if (c.specularCompleteBudget > 10'000'000) fail("specular_complete_budget", "0 ... 1e7 plane sequences");
   if (!(c.durationSeconds > 0)) fail("duration_s", "> 0");
   if (!(c.splitTimeSeconds >= 0)) fail("split_time_s", ">= 0");
   if (!(c.lateBinSeconds > 0)) fail("late_bin_s", "> 0");

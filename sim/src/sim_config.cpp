@@ -16,6 +16,7 @@ namespace bv::sim {
 //   specular_complete_budget  integer 1e6  image-source paths are complete up to the highest
 //                                          order whose exhaustive enumeration (P (P-1)^(k-1)
 //                                          sequences per order k for P planes) fits this budget
+//                                          (at most 1e7)
 //   energy_threshold_db  dB        -60     a ray stops this far below its starting energy
 //   split_time_s         seconds   0.08    statistical (diffuse) arrivals after this time form the
 //                                          late field and are synthesised as noise; image-source
