@@ -73,30 +73,13 @@ namespace {
 constexpr int kSincZeroCrossings = 32;  // one side
 constexpr double kKaiserBeta = 8.6;     // about -90 dB side lobes
 
-double besselI0(double x) {
-  // Power series; converges fast for the arguments used here (|x| <= kKaiserBeta).
-  double sum = 1.0, term = 1.0;
-  const double q = x * x / 4.0;
-  for (int k = 1; k < 60; ++k) {
-    term *= q / (double(k) * double(k));
-    sum += term;
-    if (term < 1e-17 * sum) break;
-  }
-  return sum;
-}
-
-double kaiserExact(double t) {  // t in [-1, 1]
-  const double a = 1.0 - t * t;
-  return a <= 0.0 ? 0.0 : besselI0(kKaiserBeta * std::sqrt(a)) / besselI0(kKaiserBeta);
-}
-
 // The window tabulated over |t| in [0, 1] and interpolated linearly: the error (about 1e-7 of
 // the peak) is below float resolution, and it saves a Bessel series per filter tap.
 double kaiser(double t) {
   constexpr int kTable = 8192;
   static const std::vector<double> table = [] {
     std::vector<double> v(kTable + 2);
-    for (int i = 0; i <= kTable + 1; ++i) v[i] = kaiserExact(std::min(1.0, double(i) / kTable));
+    for (int i = 0; i <= kTable + 1; ++i) v[i] = kaiserWindow(std::min(1.0, double(i) / kTable), kKaiserBeta);
     return v;
   }();
   const double x = std::abs(t) * kTable;

@@ -30,13 +30,6 @@ double lowPass(double f, double fc) {
 
 double crossover(int k) { return std::sqrt(scenes::kBandCentresHz[k] * scenes::kBandCentresHz[k + 1]); }
 
-// Kaiser window at x in [-1, 1]; `i0Beta` = I0(beta).
-double kaiser(double x, double beta, double i0Beta) {
-  const double r = 1.0 - x * x;
-  if (r <= 0) return 0.0;
-  return std::cyl_bessel_i(0.0, beta * std::sqrt(r)) / i0Beta;
-}
-
 }  // namespace
 
 BandFilterBank::BandFilterBank(int sampleRate, int length) : sampleRate_(sampleRate), length_(length) {
@@ -52,9 +45,8 @@ BandFilterBank::BandFilterBank(int sampleRate, int length) : sampleRate_(sampleR
   std::vector<float> impulse(static_cast<std::size_t>(n));
   bands_.assign(kBands, std::vector<float>(static_cast<std::size_t>(length), 0.0f));
   constexpr double kBeta = 6.0;
-  const double i0Beta = std::cyl_bessel_i(0.0, kBeta);
   std::vector<double> window(static_cast<std::size_t>(length));
-  for (int i = -half; i <= half; ++i) window[i + half] = kaiser(static_cast<double>(i) / (half + 1), kBeta, i0Beta);
+  for (int i = -half; i <= half; ++i) window[i + half] = kaiserWindow(static_cast<double>(i) / (half + 1), kBeta);
   for (int b = 0; b < kBands; ++b) {
     for (int k = 0; k < fft.bins(); ++k)
       spectrum[k] = static_cast<float>(targetResponse(b, static_cast<double>(k) * sampleRate / n));
@@ -79,10 +71,9 @@ constexpr int kTableStep = 1024;
 FractionalDelay::FractionalDelay(int halfWidth) : halfWidth_(halfWidth) {
   BV_CHECK(halfWidth > 0 && halfWidth <= kMaxHalfWidth);
   constexpr double kBeta = 8.0;  // sidelobes near -80 dB
-  const double i0Beta = std::cyl_bessel_i(0.0, kBeta);
   window_.resize(static_cast<std::size_t>((halfWidth + 1) * kTableStep + 2));
   for (std::size_t i = 0; i < window_.size(); ++i)
-    window_[i] = kaiser(std::min(1.0, static_cast<double>(i) / kTableStep / (halfWidth + 1)), kBeta, i0Beta);
+    window_[i] = kaiserWindow(std::min(1.0, static_cast<double>(i) / kTableStep / (halfWidth + 1)), kBeta);
 
   // Mean power response on an n-point grid (n >> 4 halfWidth + 1, so the cosine series of the
   // autocorrelation is sampled without aliasing, and sqrt(P)'s impulse response, which decays
