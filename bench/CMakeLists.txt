@@ -29,3 +29,8 @@ if(TARGET bv::model)
   add_executable(bv_bench_model bench_model.cpp)
   target_link_libraries(bv_bench_model PRIVATE bv::warnings bv_torch_warnings bv::model)  # see model/
 endif()
+
+# make-dataset's samples/s, today's defaults against the method before them (the 0.15 m receiver
+# sphere at 20 000 rays), interleaved in one process. Run: bv_bench_make_dataset [samples] [rounds]
+add_executable(bv_bench_make_dataset bench_make_dataset.cpp)
+target_link_libraries(bv_bench_make_dataset PRIVATE bv::warnings bv::dataset)

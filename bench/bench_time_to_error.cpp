@@ -1,12 +1,13 @@
 // Time to error: how much time the renderer needs for a given accuracy, the figure users judge a
 // generator by (samples per hour at a quality they trust). For the default office and the
 // pyroomacoustics shoebox, in one run:
-//  - a reference made with 50 x the default rays and a -80 dB ray cut-off;
-//  - for each setting (rays x ray cut-off), the time of propagate() on one thread and the error of
-//    its energy response against the reference, per octave band, in the early window (0-20 ms)
-//    and in the tail (20 ms to the end);
+//  - a reference made with 50 x the default rays, a -80 dB ray cut-off and the default sphere;
+//  - for each setting (rays x ray cut-off x receiver sphere), the time of propagate() on one
+//    thread and the error of its energy response against the reference, per octave band, in the
+//    early window (0-20 ms) and in the tail (20 ms to the end);
 //  - the time at which each setting family reaches the error of today's defaults (log-log
-//    interpolation between its ray counts), as a ratio to the defaults' time;
+//    interpolation between its ray counts), as a ratio to the defaults' time, and the time today's
+//    settings need for the error of the defaults before (0.15 m sphere, 20 000 rays);
 //  - the shoebox figures of the pyroomacoustics comparison (6 x 4 x 3 m, absorption 0.2 and
 //    scattering 0.5 in every band, air absorption off, source and receiver 10 cm apart 0.3 m above
 //    the floor, image sources to order 3, -70 dB cut-off, 1 s): CPU time per RIR at 10k, 30k and
@@ -41,6 +42,9 @@ using namespace bv;
 constexpr int kBands = scenes::kNumBands;
 constexpr double kBin = 0.001;       // seconds
 constexpr double kEarlyEnd = 0.020;  // seconds
+// The defaults before the receiver sphere grew (the bench's before/after).
+constexpr double kSphereBefore = 0.15;     // metres
+constexpr std::uint64_t kRaysBefore = 20000;
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
@@ -178,6 +182,7 @@ Case shoeboxCase() {
 struct Measured {
   std::string caseName;
   double thresholdDb;
+  double sphereMetres;  // receiver sphere radius asked for
   std::uint64_t rays;
   double seconds;
   std::vector<double> early, tail;  // relative L2 of the 1 ms energy response per band
@@ -211,15 +216,21 @@ int main(int argc, char** argv) {
                 c.scene.triangleCount(), static_cast<unsigned long long>(refConfig.rays), now() - t0);
 
     const std::uint64_t d = c.config.rays;
-    const std::vector<std::uint64_t> rayCounts = {d / 8, d / 4, d / 2, d, 2 * d};
-    std::vector<double> thresholds = {c.config.energyThresholdDb, c.config.energyThresholdDb + 10, c.config.energyThresholdDb - 10};
+    // The families: today's defaults; the ray cut-off 10 dB either side; and the defaults before
+    // this change (the 0.15 m sphere and 20 000 rays), each at 1/8 ... 2 x its own default rays.
+    const double cut = c.config.energyThresholdDb, radius = c.config.receiverRadiusMetres;
+    const std::vector<std::pair<double, double>> families = {
+        {cut, radius}, {cut + 10, radius}, {cut - 10, radius}, {cut, kSphereBefore}};
     double defaultError = 0, defaultSeconds = 0;
-    for (double threshold : thresholds) {
-      std::vector<std::pair<double, double>> curve;  // (seconds, error)
-      for (std::uint64_t rays : rayCounts) {
+    std::vector<std::vector<std::pair<double, double>>> curves;  // per family: (seconds, error)
+    for (const auto& [threshold, sphere] : families) {
+      std::vector<std::pair<double, double>>& curve = curves.emplace_back();
+      const std::uint64_t own = sphere == kSphereBefore ? kRaysBefore : d;
+      for (std::uint64_t rays : {own / 8, own / 4, own / 2, own, 2 * own}) {
         sim::PropagationConfig cfg = base;
         cfg.rays = rays;
         cfg.energyThresholdDb = threshold;
+        cfg.receiverRadiusMetres = sphere;
         double best = 1e30;
         std::vector<double> e;
         for (int rep = 0; rep < 2; ++rep) {  // the faster of two: the machine is shared
@@ -228,41 +239,50 @@ int main(int argc, char** argv) {
           best = std::min(best, now() - s0);
           if (rep == 0) e = energyResponse(p, base.durationSeconds);
         }
-        Measured m{c.name, threshold, rays, best, bandErrors(e, ref, base.durationSeconds, 0, kEarlyEnd),
+        Measured m{c.name, threshold, sphere, rays, best, bandErrors(e, ref, base.durationSeconds, 0, kEarlyEnd),
                    bandErrors(e, ref, base.durationSeconds, kEarlyEnd, base.durationSeconds),
                    tailDb(e, ref, base.durationSeconds, kEarlyEnd)};
-        const double err = m.headline();
-        curve.emplace_back(best, err);
-        if (threshold == c.config.energyThresholdDb && rays == d) {
-          defaultError = err;
+        curve.emplace_back(best, m.headline());
+        if (threshold == cut && sphere == radius && rays == d) {
+          defaultError = m.headline();
           defaultSeconds = best;
         }
         rows.push_back(m);
       }
-      // The time this family needs for the defaults' error (log-log interpolation; beyond its
-      // largest ray count: not reached).
-      double t = NAN;
+    }
+    // The time a family needs for an error (log-log interpolation between its ray counts; beyond
+    // its largest: not reached), as a ratio to the defaults' time.
+    auto timeFor = [&](const std::vector<std::pair<double, double>>& curve, double error) {
       for (std::size_t i = 0; i + 1 < curve.size(); ++i) {
         const auto [ta, ea] = curve[i];
         const auto [tb, eb] = curve[i + 1];
-        if ((ea - defaultError) * (eb - defaultError) <= 0 && ea != eb) {
-          const double f = std::log(ea / defaultError) / std::log(ea / eb);
-          t = std::exp(std::log(ta) + f * (std::log(tb) - std::log(ta)));
-          break;
+        if ((ea - error) * (eb - error) <= 0 && ea != eb) {
+          const double f = std::log(ea / error) / std::log(ea / eb);
+          return std::exp(std::log(ta) + f * (std::log(tb) - std::log(ta))) / defaultSeconds;
         }
       }
-      if (threshold != c.config.energyThresholdDb)
-        reached.emplace_back(c.name + " at " + std::to_string(static_cast<int>(threshold)) + " dB",
-                             std::isnan(t) ? NAN : t / defaultSeconds);
+      return static_cast<double>(NAN);
+    };
+    for (std::size_t f = 1; f < families.size(); ++f) {
+      const auto [threshold, sphere] = families[f];
+      reached.emplace_back(c.name + " at " + std::to_string(static_cast<int>(threshold)) + " dB, sphere " + plot::number(sphere) + " m",
+                           timeFor(curves[f], defaultError));
     }
+    // Before and after: the time today's settings need for the error the old defaults had, as a
+    // ratio to the old defaults' time.
+    const auto [beforeSeconds, before] = curves.back()[3];
+    const double ratio = timeFor(curves.front(), before) * defaultSeconds / beforeSeconds;
+    std::printf("%s: before (sphere %.2f m, %llu rays): %.3f dB in %.3f s; today's sphere reaches it in %s of that time\n",
+                c.name.c_str(), kSphereBefore, static_cast<unsigned long long>(kRaysBefore), before, beforeSeconds,
+                std::isnan(ratio) ? "more than 2x" : plot::number(ratio).c_str());
     std::printf("%s defaults (%llu rays, %.0f dB): %.3f s on one thread, tail level error %.3f dB\n", c.name.c_str(),
                 static_cast<unsigned long long>(d), c.config.energyThresholdDb, defaultSeconds, defaultError);
   }
 
-  std::printf("\n%-8s %7s %7s %8s %8s  %-48s  %-48s\n", "case", "cut dB", "rays", "time s", "tail dB",
+  std::printf("\n%-8s %7s %7s %7s %8s %8s  %-48s  %-48s\n", "case", "cut dB", "sphere", "rays", "time s", "tail dB",
               "early (0-20 ms) rel. L2 per band 125 Hz..16 kHz", "tail rel. L2 per band");
   std::ofstream csv(outDir + "/time_to_error.csv.tmp");
-  csv << "case,threshold_db,rays,seconds";
+  csv << "case,threshold_db,sphere_m,rays,seconds";
   for (const char* w : {"early", "tail", "tail_db"})
     for (int b = 0; b < kBands; ++b) csv << "," << w << "_band" << b;
   csv << "\n";
@@ -275,9 +295,9 @@ int main(int argc, char** argv) {
       std::snprintf(buf, sizeof buf, "%.3f ", m.tail[b]);
       tail += buf;
     }
-    std::printf("%-8s %7.0f %7llu %8.3f %8.3f  %-48s  %-48s\n", m.caseName.c_str(), m.thresholdDb,
+    std::printf("%-8s %7.0f %7.2f %7llu %8.3f %8.3f  %-48s  %-48s\n", m.caseName.c_str(), m.thresholdDb, m.sphereMetres,
                 static_cast<unsigned long long>(m.rays), m.seconds, m.headline(), early.c_str(), tail.c_str());
-    csv << m.caseName << "," << m.thresholdDb << "," << m.rays << "," << m.seconds;
+    csv << m.caseName << "," << m.thresholdDb << "," << m.sphereMetres << "," << m.rays << "," << m.seconds;
     for (double v : m.early) csv << "," << v;
     for (double v : m.tail) csv << "," << v;
     for (double v : m.tailLevel) csv << "," << v;
@@ -293,23 +313,22 @@ int main(int argc, char** argv) {
   plot::Figure fig(1000, 620);
   fig << "set logscale xy\nset grid\nset key outside right\nset xlabel 'time of propagate() on one thread (s)'\n"
          "set ylabel 'tail level error, RMS over bands and 10 ms bins (dB)'\n"
-         "set title 'time to error: rays 1/8 ... 2 x the defaults, per ray cut-off'\n";
+         "set title 'time to error: rays 1/8 ... 2 x the defaults, per ray cut-off and receiver sphere'\n";
   std::string plotCmd = "plot ";
   int block = 0;
   for (const std::string name : {"office", "shoebox"}) {
-    std::vector<double> thresholds;
+    std::vector<std::pair<double, double>> families;  // (cut-off, sphere) in the order measured
     for (const Measured& m : rows)
-      if (m.caseName == name && std::find(thresholds.begin(), thresholds.end(), m.thresholdDb) == thresholds.end())
-        thresholds.push_back(m.thresholdDb);
-    for (double th : thresholds) {
+      if (m.caseName == name && std::find(families.begin(), families.end(), std::pair{m.thresholdDb, m.sphereMetres}) == families.end())
+        families.emplace_back(m.thresholdDb, m.sphereMetres);
+    for (const auto& [th, sphere] : families) {
       std::vector<std::vector<double>> pts;
       for (const Measured& m : rows)
-        if (m.caseName == name && m.thresholdDb == th)
-          pts.push_back({m.seconds, m.headline()});
+        if (m.caseName == name && m.thresholdDb == th && m.sphereMetres == sphere) pts.push_back({m.seconds, m.headline()});
       const std::string id = "$c" + std::to_string(block++);
       fig << plot::dataBlock(id.substr(1), pts);
       plotCmd += std::string(block > 1 ? ", " : "") + id + " with linespoints lw 2 title " +
-                 plot::quoted(name + ", cut-off " + std::to_string(static_cast<int>(th)) + " dB");
+                 plot::quoted(name + ", cut-off " + std::to_string(static_cast<int>(th)) + " dB, sphere " + plot::number(sphere) + " m");
     }
   }
   fig << plotCmd << "\n";

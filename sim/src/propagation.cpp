@@ -119,6 +119,9 @@ struct BatchResult {
 };
 
 // Everything fixed during one propagate() call.
+// The smallest receiver sphere, metres: a receiver closer than this to a surface keeps it.
+constexpr double kMinReceiverRadius = 0.01;
+
 struct Context {
   const AcousticScene* scene;
   const Source* source;
@@ -128,6 +131,7 @@ struct Context {
   Bands air{};  // energy attenuation per metre
   double minAir = 0.0;
   LateField* lateShape;
+  double receiverRadius;  // the receiver sphere's, metres: the config's, or less where a surface is nearer
   double receiverVolume;
   const std::vector<MaterialTerms>* materials;  // per Scene::materials entry
   int completeOrder = 0;  // image-source sequences up to this order are enumerated, not proposed by rays
@@ -256,7 +260,7 @@ struct RayState {
 
 // Fluence estimator: energy of the ray's segment [0, tEnd] inside the receiver sphere.
 void sphereDeposit(const Context& ctx, const RayState& ray, double tEnd, BatchResult& out) {
-  const double r = ctx.config->receiverRadiusMetres;
+  const double r = ctx.receiverRadius;
   const Vec3 w = ctx.receiver - ray.origin;
   const double tc = w.dot(ray.direction);
   const double d2 = w.squaredNorm() - tc * tc;
@@ -801,7 +805,11 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     ctx.noAir = std::all_of(ctx.air.begin(), ctx.air.end(), [](double a) { return a == 0.0; });
   }
   ctx.lateShape = &late;
-  ctx.receiverVolume = 4.0 / 3.0 * kPi * std::pow(config.receiverRadiusMetres, 3);
+  // The sphere stays in free air: a part behind a surface would see no rays and bias the
+  // fluence estimate low by the volume it loses.
+  ctx.receiverRadius = std::max(kMinReceiverRadius, scene.tracer().nearestSurfaceDistance(receiverWorld, config.receiverRadiusMetres));
+  ctx.receiverVolume = 4.0 / 3.0 * kPi * std::pow(ctx.receiverRadius, 3);
+  result.stats.receiverRadiusMetres = ctx.receiverRadius;
 
   // Direct path.
   if (config.direct) {

@@ -2,6 +2,9 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <mutex>
 #include <utility>
 
@@ -54,6 +57,55 @@ void toEmbree(const TraceRay& in, RTCRay& out) {
   out.mask = 0xffffffffu;
   out.id = 0;
   out.flags = 0;
+}
+
+// The point of triangle abc closest to p, by the Voronoi region of p (vertex, edge or face).
+Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const double denom = va + vb + vc;
+  if (!(denom > 0)) {  // degenerate (zero-area) triangle: the nearest of its three edges
+    Vec3 best = a;
+    for (const auto& [u, v] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) {
+      const Vec3 e = v - u;
+      const double len2 = e.squaredNorm();
+      const Vec3 q = len2 > 0 ? Vec3(u + std::clamp((p - u).dot(e) / len2, 0.0, 1.0) * e) : u;
+      if ((q - p).squaredNorm() < (best - p).squaredNorm()) best = q;
+    }
+    return best;
+  }
+  return a + (vb / denom) * ab + (vc / denom) * ac;
+}
+
+struct NearestQuery {
+  const scenes::Scene* scene;
+  Vec3 point;
+  double distance;
+};
+
+bool nearestCallback(RTCPointQueryFunctionArguments* args) {
+  auto* q = static_cast<NearestQuery*>(args->userPtr);
+  const scenes::Triangle& t = q->scene->triangles[args->primID];
+  const Vec3 c = closestPointOnTriangle(q->point, q->scene->vertex(t[0]), q->scene->vertex(t[1]), q->scene->vertex(t[2]));
+  const double d = (c - q->point).norm();
+  if (!(d < q->distance)) return false;
+  q->distance = d;
+  // Shrink the query (rounded up, so the float radius never cuts off a closer triangle).
+  args->query->radius = std::nextafter(static_cast<float>(d), std::numeric_limits<float>::infinity());
+  return true;
 }
 
 }  // namespace
@@ -195,6 +247,22 @@ bool RayTracer::segmentClear(const Vec3& from, const Vec3& to, double eps) const
   ray.tNear = static_cast<float>(eps);
   ray.tFar = static_cast<float>(length - eps);
   return !occluded(ray);
+}
+
+double RayTracer::nearestSurfaceDistance(const Vec3& p, double maxDistance) const {
+  BV_CHECK_GE(maxDistance, 0.0);
+  NearestQuery q{scene_, p, maxDistance};
+  RTCPointQuery query;
+  query.x = static_cast<float>(p.x());
+  query.y = static_cast<float>(p.y());
+  query.z = static_cast<float>(p.z());
+  query.time = 0.0f;
+  // Rounded up, with a margin for the float position.
+  query.radius = static_cast<float>(maxDistance * (1 + 1e-6) + 1e-6 * p.cwiseAbs().maxCoeff());
+  RTCPointQueryContext context;
+  rtcInitPointQueryContext(&context);
+  rtcPointQuery(static_cast<RTCScene>(rtcScene_), &query, &context, nearestCallback, &q);
+  return q.distance;
 }
 
 }  // namespace bv::sim

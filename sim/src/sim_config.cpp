@@ -8,7 +8,7 @@ namespace bv::sim {
 //   seed                 integer   1       keys every random number (rays, diffuse signs, late noise)
 //   threads              integer   0       worker threads, 0 = all; results do not depend on it
 //   duration_s           seconds   0.5     length of the impulse response; later arrivals dropped
-//   rays                 integer   20000   rays from the speaker
+//   rays                 integer   14000   rays from the speaker
 //   batch_rays           integer   256     rays per parallel batch (the unit of the fixed-order reduction)
 //   max_order            integer   0       reflections after which a ray stops (0: none; a ray
 //                                          stops past duration_s or below energy_threshold_db)
@@ -22,8 +22,9 @@ namespace bv::sim {
 //                                          late field and are synthesised as noise; image-source
 //                                          paths are always exact
 //   late_bin_s           seconds   0.001   bin width of the late field
-//   receiver_radius_m    metres    0.15    receiver sphere for paths ending specularly after a diffuse
-//                                          reflection or beyond specular_order
+//   receiver_radius_m    metres    0.3     receiver sphere for paths ending specularly after a diffuse
+//                                          reflection or beyond specular_order; shrinks to the
+//                                          distance of the nearest surface
 //   direct               bool      true    include the direct sound
 //   air.temperature_c    Celsius   20      speed of sound and air absorption
 //   air.humidity_percent percent   50      relative humidity (air absorption)

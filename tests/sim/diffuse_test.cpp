@@ -384,6 +384,36 @@ TEST(Reverberation, EnergyIsConservedWithoutAbsorption) {
   }
 }
 
+// The same diffuse field near a surface: a receiver 0.12 m above the floor with a 0.4 m sphere
+// asked for. The sphere shrinks to the free distance; were it kept, the 28 % of it below the floor
+// would see no rays and the paths it counts (specular after a diffuse bounce, most of the energy
+// at s = 0.4) would come out about 15 % low.
+TEST(Reverberation, ReceiverSphereNearASurfaceStaysInFreeAir) {
+  const Vec3 size(3, 4, 5);
+  const scenes::Scene box = scenes::makeShoebox(size, material("rigid", 0.0, 0.4));
+  const EmbreeDevice device;
+  const AcousticScene scene(device, box);
+  PropagationConfig cfg;
+  cfg.rays = 60000;
+  cfg.durationSeconds = 0.35;
+  cfg.splitTimeSeconds = 0.03;
+  cfg.airAbsorption = false;
+  cfg.maxOrder = 100000;
+  cfg.receiverRadiusMetres = 0.4;
+  cfg.seed = 3;
+  Source source;
+  source.positionWorld = Vec3(0.9, 1.3, 1.7);
+  const Propagation p = propagate(scene, source, Vec3(2.1, 2.6, 0.12), cfg);
+  EXPECT_NEAR(p.stats.receiverRadiusMetres, 0.12, 1e-9);
+  const Envelope e = envelope(p, cfg.durationSeconds, 0.05);
+  const double expected = 4 * kPi * p.speedOfSound / size.prod() * 0.05;
+  double mean = 0;
+  for (std::size_t i = 1; i < e.energy.size(); ++i) mean += e.energy[i][3] / (e.energy.size() - 1);
+  // Measured over seeds 1-5: 0.978-1.018 of the expected (sd 1.5 %); with the sphere kept at
+  // 0.4 m, 0.833-0.838.
+  EXPECT_NEAR(mean, expected, 0.05 * expected);
+}
+
 // ---------------------------------------------------------------------------------------------
 
 scenes::Scene furnishedRoom() {
@@ -430,7 +460,7 @@ TEST(Determinism, SeedsAgreeStatistically) {
   const EmbreeDevice device;
   const AcousticScene scene(device, room);
   PropagationConfig cfg;
-  cfg.rays = 3000;
+  cfg.rays = 12000;
   cfg.durationSeconds = 0.3;
   Source source;
   source.positionWorld = Vec3(2.55, 2.0, 0.25);
@@ -443,9 +473,11 @@ TEST(Determinism, SeedsAgreeStatistically) {
     specular.push_back(p.stats.specularPaths);
   }
   EXPECT_NE(late[0], late[1]);
-  for (double v : late) EXPECT_NEAR(v, late[0], 0.05 * late[0]);
+  // The late energy's spread over seeds, measured over 24 seeds at these rays: 2.5 % (4.9 % with a
+  // 0.15 m receiver sphere); 10 % is about 3 standard deviations of a difference of two seeds.
+  for (double v : late) EXPECT_NEAR(v, late[0], 0.10 * late[0]);
   // Rays only propose plane sequences: a path whose beam is narrower than the ray spacing can be
-  // missed by one seed (here at most a few of ~55 paths at 3000 rays).
+  // missed by one seed (here at most a few of ~55 paths).
   for (std::size_t n : specular) EXPECT_NEAR(static_cast<double>(n), static_cast<double>(specular[0]), 3.0);
 }
 

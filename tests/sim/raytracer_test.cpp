@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "bv/core/rng.h"
@@ -82,6 +84,35 @@ TEST(RayTracer, MoveKeepsTheScene) {
   TraceRay ray;
   ray.origin = Vec3f(1, 1, 1);
   EXPECT_NEAR(b.closestHit(ray).t, 1.0f, 1e-5f);
+}
+
+// Nearest surface: inside a box it is the distance to the nearest wall (closed form), capped at
+// the query radius; for one triangle, each Voronoi region (face, edge, vertex) by hand.
+TEST(RayTracer, NearestSurfaceDistanceMatchesClosedForms) {
+  const Vec3 size(3, 4, 5);
+  const scenes::Scene room = scenes::makeShoebox(size, plain());
+  const EmbreeDevice device;
+  const RayTracer tracer(device, room);
+  Rng rng(11);
+  for (int i = 0; i < 200; ++i) {
+    const Vec3 p(0.01 + 2.98 * rng.uniform(), 0.01 + 3.98 * rng.uniform(), 0.01 + 4.98 * rng.uniform());
+    const double wall = std::min({p.x(), size.x() - p.x(), p.y(), size.y() - p.y(), p.z(), size.z() - p.z()});
+    EXPECT_NEAR(tracer.nearestSurfaceDistance(p, 10.0), wall, 1e-9) << p.transpose();
+    EXPECT_NEAR(tracer.nearestSurfaceDistance(p, 0.3), std::min(0.3, wall), 1e-9) << p.transpose();
+  }
+
+  scenes::Scene one;
+  const std::uint16_t mat = one.addMaterial(plain());
+  one.addTriangle(Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), mat, scenes::Label::Wall);
+  const RayTracer single(device, one);
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.2, 0.2, 0.5), 10), 0.5, 1e-12);             // face
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.2, 0.2, -0.7), 10), 0.7, 1e-12);            // face, behind
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(-1, -1, 0), 10), std::sqrt(2.0), 1e-12);       // vertex a
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(2, 0, 1), 10), std::sqrt(2.0), 1e-12);         // vertex b
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.5, -2, 0), 10), 2.0, 1e-12);                // edge ab
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(-0.5, 0.3, 0), 10), 0.5, 1e-12);              // edge ac
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(1, 1, 0), 10), std::sqrt(0.5), 1e-12);        // edge bc
+  EXPECT_EQ(single.nearestSurfaceDistance(Vec3(5, 5, 5), 2.5), 2.5);                           // none within
 }
 
 }  // namespace

@@ -53,7 +53,9 @@ struct Source {
 };
 
 struct PropagationConfig {
-  std::uint64_t rays = 20000;          // rays from the source
+  // Rays from the source. 14 000 with the 0.3 m sphere reach the office tail's error that 20 000
+  // had with the 0.15 m one in 0.66 of the time (bench/bench_time_to_error.cpp).
+  std::uint64_t rays = 14000;
   int batchRays = 256;                 // rays per batch (the unit of parallel work and of reduction)
   // Reflections after which a ray stops; 0 (the default): no count limit, a ray stops when it
   // outlives the duration or falls below the energy threshold (a fixed 200 cut reverberant tails
@@ -69,7 +71,11 @@ struct PropagationConfig {
   double durationSeconds = 0.5;        // arrivals after this time are dropped
   double splitTimeSeconds = 0.08;      // statistical arrivals after this go to the LateField
   double lateBinSeconds = 0.001;       // LateField bin width
-  double receiverRadiusMetres = 0.15;  // receiver sphere for the late specular remainder
+  // Receiver sphere for the late specular remainder, at most this radius: it shrinks to the
+  // distance of the nearest surface, so it never reaches behind one (stats.receiverRadiusMetres).
+  // 0.3 m, the rig's clearance: in the office's tail about 3x less squared error than 0.15 m at the
+  // same rays (bench/bench_time_to_error.cpp).
+  double receiverRadiusMetres = 0.3;
   bool direct = true;                  // include the direct path
   AirState air;
   bool airAbsorption = true;
@@ -106,6 +112,7 @@ struct PropagationStats {
   std::uint64_t candidatesTested = 0; // plane sequences validated
   std::uint64_t specularPaths = 0;    // distinct valid image-source paths
   int specularCompleteOrder = 0;      // image-source paths up to this order were enumerated exhaustively
+  double receiverRadiusMetres = 0.0;  // the receiver sphere used: the config's, or the distance to the nearest surface if less
   double seconds = 0.0;               // wall time of the propagation
   std::uint64_t embreeQueries() const { return closestHitRays + shadowRays + validationRays; }
 };

@@ -81,6 +81,9 @@ class RayTracer {
   bool occluded(const TraceRay& ray) const;
   // True when nothing blocks the open segment (from + eps, to - eps), eps in metres.
   bool segmentClear(const Vec3& from, const Vec3& to, double eps) const;
+  // Distance from p to the nearest point of any triangle, or maxDistance when none lies closer
+  // (an Embree point query within that radius; the distance itself is computed in double).
+  double nearestSurfaceDistance(const Vec3& p, double maxDistance) const;
 
  private:
   const scenes::Scene* scene_ = nullptr;

@@ -1,0 +1,64 @@
+// make-dataset's throughput, today's defaults against the method before them, interleaved in one
+// process on the same machine: samples per second of generateShard (scene, propagation, two-ear
+// rendering, recording, camera, files) on the default office with the shipped calibrated config,
+// all threads.
+//  - before: a 0.15 m receiver sphere and 20 000 rays, the defaults until the sphere grew;
+//  - today:  the defaults (a 0.3 m sphere, shrunk near surfaces, and 14 000 rays), which reach the
+//    office tail's error of "before" in 0.66 of its propagation time (bench_time_to_error).
+// Each round makes a fresh dataset of each kind in a temporary folder; the best round counts.
+// Usage: bv_bench_make_dataset [samples per dataset (default 12)] [rounds (default 3)]
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "bv/dataset/calibrate.h"
+#include "bv/dataset/generator.h"
+
+namespace {
+
+using namespace bv;
+
+// The shipped calibrated config with top-level keys put in front (they are not in it).
+std::string withKeys(const std::string& config, const std::string& keys) {
+  const std::size_t brace = config.find('{');
+  return "{" + keys + "," + config.substr(brace + 1);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::uint64_t samples = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 12;
+  const int rounds = argc > 2 ? std::atoi(argv[2]) : 3;
+  const std::string today = dataset::shippedCalibratedConfig();
+  const std::string before = withKeys(today, "\"rays\": 20000, \"receiver_radius_m\": 0.15");
+  const std::filesystem::path root = std::filesystem::temp_directory_path() / ("bv_bench_make_dataset-" + std::to_string(::getpid()));
+  double best[2] = {0, 0};
+  for (int round = 0; round < rounds; ++round) {
+    for (int k = 0; k < 2; ++k) {
+      dataset::GeneratorOptions o;
+      o.samples = samples;
+      o.configText = k == 0 ? before : today;
+      o.configSource = k == 0 ? "<before>" : "<today>";
+      const std::string out = (root / (std::to_string(round) + (k == 0 ? "-before" : "-today"))).string();
+      const dataset::GeneratorTimings t = dataset::generateShard(o, out, dataset::Shard{});
+      const double rate = static_cast<double>(t.generated) / t.wallSeconds;
+      best[k] = std::max(best[k], rate);
+      std::printf("round %d %-6s: %llu samples in %.1f s, %.2f samples/s (propagation %.1f s, synthesis %.1f s, camera %.1f s, files %.1f s)\n",
+                  round, k == 0 ? "before" : "today", static_cast<unsigned long long>(t.generated), t.wallSeconds, rate,
+                  t.propagationSeconds, t.synthesisSeconds, t.cameraSeconds, t.ioSeconds);
+      std::error_code ec;
+      std::filesystem::remove_all(out, ec);
+    }
+  }
+  std::error_code ec;
+  std::filesystem::remove_all(root, ec);
+  std::printf("make-dataset, default office, calibrated config, all threads, best of %d rounds:\n", rounds);
+  std::printf("  before (0.15 m sphere, 20 000 rays): %.2f samples/s\n", best[0]);
+  std::printf("  today  (0.3 m sphere, 14 000 rays):  %.2f samples/s\n", best[1]);
+  std::printf("  ratio today / before: %.2f (goal 2, issue 13), at the tail error of before or better\n", best[1] / best[0]);
+  return 0;
+}
