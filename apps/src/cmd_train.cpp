@@ -30,7 +30,7 @@ void addCommonTrainOptions(CLI::App* cli, TrainOptions* o) {
   cli->add_flag("--resume", o->resume, "continue the run in --out exactly where its last.ckpt left it");
   cli->add_option("--epochs", o->epochs, "epochs (overrides the config)")->check(CLI::Range(1, 1000000000));
   cli->add_option("--max-steps", o->maxSteps, "stop after this many optimiser steps")->check(nonNegativeInteger());
-  cli->add_option("--threads", o->threads, "libtorch threads (0: its default)")->check(CLI::Range(0, 4096));
+  cli->add_option("--threads", o->threads, "libtorch threads (0: OMP_NUM_THREADS if set, else all cores)")->check(CLI::Range(0, 4096));
   cli->add_option_function<std::uint64_t>(
          "--seed", [o](const std::uint64_t& s) { o->seed = s, o->seedGiven = true; }, "seed (overrides the config)")
       ->check(nonNegativeInteger());
@@ -105,6 +105,7 @@ Command addEvaluateCommand(CLI::App& app) {
   cli->add_option("--split", *split, "train, val or test")->capture_default_str()->check(CLI::IsMember({"train", "val", "test"}));
   cli->add_option("--out", r->outDir, "folder for eval.md, eval.csv, eval.json")->required();
   cli->add_option("--batch-size", r->batchSize, "samples per forward pass")->check(CLI::Range(1, 100000))->capture_default_str();
+  cli->add_option("--threads", r->threads, "libtorch threads (0: OMP_NUM_THREADS if set, else all cores)")->check(CLI::Range(0, 4096));
   return {cli, [r, split] {
             r->split = dataset::parseSplit(*split, "--split");
             std::fputs(model::evaluate(*r).c_str(), stdout);

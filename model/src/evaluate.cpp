@@ -74,6 +74,7 @@ std::string evaluate(const EvaluateRequest& request) {
   if (request.checkpoints.empty()) throw InputError("no checkpoint given", {"--ckpt"});
   if (request.outDir.empty()) throw InputError("no output folder given", {"--out"});
   makeDirectories(request.outDir);
+  useThreads(request.threads);
   DirectoryLock lock(request.outDir);
   std::vector<Row> rows;
   std::string splitName = dataset::splitName(request.split);

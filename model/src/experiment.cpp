@@ -353,6 +353,7 @@ class Engine {
       e.dataDir = dataDir(d);
       e.split = dataset::Split::Test;
       e.outDir = dir;
+      e.threads = request_.threads;
       evaluate(e);
     }
     const std::string path = dir + "/eval.json";

@@ -1,6 +1,11 @@
 #include "session.h"
 
+#include <torch/utils.h>
+
+#include <algorithm>
+#include <cstdlib>
 #include <set>
+#include <thread>
 
 #include "bv/core/fs.h"
 
@@ -39,6 +44,11 @@ torch::Tensor maskedL1(const torch::Tensor& prediction, const torch::Tensor& tar
   const torch::Tensor perImageSum = ((prediction - target).abs() * mask).sum({1, 2, 3});
   const torch::Tensor perImageCount = mask.sum({1, 2, 3});
   return (perImageSum / perImageCount.clamp_min(1.0)).mean();
+}
+
+void useThreads(int threads) {
+  if (threads <= 0 && std::getenv("OMP_NUM_THREADS") != nullptr) return;
+  torch::set_num_threads(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
 }
 
 }  // namespace bv::model

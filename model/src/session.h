@@ -30,6 +30,10 @@ struct BatchTensors {
 };
 BatchTensors toTensors(const Batch& batch, const torch::Device& device);
 
+// libtorch's intra-op threads: `threads` when > 0; otherwise OMP_NUM_THREADS when set, else every
+// core (libtorch's own default counts physical cores per socket: 1 on the 2-core machines).
+void useThreads(int threads);
+
 // Mean over images of the masked mean |prediction - target| (images without a valid pixel count 0,
 // and the mean is over all images): the training objective's L1.
 torch::Tensor maskedL1(const torch::Tensor& prediction, const torch::Tensor& target, const torch::Tensor& mask);

@@ -252,9 +252,7 @@ TrainResult train(const TrainRequest& request) {
                        {lastPath, "train_config"});
     }
   }
-  if (cfg.threads > 0) {
-    torch::set_num_threads(cfg.threads);
-  }
+  useThreads(cfg.threads);
   const torch::Device device = torch::cuda::is_available() ? torch::Device(torch::kCUDA) : torch::Device(torch::kCPU);
 
   // Data.

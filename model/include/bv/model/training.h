@@ -58,7 +58,7 @@ namespace bv::model {
 //   patience               int     early stopping: epochs without a better val L1 (0: off); default 10
 //   min_delta              double  an improvement must exceed this (normalised L1); default 0
 //   seed                   uint64  weights, order, augmentation and subsets; default 0
-//   threads                int     torch intra-op threads (0: leave libtorch's default); default 0
+//   threads                int     torch intra-op threads (0: OMP_NUM_THREADS if set, else all cores); default 0
 //   workers                int     loader threads; default 2
 //   prefetch               int     batches made ahead; default 4
 //   augment                bool    window jitter and noise (data pipeline); default true
@@ -131,6 +131,7 @@ struct EvaluateRequest {
   std::string outDir;      // eval.md, eval.csv, eval.json (and per-distance errors)
   int batchSize = 16;
   int workers = 2;
+  int threads = 0;  // libtorch intra-op threads (0: OMP_NUM_THREADS if set, else all cores)
 };
 
 // Writes the tables and returns the markdown.
