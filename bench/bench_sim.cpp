@@ -15,11 +15,14 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <vector>
 
+#include "bv/core/math.h"
 #include "bv/core/rng.h"
+#include "bv/sim/camera.h"
 #include "bv/sim/propagation.h"
 #include "bv/sim/sim_config.h"
 #include "bv/sim/synthesis.h"
@@ -166,5 +169,39 @@ int main(int argc, char** argv) {
   std::printf("time per simulated pose: %.3f s = tracing %.3f s + synthesis %.3f s (%.0f %% tracing); %.2f us per output frame (%zu frames)\n",
               total, bestTrace, bestSynth, 100 * bestTrace / total, 1e6 * total / frames, frames);
   std::printf("ratio synthesis / tracing: %.2f\n", bestSynth / bestTrace);
+
+  // (c) the camera's primary rays (the default 1280 x 720 frame from the rig's camera, one row a
+  // batch as renderCamera traces them), traced as coherent packets and as incoherent rays,
+  // interleaved; the hits must agree.
+  const sim::CameraConfig cam;  // the defaults
+  const Vec3 eye = config.rig.cameraWorld(pose);
+  const Eigen::Matrix3d axes = worldFromRig(pose).linear();
+  const double tanH = std::tan(degToRad(cam.hfovDeg) / 2), tanV = std::tan(degToRad(cam.vfovDeg) / 2);
+  const auto pixels = static_cast<std::size_t>(cam.width) * cam.height;
+  std::vector<sim::TraceRay> primary(pixels);
+  for (int r = 0; r < cam.height; ++r)
+    for (int c = 0; c < cam.width; ++c) {
+      sim::TraceRay& ray = primary[static_cast<std::size_t>(r) * cam.width + c];
+      const double px = 2.0 * (c + 0.5) / cam.width - 1.0, py = 1.0 - 2.0 * (r + 0.5) / cam.height;
+      ray.origin = eye.cast<float>();
+      ray.direction = (axes * Vec3(1.0, -px * tanH, py * tanV)).cast<float>();
+      ray.tFar = static_cast<float>(cam.maxRangeM);
+    }
+  std::vector<sim::TraceHit> camHits[2] = {std::vector<sim::TraceHit>(pixels), std::vector<sim::TraceHit>(pixels)};
+  double camBest[2] = {1e30, 1e30};
+  for (int rep = 0; rep < repetitions; ++rep)
+    for (int coherent = 0; coherent < 2; ++coherent) {
+      const double t0 = now();
+      tbb::parallel_for(0, cam.height, [&](int r) {
+        const std::size_t begin = static_cast<std::size_t>(r) * cam.width;
+        acoustic.tracer().closestHits(primary.data() + begin, camHits[coherent].data() + begin, cam.width, coherent == 1);
+      });
+      camBest[coherent] = std::min(camBest[coherent], now() - t0);
+    }
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < pixels; ++i)
+    differ += camHits[0][i].triangle != camHits[1][i].triangle || camHits[0][i].t != camHits[1][i].t;
+  std::printf("camera %d x %d primary rays: incoherent %.1f ms, coherent %.1f ms (ratio %.2f); %zu of %zu hits differ\n",
+              cam.width, cam.height, 1e3 * camBest[0], 1e3 * camBest[1], camBest[0] / camBest[1], differ, pixels);
   return 0;
 }

@@ -179,11 +179,11 @@ RayTracer& RayTracer::operator=(RayTracer&& other) noexcept {
   return *this;
 }
 
-void RayTracer::closestHits(const TraceRay* rays, TraceHit* hits, std::size_t count) const {
+void RayTracer::closestHits(const TraceRay* rays, TraceHit* hits, std::size_t count, bool coherent) const {
   auto rtc = static_cast<RTCScene>(rtcScene_);
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  context.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
   RTCRayHit chunk[kChunk];
   for (std::size_t start = 0; start < count; start += kChunk) {
     const std::size_t n = std::min(kChunk, count - start);

@@ -71,8 +71,9 @@ class RayTracer {
 
   const scenes::Scene& scene() const { return *scene_; }
 
-  // hits[i] = closest hit of rays[i], for i < count.
-  void closestHits(const TraceRay* rays, TraceHit* hits, std::size_t count) const;
+  // hits[i] = closest hit of rays[i], for i < count. coherent: the rays share an origin and run in
+  // neighbouring directions (a camera row), and Embree may trace them as packets.
+  void closestHits(const TraceRay* rays, TraceHit* hits, std::size_t count, bool coherent = false) const;
   // blocked[i] = 1 when anything lies on rays[i] within [tNear, tFar], else 0.
   void occluded(const TraceRay* rays, std::uint8_t* blocked, std::size_t count) const;
 
