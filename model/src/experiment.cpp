@@ -690,8 +690,10 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
       }
     }
   } else {
+    // The paper's headline row first, then the rows it is compared with, so that a plan cut short
+    // has the comparisons that matter most (the table keeps Table 1's order).
     for (const auto& [arch, input] : std::vector<std::pair<std::string, std::string>>{
-             {"direct", "waveform"}, {"direct", "spectrogram"}, {"direct", "gcc"}, {"rrdb", "waveform"}, {"rrdb", "gcc"}})
+             {"rrdb", "gcc"}, {"direct", "gcc"}, {"rrdb", "waveform"}, {"direct", "waveform"}, {"direct", "spectrogram"}})
       for (bool gan : {false, true}) {
         runs.push_back(lcRun(sc, calibrated, input, largest, 0, arch, gan));
         evals.emplace_back(runs.back().id, calibrated.key);
