@@ -470,6 +470,12 @@ void mergeDataset(const std::string& outDir) {
     rows[sample % k].push_back(record.row);
     for (const auto& [rel, checksum] : record.files) files.push_back({rel, checksum});
   }
+  // generation.json is written only by the shards that start before it exists; with every sample
+  // done they are long past it, so a temporary of it is one whose writer was killed (a requeued
+  // cluster task), stale on whichever host it ran.
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(outDir, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
+    if (it->path().filename().string().rfind(std::string(kGenerationFile) + ".tmp-", 0) == 0) fs::remove(it->path(), ec);
   // Every CSV and dataset.json are written as one (dataset.json last): a full disk changes none.
   std::vector<std::pair<std::string, std::string>> outputs;
   Json sceneList = Json::array();

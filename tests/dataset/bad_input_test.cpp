@@ -209,6 +209,17 @@ TEST_F(DamagedDataset, MergeDoesNotTrustEditedRecords) {
   EXPECT_NE(message.find("000001.json does not name this sample's files"), std::string::npos) << message;
 }
 
+TEST_F(DamagedDataset, MergeRemovesTheGenerationRecordOfAKilledShard) {
+  // A shard killed while writing generation.json (a requeued cluster task) leaves its temporary,
+  // under a pid of another host; the merge, with every sample done, removes it.
+  const std::string root = copy(DatasetFormat::Synthetic);
+  const std::string stale = root + "/generation.json.tmp-4194303";
+  writeFileAtomic(stale, "{");
+  mergeDataset(root);
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_TRUE(fs::exists(root + "/generation.json"));
+}
+
 TEST(HostileSceneNames, ADotDotSceneStaysInsideTheDataset) {
   // A plan named ".." becomes the folder "_." inside --out, never the folder above it.
   TempDir tmp;
