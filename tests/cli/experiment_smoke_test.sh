@@ -51,15 +51,13 @@ def cell(e, group, row, x=None):
 checks = [("e1", cell("learning-curve", "lc_physical", "waveform", 8)),
           ("e2", cell("transfer", "fraction_30", "pretrain_finetune")),
           ("e3", cell("seed-table", "seed_table", "direct_spectrogram_gan"))]
-# The network runs in float32 and its reductions round by libtorch's intra-op thread count: the
-# experiment's process and a fresh evaluate can differ there (OMP_NUM_THREADS=1 gives a fresh
-# evaluate the experiment's digits), measured 1e-9 relative in the metrics; 1e-6 allows that
-# rounding and is 1000x below the tables' printed digits.
+# Both run libtorch on every core (threads 0), so re-evaluation repeats the table's digits; with
+# other thread counts they would agree only to float32 rounding (2e-9 relative was measured).
 for folder, want in checks:
     got = json.load(open(f"{d}/{folder}/eval.json"))["rows"][0]
     for scale in ("normalised", "metres"):
         for m in metrics:
-            assert abs(got[scale][m] - want[scale][m]) <= 1e-6 * max(1, abs(want[scale][m])), \
+            assert abs(got[scale][m] - want[scale][m]) <= 1e-9 * max(1, abs(want[scale][m])), \
                 f"{folder}: {scale} {m} re-evaluates to {got[scale][m]}, the table has {want[scale][m]}"
 page = open(f"{d}/x/transfer/report/report.html").read()
 assert page.count("<h2>Experiment:") >= 2 and "<svg" in page, "the transfer report does not embed the experiments"
