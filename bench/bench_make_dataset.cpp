@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "bv/dataset/calibrate.h"
@@ -22,10 +23,11 @@ namespace {
 
 using namespace bv;
 
-// The shipped calibrated config with top-level keys put in front (they are not in it).
-std::string withKeys(const std::string& config, const std::string& keys) {
-  const std::size_t brace = config.find('{');
-  return "{" + keys + "," + config.substr(brace + 1);
+// The shipped calibrated config with these top-level keys set (replacing any it has).
+std::string withKeys(const std::string& config, const nlohmann::json& keys) {
+  nlohmann::json j = nlohmann::json::parse(config);
+  j.update(keys);
+  return j.dump();
 }
 
 }  // namespace
@@ -34,7 +36,7 @@ int main(int argc, char** argv) {
   const std::uint64_t samples = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 12;
   const int rounds = argc > 2 ? std::atoi(argv[2]) : 3;
   const std::string today = dataset::shippedCalibratedConfig();
-  const std::string before = withKeys(today, "\"rays\": 20000, \"receiver_radius_m\": 0.15");
+  const std::string before = withKeys(today, {{"rays", 20000}, {"receiver_radius_m", 0.15}});
   const std::filesystem::path root = std::filesystem::temp_directory_path() / ("bv_bench_make_dataset-" + std::to_string(::getpid()));
   double best[2] = {0, 0};
   for (int round = 0; round < rounds; ++round) {
