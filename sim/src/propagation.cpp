@@ -48,14 +48,28 @@ Vec3 uniformSphere(Rng& rng) {
   return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
-// Cosine-weighted direction about the unit normal n.
+// A uniform number in (0, 1) from 32 random bits: enough for a direction (2^-32 rad) or a
+// probability, and half the draws of Rng::uniform's 53 bits.
+double uniform32(Rng& rng) { return (static_cast<double>(rng.nextU32()) + 0.5) * 0x1.0p-32; }
+
+// Cosine-weighted direction about the unit normal n (Malley's method): a point (x, y) uniform in
+// the unit disk, by rejection from the square (no trigonometry; 1.27 tries on average), lifted
+// to the hemisphere, in the orthonormal basis of Duff et al., "Building an Orthonormal Basis,
+// Revisited" (JCGT 2017): no branch on a helper axis and no normalisation (every term is unit
+// length to rounding).
 Vec3 cosineHemisphere(const Vec3& n, Rng& rng) {
-  const double u1 = rng.uniform(), u2 = rng.uniform();
-  const double r = std::sqrt(u1), phi = 2.0 * kPi * u2;
-  const Vec3 helper = std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
-  const Vec3 t = n.cross(helper).normalized();
-  const Vec3 b = n.cross(t);
-  return (r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u1)) * n).normalized();
+  double x, y, r2;
+  do {
+    x = 2.0 * uniform32(rng) - 1.0;
+    y = 2.0 * uniform32(rng) - 1.0;
+    r2 = x * x + y * y;
+  } while (r2 >= 1.0);
+  const double sign = std::copysign(1.0, n.z());
+  const double a = -1.0 / (sign + n.z());
+  const double b = n.x() * n.y() * a;
+  const Vec3 t(1.0 + sign * n.x() * n.x() * a, sign * b, -sign * n.x());
+  const Vec3 bt(b, sign + n.y() * n.y() * a, -n.y());
+  return x * t + y * bt + std::sqrt(1.0 - r2) * n;
 }
 
 Vec3 mirror(const Vec3& p, const AcousticScene::Plane& plane) {
@@ -73,6 +87,22 @@ bool insideTriangle(const scenes::Scene& scene, std::uint32_t t, const Vec3& p) 
   const double v = (d11 * d20 - d01 * d21) / det;
   const double u = (d00 * d21 - d01 * d20) / det;
   return v >= -kBaryEps && u >= -kBaryEps && u + v <= 1.0 + kBaryEps;
+}
+
+// Whether every edge of the mesh, by its ends' positions, is shared by exactly two triangles: a
+// closed surface without holes, T-junctions or dangling faces.
+bool closedMesh(const scenes::Scene& scene) {
+  using Point = std::array<float, 3>;
+  std::map<std::pair<Point, Point>, int> edges;
+  for (const scenes::Triangle& t : scene.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const scenes::Vertex& a = scene.vertices[t[k]];
+      const scenes::Vertex& b = scene.vertices[t[(k + 1) % 3]];
+      Point pa{a.x, a.y, a.z}, pb{b.x, b.y, b.z};
+      if (pb < pa) std::swap(pa, pb);
+      ++edges[{pa, pb}];
+    }
+  return std::all_of(edges.begin(), edges.end(), [](const auto& e) { return e.second == 2; });
 }
 
 struct PlaneSequence {
@@ -105,7 +135,7 @@ struct SpecularPath {
 // double operations the per-hit code would do on the float tables (so results are unchanged).
 struct MaterialTerms {
   Bands reflected{};     // 1 - absorption
-  Bands scattering{};    // scattering as double
+  Bands rain{};          // (1 - a) s: the diffuse rain's share of the incident energy
   Bands diffuseKeep{};   // (1 - a) s / sBar: energy factor of a diffuse continuation
   Bands specularKeep{};  // (1 - a) (1 - s) / (1 - sBar): of a specular one
   double sBar = 0.0;     // band-averaged scattering, the probability of a diffuse continuation
@@ -116,6 +146,30 @@ struct BatchResult {
   std::vector<SpecularPath> specular;
   std::vector<double> late;  // LateField::energy layout
   PropagationStats stats;
+};
+
+// Air attenuation without an exp per deposit: exp(-a L) = exp(-a k step) exp(-a delta), the first
+// factor from a table (k = floor(L / step)), the second by its Taylor polynomial to x^4, x = a
+// delta < 0.01 (the step is chosen so): relative error below x^5 / 120 < 1e-12, far below the
+// arrivals' float storage (6e-8). Empty (std::exp instead) when the table would be too large.
+struct AirTable {
+  double step = 0.0, inverseStep = 0.0;  // metres, 1 / metres
+  std::vector<Bands> attenuation;        // [k][b] = exp(-air_b k step)
+
+  static constexpr double kMaxExponent = 0.01;     // air_b x step, at most
+  static constexpr std::size_t kMaxEntries = 1 << 16;  // 4 MB
+
+  AirTable(const Bands& air, double maxMetres) {
+    const double largest = *std::max_element(air.begin(), air.end());
+    if (!(largest > 0.0) || !(maxMetres > 0.0)) return;
+    step = kMaxExponent / largest;
+    const double entries = std::floor(maxMetres / step) + 2;  // lengths up to maxMetres and a margin
+    if (!(entries <= static_cast<double>(kMaxEntries))) return;
+    inverseStep = 1.0 / step;
+    attenuation.resize(static_cast<std::size_t>(entries));
+    for (std::size_t k = 0; k < attenuation.size(); ++k)
+      for (int b = 0; b < kBands; ++b) attenuation[k][b] = std::exp(-air[b] * (static_cast<double>(k) * step));
+  }
 };
 
 // Everything fixed during one propagate() call.
@@ -137,10 +191,26 @@ struct Context {
   int completeOrder = 0;  // image-source sequences up to this order are enumerated, not proposed by rays
   bool convexInside = false;  // a convex room with source and receiver inside: nothing is ever occluded
   bool noAir = true;          // air absorption off: every attenuation is exp(-0) = 1, skipped
+  const AirTable* airTable = nullptr;  // set when !noAir
 };
 
-// Air attenuation of band b over `metres`: exactly 1 (no exp) without air absorption.
-double airFactor(const Context& ctx, int b, double metres) { return ctx.noAir ? 1.0 : std::exp(-ctx.air[b] * metres); }
+// energy[b] *= the air attenuation of band b over `metres`, exp(-air_b metres); nothing without
+// air absorption.
+void applyAir(const Context& ctx, double metres, Bands& energy) {
+  if (ctx.noAir) return;
+  const AirTable& t = *ctx.airTable;
+  if (t.attenuation.empty() || !(metres >= 0.0)) {
+    for (int b = 0; b < kBands; ++b) energy[b] *= std::exp(-ctx.air[b] * metres);
+    return;
+  }
+  const auto k = std::min(static_cast<std::size_t>(metres * t.inverseStep), t.attenuation.size() - 1);
+  const double delta = metres - static_cast<double>(k) * t.step;
+  const Bands& base = t.attenuation[k];
+  for (int b = 0; b < kBands; ++b) {
+    const double x = ctx.air[b] * delta;
+    energy[b] *= base[b] * (1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0)))));
+  }
+}
 
 // Whether the segment is clear: always, between points of a convex room with both ends inside.
 bool segmentClear(const Context& ctx, const Vec3& a, const Vec3& b) {
@@ -152,14 +222,13 @@ void deposit(const Context& ctx, BatchResult& out, double delaySeconds, const Ba
   const PropagationConfig& cfg = *ctx.config;
   if (delaySeconds >= cfg.durationSeconds) return;
   if (delaySeconds < cfg.splitTimeSeconds) {
-    Arrival a;
+    Arrival& a = out.early.emplace_back();
     a.delaySeconds = delaySeconds;
     for (int b = 0; b < kBands; ++b) a.energy[b] = static_cast<float>(energy[b]);
     a.sign = sign;
     a.directionWorld = direction;
     a.kind = ArrivalKind::Diffuse;
     a.order = static_cast<std::uint8_t>(std::min(order, 255));
-    out.early.push_back(a);
     return;
   }
   const LateField& shape = *ctx.lateShape;
@@ -271,8 +340,9 @@ void sphereDeposit(const Context& ctx, const RayState& ray, double tEnd, BatchRe
   const double tMid = std::clamp(tc, t0, t1);
   const double chord = t1 - t0;
   Bands e;
-  for (int b = 0; b < kBands; ++b)
-    e[b] = ray.energy[b] * airFactor(ctx, b, ray.length + tMid) * chord / ctx.receiverVolume;
+  const double f = chord / ctx.receiverVolume;
+  for (int b = 0; b < kBands; ++b) e[b] = ray.energy[b] * f;
+  applyAir(ctx, ray.length + tMid, e);
   Rng signRng = Rng(ray.rng.key() ^ 0x5bd1e995ull, static_cast<std::uint64_t>(ray.order));
   const float sign = (signRng.nextU32() & 1u) ? 1.0f : -1.0f;
   deposit(ctx, out, (ray.length + tMid) / ctx.c, e, -ray.direction, sign, ray.order);
@@ -290,12 +360,10 @@ bool belowFloor(const Context& ctx, double maxEnergy, const RayState& ray) {
   return maxEnergy * std::exp(-x) < ray.energyFloor;
 }
 
-// A diffuse-rain contribution waiting for its occlusion test. `energy` holds the factors of the
-// Lambert term before the division by pi rho^2, which is done only for unblocked rays.
+// A diffuse-rain contribution waiting for its occlusion test.
 struct Shadow {
-  Vec3 point;
-  double distance;  // rho, metres
-  Bands energy;     // ray energy x (1 - a) x s x cos
+  Vec3 direction;   // from the receiver towards the reflection point (unit)
+  Bands energy;     // ray energy x (1 - a) x s x cos / (pi rho^2), before air absorption
   float sign;
   int order;
   double length;  // total path length, metres
@@ -312,13 +380,8 @@ struct Scratch {
   std::vector<TraceRay> shadowRays;
   std::vector<std::uint8_t> blocked;
   std::unordered_set<PlaneSequence, PlaneSequenceHash> seen;
-  std::vector<std::uint32_t> fallback;  // rays the convex fast path leaves to Embree
   std::size_t earlyHint = 0;  // early arrivals of the last batch
 };
-
-// A Lambert product at least this large cannot underflow to zero when divided by pi rho^2 (rho is
-// at most the path length), so "some band positive" decides the shadow test without dividing.
-constexpr double kNoUnderflow = 1e-250;
 
 void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scratch& scratch, BatchResult& out) {
   const PropagationConfig& cfg = *ctx.config;
@@ -357,19 +420,23 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
   while (!active.empty()) {
     traceRays.resize(active.size());
     hits.resize(active.size());
-    for (std::size_t k = 0; k < active.size(); ++k) {
-      const RayState& r = rays[active[k]];
-      traceRays[k].origin = r.origin.cast<float>();
-      traceRays[k].direction = r.direction.cast<float>();
-      traceRays[k].tNear = 0.0f;
-      traceRays[k].tFar = static_cast<float>(std::max(0.0, maxLength - r.length));
-    }
+    auto traceRayOf = [&](const RayState& r, TraceRay& t) {
+      t.origin = r.origin.cast<float>();
+      t.direction = r.direction.cast<float>();
+      t.tNear = 0.0f;
+      t.tFar = static_cast<float>(std::max(0.0, maxLength - r.length));
+    };
     if (ctx.convexInside) {
-      std::vector<std::uint32_t>& fallback = scratch.fallback;
-      fallback.clear();
-      as.convexClosestHits(traceRays.data(), hits.data(), active.size(), fallback);
-      for (std::uint32_t k : fallback) as.tracer().closestHits(&traceRays[k], &hits[k], 1);
+      // The walls' planes, straight from the rays' double states; Embree only for a ray the
+      // planes cannot place (a hole in a wall).
+      for (std::size_t k = 0; k < active.size(); ++k) {
+        const RayState& r = rays[active[k]];
+        if (as.convexClosestHit(r.origin, r.direction, 0.0, std::max(0.0, maxLength - r.length), hits[k])) continue;
+        traceRayOf(r, traceRays[k]);
+        as.tracer().closestHits(&traceRays[k], &hits[k], 1);
+      }
     } else {
+      for (std::size_t k = 0; k < active.size(); ++k) traceRayOf(rays[active[k]], traceRays[k]);
       as.tracer().closestHits(traceRays.data(), hits.data(), active.size());
     }
     out.stats.closestHitRays += active.size();
@@ -387,12 +454,13 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
       r.order += 1;
       const std::uint32_t tri = h.triangle;
       const MaterialTerms& m = materials[scene.triangleMaterial[tri]];
-      Vec3 n = h.geometricNormal.cast<double>().normalized();
+      const std::uint32_t plane = as.planeOf(tri);
+      // The plane's unit normal (exact, from the scene's vertices), facing the incoming ray.
+      Vec3 n = as.planes()[plane].normal;
       if (n.dot(r.direction) > 0) n = -n;
 
       // Image-source candidate: the sequence of planes this ray has reflected from.
       if (r.order <= cfg.specularOrder) {
-        const std::uint32_t plane = as.planeOf(tri);
         r.sequence.planes[r.order - 1] = plane;
         r.sequence.order = r.order;
         const bool repeated = r.order > 1 && r.sequence.planes[r.order - 2] == plane;
@@ -405,43 +473,40 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
 
       // Diffuse rain towards the receiver: energy x (1 - absorption) x scattering x cos / (pi rho^2).
       const Vec3 toReceiver = ctx.receiver - x;
-      const double rho = toReceiver.norm();
-      const double cosOut = rho > 0 ? n.dot(toReceiver) / rho : 0.0;
-      if (cosOut > 0 && rho > 2 * kSurfaceEps) {
-        Shadow& s = shadows.emplace_back();
-        s.point = x;
-        s.distance = rho;
+      const double rho2 = toReceiver.squaredNorm();
+      const double rho = std::sqrt(rho2);
+      const double along = n.dot(toReceiver);  // rho cos
+      if (along > 0 && rho > 2 * kSurfaceEps && r.length + rho < maxLength) {
+        const double lambert = along / (rho * kPi * rho2);
+        Shadow s;
         double largest = 0;
-        bool nonNegative = true;
         for (int b = 0; b < kBands; ++b) {
-          s.energy[b] = r.energy[b] * m.reflected[b] * m.scattering[b] * cosOut;
+          s.energy[b] = r.energy[b] * m.rain[b] * lambert;
           largest = std::max(largest, s.energy[b]);
-          nonNegative = nonNegative && s.energy[b] >= 0;
         }
         s.sign = (r.rng.nextU32() & 1u) ? 1.0f : -1.0f;
-        s.order = r.order;
-        s.length = r.length + rho;
-        // Traced when some band carries energy: decided without the division where it cannot
-        // differ from the sum of the divided energies being positive.
-        bool any = nonNegative && largest >= kNoUnderflow;
-        if (!any && !(nonNegative && largest == 0)) {
-          double sum = 0;
-          for (int b = 0; b < kBands; ++b) sum += s.energy[b] / (kPi * rho * rho);
-          any = sum > 0;
-        }
-        if (!any || !(s.length < maxLength)) {
-          shadows.pop_back();
-        } else {
-          TraceRay& ray = shadowRays.emplace_back();
-          ray.origin = x.cast<float>();
-          ray.direction = (toReceiver / rho).cast<float>();
-          ray.tNear = static_cast<float>(kSurfaceEps);
-          ray.tFar = static_cast<float>(rho - kSurfaceEps);
+        if (largest > 0) {  // some band carries energy
+          const Vec3 towards = toReceiver / rho;
+          s.direction = -towards;
+          s.order = r.order;
+          s.length = r.length + rho;
+          if (ctx.convexInside) {  // nothing can block it
+            applyAir(ctx, s.length, s.energy);
+            deposit(ctx, out, s.length / ctx.c, s.energy, s.direction, s.sign, s.order);
+            ++out.stats.shadowRays;
+          } else {
+            shadows.push_back(s);
+            TraceRay& ray = shadowRays.emplace_back();
+            ray.origin = x.cast<float>();
+            ray.direction = towards.cast<float>();
+            ray.tNear = static_cast<float>(kSurfaceEps);
+            ray.tFar = static_cast<float>(rho - kSurfaceEps);
+          }
         }
       }
 
       // Continuation: diffuse with the band-averaged scattering probability, weights per band.
-      const bool diffuse = m.sBar >= 1.0 || (m.sBar > 0.0 && r.rng.uniform() < m.sBar);
+      const bool diffuse = m.sBar >= 1.0 || (m.sBar > 0.0 && uniform32(r.rng) < m.sBar);
       const Bands& keep = diffuse ? m.diffuseKeep : m.specularKeep;
       double maxEnergy = 0;
       for (int b = 0; b < kBands; ++b) {
@@ -461,15 +526,15 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
     }
     active.resize(kept);
 
+    if (shadows.empty()) continue;
     blocked.assign(shadows.size(), 0);
-    if (!ctx.convexInside) as.tracer().occluded(shadowRays.data(), blocked.data(), shadows.size());
+    as.tracer().occluded(shadowRays.data(), blocked.data(), shadows.size());
     out.stats.shadowRays += shadows.size();
     for (std::size_t k = 0; k < shadows.size(); ++k) {
       if (blocked[k]) continue;
       Shadow& s = shadows[k];
-      const double area = kPi * s.distance * s.distance;
-      for (int b = 0; b < kBands; ++b) s.energy[b] = s.energy[b] / area * airFactor(ctx, b, s.length);
-      deposit(ctx, out, s.length / ctx.c, s.energy, (s.point - ctx.receiver) / s.distance, s.sign, s.order);
+      applyAir(ctx, s.length, s.energy);
+      deposit(ctx, out, s.length / ctx.c, s.energy, s.direction, s.sign, s.order);
     }
   }
   scratch.earlyHint = out.early.size() + out.early.size() / 8;
@@ -688,6 +753,8 @@ AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& sc
     if (hi <= kConvexTol && lo >= -kConvexTol) convex_ = false;  // a flat scene: no inside
   }
   if (convex_) {
+    for (std::size_t p = 0; p < planes_.size(); ++p)
+      inward_.push_back({innerSign_[p] * planes_[p].normal, innerSign_[p] * planes_[p].offset});
     planeTriangles_.resize(planes_.size());
     for (std::size_t p = 0; p < planes_.size(); ++p)
       for (std::uint32_t t : planes_[p].triangles) {
@@ -706,6 +773,17 @@ AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& sc
         f.id = t;
         planeTriangles_[p].push_back(f);
       }
+    // A closed convex room: the triangles of a plane tile the room's whole face on it, so a ray
+    // from inside leaving through that plane hits one of them; where they also share a material,
+    // which one does not matter (the acoustics read the material and the plane only).
+    const bool closed = closedMesh(scene);
+    wholeFace_.assign(planes_.size(), 0);
+    for (std::size_t p = 0; closed && p < planes_.size(); ++p) {
+      const auto& tris = planeTriangles_[p];
+      wholeFace_[p] = !tris.empty() && std::all_of(tris.begin(), tris.end(), [&](const FastTriangle& f) {
+        return scene.triangleMaterial[f.id] == scene.triangleMaterial[tris.front().id];
+      });
+    }
   }
 }
 
@@ -716,44 +794,55 @@ bool AcousticScene::insideConvex(const Vec3& p, double margin) const {
   return true;
 }
 
+bool AcousticScene::convexClosestHit(const Vec3& o, const Vec3& d, double tNear, double tFar, TraceHit& h) const {
+  // The nearest plane the ray leaves through (the room lies on the inner side of each): the least
+  // t = depth / speed, compared as depth_i speed_best < depth_best speed_i (speeds > 0), one
+  // division for the plane found.
+  double bestDepth = 1.0, bestSpeed = 0.0;  // t = +infinity
+  std::size_t plane = inward_.size();
+  for (std::size_t i = 0; i < inward_.size(); ++i) {
+    const double speed = -inward_[i].normal.dot(d);
+    if (speed <= 0) continue;  // moving away from this wall
+    const double depth = inward_[i].normal.dot(o) - inward_[i].offset;
+    if (depth * bestSpeed < bestDepth * speed) {
+      bestDepth = depth;
+      bestSpeed = speed;
+      plane = i;
+    }
+  }
+  h = TraceHit{};
+  if (plane == inward_.size()) return false;
+  const double best = bestDepth / bestSpeed;
+  if (!(best >= tNear)) return false;
+  if (best > tFar) return true;  // no hit within the segment
+  if (wholeFace_[plane]) {
+    const FastTriangle& f = planeTriangles_[plane].front();
+    h.t = static_cast<float>(best);
+    h.triangle = f.id;
+    h.geometricNormal = f.normal;
+    return true;
+  }
+  const Vec3 x = o + best * d;
+  for (const FastTriangle& f : planeTriangles_[plane]) {
+    const Vec3 w = x - f.a;
+    const double d20 = w.dot(f.e0), d21 = w.dot(f.e1);
+    const double v = (f.d11 * d20 - f.d01 * d21) * f.invDet;
+    const double u = (f.d00 * d21 - f.d01 * d20) * f.invDet;
+    if (v >= -kBaryEps && u >= -kBaryEps && u + v <= 1.0 + kBaryEps) {
+      h.t = static_cast<float>(best);
+      h.triangle = f.id;
+      h.geometricNormal = f.normal;
+      return true;
+    }
+  }
+  return false;  // a hole in the wall
+}
+
 void AcousticScene::convexClosestHits(const TraceRay* rays, TraceHit* hits, std::size_t count,
                                       std::vector<std::uint32_t>& fallback) const {
-  for (std::size_t k = 0; k < count; ++k) {
-    const Vec3 o = rays[k].origin.cast<double>(), d = rays[k].direction.cast<double>();
-    // The nearest plane the ray leaves through: the room lies on the inner side of each.
-    double best = std::numeric_limits<double>::infinity();
-    std::size_t plane = planes_.size();
-    for (std::size_t i = 0; i < planes_.size(); ++i) {
-      const double towards = innerSign_[i] * planes_[i].normal.dot(d);
-      if (towards >= 0) continue;  // moving away from this wall
-      const double t = innerSign_[i] * (planes_[i].normal.dot(o) - planes_[i].offset) / -towards;
-      if (t < best) {
-        best = t;
-        plane = i;
-      }
-    }
-    TraceHit& h = hits[k];
-    h = TraceHit{};
-    if (plane == planes_.size() || !(best >= rays[k].tNear)) {
+  for (std::size_t k = 0; k < count; ++k)
+    if (!convexClosestHit(rays[k].origin.cast<double>(), rays[k].direction.cast<double>(), rays[k].tNear, rays[k].tFar, hits[k]))
       fallback.push_back(static_cast<std::uint32_t>(k));
-      continue;
-    }
-    if (best > rays[k].tFar) continue;  // no hit within the segment
-    const Vec3 x = o + best * d;
-    for (const FastTriangle& f : planeTriangles_[plane]) {
-      const Vec3 w = x - f.a;
-      const double d20 = w.dot(f.e0), d21 = w.dot(f.e1);
-      const double v = (f.d11 * d20 - f.d01 * d21) * f.invDet;
-      const double u = (f.d00 * d21 - f.d01 * d20) * f.invDet;
-      if (v >= -kBaryEps && u >= -kBaryEps && u + v <= 1.0 + kBaryEps) {
-        h.t = static_cast<float>(best);
-        h.triangle = f.id;
-        h.geometricNormal = f.normal;
-        break;
-      }
-    }
-    if (!h.hit()) fallback.push_back(static_cast<std::uint32_t>(k));  // a hole in the wall
-  }
 }
 
 void validate(const PropagationConfig& c) {
@@ -804,6 +893,9 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     ctx.minAir = *std::min_element(ctx.air.begin(), ctx.air.end());
     ctx.noAir = std::all_of(ctx.air.begin(), ctx.air.end(), [](double a) { return a == 0.0; });
   }
+  // Statistical deposits have path lengths below the duration's (the ray loop stops there).
+  const AirTable airTable(ctx.air, config.durationSeconds * result.speedOfSound);
+  ctx.airTable = &airTable;
   ctx.lateShape = &late;
   // The sphere stays in free air: a part behind a surface would see no rays and bias the
   // fluence estimate low by the volume it loses.
@@ -834,7 +926,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     mt.sBar /= kBands;
     for (int b = 0; b < kBands; ++b) {
       mt.reflected[b] = 1.0 - m.absorption[b];
-      mt.scattering[b] = m.scattering[b];
+      mt.rain[b] = mt.reflected[b] * m.scattering[b];
       // Each only where that continuation can happen (sBar > 0, resp. sBar < 1).
       if (mt.sBar > 0.0) mt.diffuseKeep[b] = mt.reflected[b] * (m.scattering[b] / mt.sBar);
       if (mt.sBar < 1.0) mt.specularKeep[b] = mt.reflected[b] * ((1.0 - m.scattering[b]) / (1.0 - mt.sBar));

@@ -154,6 +154,9 @@ class AcousticScene {
   // The convex fast path of closestHits for rays from inside: fills `hits` (Embree's conventions)
   // and returns the indices of rays it could not place, for Embree.
   void convexClosestHits(const TraceRay* rays, TraceHit* hits, std::size_t count, std::vector<std::uint32_t>& fallback) const;
+  // One ray of it, from a double origin and unit direction, hits in [tNear, tFar]: fills `hit`
+  // (no hit: beyond tFar) and returns true, or false for a ray the planes cannot place.
+  bool convexClosestHit(const Vec3& origin, const Vec3& direction, double tNear, double tFar, TraceHit& hit) const;
 
  private:
   RayTracer tracer_;
@@ -161,6 +164,11 @@ class AcousticScene {
   std::vector<std::uint32_t> planeOfTriangle_;
   bool convex_ = false;
   std::vector<double> innerSign_;  // per plane: the side (+1 / -1) the room lies on
+  struct InwardPlane {               // a convex room's plane, normal pointing into the room
+    Vec3 normal;
+    double offset;
+  };
+  std::vector<InwardPlane> inward_;
   struct FastTriangle {              // the inside-triangle test's terms, precomputed
     Vec3 a, e0, e1;
     double d00, d01, d11, invDet;
@@ -168,6 +176,9 @@ class AcousticScene {
     std::uint32_t id;
   };
   std::vector<std::vector<FastTriangle>> planeTriangles_;  // per plane (convex rooms only)
+  // Per plane (convex rooms only): its triangles tile the room's face and share one material, so
+  // a ray leaving through the plane needs no inside-triangle test.
+  std::vector<std::uint8_t> wholeFace_;
 };
 
 // All arrivals from `source` at `receiverWorld`. Throws bv::InputError for an invalid config.
