@@ -21,6 +21,8 @@
 // (two renderings of the same energies differ in phase noise that no ray count removes). The
 // reference's own error is about 1/sqrt(50) = 14 % of the defaults'.
 // Usage: bv_bench_time_to_error [out_dir] (writes time_to_error.csv and time_to_error.png there)
+//        bv_bench_time_to_error --shoebox (the pyroomacoustics shoebox figures alone, seconds, to
+//        rerun beside pyroomacoustics)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -194,7 +196,40 @@ double Measured::headline() const { return rms(tailLevel); }
 
 }  // namespace
 
+// The pyroomacoustics figures: CPU time per RIR (propagation and synthesis of the omnidirectional
+// RIR), one thread, best of two.
+void printShoeboxFigures(const sim::EmbreeDevice& device) {
+  std::printf("\nshoebox 6 x 4 x 3 m (absorption 0.2, scattering 0.5, air off, ISM order 3, -70 dB, 1 s), one thread:\n");
+  Case box = shoeboxCase();
+  const sim::AcousticScene acoustic(device, box.scene);
+  const sim::SynthesisConfig synthesis;
+  for (std::uint64_t rays : {10000ull, 30000ull, 100000ull}) {
+    sim::PropagationConfig cfg = box.config;
+    cfg.rays = rays;
+    cfg.threads = 1;
+    double best = 1e30, bestTrace = 0;
+    for (int rep = 0; rep < 2; ++rep) {
+      const double s0 = now();
+      const sim::Propagation p = sim::propagate(acoustic, box.source, box.receiver, cfg);
+      const double s1 = now();
+      const sim::AudioBuffer ir = sim::synthesizeImpulseResponse(
+          p, synthesis, static_cast<std::size_t>(std::ceil(cfg.durationSeconds * synthesis.sampleRate)), cfg.seed);
+      if (now() - s0 < best) {
+        best = now() - s0;
+        bestTrace = s1 - s0;
+      }
+    }
+    std::printf("  %6llu rays: %.3f s per RIR (propagation %.3f s); pyroomacoustics %s s (issue 13's measurement on this machine kind, not rerun here)\n",
+                static_cast<unsigned long long>(rays), best, bestTrace,
+                rays == 10000 ? "0.19" : rays == 30000 ? "0.50" : "1.47");
+  }
+}
+
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--shoebox") {  // the side-by-side figures alone
+    printShoeboxFigures(sim::EmbreeDevice());
+    return 0;
+  }
   const std::string outDir = argc > 1 ? argv[1] : ".";
   makeDirectories(outDir);
   const sim::EmbreeDevice device;
@@ -335,30 +370,6 @@ int main(int argc, char** argv) {
   fig.writePng(outDir + "/time_to_error.png");
   std::printf("wrote %s/time_to_error.csv and time_to_error.png\n", outDir.c_str());
 
-  // The pyroomacoustics figures: CPU time per RIR, one thread.
-  std::printf("\nshoebox 6 x 4 x 3 m (absorption 0.2, scattering 0.5, air off, ISM order 3, -70 dB, 1 s), one thread:\n");
-  Case box = shoeboxCase();
-  const sim::AcousticScene acoustic(device, box.scene);
-  const sim::SynthesisConfig synthesis;
-  for (std::uint64_t rays : {10000ull, 30000ull, 100000ull}) {
-    sim::PropagationConfig cfg = box.config;
-    cfg.rays = rays;
-    cfg.threads = 1;
-    double best = 1e30, bestTrace = 0;
-    for (int rep = 0; rep < 2; ++rep) {
-      const double s0 = now();
-      const sim::Propagation p = sim::propagate(acoustic, box.source, box.receiver, cfg);
-      const double s1 = now();
-      const sim::AudioBuffer ir = sim::synthesizeImpulseResponse(
-          p, synthesis, static_cast<std::size_t>(std::ceil(cfg.durationSeconds * synthesis.sampleRate)), cfg.seed);
-      if (now() - s0 < best) {
-        best = now() - s0;
-        bestTrace = s1 - s0;
-      }
-    }
-    std::printf("  %6llu rays: %.3f s per RIR (propagation %.3f s); pyroomacoustics %s s (issue 13's measurement on this machine kind, not rerun here)\n",
-                static_cast<unsigned long long>(rays), best, bestTrace,
-                rays == 10000 ? "0.19" : rays == 30000 ? "0.50" : "1.47");
-  }
+  printShoeboxFigures(device);
   return 0;
 }
