@@ -131,10 +131,9 @@ struct SpecularPath {
   Arrival arrival;
 };
 
-// Per-material factors of the bounce loop, computed once per propagate() call with exactly the
-// double operations the per-hit code would do on the float tables (so results are unchanged).
+// Per-material factors of the bounce loop, computed once per propagate() call (in double, from
+// the scene's float tables).
 struct MaterialTerms {
-  Bands reflected{};     // 1 - absorption
   Bands rain{};          // (1 - a) s: the diffuse rain's share of the incident energy
   Bands diffuseKeep{};   // (1 - a) s / sBar: energy factor of a diffuse continuation
   Bands specularKeep{};  // (1 - a) (1 - s) / (1 - sBar): of a specular one
@@ -172,10 +171,10 @@ struct AirTable {
   }
 };
 
-// Everything fixed during one propagate() call.
 // The smallest receiver sphere, metres: a receiver closer than this to a surface keeps it.
 constexpr double kMinReceiverRadius = 0.01;
 
+// Everything fixed during one propagate() call.
 struct Context {
   const AcousticScene* scene;
   const Source* source;
@@ -369,6 +368,12 @@ struct Shadow {
   double length;  // total path length, metres
 };
 
+// An unblocked rain contribution into the batch's arrivals or late field.
+void depositRain(const Context& ctx, BatchResult& out, Shadow& s) {
+  applyAir(ctx, s.length, s.energy);
+  deposit(ctx, out, s.length / ctx.c, s.energy, s.direction, s.sign, s.order);
+}
+
 // Per-thread buffers of traceBatch, reused across batches so the loop does not allocate once they
 // have grown (each batch resets everything it reads).
 struct Scratch {
@@ -491,8 +496,7 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
           s.order = r.order;
           s.length = r.length + rho;
           if (ctx.convexInside) {  // nothing can block it
-            applyAir(ctx, s.length, s.energy);
-            deposit(ctx, out, s.length / ctx.c, s.energy, s.direction, s.sign, s.order);
+            depositRain(ctx, out, s);
             ++out.stats.shadowRays;
           } else {
             shadows.push_back(s);
@@ -530,12 +534,8 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
     blocked.assign(shadows.size(), 0);
     as.tracer().occluded(shadowRays.data(), blocked.data(), shadows.size());
     out.stats.shadowRays += shadows.size();
-    for (std::size_t k = 0; k < shadows.size(); ++k) {
-      if (blocked[k]) continue;
-      Shadow& s = shadows[k];
-      applyAir(ctx, s.length, s.energy);
-      deposit(ctx, out, s.length / ctx.c, s.energy, s.direction, s.sign, s.order);
-    }
+    for (std::size_t k = 0; k < shadows.size(); ++k)
+      if (!blocked[k]) depositRain(ctx, out, shadows[k]);
   }
   scratch.earlyHint = out.early.size() + out.early.size() / 8;
 }
@@ -925,11 +925,11 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     for (int b = 0; b < kBands; ++b) mt.sBar += m.scattering[b];
     mt.sBar /= kBands;
     for (int b = 0; b < kBands; ++b) {
-      mt.reflected[b] = 1.0 - m.absorption[b];
-      mt.rain[b] = mt.reflected[b] * m.scattering[b];
+      const double reflected = 1.0 - m.absorption[b];
+      mt.rain[b] = reflected * m.scattering[b];
       // Each only where that continuation can happen (sBar > 0, resp. sBar < 1).
-      if (mt.sBar > 0.0) mt.diffuseKeep[b] = mt.reflected[b] * (m.scattering[b] / mt.sBar);
-      if (mt.sBar < 1.0) mt.specularKeep[b] = mt.reflected[b] * ((1.0 - m.scattering[b]) / (1.0 - mt.sBar));
+      if (mt.sBar > 0.0) mt.diffuseKeep[b] = reflected * (m.scattering[b] / mt.sBar);
+      if (mt.sBar < 1.0) mt.specularKeep[b] = reflected * ((1.0 - m.scattering[b]) / (1.0 - mt.sBar));
     }
   }
   ctx.materials = &materials;

@@ -500,5 +500,47 @@ TEST(ConvexRoom, PropagationAgreesWithEmbreesInEveryStatistic) {
   }
 }
 
+// Air absorption of the statistical arrivals (a table and a Taylor factor in propagate()): with
+// the energy cut-off out of play the rays of two runs, air on and off, are the same, so every early
+// diffuse arrival's energy ratio is exp(-air_b c t) of its own delay, to float rounding. In a
+// convex room (rain deposited straight away) and in the same room made non-convex (rain after the
+// occlusion test).
+TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
+  const EmbreeDevice device;
+  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
+  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  const scenes::Scene far = withFarTriangle(box);
+  for (const scenes::Scene* room : {static_cast<const scenes::Scene*>(&box), &far}) {
+    const AcousticScene scene(device, *room);
+    PropagationConfig cfg;
+    cfg.rays = 1500;
+    cfg.durationSeconds = 0.12;
+    cfg.energyThresholdDb = -300;
+    cfg.air.relativeHumidity = 20;  // more absorption at 16 kHz than the default air
+    Source source;
+    source.positionWorld = Vec3(2.45, 1.9, 0.3);
+    const Vec3 rcv(2.55, 1.9, 0.3);
+    PropagationConfig dry = cfg;
+    dry.airAbsorption = false;
+    const Propagation wet = propagate(scene, source, rcv, cfg), ref = propagate(scene, source, rcv, dry);
+    ASSERT_EQ(wet.arrivals.size(), ref.arrivals.size());
+    const scenes::BandArray air = airAbsorptionPerMetre(cfg.air);
+    std::size_t diffuse = 0;
+    double worst = 0;
+    for (std::size_t i = 0; i < wet.arrivals.size(); ++i) {
+      const Arrival &a = wet.arrivals[i], &r = ref.arrivals[i];
+      ASSERT_EQ(a.delaySeconds, r.delaySeconds);
+      if (a.kind != ArrivalKind::Diffuse) continue;
+      ++diffuse;
+      for (int b = 0; b < kBands; ++b) {
+        const double expected = static_cast<double>(r.energy[b]) * std::exp(-air[b] * wet.speedOfSound * a.delaySeconds);
+        worst = std::max(worst, std::abs(a.energy[b] - expected) / expected);
+      }
+    }
+    EXPECT_GT(diffuse, 10000u);
+    EXPECT_LT(worst, 3e-7) << (room == &box ? "convex" : "non-convex");  // two float roundings
+  }
+}
+
 }  // namespace
 }  // namespace bv::sim
