@@ -4,7 +4,9 @@
 // all threads.
 //  - before: a 0.15 m receiver sphere and 20 000 rays, the defaults until the sphere grew;
 //  - today:  the defaults (a 0.3 m sphere, shrunk near surfaces, and 14 000 rays), which reach the
-//    office tail's error of "before" in 0.66 of its propagation time (bench_time_to_error).
+//    office tail's error of "before" in 0.66 of its propagation time (bench_time_to_error);
+//  - roulette: today's with Russian roulette from -20 dB (roulette_db), which reaches today's office
+//    tail error in about half its time but not the shoebox's (bench_time_to_error): not a default.
 // Each round makes a fresh dataset of each kind in a temporary folder; the best round counts.
 // Usage: bv_bench_make_dataset [samples per dataset (default 12)] [rounds (default 3)]
 #include <unistd.h>
@@ -15,6 +17,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "bv/dataset/calibrate.h"
 #include "bv/dataset/generator.h"
@@ -36,21 +39,27 @@ int main(int argc, char** argv) {
   const std::uint64_t samples = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 12;
   const int rounds = argc > 2 ? std::atoi(argv[2]) : 3;
   const std::string today = dataset::shippedCalibratedConfig();
-  const std::string before = withKeys(today, {{"rays", 20000}, {"receiver_radius_m", 0.15}});
+  struct Kind {
+    const char* name;
+    std::string config;
+    double best = 0;
+  };
+  std::vector<Kind> kinds = {{"before", withKeys(today, {{"rays", 20000}, {"receiver_radius_m", 0.15}})},
+                             {"today", today},
+                             {"roulette", withKeys(today, {{"roulette_db", -20}})}};
   const std::filesystem::path root = std::filesystem::temp_directory_path() / ("bv_bench_make_dataset-" + std::to_string(::getpid()));
-  double best[2] = {0, 0};
   for (int round = 0; round < rounds; ++round) {
-    for (int k = 0; k < 2; ++k) {
+    for (Kind& kind : kinds) {
       dataset::GeneratorOptions o;
       o.samples = samples;
-      o.configText = k == 0 ? before : today;
-      o.configSource = k == 0 ? "<before>" : "<today>";
-      const std::string out = (root / (std::to_string(round) + (k == 0 ? "-before" : "-today"))).string();
+      o.configText = kind.config;
+      o.configSource = std::string("<") + kind.name + ">";
+      const std::string out = (root / (std::to_string(round) + "-" + kind.name)).string();
       const dataset::GeneratorTimings t = dataset::generateShard(o, out, dataset::Shard{});
       const double rate = static_cast<double>(t.generated) / t.wallSeconds;
-      best[k] = std::max(best[k], rate);
-      std::printf("round %d %-6s: %llu samples in %.1f s, %.2f samples/s (propagation %.1f s, synthesis %.1f s, camera %.1f s, files %.1f s)\n",
-                  round, k == 0 ? "before" : "today", static_cast<unsigned long long>(t.generated), t.wallSeconds, rate,
+      kind.best = std::max(kind.best, rate);
+      std::printf("round %d %-8s: %llu samples in %.1f s, %.2f samples/s (propagation %.1f s, synthesis %.1f s, camera %.1f s, files %.1f s)\n",
+                  round, kind.name, static_cast<unsigned long long>(t.generated), t.wallSeconds, rate,
                   t.propagationSeconds, t.synthesisSeconds, t.cameraSeconds, t.ioSeconds);
       std::error_code ec;
       std::filesystem::remove_all(out, ec);
@@ -59,8 +68,10 @@ int main(int argc, char** argv) {
   std::error_code ec;
   std::filesystem::remove_all(root, ec);
   std::printf("make-dataset, default office, calibrated config, all threads, best of %d rounds:\n", rounds);
-  std::printf("  before (0.15 m sphere, 20 000 rays): %.2f samples/s\n", best[0]);
-  std::printf("  today  (0.3 m sphere, 14 000 rays):  %.2f samples/s\n", best[1]);
-  std::printf("  ratio today / before: %.2f (goal 2, issue 13), at the tail error of before or better\n", best[1] / best[0]);
+  std::printf("  before   (0.15 m sphere, 20 000 rays):  %.2f samples/s\n", kinds[0].best);
+  std::printf("  today    (0.3 m sphere, 14 000 rays):   %.2f samples/s\n", kinds[1].best);
+  std::printf("  roulette (today + roulette_db -20):     %.2f samples/s\n", kinds[2].best);
+  std::printf("  ratio today / before: %.2f, roulette / before: %.2f (goal 2, issue 13), each at the office tail error of before or better\n",
+              kinds[1].best / kinds[0].best, kinds[2].best / kinds[0].best);
   return 0;
 }

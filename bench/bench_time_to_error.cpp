@@ -2,8 +2,8 @@
 // generator by (samples per hour at a quality they trust). For the default office and the
 // pyroomacoustics shoebox, in one run:
 //  - a reference made with 50 x the default rays, a -80 dB ray cut-off and the default sphere;
-//  - for each setting (rays x ray cut-off x receiver sphere), the time of propagate() on one
-//    thread and the error of its energy response against the reference, per octave band, in the
+//  - for each setting (rays x ray cut-off x receiver sphere x Russian roulette), the time of
+//    propagate() on one thread and the error of its energy response against the reference, per octave band, in the
 //    early window (0-20 ms) and in the tail (20 ms to the end);
 //  - the time at which each setting family reaches the error of today's defaults (log-log
 //    interpolation between its ray counts), as a ratio to the defaults' time, and the time today's
@@ -181,10 +181,24 @@ Case shoeboxCase() {
   return c;
 }
 
-struct Measured {
-  std::string caseName;
+// A setting family: the ray cut-off, the receiver sphere and Russian roulette (0: off).
+struct Family {
   double thresholdDb;
   double sphereMetres;  // receiver sphere radius asked for
+  double rouletteDb;
+  bool operator==(const Family& o) const {
+    return thresholdDb == o.thresholdDb && sphereMetres == o.sphereMetres && rouletteDb == o.rouletteDb;
+  }
+  std::string label() const {
+    std::string s = "cut-off " + std::to_string(static_cast<int>(thresholdDb)) + " dB, sphere " + plot::number(sphereMetres) + " m";
+    if (rouletteDb < 0) s += ", roulette " + std::to_string(static_cast<int>(rouletteDb)) + " dB";
+    return s;
+  }
+};
+
+struct Measured {
+  std::string caseName;
+  Family family;
   std::uint64_t rays;
   double seconds;
   std::vector<double> early, tail;  // relative L2 of the 1 ms energy response per band
@@ -251,21 +265,23 @@ int main(int argc, char** argv) {
                 c.scene.triangleCount(), static_cast<unsigned long long>(refConfig.rays), now() - t0);
 
     const std::uint64_t d = c.config.rays;
-    // The families: today's defaults; the ray cut-off 10 dB either side; and the defaults before
-    // this change (the 0.15 m sphere and 20 000 rays), each at 1/8 ... 2 x its own default rays.
-    const double cut = c.config.energyThresholdDb, radius = c.config.receiverRadiusMetres;
-    const std::vector<std::pair<double, double>> families = {
-        {cut, radius}, {cut + 10, radius}, {cut - 10, radius}, {cut, kSphereBefore}};
+    // The families: today's defaults; the ray cut-off 10 dB either side; Russian roulette from
+    // -20 and -30 dB; and the defaults before the sphere grew (the 0.15 m sphere and 20 000 rays,
+    // last), each at 1/8 ... 2 x its own default rays.
+    const double cut = c.config.energyThresholdDb, radius = c.config.receiverRadiusMetres, roulette = c.config.rouletteDb;
+    const std::vector<Family> families = {{cut, radius, roulette},  {cut + 10, radius, roulette}, {cut - 10, radius, roulette},
+                                          {cut, radius, -20},       {cut, radius, -30},           {cut, kSphereBefore, 0}};
     double defaultError = 0, defaultSeconds = 0;
     std::vector<std::vector<std::pair<double, double>>> curves;  // per family: (seconds, error)
-    for (const auto& [threshold, sphere] : families) {
+    for (const Family& family : families) {
       std::vector<std::pair<double, double>>& curve = curves.emplace_back();
-      const std::uint64_t own = sphere == kSphereBefore ? kRaysBefore : d;
+      const std::uint64_t own = family.sphereMetres == kSphereBefore ? kRaysBefore : d;
       for (std::uint64_t rays : {own / 8, own / 4, own / 2, own, 2 * own}) {
         sim::PropagationConfig cfg = base;
         cfg.rays = rays;
-        cfg.energyThresholdDb = threshold;
-        cfg.receiverRadiusMetres = sphere;
+        cfg.energyThresholdDb = family.thresholdDb;
+        cfg.receiverRadiusMetres = family.sphereMetres;
+        cfg.rouletteDb = family.rouletteDb;
         double best = 1e30;
         std::vector<double> e;
         for (int rep = 0; rep < 2; ++rep) {  // the faster of two: the machine is shared
@@ -274,11 +290,11 @@ int main(int argc, char** argv) {
           best = std::min(best, now() - s0);
           if (rep == 0) e = energyResponse(p, base.durationSeconds);
         }
-        Measured m{c.name, threshold, sphere, rays, best, bandErrors(e, ref, base.durationSeconds, 0, kEarlyEnd),
+        Measured m{c.name, family, rays, best, bandErrors(e, ref, base.durationSeconds, 0, kEarlyEnd),
                    bandErrors(e, ref, base.durationSeconds, kEarlyEnd, base.durationSeconds),
                    tailDb(e, ref, base.durationSeconds, kEarlyEnd)};
         curve.emplace_back(best, m.headline());
-        if (threshold == cut && sphere == radius && rays == d) {
+        if (family == families.front() && rays == d) {
           defaultError = m.headline();
           defaultSeconds = best;
         }
@@ -298,11 +314,7 @@ int main(int argc, char** argv) {
       }
       return static_cast<double>(NAN);
     };
-    for (std::size_t f = 1; f < families.size(); ++f) {
-      const auto [threshold, sphere] = families[f];
-      reached.emplace_back(c.name + " at " + std::to_string(static_cast<int>(threshold)) + " dB, sphere " + plot::number(sphere) + " m",
-                           timeFor(curves[f], defaultError));
-    }
+    for (std::size_t f = 1; f < families.size(); ++f) reached.emplace_back(c.name + ", " + families[f].label(), timeFor(curves[f], defaultError));
     // Before and after: the time today's settings need for the error the old defaults had, as a
     // ratio to the old defaults' time.
     const auto [beforeSeconds, before] = curves.back()[3];
@@ -310,14 +322,14 @@ int main(int argc, char** argv) {
     std::printf("%s: before (sphere %.2f m, %llu rays): %.3f dB in %.3f s; today's sphere reaches it in %s of that time\n",
                 c.name.c_str(), kSphereBefore, static_cast<unsigned long long>(kRaysBefore), before, beforeSeconds,
                 std::isnan(ratio) ? "more than 2x" : plot::number(ratio).c_str());
-    std::printf("%s defaults (%llu rays, %.0f dB): %.3f s on one thread, tail level error %.3f dB\n", c.name.c_str(),
-                static_cast<unsigned long long>(d), c.config.energyThresholdDb, defaultSeconds, defaultError);
+    std::printf("%s defaults (%llu rays, %s): %.3f s on one thread, tail level error %.3f dB\n", c.name.c_str(),
+                static_cast<unsigned long long>(d), families.front().label().c_str(), defaultSeconds, defaultError);
   }
 
-  std::printf("\n%-8s %7s %7s %7s %8s %8s  %-48s  %-48s\n", "case", "cut dB", "sphere", "rays", "time s", "tail dB",
+  std::printf("\n%-8s %7s %7s %9s %7s %8s %8s  %-48s  %-48s\n", "case", "cut dB", "sphere", "roulette", "rays", "time s", "tail dB",
               "early (0-20 ms) rel. L2 per band 125 Hz..16 kHz", "tail rel. L2 per band");
   std::ofstream csv(outDir + "/time_to_error.csv.tmp");
-  csv << "case,threshold_db,sphere_m,rays,seconds";
+  csv << "case,threshold_db,sphere_m,roulette_db,rays,seconds";
   for (const char* w : {"early", "tail", "tail_db"})
     for (int b = 0; b < kBands; ++b) csv << "," << w << "_band" << b;
   csv << "\n";
@@ -330,9 +342,11 @@ int main(int argc, char** argv) {
       std::snprintf(buf, sizeof buf, "%.3f ", m.tail[b]);
       tail += buf;
     }
-    std::printf("%-8s %7.0f %7.2f %7llu %8.3f %8.3f  %-48s  %-48s\n", m.caseName.c_str(), m.thresholdDb, m.sphereMetres,
+    std::printf("%-8s %7.0f %7.2f %9.0f %7llu %8.3f %8.3f  %-48s  %-48s\n", m.caseName.c_str(), m.family.thresholdDb,
+                m.family.sphereMetres, m.family.rouletteDb,
                 static_cast<unsigned long long>(m.rays), m.seconds, m.headline(), early.c_str(), tail.c_str());
-    csv << m.caseName << "," << m.thresholdDb << "," << m.sphereMetres << "," << m.rays << "," << m.seconds;
+    csv << m.caseName << "," << m.family.thresholdDb << "," << m.family.sphereMetres << "," << m.family.rouletteDb << "," << m.rays
+        << "," << m.seconds;
     for (double v : m.early) csv << "," << v;
     for (double v : m.tail) csv << "," << v;
     for (double v : m.tailLevel) csv << "," << v;
@@ -342,28 +356,27 @@ int main(int argc, char** argv) {
   std::rename((outDir + "/time_to_error.csv.tmp").c_str(), (outDir + "/time_to_error.csv").c_str());
   std::printf("\ntime to reach the defaults' error, as a ratio to the defaults' time (< 1: faster):\n");
   for (const auto& [what, ratio] : reached)
-    std::printf("  %-24s %s\n", what.c_str(), std::isnan(ratio) ? "not reached within 2x the default rays" : (std::to_string(ratio)).c_str());
+    std::printf("  %-56s %s\n", what.c_str(), std::isnan(ratio) ? "not reached within 2x the default rays" : (std::to_string(ratio)).c_str());
 
   // The curve.
   plot::Figure fig(1000, 620);
   fig << "set logscale xy\nset grid\nset key outside right\nset xlabel 'time of propagate() on one thread (s)'\n"
          "set ylabel 'tail level error, RMS over bands and 10 ms bins (dB)'\n"
-         "set title 'time to error: rays 1/8 ... 2 x the defaults, per ray cut-off and receiver sphere'\n";
+         "set title 'time to error: rays 1/8 ... 2 x the defaults, per ray cut-off, receiver sphere and roulette'\n";
   std::string plotCmd = "plot ";
   int block = 0;
   for (const std::string name : {"office", "shoebox"}) {
-    std::vector<std::pair<double, double>> families;  // (cut-off, sphere) in the order measured
+    std::vector<Family> families;  // in the order measured
     for (const Measured& m : rows)
-      if (m.caseName == name && std::find(families.begin(), families.end(), std::pair{m.thresholdDb, m.sphereMetres}) == families.end())
-        families.emplace_back(m.thresholdDb, m.sphereMetres);
-    for (const auto& [th, sphere] : families) {
+      if (m.caseName == name && std::find(families.begin(), families.end(), m.family) == families.end()) families.push_back(m.family);
+    for (const Family& family : families) {
       std::vector<std::vector<double>> pts;
       for (const Measured& m : rows)
-        if (m.caseName == name && m.thresholdDb == th && m.sphereMetres == sphere) pts.push_back({m.seconds, m.headline()});
+        if (m.caseName == name && m.family == family) pts.push_back({m.seconds, m.headline()});
       const std::string id = "$c" + std::to_string(block++);
       fig << plot::dataBlock(id.substr(1), pts);
       plotCmd += std::string(block > 1 ? ", " : "") + id + " with linespoints lw 2 title " +
-                 plot::quoted(name + ", cut-off " + std::to_string(static_cast<int>(th)) + " dB, sphere " + plot::number(sphere) + " m");
+                 plot::quoted(std::string(name) + ", " + family.label());
     }
   }
   fig << plotCmd << "\n";

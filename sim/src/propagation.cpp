@@ -319,6 +319,7 @@ struct RayState {
   double length = 0.0;  // path length travelled so far, metres
   Bands energy{};       // power carried (source total 4 pi), before air absorption (applied by path length at deposit)
   double energyFloor = 0.0;
+  double rouletteLevel = 0.0;  // energy below which the ray plays Russian roulette (0: never)
   int order = 0;
   bool pureSpecular = true;
   bool sphereSegment = false;  // the current segment is counted by the receiver sphere
@@ -395,6 +396,7 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
   const std::vector<MaterialTerms>& materials = *ctx.materials;
   const double rayPower = 4.0 * kPi / static_cast<double>(cfg.rays);
   const double threshold = std::pow(10.0, cfg.energyThresholdDb / 10.0);
+  const double roulette = std::pow(10.0, cfg.rouletteDb / 10.0);
   const double maxLength = cfg.durationSeconds * ctx.c;
 
   std::vector<RayState>& rays = scratch.rays;
@@ -408,6 +410,7 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
     const double g = rayPower * ctx.source->directivity.energyGain(ctx.source->forwardWorld, r.direction);
     r.energy.fill(g);
     r.energyFloor = g * threshold;
+    r.rouletteLevel = cfg.rouletteDb < 0.0 ? g * roulette : 0.0;
   }
   std::vector<std::uint32_t>& active = scratch.active;
   active.resize(rays.size());
@@ -525,6 +528,12 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
       r.pureSpecular = r.pureSpecular && !diffuse;
       r.sphereSegment = !diffuse && (!r.pureSpecular || r.order > cfg.specularOrder);
       r.origin = x + kSurfaceEps * n;
+      if (maxEnergy < r.rouletteLevel) {  // survives with q = energy / level, then carries the level
+        const double q = maxEnergy / r.rouletteLevel;
+        if (!(uniform32(r.rng) < q)) continue;
+        for (int b = 0; b < kBands; ++b) r.energy[b] /= q;
+        maxEnergy /= q;
+      }
       if ((cfg.maxOrder > 0 && r.order >= cfg.maxOrder) || r.length >= maxLength || belowFloor(ctx, maxEnergy, r)) continue;
       active[kept++] = active[k];
     }
@@ -861,6 +870,7 @@ void validate(const PropagationConfig& c) {
   if (!(c.lateBinSeconds > 0)) fail("late_bin_s", "> 0");
   if (!(c.receiverRadiusMetres > 0)) fail("receiver_radius_m", "> 0");
   if (!(c.energyThresholdDb < 0)) fail("energy_threshold_db", "< 0");
+  if (!(c.rouletteDb <= 0 && c.rouletteDb > -300)) fail("roulette_db", "0 (off) or in (-300, 0)");
   if (!(c.air.relativeHumidity >= 0 && c.air.relativeHumidity <= 100)) fail("air.humidity_percent", "0 ... 100");
   if (!(c.air.temperatureC > -273.15)) fail("air.temperature_c", "> -273.15");
   if (!(c.air.pressureKPa > 0)) fail("air.pressure_kpa", "> 0");

@@ -18,6 +18,8 @@ namespace bv::sim {
 //                                          sequences per order k for P planes) fits this budget
 //                                          (at most 1e7)
 //   energy_threshold_db  dB        -60     a ray stops this far below its starting energy
+//   roulette_db          dB        0       Russian roulette this far below a ray's start (0: off):
+//                                          an unbiased end of its path (propagation.h)
 //   split_time_s         seconds   0.08    statistical (diffuse) arrivals after this time form the
 //                                          late field and are synthesised as noise; image-source
 //                                          paths are always exact
@@ -52,6 +54,7 @@ SimConfig readKeys(const ConfigNode& node) {
   p.specularOrder = node.get("specular_order", p.specularOrder);
   p.specularCompleteBudget = node.get<std::uint64_t>("specular_complete_budget", p.specularCompleteBudget);
   p.energyThresholdDb = node.get("energy_threshold_db", p.energyThresholdDb);
+  p.rouletteDb = node.get("roulette_db", p.rouletteDb);
   p.splitTimeSeconds = node.get("split_time_s", p.splitTimeSeconds);
   p.lateBinSeconds = node.get("late_bin_s", p.lateBinSeconds);
   p.receiverRadiusMetres = node.get("receiver_radius_m", p.receiverRadiusMetres);

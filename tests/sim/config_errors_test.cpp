@@ -105,6 +105,8 @@ TEST(ConfigErrors, AcousticsAndSynthesis) {
   expectNamed(R"({"synthesis": {"sample_rate_hz": 1000}})", "synthesis.sample_rate_hz", "8000 ... 384000");
   expectNamed(R"({"air": {"humidity_percent": 120}})", "air.humidity_percent", "0 ... 100");
   expectNamed(R"({"rays": 0})", "rays", "at least 1");
+  expectNamed(R"({"roulette_db": 3})", "roulette_db", "0 (off) or in (-300, 0)");
+  EXPECT_EQ(SimulationConfig::fromConfig(ConfigNode::parseString(R"({"roulette_db": -20})", "c.json")).acoustics.propagation.rouletteDb, -20.0);
   expectNamed(R"({"rig": {"head_height_m": 5}})", "rig.head_height_m", "out of range");
 }
 

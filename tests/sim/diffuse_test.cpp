@@ -436,22 +436,26 @@ TEST(Determinism, BitIdenticalForOneAndTwoThreads) {
   source.positionWorld = Vec3(2.55, 2.0, 0.25);
   const Vec3 receiver(2.5, 2.0, 0.3);
   SynthesisConfig syn;
-  std::vector<std::vector<float>> irs;
-  std::vector<Propagation> runs;
-  for (int threads : {1, 2}) {
-    cfg.threads = threads;
-    runs.push_back(propagate(scene, source, receiver, cfg));
-    irs.push_back(synthesizeImpulseResponse(runs.back(), syn, 13230, cfg.seed).channels[0]);
+  for (double roulette : {0.0, -20.0}) {  // without and with Russian roulette
+    SCOPED_TRACE(roulette);
+    cfg.rouletteDb = roulette;
+    std::vector<std::vector<float>> irs;
+    std::vector<Propagation> runs;
+    for (int threads : {1, 2}) {
+      cfg.threads = threads;
+      runs.push_back(propagate(scene, source, receiver, cfg));
+      irs.push_back(synthesizeImpulseResponse(runs.back(), syn, 13230, cfg.seed).channels[0]);
+    }
+    ASSERT_EQ(runs[0].arrivals.size(), runs[1].arrivals.size());
+    for (std::size_t i = 0; i < runs[0].arrivals.size(); ++i) {
+      EXPECT_EQ(runs[0].arrivals[i].delaySeconds, runs[1].arrivals[i].delaySeconds);
+      EXPECT_EQ(std::memcmp(runs[0].arrivals[i].energy.data(), runs[1].arrivals[i].energy.data(), sizeof(float) * kBands), 0);
+    }
+    EXPECT_EQ(runs[0].late.energy, runs[1].late.energy);
+    ASSERT_EQ(irs[0].size(), irs[1].size());
+    EXPECT_EQ(std::memcmp(irs[0].data(), irs[1].data(), irs[0].size() * sizeof(float)), 0);
+    EXPECT_GT(runs[0].stats.specularPaths, 10u);
   }
-  ASSERT_EQ(runs[0].arrivals.size(), runs[1].arrivals.size());
-  for (std::size_t i = 0; i < runs[0].arrivals.size(); ++i) {
-    EXPECT_EQ(runs[0].arrivals[i].delaySeconds, runs[1].arrivals[i].delaySeconds);
-    EXPECT_EQ(std::memcmp(runs[0].arrivals[i].energy.data(), runs[1].arrivals[i].energy.data(), sizeof(float) * kBands), 0);
-  }
-  EXPECT_EQ(runs[0].late.energy, runs[1].late.energy);
-  ASSERT_EQ(irs[0].size(), irs[1].size());
-  EXPECT_EQ(std::memcmp(irs[0].data(), irs[1].data(), irs[0].size() * sizeof(float)), 0);
-  EXPECT_GT(runs[0].stats.specularPaths, 10u);
 }
 
 // Different seeds give different realisations that agree in energy within Monte Carlo error.
@@ -479,6 +483,47 @@ TEST(Determinism, SeedsAgreeStatistically) {
   // Rays only propose plane sequences: a path whose beam is narrower than the ray spacing can be
   // missed by one seed (here at most a few of ~55 paths).
   for (std::size_t n : specular) EXPECT_NEAR(static_cast<double>(n), static_cast<double>(specular[0]), 3.0);
+}
+
+// Russian roulette ends rays without bias: in an absorbing room (0.5 s, the plain estimate falling
+// 47 dB over it, no energy cut-off in play) the late envelope with roulette from -30 dB equals the
+// plain one per 50 ms bin within the Monte Carlo error of the two (measured over seeds: sd of the
+// ratio 1-3 % per bin), while a hard cut at the same -30 dB loses most of the late energy.
+TEST(Reverberation, RussianRouletteIsUnbiased) {
+  const Vec3 size(3, 4, 5);
+  const scenes::Scene box = scenes::makeShoebox(size, material("walls", 0.15, 0.7));
+  const EmbreeDevice device;
+  const AcousticScene scene(device, box);
+  PropagationConfig cfg;
+  cfg.rays = 20000;
+  cfg.durationSeconds = 0.5;
+  cfg.splitTimeSeconds = 0.03;
+  cfg.airAbsorption = false;
+  cfg.receiverRadiusMetres = 0.4;
+  cfg.energyThresholdDb = -200;
+  cfg.seed = 1;
+  Source source;
+  source.positionWorld = Vec3(0.9, 1.3, 1.7);
+  const Vec3 receiver(2.1, 2.6, 3.2);
+  PropagationConfig roulette = cfg, cut = cfg;
+  roulette.rouletteDb = -30;
+  roulette.seed = cfg.seed + 1000;
+  cut.energyThresholdDb = -30;
+  const Envelope plain = envelope(propagate(scene, source, receiver, cfg), cfg.durationSeconds, 0.05);
+  const Envelope played = envelope(propagate(scene, source, receiver, roulette), cfg.durationSeconds, 0.05);
+  const Envelope stopped = envelope(propagate(scene, source, receiver, cut), cfg.durationSeconds, 0.05);
+  // Per bin within 10 % (about 4 sd), the mean ratio over the bins within 4 % (measured, seeds 1-3:
+  // 0.984, 1.011, 1.006). Bin 0 holds the direct sound and the image sources, the same in both.
+  double mean = 0;
+  for (std::size_t i = 1; i < plain.energy.size(); ++i) {
+    const double ratio = played.energy[i][3] / plain.energy[i][3];
+    EXPECT_NEAR(ratio, 1.0, 0.10) << "bin " << i;
+    mean += ratio / static_cast<double>(plain.energy.size() - 1);
+  }
+  EXPECT_NEAR(mean, 1.0, 0.04);
+  // The check sees a biased end: the hard cut keeps under 20 % of the last 150 ms.
+  for (std::size_t i = plain.energy.size() - 3; i < plain.energy.size(); ++i)
+    EXPECT_LT(stopped.energy[i][3] / plain.energy[i][3], 0.2) << "bin " << i;
 }
 
 }  // namespace

@@ -68,6 +68,11 @@ struct PropagationConfig {
   // default office, 614 planes: order 2). Above it, the rays propose the sequences.
   std::uint64_t specularCompleteBudget = 1'000'000;
   double energyThresholdDb = -60.0;    // a ray stops when its energy falls this far below its start
+  // Russian roulette, dB below a ray's start (0: off). A ray whose energy (before air absorption,
+  // the largest band) falls below this level survives each further reflection with probability
+  // energy / level and then carries the level: an unbiased end of its path, in place of the cut
+  // at energyThresholdDb (which then never binds unless it lies above this level).
+  double rouletteDb = 0.0;
   double durationSeconds = 0.5;        // arrivals after this time are dropped
   double splitTimeSeconds = 0.08;      // statistical arrivals after this go to the LateField
   double lateBinSeconds = 0.001;       // LateField bin width
