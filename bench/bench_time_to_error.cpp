@@ -2,7 +2,7 @@
 // generator by (samples per hour at a quality they trust). For the default office and the
 // pyroomacoustics shoebox, in one run:
 //  - a reference made with 50 x the default rays, a -80 dB ray cut-off and the default sphere;
-//  - for each setting (rays x ray cut-off x receiver sphere x Russian roulette), the time of
+//  - for each setting (rays x receiver sphere x Russian roulette x late-field smoothing), the time of
 //    propagate() on one thread and the error of its energy response against the reference, per octave band, in the
 //    early window (0-20 ms) and in the tail (20 ms to the end);
 //  - the time at which each setting family reaches the error of today's defaults (log-log
@@ -186,12 +186,15 @@ struct Family {
   double thresholdDb;
   double sphereMetres;  // receiver sphere radius asked for
   double rouletteDb;
+  double smoothing;  // late-field smoothing (0: off)
   bool operator==(const Family& o) const {
-    return thresholdDb == o.thresholdDb && sphereMetres == o.sphereMetres && rouletteDb == o.rouletteDb;
+    return thresholdDb == o.thresholdDb && sphereMetres == o.sphereMetres && rouletteDb == o.rouletteDb &&
+           smoothing == o.smoothing;
   }
   std::string label() const {
     std::string s = "cut-off " + std::to_string(static_cast<int>(thresholdDb)) + " dB, sphere " + plot::number(sphereMetres) + " m";
     if (rouletteDb < 0) s += ", roulette " + std::to_string(static_cast<int>(rouletteDb)) + " dB";
+    s += smoothing > 0 ? ", smoothing " + plot::number(smoothing) : ", no smoothing";
     return s;
   }
 };
@@ -203,6 +206,7 @@ struct Measured {
   double seconds;
   std::vector<double> early, tail;  // relative L2 of the 1 ms energy response per band
   std::vector<double> tailLevel;    // dB, the 10 ms envelope of the tail per band
+  std::vector<double> late;         // relative L2 as early and tail, from the split time on (the late field alone)
   double headline() const;          // the tail level error, RMS over bands (dB)
 };
 
@@ -259,18 +263,23 @@ int main(int argc, char** argv) {
     refConfig.energyThresholdDb = -80;
     refConfig.threads = 0;
     refConfig.seed = 977;
+    refConfig.lateSmoothing = 0.0;  // the raw estimate: smoothing is judged against it
     const double t0 = now();
     const std::vector<double> ref = energyResponse(sim::propagate(acoustic, c.source, c.receiver, refConfig), base.durationSeconds);
     std::printf("%s: %zu triangles; reference %llu rays, -80 dB, in %.1f s (all threads)\n", c.name.c_str(),
                 c.scene.triangleCount(), static_cast<unsigned long long>(refConfig.rays), now() - t0);
 
     const std::uint64_t d = c.config.rays;
-    // The families: today's defaults; the ray cut-off 10 dB either side; Russian roulette from
-    // -20 and -30 dB; and the defaults before the sphere grew (the 0.15 m sphere and 20 000 rays,
-    // last), each at 1/8 ... 2 x its own default rays.
+    // The families: today's defaults; the late field unsmoothed (the method before smoothing),
+    // half and twice the smoothing; Russian roulette from -20 and -30 dB; and the defaults before
+    // the sphere grew (the 0.15 m sphere and 20 000 rays, unsmoothed, last), each at 1/8 ... 2 x
+    // its own default rays.
     const double cut = c.config.energyThresholdDb, radius = c.config.receiverRadiusMetres, roulette = c.config.rouletteDb;
-    const std::vector<Family> families = {{cut, radius, roulette},  {cut + 10, radius, roulette}, {cut - 10, radius, roulette},
-                                          {cut, radius, -20},       {cut, radius, -30},           {cut, kSphereBefore, 0}};
+    const double smooth = c.config.lateSmoothing;
+    const std::vector<Family> families = {{cut, radius, roulette, smooth},  {cut, radius, roulette, 0.0},
+                                          {cut, radius, roulette, smooth / 2}, {cut, radius, roulette, smooth * 2},
+                                          {cut, radius, -20, smooth},          {cut, radius, -30, smooth},
+                                          {cut, kSphereBefore, 0, 0.0}};
     double defaultError = 0, defaultSeconds = 0;
     std::vector<std::vector<std::pair<double, double>>> curves;  // per family: (seconds, error)
     for (const Family& family : families) {
@@ -282,6 +291,7 @@ int main(int argc, char** argv) {
         cfg.energyThresholdDb = family.thresholdDb;
         cfg.receiverRadiusMetres = family.sphereMetres;
         cfg.rouletteDb = family.rouletteDb;
+        cfg.lateSmoothing = family.smoothing;
         double best = 1e30;
         std::vector<double> e;
         for (int rep = 0; rep < 2; ++rep) {  // the faster of two: the machine is shared
@@ -292,7 +302,8 @@ int main(int argc, char** argv) {
         }
         Measured m{c.name, family, rays, best, bandErrors(e, ref, base.durationSeconds, 0, kEarlyEnd),
                    bandErrors(e, ref, base.durationSeconds, kEarlyEnd, base.durationSeconds),
-                   tailDb(e, ref, base.durationSeconds, kEarlyEnd)};
+                   tailDb(e, ref, base.durationSeconds, kEarlyEnd),
+                   bandErrors(e, ref, base.durationSeconds, base.splitTimeSeconds, base.durationSeconds)};
         curve.emplace_back(best, m.headline());
         if (family == families.front() && rays == d) {
           defaultError = m.headline();
@@ -315,41 +326,38 @@ int main(int argc, char** argv) {
       return static_cast<double>(NAN);
     };
     for (std::size_t f = 1; f < families.size(); ++f) reached.emplace_back(c.name + ", " + families[f].label(), timeFor(curves[f], defaultError));
-    // Before and after: the time today's settings need for the error the old defaults had, as a
-    // ratio to the old defaults' time.
-    const auto [beforeSeconds, before] = curves.back()[3];
-    const double ratio = timeFor(curves.front(), before) * defaultSeconds / beforeSeconds;
-    std::printf("%s: before (sphere %.2f m, %llu rays): %.3f dB in %.3f s; today's sphere reaches it in %s of that time\n",
-                c.name.c_str(), kSphereBefore, static_cast<unsigned long long>(kRaysBefore), before, beforeSeconds,
-                std::isnan(ratio) ? "more than 2x" : plot::number(ratio).c_str());
+    // Before and after: the time today's settings need for the error an earlier method had at its
+    // own default rays, as a ratio to that method's time.
+    auto beforeAfter = [&](std::size_t family, const char* what) {
+      const auto [beforeSeconds, before] = curves[family][3];
+      const double ratio = timeFor(curves.front(), before) * defaultSeconds / beforeSeconds;
+      std::printf("%s: before (%s, %s): %.3f dB in %.3f s; today's reaches it in %s of that time\n", c.name.c_str(), what,
+                  families[family].label().c_str(), before, beforeSeconds,
+                  std::isnan(ratio) ? "more than 2x" : plot::number(ratio).c_str());
+    };
+    beforeAfter(1, "the late field unsmoothed");
+    beforeAfter(families.size() - 1, "the 0.15 m sphere and 20 000 rays");
     std::printf("%s defaults (%llu rays, %s): %.3f s on one thread, tail level error %.3f dB\n", c.name.c_str(),
                 static_cast<unsigned long long>(d), families.front().label().c_str(), defaultSeconds, defaultError);
   }
 
-  std::printf("\n%-8s %7s %7s %9s %7s %8s %8s  %-48s  %-48s\n", "case", "cut dB", "sphere", "roulette", "rays", "time s", "tail dB",
-              "early (0-20 ms) rel. L2 per band 125 Hz..16 kHz", "tail rel. L2 per band");
+  std::printf("\n%-8s %7s %7s %9s %9s %7s %8s %8s %9s %9s %9s\n", "case", "cut dB", "sphere", "roulette", "smoothing", "rays",
+              "time s", "tail dB", "early L2", "tail L2", "late L2");
+  std::printf("(L2: relative L2 of the 1 ms energy response, RMS over bands; early 0-20 ms, tail 20 ms to the end, late\n"
+              " from the split time, the late field alone; per band in time_to_error.csv)\n");
   std::ofstream csv(outDir + "/time_to_error.csv.tmp");
-  csv << "case,threshold_db,sphere_m,roulette_db,rays,seconds";
-  for (const char* w : {"early", "tail", "tail_db"})
+  csv << "case,threshold_db,sphere_m,roulette_db,smoothing,rays,seconds";
+  for (const char* w : {"early", "tail", "tail_db", "late"})
     for (int b = 0; b < kBands; ++b) csv << "," << w << "_band" << b;
   csv << "\n";
   for (const Measured& m : rows) {
-    std::string early, tail;
-    for (int b = 0; b < kBands; ++b) {
-      char buf[16];
-      std::snprintf(buf, sizeof buf, "%.3f ", m.early[b]);
-      early += buf;
-      std::snprintf(buf, sizeof buf, "%.3f ", m.tail[b]);
-      tail += buf;
-    }
-    std::printf("%-8s %7.0f %7.2f %9.0f %7llu %8.3f %8.3f  %-48s  %-48s\n", m.caseName.c_str(), m.family.thresholdDb,
-                m.family.sphereMetres, m.family.rouletteDb,
-                static_cast<unsigned long long>(m.rays), m.seconds, m.headline(), early.c_str(), tail.c_str());
-    csv << m.caseName << "," << m.family.thresholdDb << "," << m.family.sphereMetres << "," << m.family.rouletteDb << "," << m.rays
-        << "," << m.seconds;
-    for (double v : m.early) csv << "," << v;
-    for (double v : m.tail) csv << "," << v;
-    for (double v : m.tailLevel) csv << "," << v;
+    std::printf("%-8s %7.0f %7.2f %9.0f %9.2f %7llu %8.3f %8.3f %9.4f %9.4f %9.4f\n", m.caseName.c_str(), m.family.thresholdDb,
+                m.family.sphereMetres, m.family.rouletteDb, m.family.smoothing, static_cast<unsigned long long>(m.rays), m.seconds,
+                m.headline(), rms(m.early), rms(m.tail), rms(m.late));
+    csv << m.caseName << "," << m.family.thresholdDb << "," << m.family.sphereMetres << "," << m.family.rouletteDb << ","
+        << m.family.smoothing << "," << m.rays << "," << m.seconds;
+    for (const std::vector<double>* v : {&m.early, &m.tail, &m.tailLevel, &m.late})
+      for (double x : *v) csv << "," << x;
     csv << "\n";
   }
   csv.close();
@@ -362,7 +370,7 @@ int main(int argc, char** argv) {
   plot::Figure fig(1000, 620);
   fig << "set logscale xy\nset grid\nset key outside right\nset xlabel 'time of propagate() on one thread (s)'\n"
          "set ylabel 'tail level error, RMS over bands and 10 ms bins (dB)'\n"
-         "set title 'time to error: rays 1/8 ... 2 x the defaults, per ray cut-off, receiver sphere and roulette'\n";
+         "set title 'time to error: rays 1/8 ... 2 x the defaults, per receiver sphere, roulette and late-field smoothing'\n";
   std::string plotCmd = "plot ";
   int block = 0;
   for (const std::string name : {"office", "shoebox"}) {

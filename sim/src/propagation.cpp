@@ -193,6 +193,7 @@ struct Context {
   const AirTable* airTable = nullptr;  // set when !noAir
 };
 
+
 // energy[b] *= the air attenuation of band b over `metres`, exp(-air_b metres); nothing without
 // air absorption.
 void applyAir(const Context& ctx, double metres, Bands& energy) {
@@ -854,6 +855,59 @@ void AcousticScene::convexClosestHits(const TraceRay* rays, TraceHit* hits, std:
       fallback.push_back(static_cast<std::uint32_t>(k));
 }
 
+// For E_j = E_i exp(-d (j - i)) the halves' sums are L = E_i sum_{k=1..h} exp(d k) and
+// R = E_i sum_{k=1..h} exp(-d k), so L / R = exp(d (h + 1)), and the window's sum over
+// sum_{k=-h..h} exp(-d k) is E_i, whatever d.
+void smoothLateField(LateField& late, double fraction) {
+  const int n = late.binCount;
+  if (n < 3 || !(fraction > 0)) return;
+  constexpr int D = LateField::kDirectionBins;
+  const std::vector<double> raw = late.energy;
+  auto rawAt = [&](int i, int d, int b) { return raw[(static_cast<std::size_t>(i) * D + d) * kBands + b]; };
+  std::vector<int> half(n);
+  for (int i = 0; i < n; ++i) {
+    const double t = late.startSeconds + (i + 0.5) * late.binSeconds;
+    half[i] = std::min({static_cast<int>(fraction * t / late.binSeconds), i, n - 1 - i});
+  }
+  // Window sums added directly, not as differences of running sums: a tail 100 dB below the
+  // field's start keeps its precision.
+  std::vector<double> total(n);
+  for (int b = 0; b < kBands; ++b) {
+    for (int i = 0; i < n; ++i) {
+      double t = 0;
+      for (int d = 0; d < D; ++d) t += rawAt(i, d, b);
+      total[i] = t;
+    }
+    for (int i = 0; i < n; ++i) {
+      const int h = half[i];
+      if (h == 0) continue;
+      // The decay from halves of twice the window (where the field allows): less noise in d,
+      // whose spread would bias the quotient low (the weight is convex in d).
+      const int hd = std::min({2 * h, i, n - 1 - i});
+      double left = 0, right = 0;
+      for (int k = 1; k <= hd; ++k) left += total[i - k], right += total[i + k];
+      // |d h| <= 20: a window spanning at most e^40 in level.
+      const double d = left > 0 && right > 0 ? std::clamp(std::log(left / right) / (hd + 1), -20.0 / h, 20.0 / h) : 0.0;
+      // sum_{k=-h..h} exp(-d k) = exp(d h) (1 - exp(-d (2h + 1))) / (1 - exp(-d)).
+      const double weight = std::abs(d) < 1e-12 ? 2.0 * h + 1.0 : std::exp(d * h) * (std::expm1(-d * (2.0 * h + 1.0)) / std::expm1(-d));
+      for (int dir = 0; dir < D; ++dir) {
+        double sum = 0;
+        for (int k = -h; k <= h; ++k) sum += rawAt(i + k, dir, b);
+        late.at(i, dir, b) = sum / weight;
+      }
+    }
+    // Each direction keeps its energy in the band exactly: the smoothing moves energy in time
+    // (it would lose about 1 %: the weight is convex in the noisy d).
+    for (int dir = 0; dir < D; ++dir) {
+      double before = 0, after = 0;
+      for (int i = 0; i < n; ++i) before += rawAt(i, dir, b), after += late.at(i, dir, b);
+      if (!(after > 0)) continue;
+      const double scale = before / after;
+      for (int i = 0; i < n; ++i) late.at(i, dir, b) *= scale;
+    }
+  }
+}
+
 void validate(const PropagationConfig& c) {
   auto fail = [](const std::string& field, const std::string& expected) {
     throw InputError("invalid simulation setting", {"", field, expected});
@@ -868,6 +922,7 @@ void validate(const PropagationConfig& c) {
   if (!(c.durationSeconds > 0)) fail("duration_s", "> 0");
   if (!(c.splitTimeSeconds >= 0)) fail("split_time_s", ">= 0");
   if (!(c.lateBinSeconds > 0)) fail("late_bin_s", "> 0");
+  if (!(c.lateSmoothing >= 0 && c.lateSmoothing <= 1)) fail("late_smoothing", "0 (off) ... 1");
   if (!(c.receiverRadiusMetres > 0)) fail("receiver_radius_m", "> 0");
   if (!(c.energyThresholdDb < 0)) fail("energy_threshold_db", "< 0");
   if (!(c.rouletteDb <= 0 && c.rouletteDb > -300)) fail("roulette_db", "0 (off) or in (-300, 0)");
@@ -907,6 +962,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   const AirTable airTable(ctx.air, config.durationSeconds * result.speedOfSound);
   ctx.airTable = &airTable;
   ctx.lateShape = &late;
+
   // The sphere stays in free air: a part behind a surface would see no rays and bias the
   // fluence estimate low by the volume it loses.
   ctx.receiverRadius = std::max(kMinReceiverRadius, scene.tracer().nearestSurfaceDistance(receiverWorld, config.receiverRadiusMetres));
@@ -1073,6 +1129,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     });
   });
   result.arrivals = std::move(merged);
+  smoothLateField(late, config.lateSmoothing);
   result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

@@ -24,6 +24,9 @@ namespace bv::sim {
 //                                          late field and are synthesised as noise; image-source
 //                                          paths are always exact
 //   late_bin_s           seconds   0.001   bin width of the late field
+//   late_smoothing       fraction  0.1     the late field's Monte Carlo noise smoothed in time over
+//                                          +- this fraction of each bin's time, exact on
+//                                          exponential decays (propagation.h); 0: off
 //   receiver_radius_m    metres    0.3     receiver sphere for paths ending specularly after a diffuse
 //                                          reflection or beyond specular_order; shrinks to the
 //                                          distance of the nearest surface
@@ -57,6 +60,7 @@ SimConfig readKeys(const ConfigNode& node) {
   p.rouletteDb = node.get("roulette_db", p.rouletteDb);
   p.splitTimeSeconds = node.get("split_time_s", p.splitTimeSeconds);
   p.lateBinSeconds = node.get("late_bin_s", p.lateBinSeconds);
+  p.lateSmoothing = node.get("late_smoothing", p.lateSmoothing);
   p.receiverRadiusMetres = node.get("receiver_radius_m", p.receiverRadiusMetres);
   p.direct = node.get("direct", p.direct);
 

@@ -31,10 +31,11 @@ struct Runs {
   Propagation split, exact;
 };
 
-Runs propagateBoth(const AcousticScene& scene, std::uint64_t seed) {
+Runs propagateBoth(const AcousticScene& scene, std::uint64_t seed, double smoothing = PropagationConfig{}.lateSmoothing) {
   PropagationConfig cfg;
   cfg.rays = 1000;
   cfg.seed = seed;
+  cfg.lateSmoothing = smoothing;
   cfg.durationSeconds = kDuration;
   cfg.splitTimeSeconds = kSplit;
   Source source;
@@ -66,19 +67,82 @@ std::vector<std::array<double, kBands>> statisticalEnergy(const Propagation& p) 
   return e;
 }
 
-// (1) Bookkeeping: the late field holds exactly the energy of the statistical arrivals it replaces,
-// per 10 ms window and band (the same rays; arrivals store float energies, hence 1e-5).
+// (1) Bookkeeping: the late field, unsmoothed, holds exactly the energy of the statistical arrivals
+// it replaces, per 10 ms window and band (the same rays; arrivals store float energies, hence 1e-5).
 TEST(LateEnergy, LateFieldHoldsTheEnergyOfTheArrivalsItReplaces) {
   const scenes::Scene box = scenes::makeShoebox(Vec3(5, 4, 3), material(0.15, 0.6));
   const EmbreeDevice device;
   const AcousticScene scene(device, box);
-  const Runs r = propagateBoth(scene, 5);
+  const Runs r = propagateBoth(scene, 5, 0.0);
   ASSERT_GT(r.split.late.totalEnergy(3), 0.0);
   EXPECT_EQ(r.exact.late.totalEnergy(3), 0.0);
   const auto a = statisticalEnergy(r.split), b = statisticalEnergy(r.exact);
   for (int w = 0; w < kWindows; ++w)
     for (int band = 0; band < kBands; ++band)
       EXPECT_NEAR(a[w][band], b[w][band], 1e-5 * b[w][band]) << "window " << w << ", band " << band;
+}
+
+// Smoothing: exact on exponential decays (a rate per band shared by the directions, an amplitude
+// per direction), whatever the rate, to rounding; a fraction of 0 changes nothing.
+TEST(LateEnergy, SmoothingIsExactOnExponentialDecays) {
+  LateField late;
+  late.startSeconds = 0.08;
+  late.binSeconds = 0.001;
+  late.binCount = 420;
+  late.energy.assign(static_cast<std::size_t>(late.binCount) * LateField::kDirectionBins * kBands, 0.0);
+  auto value = [&](int i, int d, int b) {
+    const double t = late.startSeconds + (i + 0.5) * late.binSeconds;
+    const double tau = 0.004 * std::pow(1.8, b);  // 4 ms ... 0.25 s: 4 orders of magnitude over the window at band 0
+    return (1.0 + d) * std::exp(-t / tau);
+  };
+  for (int i = 0; i < late.binCount; ++i)
+    for (int d = 0; d < LateField::kDirectionBins; ++d)
+      for (int b = 0; b < kBands; ++b) late.at(i, d, b) = value(i, d, b);
+  const LateField raw = late;
+  smoothLateField(late, 0.0);
+  EXPECT_EQ(late.energy, raw.energy);
+  smoothLateField(late, 0.1);
+  for (int i = 0; i < late.binCount; ++i)
+    for (int d = 0; d < LateField::kDirectionBins; ++d)
+      for (int b = 0; b < kBands; ++b) ASSERT_NEAR(late.at(i, d, b), raw.at(i, d, b), 1e-9 * raw.at(i, d, b)) << i << " " << d << " " << b;
+}
+
+// Smoothing removes the late field's Monte Carlo noise, not its energy: in a shoebox, 2 000 rays,
+// against a reference of 40 000 unsmoothed rays, the relative L2 of the late field (per 1 ms bin,
+// direction and band) falls below 0.6 of the unsmoothed estimate's (measured: 0.44 of it, 0.44
+// against 1.00), and every direction keeps its energy per band (to rounding).
+TEST(LateEnergy, SmoothingCutsTheLateFieldsNoiseNotItsEnergy) {
+  const scenes::Scene box = scenes::makeShoebox(Vec3(5, 4, 3), material(0.15, 0.6));
+  const EmbreeDevice device;
+  const AcousticScene scene(device, box);
+  PropagationConfig cfg;
+  cfg.durationSeconds = kDuration;
+  cfg.splitTimeSeconds = kSplit;
+  cfg.lateSmoothing = 0.0;
+  Source source;
+  source.positionWorld = Vec3(1.2, 1.1, 1.3);
+  const Vec3 receiver(3.1, 2.4, 1.6);
+  cfg.rays = 40000;
+  cfg.seed = 99;
+  const LateField ref = propagate(scene, source, receiver, cfg).late;
+  cfg.rays = 2000;
+  cfg.seed = 3;
+  const LateField raw = propagate(scene, source, receiver, cfg).late;
+  cfg.lateSmoothing = 0.1;
+  const LateField smooth = propagate(scene, source, receiver, cfg).late;
+  auto error = [&](const LateField& f) {
+    double num = 0, den = 0;
+    for (std::size_t k = 0; k < ref.energy.size(); ++k) num += std::pow(f.energy[k] - ref.energy[k], 2), den += std::pow(ref.energy[k], 2);
+    return std::sqrt(num / den);
+  };
+  const double eRaw = error(raw), eSmooth = error(smooth);
+  EXPECT_LT(eSmooth, 0.6 * eRaw) << "smoothed " << eSmooth << ", unsmoothed " << eRaw;
+  for (int d = 0; d < LateField::kDirectionBins; ++d)
+    for (int b = 0; b < kBands; ++b) {
+      double before = 0, after = 0;
+      for (int i = 0; i < raw.binCount; ++i) before += raw.at(i, d, b), after += smooth.at(i, d, b);
+      EXPECT_NEAR(after, before, 1e-12 * before) << "direction " << d << ", band " << b;
+    }
 }
 
 // Energy per window and band of an impulse response analysed with the synthesis filter bank.

@@ -20,7 +20,8 @@
 // Rays continue specularly or diffusely with probability by the band-averaged scattering, the
 // per-band weights keeping every band's expected energy exact.
 // Arrivals before `splitTimeSeconds` keep their exact delay; later statistical (rain and sphere)
-// energy goes into a LateField histogram. Image-source arrivals are always exact.
+// energy goes into a LateField histogram, smoothed in time (`lateSmoothing`). Image-source
+// arrivals are always exact.
 //
 // Determinism: rays are processed in fixed batches, each with its own accumulators, random numbers
 // keyed by (seed, ray index), and batches reduced in batch order: results are bit-identical for
@@ -76,6 +77,13 @@ struct PropagationConfig {
   double durationSeconds = 0.5;        // arrivals after this time are dropped
   double splitTimeSeconds = 0.08;      // statistical arrivals after this go to the LateField
   double lateBinSeconds = 0.001;       // LateField bin width
+  // The late field's Monte Carlo noise smoothed away in time (0: off): per band and direction,
+  // bin i becomes its window's energy, of half-width this fraction of the bin's time (0.1: +-10 ms
+  // at 100 ms, +-50 ms at 0.5 s), divided by the window's sum of exp(-d k), d the local decay per
+  // bin of the band (from the direction-summed energy of the window's two halves), which makes it
+  // exact on any exponential decay. In the office's tail it cuts the level error at equal rays
+  // from 7.3 to 5.6 dB and in the shoebox's from 0.33 to 0.17 dB (bench/bench_time_to_error.cpp).
+  double lateSmoothing = 0.1;
   // Receiver sphere for the late specular remainder, at most this radius: it shrinks to the
   // distance of the nearest surface, so it never reaches behind one (stats.receiverRadiusMetres).
   // 0.3 m, the rig's clearance: in the office's tail about 3x less squared error than 0.15 m at the
@@ -189,6 +197,14 @@ class AcousticScene {
 // All arrivals from `source` at `receiverWorld`. Throws bv::InputError for an invalid config.
 Propagation propagate(const AcousticScene& scene, const Source& source, const Vec3& receiverWorld,
                       const PropagationConfig& config);
+
+// The late field's Monte Carlo noise smoothed in time (propagate() applies it with
+// PropagationConfig::lateSmoothing), per band and direction: bin i becomes the energy of bins
+// [i - h, i + h], h = floor(fraction * t_i / binSeconds) clipped to the field (t_i the bin's
+// centre), divided by sum_{k=-h..h} exp(-d k), d the band's local decay per bin from the
+// direction-summed energies of the window's two halves (d = 0 where a half is empty). Exact on
+// exponential decays sharing a rate across directions; fraction 0: unchanged.
+void smoothLateField(LateField& late, double fraction);
 
 // Checks the ranges of a config (InputError naming the field).
 void validate(const PropagationConfig& config);
