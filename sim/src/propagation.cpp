@@ -27,6 +27,7 @@ using Bands = std::array<double, kBands>;
 
 // Stream ids of the keyed RNG (the first id after the seed).
 constexpr std::uint64_t kRayStream = 0x7261790000000001ull;
+constexpr std::uint64_t kEarlyCellStream = 0x6561726c79000001ull;  // the signs of merged early cells
 
 // Offsets of ray origins from surfaces and of segment ends in occlusion tests, metres: far above
 // float rounding at room scale (1e-6 m at 10 m), far below any geometric feature.
@@ -131,6 +132,14 @@ struct SpecularPath {
   Arrival arrival;
 };
 
+// Each plane sequence once, sorted (equal sequences are the same validated path).
+void uniqueBySequence(std::vector<SpecularPath>& paths) {
+  std::sort(paths.begin(), paths.end(), [](const SpecularPath& a, const SpecularPath& b) { return a.sequence < b.sequence; });
+  paths.erase(std::unique(paths.begin(), paths.end(),
+                          [](const SpecularPath& a, const SpecularPath& b) { return a.sequence == b.sequence; }),
+              paths.end());
+}
+
 // Per-material factors of the bounce loop, computed once per propagate() call (in double, from
 // the scene's float tables).
 struct MaterialTerms {
@@ -145,6 +154,83 @@ struct BatchResult {
   std::vector<SpecularPath> specular;
   std::vector<double> late;  // LateField::energy layout
   PropagationStats stats;
+};
+
+// The early statistical arrivals merged per cell (PropagationConfig::earlyBinSeconds and
+// earlyDirectionCells), filled batch by batch in batch order: the sums, hence the bytes, do not
+// depend on the thread count.
+class EarlyGrid {
+ public:
+  EarlyGrid(double binSeconds, int directionCells, double splitSeconds)
+      : bin_(binSeconds), m_(directionCells), directions_(6ull * directionCells * directionCells),
+        index_((static_cast<std::size_t>(splitSeconds / binSeconds) + 1) * directions_, 0) {}
+
+  void add(const Arrivals& arrivals) {
+    for (const Arrival& a : arrivals) {
+      double w = 0;
+      for (int b = 0; b < kBands; ++b) w += a.energy[b];
+      if (!(w > 0)) continue;
+      const std::uint64_t key = std::min(static_cast<std::uint64_t>(a.delaySeconds / bin_), index_.size() / directions_ - 1) * directions_ +
+                                directionCell(a.directionWorld);
+      std::uint32_t& slot = index_[key];  // the cell's position in cells_ plus one, 0: none yet
+      if (slot == 0) {
+        cells_.push_back(Cell{key, {}, 0.0, 0.0, Vec3::Zero(), a.order});
+        slot = static_cast<std::uint32_t>(cells_.size());
+      }
+      Cell& c = cells_[slot - 1];
+      for (int b = 0; b < kBands; ++b) c.energy[b] += a.energy[b];
+      c.weight += w;
+      c.weightedDelay += w * a.delaySeconds;
+      c.weightedDirection += w * a.directionWorld;
+      c.order = std::min(c.order, a.order);
+    }
+  }
+
+  // One arrival per cell, sorted by delay (ties in cell order).
+  Arrivals arrivals(std::uint64_t seed) const {
+    std::vector<const Cell*> order(cells_.size());
+    for (std::size_t i = 0; i < cells_.size(); ++i) order[i] = &cells_[i];
+    std::sort(order.begin(), order.end(), [](const Cell* a, const Cell* b) { return a->key < b->key; });
+    Arrivals out;
+    out.reserve(order.size());
+    for (const Cell* c : order) {
+      Arrival& a = out.emplace_back();
+      a.delaySeconds = c->weightedDelay / c->weight;
+      for (int b = 0; b < kBands; ++b) a.energy[b] = static_cast<float>(c->energy[b]);
+      // Arrivals within one cube-map cell (at most 90 degrees apart): the weighted sum of unit
+      // vectors does not vanish.
+      a.directionWorld = c->weightedDirection.normalized();
+      Rng rng = Rng::keyed(seed, kEarlyCellStream, c->key);
+      a.sign = (rng.nextU32() & 1u) ? 1.0f : -1.0f;
+      a.kind = ArrivalKind::Diffuse;
+      a.order = c->order;
+    }
+    std::stable_sort(out.begin(), out.end(), [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
+    return out;
+  }
+
+ private:
+  struct Cell {
+    std::uint64_t key;
+    Bands energy;
+    double weight, weightedDelay;
+    Vec3 weightedDirection;
+    std::uint8_t order;
+  };
+  // Cube face by the largest component, then an m x m grid on the face.
+  std::uint64_t directionCell(const Vec3& d) const {
+    const int face = LateField::directionBin(d);
+    const int axis = face / 2;
+    const double inv = 1.0 / std::abs(d[axis]);
+    const double u = d[(axis + 1) % 3] * inv, v = d[(axis + 2) % 3] * inv;  // in [-1, 1]
+    auto cell = [&](double x) { return std::clamp(static_cast<int>((x + 1.0) * 0.5 * m_), 0, m_ - 1); };
+    return static_cast<std::uint64_t>((face * m_ + cell(u)) * m_ + cell(v));
+  }
+  double bin_;
+  int m_;
+  std::uint64_t directions_;
+  std::vector<std::uint32_t> index_;  // per (time bin, direction cell)
+  std::vector<Cell> cells_;
 };
 
 // Air attenuation without an exp per deposit: exp(-a L) = exp(-a k step) exp(-a delta), the first
@@ -923,6 +1009,12 @@ void validate(const PropagationConfig& c) {
   if (!(c.splitTimeSeconds >= 0)) fail("split_time_s", ">= 0");
   if (!(c.lateBinSeconds > 0)) fail("late_bin_s", "> 0");
   if (!(c.lateSmoothing >= 0 && c.lateSmoothing <= 1)) fail("late_smoothing", "0 (off) ... 1");
+  if (!(c.earlyBinSeconds >= 0)) fail("early_bin_s", ">= 0 (0: every early arrival kept)");
+  if (c.earlyDirectionCells < 1 || c.earlyDirectionCells > 64) fail("early_direction_cells", "1 ... 64");
+  // The grid's cells bound its memory (4 bytes of index each, 100 bytes where occupied): at most 1e7.
+  if (c.earlyBinSeconds > 0 &&
+      std::min(c.splitTimeSeconds, c.durationSeconds) / c.earlyBinSeconds * 6.0 * c.earlyDirectionCells * c.earlyDirectionCells > 1e7)
+    fail("early_bin_s", "min(split_time_s, duration_s) / early_bin_s x 6 early_direction_cells^2 at most 1e7 cells");
   if (!(c.receiverRadiusMetres > 0)) fail("receiver_radius_m", "> 0");
   if (!(c.energyThresholdDb < 0)) fail("energy_threshold_db", "< 0");
   if (!(c.rouletteDb <= 0 && c.rouletteDb > -300)) fail("roulette_db", "0 (off) or in (-300, 0)");
@@ -1014,6 +1106,10 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
       f();
   };
   tbb::enumerable_thread_specific<Scratch> scratch;
+  std::optional<EarlyGrid> grid;
+  if (config.earlyBinSeconds > 0) grid.emplace(config.earlyBinSeconds, config.earlyDirectionCells, std::min(config.splitTimeSeconds, config.durationSeconds));
+  std::vector<SpecularPath> proposed;  // the rays' image-source proposals, compacted as they come
+  std::size_t proposedDistinct = 0;
   // Batches run in waves of a few per thread, so that only a wave's late-field buffers exist at a
   // time (reused from wave to wave: memory no longer grows with the rays, and no fresh pages are
   // zeroed for every batch). Each wave is added to the late field in batch order, bin by bin, as
@@ -1031,9 +1127,25 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
         out.late.assign(late.energy.size(), 0.0);
         traceBatch(ctx, i * batchSize, std::min<std::uint64_t>(config.rays, (i + 1) * batchSize), scratch.local(), out);
         // Sorted here, in parallel, so that the reduction only merges.
-        std::stable_sort(out.early.begin(), out.early.end(),
-                         [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
+        if (!grid)
+          std::stable_sort(out.early.begin(), out.early.end(),
+                           [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
       });
+      // The wave's early arrivals into the grid, in batch order, and its specular proposals into
+      // the reduction's list, then released: memory follows the cells and the distinct paths, not
+      // the rays.
+      for (std::size_t i = w0; i < w1 && grid; ++i) {
+        grid->add(batches[i].early);
+        Arrivals().swap(batches[i].early);
+      }
+      for (std::size_t i = w0; i < w1; ++i) {
+        proposed.insert(proposed.end(), batches[i].specular.begin(), batches[i].specular.end());
+        std::vector<SpecularPath>().swap(batches[i].specular);
+      }
+      if (proposed.size() > 2 * proposedDistinct + 4096) {
+        uniqueBySequence(proposed);
+        proposedDistinct = proposed.size();
+      }
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, late.energy.size(), 4096),
                         [&](const tbb::blocked_range<std::size_t>& range) {
                           for (std::size_t b = w0; b < w1; ++b)
@@ -1049,8 +1161,9 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   });
 
   // Fixed-order reduction.
+  specular.insert(specular.end(), proposed.begin(), proposed.end());
+  std::vector<SpecularPath>().swap(proposed);
   for (BatchResult& b : batches) {
-    specular.insert(specular.end(), b.specular.begin(), b.specular.end());
     PropagationStats& s = result.stats;
     s.closestHitRays += b.stats.closestHitRays;
     s.shadowRays += b.stats.shadowRays;
@@ -1059,11 +1172,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   }
   // Each plane sequence once (canonical order), then each image once: sequences through an edge
   // or a corner ((x, y) and (y, x)) give the same image and the same physical path.
-  std::sort(specular.begin(), specular.end(),
-            [](const SpecularPath& a, const SpecularPath& b) { return a.sequence < b.sequence; });
-  specular.erase(std::unique(specular.begin(), specular.end(),
-                             [](const SpecularPath& a, const SpecularPath& b) { return a.sequence == b.sequence; }),
-                 specular.end());
+  uniqueBySequence(specular);
   std::vector<std::size_t> byLength(specular.size());
   std::iota(byLength.begin(), byLength.end(), std::size_t{0});
   std::stable_sort(byLength.begin(), byLength.end(), [&](std::size_t a, std::size_t b) {
@@ -1097,7 +1206,14 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   // every run copied in run order), in parallel.
   std::vector<const Arrivals*> runs;
   runs.push_back(&result.arrivals);  // the direct path (sorted: at most one)
-  for (const BatchResult& b : batches) runs.push_back(&b.early);
+  Arrivals merged;
+  if (grid) {
+    merged = grid->arrivals(config.seed);
+    grid.reset();
+    runs.push_back(&merged);
+  } else {
+    for (const BatchResult& b : batches) runs.push_back(&b.early);
+  }
   runs.push_back(&specularArrivals);
   std::size_t total = 0;
   const Arrivals* largest = runs[0];
@@ -1115,12 +1231,12 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
         std::lower_bound(run.begin(), run.end(), edge, [](const Arrival& a, double d) { return a.delaySeconds < d; }) -
         run.begin());
   };
-  Arrivals merged(total);
+  Arrivals all(total);
   inArena([&] {
     tbb::parallel_for(std::size_t{0}, pieces, [&](std::size_t p) {
       std::size_t offset = 0;
       for (const Arrivals* r : runs) offset += startOf(*r, edges[p]);
-      const auto first = merged.begin() + static_cast<std::ptrdiff_t>(offset);
+      const auto first = all.begin() + static_cast<std::ptrdiff_t>(offset);
       auto out = first;
       for (const Arrivals* r : runs)
         out = std::copy(r->begin() + static_cast<std::ptrdiff_t>(startOf(*r, edges[p])),
@@ -1128,7 +1244,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
       std::stable_sort(first, out, [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
     });
   });
-  result.arrivals = std::move(merged);
+  result.arrivals = std::move(all);
   smoothLateField(late, config.lateSmoothing);
   result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

@@ -23,6 +23,11 @@ namespace bv::sim {
 //   split_time_s         seconds   0.08    statistical (diffuse) arrivals after this time form the
 //                                          late field and are synthesised as noise; image-source
 //                                          paths are always exact
+//   early_bin_s          seconds   2e-5    early statistical arrivals (before split_time_s) merged per
+//                                          cell of this width and one of 6 early_direction_cells^2
+//                                          directions (energy-weighted delay and direction): memory
+//                                          bounded by the cells, not the rays; 0: every one kept
+//   early_direction_cells integer  8       cube-map cells per face edge of that merge, 1 ... 64
 //   late_bin_s           seconds   0.001   bin width of the late field
 //   late_smoothing       fraction  0.1     the late field's Monte Carlo noise smoothed in time over
 //                                          +- this fraction of each bin's time, exact on
@@ -60,6 +65,8 @@ SimConfig readKeys(const ConfigNode& node) {
   p.rouletteDb = node.get("roulette_db", p.rouletteDb);
   p.splitTimeSeconds = node.get("split_time_s", p.splitTimeSeconds);
   p.lateBinSeconds = node.get("late_bin_s", p.lateBinSeconds);
+  p.earlyBinSeconds = node.get("early_bin_s", p.earlyBinSeconds);
+  p.earlyDirectionCells = node.get("early_direction_cells", p.earlyDirectionCells);
   p.lateSmoothing = node.get("late_smoothing", p.lateSmoothing);
   p.receiverRadiusMetres = node.get("receiver_radius_m", p.receiverRadiusMetres);
   p.direct = node.get("direct", p.direct);

@@ -504,7 +504,7 @@ TEST(ConvexRoom, PropagationAgreesWithEmbreesInEveryStatistic) {
 // the energy cut-off out of play the rays of two runs, air on and off, are the same, so every early
 // diffuse arrival's energy ratio is exp(-air_b c t) of its own delay, to float rounding. In a
 // convex room (rain deposited straight away) and in the same room made non-convex (rain after the
-// occlusion test).
+// occlusion test). Arrivals as traced (early_bin_s 0): merged cells weigh their delay by energy.
 TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
   const EmbreeDevice device;
   scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
@@ -516,6 +516,7 @@ TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
     cfg.rays = 1500;
     cfg.durationSeconds = 0.12;
     cfg.energyThresholdDb = -300;
+    cfg.earlyBinSeconds = 0.0;
     cfg.air.relativeHumidity = 20;  // more absorption at 16 kHz than the default air
     Source source;
     source.positionWorld = Vec3(2.45, 1.9, 0.3);
@@ -539,6 +540,86 @@ TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
     }
     EXPECT_GT(diffuse, 10000u);
     EXPECT_LT(worst, 3e-7) << (room == &box ? "convex" : "non-convex");  // two float roundings
+  }
+}
+
+// The early grid (early_bin_s, early_direction_cells): the same rays merged and as traced carry the
+// same early diffuse energy per band (to float rounding) and per 5 ms window (a cell's energy
+// moves to its weighted delay, within one 20 us bin of where it was); merged arrivals number fewer
+// and their delays and directions stay inside their cells.
+TEST(EarlyGrid, MergedArrivalsKeepTheEnergyOfTheArrivalsTheyReplace) {
+  const EmbreeDevice device;
+  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
+  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  const AcousticScene scene(device, box);
+  PropagationConfig cfg;
+  cfg.rays = 3000;
+  cfg.durationSeconds = 0.1;
+  Source source;
+  source.positionWorld = Vec3(2.45, 1.9, 0.3);
+  const Vec3 rcv(2.55, 1.9, 0.3);
+  const Propagation merged = propagate(scene, source, rcv, cfg);
+  PropagationConfig traced = cfg;
+  traced.earlyBinSeconds = 0.0;
+  const Propagation each = propagate(scene, source, rcv, traced);
+  constexpr int kWindows = 16;  // 5 ms windows to the split time
+  auto energies = [&](const Propagation& p, std::size_t& count) {
+    std::vector<std::array<double, kBands>> e(kWindows, std::array<double, kBands>{});
+    count = 0;
+    for (const Arrival& a : p.arrivals) {
+      if (a.kind != ArrivalKind::Diffuse) continue;
+      ++count;
+      for (int b = 0; b < kBands; ++b) e[std::min(kWindows - 1, static_cast<int>(a.delaySeconds / 0.005))][b] += a.energy[b];
+    }
+    return e;
+  };
+  std::size_t nMerged = 0, nEach = 0;
+  const auto a = energies(merged, nMerged), b = energies(each, nEach);
+  for (int band = 0; band < kBands; ++band) {
+    double ta = 0, tb = 0;
+    for (int w = 0; w < kWindows; ++w) {
+      ta += a[w][band], tb += b[w][band];
+      EXPECT_NEAR(a[w][band], b[w][band], 0.01 * b[w][band] + 1e-12) << "window " << w << ", band " << band;
+    }
+    EXPECT_NEAR(ta, tb, 1e-6 * tb) << "band " << band;
+  }
+  EXPECT_LT(nMerged, nEach);
+  EXPECT_GT(nMerged, nEach / 4);  // 3 000 rays: most cells hold one or a few arrivals
+  for (std::size_t i = 1; i < merged.arrivals.size(); ++i) ASSERT_LE(merged.arrivals[i - 1].delaySeconds, merged.arrivals[i].delaySeconds);
+  for (const Arrival& x : merged.arrivals) EXPECT_NEAR(x.directionWorld.norm(), 1.0, 1e-12);
+  // Specular and direct arrivals are untouched.
+  auto exact = [](const Propagation& p) {
+    Arrivals out;
+    for (const Arrival& x : p.arrivals)
+      if (x.kind != ArrivalKind::Diffuse) out.push_back(x);
+    return out;
+  };
+  const Arrivals ea = exact(merged), eb = exact(each);
+  ASSERT_EQ(ea.size(), eb.size());
+  for (std::size_t i = 0; i < ea.size(); ++i) EXPECT_EQ(ea[i].delaySeconds, eb[i].delaySeconds);
+}
+
+// Memory bounded by the cells, not the rays: with 1 ms cells and one direction cell per cube face,
+// at most 80 x 6 early diffuse arrivals before the 80 ms split, for 2 000 rays as for 16 000.
+TEST(EarlyGrid, ArrivalsAreBoundedByTheCellsNotTheRays) {
+  const EmbreeDevice device;
+  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
+  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  const AcousticScene scene(device, box);
+  PropagationConfig cfg;
+  cfg.durationSeconds = 0.1;
+  cfg.earlyBinSeconds = 0.001;
+  cfg.earlyDirectionCells = 1;
+  Source source;
+  source.positionWorld = Vec3(2.45, 1.9, 0.3);
+  const Vec3 rcv(2.55, 1.9, 0.3);
+  for (std::uint64_t rays : {2000ull, 16000ull}) {
+    cfg.rays = rays;
+    const Propagation p = propagate(scene, source, rcv, cfg);
+    std::size_t diffuse = 0;
+    for (const Arrival& x : p.arrivals) diffuse += x.kind == ArrivalKind::Diffuse;
+    EXPECT_LE(diffuse, 80u * 6u) << rays << " rays";
+    EXPECT_GT(diffuse, 80u * 3u) << rays << " rays";
   }
 }
 

@@ -19,9 +19,10 @@
 //    beyond `specularOrder`): a receiver sphere counting ray length inside it (fluence estimator).
 // Rays continue specularly or diffusely with probability by the band-averaged scattering, the
 // per-band weights keeping every band's expected energy exact.
-// Arrivals before `splitTimeSeconds` keep their exact delay; later statistical (rain and sphere)
-// energy goes into a LateField histogram, smoothed in time (`lateSmoothing`). Image-source
-// arrivals are always exact.
+// Statistical arrivals before `splitTimeSeconds` are merged per cell of 20 us and 11 degrees
+// (`earlyBinSeconds`, `earlyDirectionCells`), keeping their energy-weighted delay and direction;
+// later statistical (rain and sphere) energy goes into a LateField histogram, smoothed in time
+// (`lateSmoothing`). Image-source arrivals are always exact.
 //
 // Determinism: rays are processed in fixed batches, each with its own accumulators, random numbers
 // keyed by (seed, ray index), and batches reduced in batch order: results are bit-identical for
@@ -76,6 +77,14 @@ struct PropagationConfig {
   double rouletteDb = 0.0;
   double durationSeconds = 0.5;        // arrivals after this time are dropped
   double splitTimeSeconds = 0.08;      // statistical arrivals after this go to the LateField
+  // Early statistical arrivals (before splitTimeSeconds) are merged per cell of this many seconds
+  // and one of 6 earlyDirectionCells^2 directions (a cube map of the world frame): one arrival per
+  // cell, its energies the sum, its delay and direction the energy-weighted means, its sign keyed
+  // by the cell. Memory is then bounded by the cells (a 4-byte index per cell, and at most
+  // split / bin x 6 m^2 arrivals: 1.5 million at the defaults, 20 us and about 11 degrees, finer
+  // than the binaural renderer's 128 clusters), not the rays. 0: every arrival kept as traced.
+  double earlyBinSeconds = 2e-5;
+  int earlyDirectionCells = 8;
   double lateBinSeconds = 0.001;       // LateField bin width
   // The late field's Monte Carlo noise smoothed away in time (0: off): per band and direction,
   // bin i becomes its window's energy, of half-width this fraction of the bin's time (0.1: +-10 ms
