@@ -437,6 +437,20 @@ scenes::Scene withFarTriangle(scenes::Scene s) {
   return s;
 }
 
+// The pyroomacoustics comparison's shoebox (issue 13): 6 x 4 x 3 m, absorption 0.2 and scattering
+// 0.5 in every band, source and receiver 10 cm apart 0.3 m above the floor.
+scenes::Scene pyroomShoebox() {
+  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
+  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  return box;
+}
+Source pyroomSource() {
+  Source s;
+  s.positionWorld = Vec3(2.45, 1.9, 0.3);
+  return s;
+}
+Vec3 pyroomReceiver() { return Vec3(2.55, 1.9, 0.3); }
+
 TEST(ConvexRoom, AnalyticHitsMatchEmbree) {
   const EmbreeDevice device;
   const scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
@@ -467,8 +481,7 @@ TEST(ConvexRoom, AnalyticHitsMatchEmbree) {
 
 TEST(ConvexRoom, PropagationAgreesWithEmbreesInEveryStatistic) {
   const EmbreeDevice device;
-  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
-  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  const scenes::Scene box = pyroomShoebox();
   const scenes::Scene far = withFarTriangle(box);
   const AcousticScene fast(device, box), slow(device, far);
   ASSERT_TRUE(fast.convex());
@@ -476,9 +489,8 @@ TEST(ConvexRoom, PropagationAgreesWithEmbreesInEveryStatistic) {
   PropagationConfig cfg;
   cfg.rays = 6000;
   cfg.durationSeconds = 0.6;
-  Source source;
-  source.positionWorld = Vec3(2.45, 1.9, 0.3);
-  const Vec3 rcv(2.55, 1.9, 0.3);
+  const Source source = pyroomSource();
+  const Vec3 rcv = pyroomReceiver();
   const Propagation a = propagate(fast, source, rcv, cfg), b = propagate(slow, source, rcv, cfg);
   // The exact parts are the same paths.
   const std::vector<Arrival> sa = specularOf(a), sb = specularOf(b);
@@ -507,8 +519,7 @@ TEST(ConvexRoom, PropagationAgreesWithEmbreesInEveryStatistic) {
 // occlusion test). Arrivals as traced (early_bin_s 0): merged cells weigh their delay by energy.
 TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
   const EmbreeDevice device;
-  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
-  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  const scenes::Scene box = pyroomShoebox();
   const scenes::Scene far = withFarTriangle(box);
   for (const scenes::Scene* room : {static_cast<const scenes::Scene*>(&box), &far}) {
     const AcousticScene scene(device, *room);
@@ -518,9 +529,8 @@ TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
     cfg.energyThresholdDb = -300;
     cfg.earlyBinSeconds = 0.0;
     cfg.air.relativeHumidity = 20;  // more absorption at 16 kHz than the default air
-    Source source;
-    source.positionWorld = Vec3(2.45, 1.9, 0.3);
-    const Vec3 rcv(2.55, 1.9, 0.3);
+    const Source source = pyroomSource();
+    const Vec3 rcv = pyroomReceiver();
     PropagationConfig dry = cfg;
     dry.airAbsorption = false;
     const Propagation wet = propagate(scene, source, rcv, cfg), ref = propagate(scene, source, rcv, dry);
@@ -549,15 +559,13 @@ TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
 // and their delays and directions stay inside their cells.
 TEST(EarlyGrid, MergedArrivalsKeepTheEnergyOfTheArrivalsTheyReplace) {
   const EmbreeDevice device;
-  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
-  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  const scenes::Scene box = pyroomShoebox();
   const AcousticScene scene(device, box);
   PropagationConfig cfg;
   cfg.rays = 3000;
   cfg.durationSeconds = 0.1;
-  Source source;
-  source.positionWorld = Vec3(2.45, 1.9, 0.3);
-  const Vec3 rcv(2.55, 1.9, 0.3);
+  const Source source = pyroomSource();
+  const Vec3 rcv = pyroomReceiver();
   const Propagation merged = propagate(scene, source, rcv, cfg);
   PropagationConfig traced = cfg;
   traced.earlyBinSeconds = 0.0;
@@ -603,16 +611,14 @@ TEST(EarlyGrid, MergedArrivalsKeepTheEnergyOfTheArrivalsTheyReplace) {
 // at most 80 x 6 early diffuse arrivals before the 80 ms split, for 2 000 rays as for 16 000.
 TEST(EarlyGrid, ArrivalsAreBoundedByTheCellsNotTheRays) {
   const EmbreeDevice device;
-  scenes::Scene box = boxScene({Vec3(6, 4, 3), {0.2, 0.2, 0.2, 0.2, 0.2, 0.2}});
-  for (scenes::Material& m : box.materials) m = material(m.name, 0.2, 0.5);
+  const scenes::Scene box = pyroomShoebox();
   const AcousticScene scene(device, box);
   PropagationConfig cfg;
   cfg.durationSeconds = 0.1;
   cfg.earlyBinSeconds = 0.001;
   cfg.earlyDirectionCells = 1;
-  Source source;
-  source.positionWorld = Vec3(2.45, 1.9, 0.3);
-  const Vec3 rcv(2.55, 1.9, 0.3);
+  const Source source = pyroomSource();
+  const Vec3 rcv = pyroomReceiver();
   for (std::uint64_t rays : {2000ull, 16000ull}) {
     cfg.rays = rays;
     const Propagation p = propagate(scene, source, rcv, cfg);
