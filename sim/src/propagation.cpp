@@ -186,24 +186,22 @@ class EarlyGrid {
     }
   }
 
-  // One arrival per cell, sorted by delay (ties in cell order).
+  // One arrival per cell, sorted by delay (ties in the cells' order of first arrival, itself
+  // fixed by the batch order).
   Arrivals arrivals(std::uint64_t seed) const {
-    std::vector<const Cell*> order(cells_.size());
-    for (std::size_t i = 0; i < cells_.size(); ++i) order[i] = &cells_[i];
-    std::sort(order.begin(), order.end(), [](const Cell* a, const Cell* b) { return a->key < b->key; });
     Arrivals out;
-    out.reserve(order.size());
-    for (const Cell* c : order) {
+    out.reserve(cells_.size());
+    for (const Cell& c : cells_) {
       Arrival& a = out.emplace_back();
-      a.delaySeconds = c->weightedDelay / c->weight;
-      for (int b = 0; b < kBands; ++b) a.energy[b] = static_cast<float>(c->energy[b]);
+      a.delaySeconds = c.weightedDelay / c.weight;
+      for (int b = 0; b < kBands; ++b) a.energy[b] = static_cast<float>(c.energy[b]);
       // Arrivals within one cube-map cell (at most 90 degrees apart): the weighted sum of unit
       // vectors does not vanish.
-      a.directionWorld = c->weightedDirection.normalized();
-      Rng rng = Rng::keyed(seed, kEarlyCellStream, c->key);
+      a.directionWorld = c.weightedDirection.normalized();
+      Rng rng = Rng::keyed(seed, kEarlyCellStream, c.key);
       a.sign = (rng.nextU32() & 1u) ? 1.0f : -1.0f;
       a.kind = ArrivalKind::Diffuse;
-      a.order = c->order;
+      a.order = c.order;
     }
     std::stable_sort(out.begin(), out.end(), [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
     return out;
@@ -932,13 +930,6 @@ bool AcousticScene::convexClosestHit(const Vec3& o, const Vec3& d, double tNear,
     }
   }
   return false;  // a hole in the wall
-}
-
-void AcousticScene::convexClosestHits(const TraceRay* rays, TraceHit* hits, std::size_t count,
-                                      std::vector<std::uint32_t>& fallback) const {
-  for (std::size_t k = 0; k < count; ++k)
-    if (!convexClosestHit(rays[k].origin.cast<double>(), rays[k].direction.cast<double>(), rays[k].tNear, rays[k].tFar, hits[k]))
-      fallback.push_back(static_cast<std::uint32_t>(k));
 }
 
 // For E_j = E_i exp(-d (j - i)) the halves' sums are L = E_i sum_{k=1..h} exp(d k) and

@@ -467,11 +467,10 @@ TEST(ConvexRoom, AnalyticHitsMatchEmbree) {
     r.tFar = 1e30f;
   }
   std::vector<TraceHit> fast(rays.size()), embree(rays.size());
-  std::vector<std::uint32_t> fallback;
-  a.convexClosestHits(rays.data(), fast.data(), rays.size(), fallback);
   a.tracer().closestHits(rays.data(), embree.data(), rays.size());
-  EXPECT_TRUE(fallback.empty());  // a closed box: every ray placed
   for (std::size_t k = 0; k < rays.size(); ++k) {
+    // A closed box: every ray placed.
+    ASSERT_TRUE(a.convexClosestHit(rays[k].origin.cast<double>(), rays[k].direction.cast<double>(), rays[k].tNear, rays[k].tFar, fast[k])) << k;
     ASSERT_TRUE(embree[k].hit() && fast[k].hit()) << k;
     EXPECT_NEAR(fast[k].t, embree[k].t, 1e-5 * std::max(1.0f, embree[k].t)) << k;
     EXPECT_EQ(a.planeOf(fast[k].triangle), a.planeOf(embree[k].triangle)) << k;

@@ -173,11 +173,9 @@ class AcousticScene {
   bool convex() const { return convex_; }
   // Whether `p` lies strictly inside the convex room (by more than `margin` metres).
   bool insideConvex(const Vec3& p, double margin) const;
-  // The convex fast path of closestHits for rays from inside: fills `hits` (Embree's conventions)
-  // and returns the indices of rays it could not place, for Embree.
-  void convexClosestHits(const TraceRay* rays, TraceHit* hits, std::size_t count, std::vector<std::uint32_t>& fallback) const;
-  // One ray of it, from a double origin and unit direction, hits in [tNear, tFar]: fills `hit`
-  // (no hit: beyond tFar) and returns true, or false for a ray the planes cannot place.
+  // The convex fast path of closest-hit queries, for a ray from inside, from a double origin and
+  // unit direction, hits in [tNear, tFar]: fills `hit` (Embree's conventions; no hit: beyond
+  // tFar) and returns true, or false for a ray the planes cannot place (for Embree).
   bool convexClosestHit(const Vec3& origin, const Vec3& direction, double tNear, double tFar, TraceHit& hit) const;
 
  private:
