@@ -77,8 +77,8 @@ struct BinauralRenderer::Impl {
   const hrtf::HrirSet* hrirs;
   SynthesisConfig synthesis;
   BinauralConfig config;
-  BandFilterBank bank;
-  FractionalDelay delay;
+  const BandFilterBank& bank;
+  const FractionalDelay& delay;
   std::vector<int> clusters;  // measurement index of each cluster direction
   // Cluster directions (rig frame), structure of arrays for the nearest-cluster search.
   std::vector<double> clusterX, clusterY, clusterZ;
@@ -91,7 +91,7 @@ struct BinauralRenderer::Impl {
   mutable std::map<int, std::shared_ptr<const BandSpectra>> bandSpectra;
 
   Impl(const hrtf::HrirSet& h, const SynthesisConfig& s, const BinauralConfig& c)
-      : hrirs(&h), synthesis(s), config(c), bank(s.sampleRate, s.filterLength), delay(s.sincHalfWidth) {}
+      : hrirs(&h), synthesis(s), config(c), bank(BandFilterBank::shared(s.sampleRate, s.filterLength)), delay(FractionalDelay::shared(s.sincHalfWidth)) {}
 
   void addCluster(int measurement) {
     clusters.push_back(measurement);

@@ -3,7 +3,11 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
 #include <utility>
 
 #include "bv/core/check.h"
@@ -74,13 +78,58 @@ CameraConfig parseCamera(const ConfigNode& node) {
 
 namespace {
 
-std::uint8_t encodeSrgb(double linear) {
+std::uint8_t encodeSrgbDirect(double linear) {
   linear = std::clamp(linear, 0.0, 1.0);
   const double s = linear <= 0.0031308 ? 12.92 * linear : 1.055 * std::pow(linear, 1.0 / 2.4) - 0.055;
   return static_cast<std::uint8_t>(std::lround(s * 255.0));
 }
 
 }  // namespace
+
+// encodeSrgbDirect by table, bit for bit, without a pow per pixel: lowest[k] is the smallest
+// double in [0, 1] that encodes to k or more, found by bisection over the bit patterns of
+// non-negative doubles (ordered as their values); the code of x is the largest k with
+// lowest[k] <= x. Each boundary is checked on both sides, so the table and the formula agree
+// wherever the formula is monotone. A uniform grid over [0, 1] gives the code at the grid point
+// below x; a step or two up the boundaries finishes it.
+std::uint8_t encodeSrgb(double linear) {
+  constexpr int kGrid = 4096;
+  struct Tables {
+    std::array<double, 257> lowest{};  // lowest[256] = +inf ends the walk
+    std::array<std::uint8_t, kGrid + 1> grid{};
+  };
+  static const Tables tables = [] {
+    Tables t;
+    auto value = [](std::uint64_t bits) {
+      double v;
+      std::memcpy(&v, &bits, sizeof v);
+      return v;
+    };
+    const double one = 1.0;
+    std::uint64_t oneBits;
+    std::memcpy(&oneBits, &one, sizeof one);
+    for (int k = 1; k < 256; ++k) {
+      std::uint64_t lo = 0, hi = oneBits;  // encode(value(hi)) >= k
+      while (lo < hi) {
+        const std::uint64_t mid = lo + (hi - lo) / 2;
+        if (encodeSrgbDirect(value(mid)) >= k) hi = mid;
+        else lo = mid + 1;
+      }
+      t.lowest[k] = value(lo);
+      BV_CHECK(encodeSrgbDirect(t.lowest[k]) == k && (lo == 0 || encodeSrgbDirect(value(lo - 1)) == k - 1));
+    }
+    t.lowest[256] = std::numeric_limits<double>::infinity();
+    for (int j = 0; j <= kGrid; ++j) t.grid[j] = encodeSrgbDirect(static_cast<double>(j) / kGrid);
+    return t;
+  }();
+  if (!(linear > 0.0)) return 0;
+  if (linear >= 1.0) return 255;
+  // j / kGrid <= linear (both exact in binary), so the code at the grid point is a lower bound.
+  int code = tables.grid[static_cast<int>(linear * kGrid)];
+  while (tables.lowest[code + 1] <= linear) ++code;
+  return static_cast<std::uint8_t>(code);
+}
+
 
 CameraImages renderCamera(const CameraRequest& request) {
   BV_CHECK(request.tracer != nullptr);

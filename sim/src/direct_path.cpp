@@ -55,7 +55,7 @@ AudioBuffer renderDirectPath(const Rig& rig, const Directivity& directivity, dou
   out.sampleRate = sampleRate;
   out.channels.assign(2, std::vector<float>(frames, 0.0f));
   if (rig.direct.model != DirectModel::HeadShadow) return out;
-  const FractionalDelay delay;
+  const FractionalDelay& delay = FractionalDelay::shared();
   for (int ear = 0; ear < 2; ++ear) {
     const EarPath p = earPath(rig, ear);
     const double amplitude = std::sqrt(directivity.energyGain(Vec3::UnitX(), p.emissionRig)) / p.lengthM *

@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <utility>
 
 #include "bv/core/check.h"
 #include "bv/core/error.h"
@@ -67,6 +68,30 @@ constexpr int kMaxTaps = 2 * kMaxHalfWidth + 1;
 
 // Window table resolution (entries per tap); linear interpolation error < 1e-7.
 constexpr int kTableStep = 1024;
+
+namespace {
+
+// One design per key for the whole process; designs are never freed, so references stay valid.
+template <class Design, class Key, class Make>
+const Design& sharedDesign(const Key& key, Make make) {
+  static std::mutex mutex;
+  static std::map<Key, std::unique_ptr<const Design>> designs;
+  const std::lock_guard<std::mutex> lock(mutex);
+  std::unique_ptr<const Design>& d = designs[key];
+  if (!d) d = std::make_unique<const Design>(make());
+  return *d;
+}
+
+}  // namespace
+
+const BandFilterBank& BandFilterBank::shared(int sampleRate, int length) {
+  return sharedDesign<BandFilterBank>(std::pair<int, int>(sampleRate, length),
+                                      [&] { return BandFilterBank(sampleRate, length); });
+}
+
+const FractionalDelay& FractionalDelay::shared(int halfWidth) {
+  return sharedDesign<FractionalDelay>(halfWidth, [&] { return FractionalDelay(halfWidth); });
+}
 
 FractionalDelay::FractionalDelay(int halfWidth) : halfWidth_(halfWidth) {
   BV_CHECK(halfWidth > 0 && halfWidth <= kMaxHalfWidth);
@@ -274,25 +299,8 @@ void validate(const SynthesisConfig& c) {
 AudioBuffer synthesizeImpulseResponse(const Propagation& propagation, const SynthesisConfig& config,
                                       std::size_t frames, std::uint64_t seed) {
   validate(config);
-  // The filter bank and the delay's window depend only on the config: designed once per process
-  // and config (a few hundred kB each), shared by every call.
-  struct Designed {
-    BandFilterBank bank;
-    FractionalDelay delay;
-  };
-  static std::mutex mutex;
-  static std::map<std::array<int, 3>, std::unique_ptr<const Designed>> designs;
-  const Designed* designed = nullptr;
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    auto& d = designs[{config.sampleRate, config.filterLength, config.sincHalfWidth}];
-    if (!d)
-      d = std::make_unique<const Designed>(
-          Designed{BandFilterBank(config.sampleRate, config.filterLength), FractionalDelay(config.sincHalfWidth)});
-    designed = d.get();
-  }
-  const BandFilterBank& bank = designed->bank;
-  const FractionalDelay& delay = designed->delay;
+  const BandFilterBank& bank = BandFilterBank::shared(config.sampleRate, config.filterLength);
+  const FractionalDelay& delay = FractionalDelay::shared(config.sincHalfWidth);
   BandTrains trains(bank, delay, frames);
   for (const Arrival& a : propagation.arrivals) trains.addArrival(a);
   if (config.latePart) trains.addLate(propagation.late, -1, seed);

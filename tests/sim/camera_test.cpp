@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "bv/core/error.h"
+#include "bv/core/rng.h"
 
 namespace bv::sim {
 namespace {
@@ -102,6 +104,40 @@ TEST(Camera, GrayFollowsAlbedoAndIncidence) {
     EXPECT_GT(centre, corner);  // the corner sees the wall at a more oblique angle
     previous = centre;
   }
+}
+
+// The tabulated sRGB code is the formula's, bit for bit: at a million intensities spread over
+// [0, 1] on a log scale (so the dark codes, where the pieces meet, are dense), and on both sides
+// of every code's boundary, one ulp apart; beyond the range it clamps.
+TEST(Camera, SrgbCodeEqualsTheFormulaExactly) {
+  auto formula = [](double x) {
+    x = std::clamp(x, 0.0, 1.0);
+    const double s = x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055;
+    return static_cast<int>(std::lround(s * 255.0));
+  };
+  Rng rng(0x5267);
+  int mismatches = 0;
+  for (int i = 0; i < 1000000; ++i) {
+    const double x = i % 2 ? rng.uniform() : std::pow(10.0, rng.uniform(-6.0, 0.0));
+    mismatches += encodeSrgb(x) != formula(x);
+  }
+  EXPECT_EQ(mismatches, 0);
+  int boundaries = 0;
+  for (int k = 1; k < 256; ++k) {
+    double lo = 0, hi = 1;  // formula(lo) < k <= formula(hi)
+    for (int it = 0; it < 200 && std::nextafter(lo, 1.0) < hi; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (formula(mid) >= k ? hi : lo) = mid;
+    }
+    EXPECT_EQ(encodeSrgb(hi), formula(hi)) << k;
+    EXPECT_EQ(encodeSrgb(lo), formula(lo)) << k;
+    boundaries += formula(hi) == k && formula(lo) == k - 1;
+  }
+  EXPECT_EQ(boundaries, 255);
+  EXPECT_EQ(encodeSrgb(-0.5), 0);
+  EXPECT_EQ(encodeSrgb(0.0), 0);
+  EXPECT_EQ(encodeSrgb(1.0), 255);
+  EXPECT_EQ(encodeSrgb(7.0), 255);
 }
 
 TEST(Camera, SensorModelIsDeterministicAndMakesHolesAndNoise) {

@@ -68,6 +68,10 @@ struct CameraImages {
   std::vector<std::uint8_t> gray;   // #rows * #cols, row-major, sRGB-encoded 8-bit
 };
 
+// The 8-bit sRGB code of a linear intensity (clamped to [0, 1]): round(255 (12.92 x)) up to
+// x = 0.0031308, round(255 (1.055 x^(1/2.4) - 0.055)) above, exactly (by table, without a pow).
+std::uint8_t encodeSrgb(double linear);
+
 struct CameraRequest {
   const RayTracer* tracer = nullptr;
   RigPose pose;

@@ -34,6 +34,9 @@ class BandFilterBank {
   // Bands split at the geometric means of adjacent centre frequencies, with raised-cosine
   // crossovers one octave wide on a log-frequency axis; `length` odd.
   BandFilterBank(int sampleRate, int length);
+  // The bank for these arguments, designed once per process and shared (thread-safe; it lives to
+  // the end of the process). Renderers use this, not a bank of their own.
+  static const BandFilterBank& shared(int sampleRate, int length);
 
   int sampleRate() const { return sampleRate_; }
   int length() const { return length_; }
@@ -52,6 +55,10 @@ class BandFilterBank {
 class FractionalDelay {
  public:
   explicit FractionalDelay(int halfWidth = 16);  // halfWidth in [1, 256]
+  // The delay of this half width, designed once per process and shared (thread-safe; it lives to
+  // the end of the process): the design (a Kaiser table and the noise-shaping filter's FFTs)
+  // costs about 15 ms, more than rendering a direct path.
+  static const FractionalDelay& shared(int halfWidth = 16);
   int halfWidth() const { return halfWidth_; }
   // Taps of one delay: h is nonzero on |x| <= halfWidth, so 2 halfWidth + 1 samples.
   int taps() const { return 2 * halfWidth_ + 1; }
