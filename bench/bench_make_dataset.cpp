@@ -2,11 +2,15 @@
 // process on the same machine: samples per second of generateShard (scene, propagation, two-ear
 // rendering, recording, camera, files) on the default office with the shipped calibrated config,
 // all threads.
-//  - before: a 0.15 m receiver sphere and 20 000 rays, the defaults until the sphere grew;
-//  - today:  the defaults (a 0.3 m sphere, shrunk near surfaces, and 14 000 rays), which reach the
-//    office tail's error of "before" in 0.66 of its propagation time (bench_time_to_error);
+//  - before: a 0.15 m receiver sphere, 20 000 rays, the late field unsmoothed and every early
+//    arrival kept (no merging grid), the method when issue 13 was filed (as far as config keys
+//    can bring it back; the code's other speed-ups since apply to it too);
+//  - today:  the defaults (a 0.3 m sphere, shrunk near surfaces, the late field smoothed, 7 000
+//    rays), which reach every error of "before" in the office (tail level, early, tail and late
+//    L2) in about a third of its propagation time (bench_time_to_error);
+//  - 14 000 rays: today's at the ray count before it halved, the accuracy bought back with time;
 //  - roulette: today's with Russian roulette from -20 dB (roulette_db), which reaches today's office
-//    tail error in about half its time but not the shoebox's (bench_time_to_error): not a default.
+//    tail error in about 0.6 of its time but not the shoebox's (bench_time_to_error): not a default.
 // Each round makes a fresh dataset of each kind in a temporary folder; the best round counts.
 // Usage: bv_bench_make_dataset [samples per dataset (default 12)] [rounds (default 3)]
 #include <unistd.h>
@@ -44,9 +48,11 @@ int main(int argc, char** argv) {
     std::string config;
     double best = 0;
   };
-  std::vector<Kind> kinds = {{"before", withKeys(today, {{"rays", 20000}, {"receiver_radius_m", 0.15}})},
-                             {"today", today},
-                             {"roulette", withKeys(today, {{"roulette_db", -20}})}};
+  std::vector<Kind> kinds = {
+      {"before", withKeys(today, {{"rays", 20000}, {"receiver_radius_m", 0.15}, {"late_smoothing", 0.0}, {"early_bin_s", 0.0}})},
+      {"today", today},
+      {"14k", withKeys(today, {{"rays", 14000}})},
+      {"roulette", withKeys(today, {{"roulette_db", -20}})}};
   const std::filesystem::path root = std::filesystem::temp_directory_path() / ("bv_bench_make_dataset-" + std::to_string(::getpid()));
   for (int round = 0; round < rounds; ++round) {
     for (Kind& kind : kinds) {
@@ -68,10 +74,12 @@ int main(int argc, char** argv) {
   std::error_code ec;
   std::filesystem::remove_all(root, ec);
   std::printf("make-dataset, default office, calibrated config, all threads, best of %d rounds:\n", rounds);
-  std::printf("  before   (0.15 m sphere, 20 000 rays):  %.2f samples/s\n", kinds[0].best);
-  std::printf("  today    (0.3 m sphere, 14 000 rays):   %.2f samples/s\n", kinds[1].best);
-  std::printf("  roulette (today + roulette_db -20):     %.2f samples/s\n", kinds[2].best);
-  std::printf("  ratio today / before: %.2f, roulette / before: %.2f (goal 2, issue 13), each at the office tail error of before or better\n",
-              kinds[1].best / kinds[0].best, kinds[2].best / kinds[0].best);
+  std::printf("  before   (0.15 m sphere, 20 000 rays, unsmoothed, unmerged): %.2f samples/s\n", kinds[0].best);
+  std::printf("  today    (0.3 m sphere, smoothed, merged, 7 000 rays):        %.2f samples/s\n", kinds[1].best);
+  std::printf("  today at 14 000 rays:                                       %.2f samples/s\n", kinds[2].best);
+  std::printf("  roulette (today + roulette_db -20):                         %.2f samples/s\n", kinds[3].best);
+  std::printf("  ratio today / before: %.2f (goal 2, issue 13; every office error of before met or bettered), "
+              "14 000 rays / before: %.2f, roulette / before: %.2f\n",
+              kinds[1].best / kinds[0].best, kinds[2].best / kinds[0].best, kinds[3].best / kinds[0].best);
   return 0;
 }

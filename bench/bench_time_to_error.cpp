@@ -1,7 +1,8 @@
 // Time to error: how much time the renderer needs for a given accuracy, the figure users judge a
 // generator by (samples per hour at a quality they trust). For the default office and the
 // pyroomacoustics shoebox, in one run:
-//  - a reference made with 50 x the default rays, a -80 dB ray cut-off and the default sphere;
+//  - a reference made with 700 000 rays (50 x the defaults when they were 14 000; a fixed count, so a
+//    change of the defaults does not weaken it), a -80 dB ray cut-off and the default sphere;
 //  - for each setting (rays x receiver sphere x Russian roulette x late-field smoothing), the time of
 //    propagate() on one thread and the error of its energy response against the reference, per octave band, in the
 //    early window (0-20 ms) and in the tail (20 ms to the end);
@@ -19,7 +20,7 @@
 // also sees a tail cut short by the ray cut-off (the L2 is dominated by the loudest bins).
 // It is the Monte Carlo estimator's own error, before the diffuse arrivals get their random signs
 // (two renderings of the same energies differ in phase noise that no ray count removes). The
-// reference's own error is about 1/sqrt(50) = 14 % of the defaults'.
+// reference's own error is about 1/sqrt(100) = 10 % of the defaults' (7 000 rays).
 // Usage: bv_bench_time_to_error [out_dir] (writes time_to_error.csv and time_to_error.png there)
 //        bv_bench_time_to_error --shoebox (the pyroomacoustics shoebox figures alone, seconds, to
 //        rerun beside pyroomacoustics)
@@ -28,6 +29,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -47,6 +49,7 @@ constexpr double kEarlyEnd = 0.020;  // seconds
 // The defaults before the receiver sphere grew (the bench's before/after).
 constexpr double kSphereBefore = 0.15;     // metres
 constexpr std::uint64_t kRaysBefore = 20000;
+constexpr std::uint64_t kReferenceRays = 700000;
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
@@ -259,7 +262,7 @@ int main(int argc, char** argv) {
     sim::PropagationConfig base = c.config;
     base.threads = 1;
     sim::PropagationConfig refConfig = base;
-    refConfig.rays = 50 * c.config.rays;
+    refConfig.rays = kReferenceRays;
     refConfig.energyThresholdDb = -80;
     refConfig.threads = 0;
     refConfig.seed = 977;
@@ -337,6 +340,25 @@ int main(int argc, char** argv) {
     };
     beforeAfter(1, "the late field unsmoothed");
     beforeAfter(families.size() - 1, "the 0.15 m sphere and 20 000 rays");
+    // Every column, not just the headline: today's defaults against the defaults before the sphere
+    // grew, each at its own default rays.
+    auto find = [&](const Family& family, std::uint64_t rays) -> const Measured& {
+      for (const Measured& m : rows)
+        if (m.caseName == c.name && m.family == family && m.rays == rays) return m;
+      throw std::logic_error("no row for " + c.name);
+    };
+    const Measured& now0 = find(families.front(), d);
+    const Measured& then = find(families.back(), kRaysBefore);
+    auto column = [](const char* name, double today, double before) {
+      std::printf(" %s %.4g vs %.4g (%s),", name, today, before, today <= before ? "met" : "NOT met");
+    };
+    std::printf("%s: every column, today (%llu rays) vs before (0.15 m, 20 000 rays) in %.2f of its time:", c.name.c_str(),
+                static_cast<unsigned long long>(d), now0.seconds / then.seconds);
+    column("tail dB", now0.headline(), then.headline());
+    column("early L2", rms(now0.early), rms(then.early));
+    column("tail L2", rms(now0.tail), rms(then.tail));
+    column("late L2", rms(now0.late), rms(then.late));
+    std::printf("\n");
     std::printf("%s defaults (%llu rays, %s): %.3f s on one thread, tail level error %.3f dB\n", c.name.c_str(),
                 static_cast<unsigned long long>(d), families.front().label().c_str(), defaultSeconds, defaultError);
   }

@@ -8,7 +8,7 @@ namespace bv::sim {
 //   seed                 integer   1       keys every random number (rays, diffuse signs, late noise)
 //   threads              integer   0       worker threads, 0 = all; results do not depend on it
 //   duration_s           seconds   0.5     length of the impulse response; later arrivals dropped
-//   rays                 integer   14000   rays from the speaker
+//   rays                 integer   7000    rays from the speaker
 //   batch_rays           integer   256     rays per parallel batch (the unit of the fixed-order reduction)
 //   max_order            integer   0       reflections after which a ray stops (0: none; a ray
 //                                          stops past duration_s or below energy_threshold_db)

@@ -55,9 +55,10 @@ struct Source {
 };
 
 struct PropagationConfig {
-  // Rays from the source. 14 000 with the 0.3 m sphere reach the office tail's error that 20 000
-  // had with the 0.15 m one in 0.66 of the time (bench/bench_time_to_error.cpp).
-  std::uint64_t rays = 14000;
+  // Rays from the source. 7 000, with the 0.3 m sphere and the late field smoothed, reach every
+  // error of the defaults before (20 000 rays, the 0.15 m sphere, unsmoothed) in the office, in
+  // about a third of their time (bench/bench_time_to_error.cpp).
+  std::uint64_t rays = 7000;
   int batchRays = 256;                 // rays per batch (the unit of parallel work and of reduction)
   // Reflections after which a ray stops; 0 (the default): no count limit, a ray stops when it
   // outlives the duration or falls below the energy threshold (a fixed 200 cut reverberant tails
