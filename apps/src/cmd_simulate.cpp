@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <future>
 #include <memory>
 #include <sstream>
@@ -107,11 +108,27 @@ Command addSimulateCommand(CLI::App& app) {
     const sim::SimulatedSample s = simulator.simulate(pose, options->seed, 0);
     const double poseSeconds = since(t1);
     const auto t2 = std::chrono::steady_clock::now();
-    const sim::AudioBuffer omni = sim::synthesizeImpulseResponse(s.propagation, config.acoustics.synthesis,
-                                                                 s.binauralIr.frameCount(), options->seed);
-
     const std::string& out = options->out;
     makeDirectories(out);
+    // The pictures need only the sample: each is built and rendered (by a gnuplot process) on its
+    // own thread while this one synthesises the omnidirectional IR and writes the files.
+    std::vector<std::future<void>> rendering;
+    auto picture = [&rendering](std::function<plot::Figure()> figure, std::string path) {
+      rendering.push_back(std::async(std::launch::async, [figure = std::move(figure), path = std::move(path)] {
+        figure().writePng(path);
+      }));
+    };
+    const double duration = config.acoustics.propagation.durationSeconds;
+    sim::AudioPlotOptions audioPlot;
+    audioPlot.maxSeconds = 0.05;
+    picture([&] { return sim::echogramFigure(s.propagation, duration); }, out + "/echogram.png");
+    picture([&] { return sim::audioPlotFigure(s.recording.audio, audioPlot); }, out + "/recording.png");
+    picture([&] { return sim::audioPlotFigure(s.binauralIr, audioPlot); }, out + "/binaural_ir.png");
+    picture([&] { return dataset::depthFigure(s.camera.width, s.camera.height, s.camera.depthM, "Depth seen by the camera"); },
+            out + "/depth.png");
+
+    const sim::AudioBuffer omni = sim::synthesizeImpulseResponse(s.propagation, config.acoustics.synthesis,
+                                                                 s.binauralIr.frameCount(), options->seed);
     const int rate = config.acoustics.synthesis.sampleRate;
     sim::writeRecording(out + "/recording.wav", s.recording, config.recording.sensor);
     sim::writeWav(out + "/binaural_ir.wav", s.binauralIr, sim::SampleFormat::Float32);
@@ -129,29 +146,15 @@ Command addSimulateCommand(CLI::App& app) {
     gray.pixels = s.camera.gray;
     dataset::writePng(out + "/camera.png", gray);
     const double filesSeconds = since(t2);
-
-    // The pictures: built here, rendered by gnuplot processes side by side.
-    const auto t3 = std::chrono::steady_clock::now();
-    sim::AudioPlotOptions plot;
-    plot.maxSeconds = 0.05;
-    std::vector<std::pair<plot::Figure, std::string>> figures;
-    figures.emplace_back(sim::echogramFigure(s.propagation, config.acoustics.propagation.durationSeconds), out + "/echogram.png");
-    figures.emplace_back(sim::audioPlotFigure(s.recording.audio, plot), out + "/recording.png");
-    figures.emplace_back(sim::audioPlotFigure(s.binauralIr, plot), out + "/binaural_ir.png");
-    figures.emplace_back(dataset::depthFigure(s.camera.width, s.camera.height, s.camera.depthM, "Depth seen by the camera"),
-                         out + "/depth.png");
-    std::vector<std::future<void>> rendering;
-    for (const auto& [figure, path] : figures)
-      rendering.push_back(std::async(std::launch::async, [&figure = figure, &path = path] { figure.writePng(path); }));
     for (auto& r : rendering) r.get();
-    const double picturesSeconds = since(t3);
+    const double picturesSeconds = since(t2);
 
     const sim::PropagationStats& st = s.propagation.stats;
     std::printf(
         "scene %s (%zu triangles), pose %.3f,%.3f,%.3f,%.1f: %zu arrivals (%llu specular paths, complete to order %d)\n"
         "  propagation %.3f s (%.2f M Embree rays/s), binaural %.3f s, recording %.3f s, camera %.3f s; %zu clipped "
         "samples\n"
-        "  wall: set-up %.2f s, the pose %.2f s, files %.2f s, pictures %.2f s\n"
+        "  wall: set-up %.2f s, the pose %.2f s, files %.2f s, and with the pictures beside them %.2f s\n"
         "  wrote %s/{recording.wav,binaural_ir.wav,ir.wav,%sechogram.png,recording.png,binaural_ir.png,"
         "depth.exr,depth.png,camera.png}\n",
         scene.name.c_str(), scene.triangleCount(), pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),

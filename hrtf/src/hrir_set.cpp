@@ -119,12 +119,12 @@ void resampleImpulseResponse(const float* in, int inCount, double inputRateHz, d
   for (int m = 0; m < outCount; ++m) {
     const double t = m * step - delayInputSamples;
     if (!taps.empty()) {
+      // The taps that fall inside the input, in the same order as the full sum (the others add nothing).
       const long base = static_cast<long>(std::floor(t));
+      const long jlo = std::max<long>(-kSincZeroCrossings, -base);
+      const long jhi = std::min<long>(kSincZeroCrossings, inCount - 1 - base);
       double acc = 0.0;
-      for (int j = -kSincZeroCrossings; j <= kSincZeroCrossings; ++j) {
-        const long k = base + j;
-        if (k >= 0 && k < inCount) acc += in[k] * taps[j + kSincZeroCrossings];
-      }
+      for (long j = jlo; j <= jhi; ++j) acc += in[base + j] * taps[j + kSincZeroCrossings];
       out[m] = static_cast<float>(acc * gain);
       continue;
     }
