@@ -165,13 +165,32 @@ class EarlyGrid {
       : bin_(binSeconds), m_(directionCells), directions_(6ull * directionCells * directionCells),
         index_((static_cast<std::size_t>(splitSeconds / binSeconds) + 1) * directions_, 0) {}
 
+  // Arrivals are added in their order (so are the sums, bit for bit). The index and the cells
+  // are far larger than the caches and are hit at random: the keys come first, and each add
+  // prefetches the index slot kIndexAhead arrivals ahead and the cell kCellAhead ahead.
   void add(const Arrivals& arrivals) {
-    for (const Arrival& a : arrivals) {
+    constexpr std::size_t kIndexAhead = 16, kCellAhead = 4, kSkip = ~std::uint64_t{0};
+    keys_.resize(arrivals.size());
+    const std::uint64_t lastBin = index_.size() / directions_ - 1;
+    for (std::size_t i = 0; i < arrivals.size(); ++i) {
+      const Arrival& a = arrivals[i];
       double w = 0;
       for (int b = 0; b < kBands; ++b) w += a.energy[b];
-      if (!(w > 0)) continue;
-      const std::uint64_t key = std::min(static_cast<std::uint64_t>(a.delaySeconds / bin_), index_.size() / directions_ - 1) * directions_ +
-                                directionCell(a.directionWorld);
+      keys_[i] = w > 0 ? std::min(static_cast<std::uint64_t>(a.delaySeconds / bin_), lastBin) * directions_ +
+                             directionCell(a.directionWorld)
+                       : kSkip;
+    }
+    for (std::size_t i = 0; i < arrivals.size(); ++i) {
+      if (i + kIndexAhead < keys_.size() && keys_[i + kIndexAhead] != kSkip) __builtin_prefetch(&index_[keys_[i + kIndexAhead]]);
+      if (i + kCellAhead < keys_.size() && keys_[i + kCellAhead] != kSkip) {
+        const std::uint32_t ahead = index_[keys_[i + kCellAhead]];
+        if (ahead != 0) __builtin_prefetch(&cells_[ahead - 1], 1);
+      }
+      const std::uint64_t key = keys_[i];
+      if (key == kSkip) continue;
+      const Arrival& a = arrivals[i];
+      double w = 0;
+      for (int b = 0; b < kBands; ++b) w += a.energy[b];
       std::uint32_t& slot = index_[key];  // the cell's position in cells_ plus one, 0: none yet
       if (slot == 0) {
         cells_.push_back(Cell{key, {}, 0.0, 0.0, Vec3::Zero(), a.order});
@@ -203,8 +222,24 @@ class EarlyGrid {
       a.kind = ArrivalKind::Diffuse;
       a.order = c.order;
     }
-    std::stable_sort(out.begin(), out.end(), [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
-    return out;
+    // The order of a stable sort by delay, in linear time: a stable counting sort by the delay's
+    // time bin (a monotone function of the delay, so equal delays share a bin), then a stable
+    // sort by delay inside each bin (a few arrivals, one per direction cell at most).
+    const std::size_t bins = index_.size() / directions_;
+    auto binOf = [&](const Arrival& a) {
+      return std::min(static_cast<std::size_t>(std::max(0.0, a.delaySeconds / bin_)), bins - 1);
+    };
+    std::vector<std::size_t> start(bins + 1, 0);
+    for (const Arrival& a : out) ++start[binOf(a) + 1];
+    for (std::size_t b = 0; b < bins; ++b) start[b + 1] += start[b];
+    Arrivals sorted(out.size());
+    std::vector<std::size_t> next(start.begin(), start.end() - 1);
+    for (const Arrival& a : out) sorted[next[binOf(a)]++] = a;
+    for (std::size_t b = 0; b < bins; ++b)
+      if (start[b + 1] - start[b] > 1)
+        std::stable_sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[b]), sorted.begin() + static_cast<std::ptrdiff_t>(start[b + 1]),
+                         [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
+    return sorted;
   }
 
  private:
@@ -229,6 +264,7 @@ class EarlyGrid {
   std::uint64_t directions_;
   std::vector<std::uint32_t> index_;  // per (time bin, direction cell)
   std::vector<Cell> cells_;
+  std::vector<std::uint64_t> keys_;   // add()'s scratch
 };
 
 // Air attenuation without an exp per deposit: exp(-a L) = exp(-a k step) exp(-a delta), the first
