@@ -21,13 +21,15 @@
 // It is the Monte Carlo estimator's own error, before the diffuse arrivals get their random signs
 // (two renderings of the same energies differ in phase noise that no ray count removes). The
 // reference's own error is about 1/sqrt(100) = 10 % of the defaults' (7 000 rays).
-// Usage: bv_bench_time_to_error [out_dir] (writes time_to_error.csv and time_to_error.png there)
+// Usage: bv_bench_time_to_error [out_dir] [seed] (writes time_to_error.csv and time_to_error.png
+//        there; seed: of every run but the reference's, to see the errors' own Monte Carlo spread)
 //        bv_bench_time_to_error --shoebox (the pyroomacoustics shoebox figures alone, seconds, to
 //        rerun beside pyroomacoustics)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -252,6 +254,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   const std::string outDir = argc > 1 ? argv[1] : ".";
+  const std::uint64_t seed = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : sim::PropagationConfig{}.seed;
   makeDirectories(outDir);
   const sim::EmbreeDevice device;
   std::vector<Measured> rows;
@@ -261,6 +264,7 @@ int main(int argc, char** argv) {
     const sim::AcousticScene acoustic(device, c.scene);
     sim::PropagationConfig base = c.config;
     base.threads = 1;
+    base.seed = seed;
     sim::PropagationConfig refConfig = base;
     refConfig.rays = kReferenceRays;
     refConfig.energyThresholdDb = -80;
