@@ -224,7 +224,7 @@ class EarlyGrid {
     }
     // The order of a stable sort by delay, in linear time: a stable counting sort by the delay's
     // time bin (a monotone function of the delay, so equal delays share a bin), then a stable
-    // sort by delay inside each bin (a few arrivals, one per direction cell at most).
+    // sort by delay inside each bin (a few arrivals: at most one per direction cell).
     const std::size_t bins = index_.size() / directions_;
     auto binOf = [&](const Arrival& a) {
       return std::min(static_cast<std::size_t>(std::max(0.0, a.delaySeconds / bin_)), bins - 1);
@@ -238,7 +238,7 @@ class EarlyGrid {
     for (std::size_t b = 0; b < bins; ++b)
       if (start[b + 1] - start[b] > 1)
         std::stable_sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[b]), sorted.begin() + static_cast<std::ptrdiff_t>(start[b + 1]),
-                         [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
+                         [](const Arrival& x, const Arrival& y) { return x.delaySeconds < y.delaySeconds; });
     return sorted;
   }
 
