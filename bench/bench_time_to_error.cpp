@@ -254,7 +254,15 @@ int main(int argc, char** argv) {
     return 0;
   }
   const std::string outDir = argc > 1 ? argv[1] : ".";
-  const std::uint64_t seed = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : sim::PropagationConfig{}.seed;
+  std::uint64_t seed = sim::PropagationConfig{}.seed;
+  if (argc > 2) {
+    char* end = nullptr;
+    seed = std::strtoull(argv[2], &end, 10);
+    if (end == argv[2] || *end != '\0' || seed == 977) {
+      std::fprintf(stderr, "bv_bench_time_to_error: seed '%s' is not a number other than 977 (the reference's)\n", argv[2]);
+      return 2;
+    }
+  }
   makeDirectories(outDir);
   const sim::EmbreeDevice device;
   std::vector<Measured> rows;

@@ -111,16 +111,18 @@ Command addSimulateCommand(CLI::App& app) {
     const std::string& out = options->out;
     makeDirectories(out);
     // The pictures need only the sample: each is built and rendered (by a gnuplot process) on its
-    // own thread while this one synthesises the omnidirectional IR and writes the files.
+    // own thread while this one synthesises the omnidirectional IR and writes the files. What the
+    // pictures read is declared before the futures, whose destructors wait for them if anything
+    // here throws.
+    const double duration = config.acoustics.propagation.durationSeconds;
+    sim::AudioPlotOptions audioPlot;
+    audioPlot.maxSeconds = 0.05;
     std::vector<std::future<void>> rendering;
     auto picture = [&rendering](std::function<plot::Figure()> figure, std::string path) {
       rendering.push_back(std::async(std::launch::async, [figure = std::move(figure), path = std::move(path)] {
         figure().writePng(path);
       }));
     };
-    const double duration = config.acoustics.propagation.durationSeconds;
-    sim::AudioPlotOptions audioPlot;
-    audioPlot.maxSeconds = 0.05;
     picture([&] { return sim::echogramFigure(s.propagation, duration); }, out + "/echogram.png");
     picture([&] { return sim::audioPlotFigure(s.recording.audio, audioPlot); }, out + "/recording.png");
     picture([&] { return sim::audioPlotFigure(s.binauralIr, audioPlot); }, out + "/binaural_ir.png");

@@ -89,8 +89,8 @@ std::uint8_t encodeSrgbDirect(double linear) {
 // encodeSrgbDirect by table, bit for bit, without a pow per pixel: lowest[k] is the smallest
 // double in [0, 1] that encodes to k or more, found by bisection over the bit patterns of
 // non-negative doubles (ordered as their values); the code of x is the largest k with
-// lowest[k] <= x. Each boundary is checked on both sides, so the table and the formula agree
-// wherever the formula is monotone. A uniform grid over [0, 1] gives the code at the grid point
+// lowest[k] <= x. The formula is checked to keep one code for 64 ulps on each side of every
+// boundary, so the table and the formula agree wherever the formula is monotone. A uniform grid over [0, 1] gives the code at the grid point
 // below x; a step or two up the boundaries finishes it.
 std::uint8_t encodeSrgb(double linear) {
   constexpr int kGrid = 4096;
@@ -116,7 +116,9 @@ std::uint8_t encodeSrgb(double linear) {
         else lo = mid + 1;
       }
       t.lowest[k] = value(lo);
-      BV_CHECK(encodeSrgbDirect(t.lowest[k]) == k && (lo == 0 || encodeSrgbDirect(value(lo - 1)) == k - 1));
+      // The formula does not step back near the boundary (pow is not correctly rounded).
+      // Codes are thousands of ulps apart, so 64 ulps on each side of the boundary keep one code.
+      for (std::uint64_t u = lo - 64; u < lo + 64; ++u) BV_CHECK(encodeSrgbDirect(value(u)) == (u < lo ? k - 1 : k));
     }
     t.lowest[256] = std::numeric_limits<double>::infinity();
     for (int j = 0; j <= kGrid; ++j) t.grid[j] = encodeSrgbDirect(static_cast<double>(j) / kGrid);

@@ -169,16 +169,14 @@ class EarlyGrid {
   // are far larger than the caches and are hit at random: the keys come first, and each add
   // prefetches the index slot kIndexAhead arrivals ahead and the cell kCellAhead ahead.
   void add(const Arrivals& arrivals) {
-    constexpr std::size_t kIndexAhead = 16, kCellAhead = 4, kSkip = ~std::uint64_t{0};
+    constexpr std::size_t kIndexAhead = 16, kCellAhead = 4;
+    constexpr std::uint64_t kSkip = ~std::uint64_t{0};
     keys_.resize(arrivals.size());
-    const std::uint64_t lastBin = index_.size() / directions_ - 1;
     for (std::size_t i = 0; i < arrivals.size(); ++i) {
       const Arrival& a = arrivals[i];
       double w = 0;
       for (int b = 0; b < kBands; ++b) w += a.energy[b];
-      keys_[i] = w > 0 ? std::min(static_cast<std::uint64_t>(a.delaySeconds / bin_), lastBin) * directions_ +
-                             directionCell(a.directionWorld)
-                       : kSkip;
+      keys_[i] = w > 0 ? timeBin(a.delaySeconds) * directions_ + directionCell(a.directionWorld) : kSkip;
     }
     for (std::size_t i = 0; i < arrivals.size(); ++i) {
       if (i + kIndexAhead < keys_.size() && keys_[i + kIndexAhead] != kSkip) __builtin_prefetch(&index_[keys_[i + kIndexAhead]]);
@@ -226,15 +224,12 @@ class EarlyGrid {
     // time bin (a monotone function of the delay, so equal delays share a bin), then a stable
     // sort by delay inside each bin (a few arrivals: at most one per direction cell).
     const std::size_t bins = index_.size() / directions_;
-    auto binOf = [&](const Arrival& a) {
-      return std::min(static_cast<std::size_t>(std::max(0.0, a.delaySeconds / bin_)), bins - 1);
-    };
     std::vector<std::size_t> start(bins + 1, 0);
-    for (const Arrival& a : out) ++start[binOf(a) + 1];
+    for (const Arrival& a : out) ++start[timeBin(a.delaySeconds) + 1];
     for (std::size_t b = 0; b < bins; ++b) start[b + 1] += start[b];
     Arrivals sorted(out.size());
     std::vector<std::size_t> next(start.begin(), start.end() - 1);
-    for (const Arrival& a : out) sorted[next[binOf(a)]++] = a;
+    for (const Arrival& a : out) sorted[next[timeBin(a.delaySeconds)]++] = a;
     for (std::size_t b = 0; b < bins; ++b)
       if (start[b + 1] - start[b] > 1)
         std::stable_sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[b]), sorted.begin() + static_cast<std::ptrdiff_t>(start[b + 1]),
@@ -250,6 +245,12 @@ class EarlyGrid {
     Vec3 weightedDirection;
     std::uint8_t order;
   };
+  // The time bin of a delay, clamped to the grid in double before the cast (non-decreasing in the
+  // delay).
+  std::uint64_t timeBin(double delaySeconds) const {
+    const double last = static_cast<double>(index_.size() / directions_ - 1);
+    return static_cast<std::uint64_t>(std::clamp(delaySeconds / bin_, 0.0, last));
+  }
   // Cube face by the largest component, then an m x m grid on the face.
   std::uint64_t directionCell(const Vec3& d) const {
     const int face = LateField::directionBin(d);

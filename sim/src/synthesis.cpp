@@ -71,13 +71,23 @@ constexpr int kTableStep = 1024;
 
 namespace {
 
-// One design per key for the whole process; designs are never freed, so references stay valid.
+// One design per key for the whole process. The cache is never destroyed (not even at exit), so
+// the references it hands out stay valid for as long as anything can hold them.
+template <class Design, class Key>
+struct DesignCache {
+  std::mutex mutex;
+  std::map<Key, std::unique_ptr<const Design>> designs;
+  static DesignCache& instance() {
+    static DesignCache* cache = new DesignCache;
+    return *cache;
+  }
+};
+
 template <class Design, class Key, class Make>
 const Design& sharedDesign(const Key& key, Make make) {
-  static std::mutex mutex;
-  static std::map<Key, std::unique_ptr<const Design>> designs;
-  const std::lock_guard<std::mutex> lock(mutex);
-  std::unique_ptr<const Design>& d = designs[key];
+  DesignCache<Design, Key>& cache = DesignCache<Design, Key>::instance();
+  const std::lock_guard<std::mutex> lock(cache.mutex);
+  std::unique_ptr<const Design>& d = cache.designs[key];
   if (!d) d = std::make_unique<const Design>(make());
   return *d;
 }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "bv/core/error.h"
 #include "bv/core/rng.h"
@@ -134,10 +135,10 @@ TEST(Camera, SrgbCodeEqualsTheFormulaExactly) {
     boundaries += formula(hi) == k && formula(lo) == k - 1;
   }
   EXPECT_EQ(boundaries, 255);
-  EXPECT_EQ(encodeSrgb(-0.5), 0);
-  EXPECT_EQ(encodeSrgb(0.0), 0);
+  for (double x : {-0.5, -0.0, 0.0, std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::min(),
+                   std::nextafter(1.0, 0.0), 1.0, 7.0, std::numeric_limits<double>::infinity()})
+    EXPECT_EQ(encodeSrgb(x), formula(x)) << x;
   EXPECT_EQ(encodeSrgb(1.0), 255);
-  EXPECT_EQ(encodeSrgb(7.0), 255);
 }
 
 TEST(Camera, SensorModelIsDeterministicAndMakesHolesAndNoise) {
