@@ -3,6 +3,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -1138,49 +1139,58 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   if (config.earlyBinSeconds > 0) grid.emplace(config.earlyBinSeconds, config.earlyDirectionCells, std::min(config.splitTimeSeconds, config.durationSeconds));
   std::vector<SpecularPath> proposed;  // the rays' image-source proposals, compacted as they come
   std::size_t proposedDistinct = 0;
-  // Batches run in waves of a few per thread, so that only a wave's late-field buffers exist at a
-  // time (reused from wave to wave: memory no longer grows with the rays, and no fresh pages are
-  // zeroed for every batch). Each wave is added to the late field in batch order, bin by bin, as
-  // one pass over all batches would: the sums, and the bytes, are the same for any wave size and
-  // thread count.
+  // The batches run as a pipeline: traced in parallel, then one at a time, in batch order, their
+  // early arrivals added to the grid, their image-source proposals to the reduction's list and
+  // their late field to the total, and their buffers released. At most `live` batches are in
+  // flight, so memory follows the thread count, not the rays; batch i uses late-field buffer
+  // i mod live (the last stage is in order, so batch i has left before batch i + live enters),
+  // reused without fresh pages. The sums run in batch order, as one pass over all batches would:
+  // the bytes do not depend on the thread count. No thread waits at a barrier between groups of
+  // batches, and the in-order work overlaps the tracing.
   auto traceAll = [&] {
-    const std::size_t wave = std::min<std::size_t>(
+    const std::size_t live = std::min<std::size_t>(
         batchCount, 4 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency())));
-    std::vector<std::vector<double>> lateBuffers(wave);
-    for (std::size_t w0 = 0; w0 < batchCount; w0 += wave) {
-      const std::size_t w1 = std::min(batchCount, w0 + wave);
-      tbb::parallel_for(w0, w1, [&](std::size_t i) {
-        BatchResult& out = batches[i];
-        out.late.swap(lateBuffers[i - w0]);
-        out.late.assign(late.energy.size(), 0.0);
-        traceBatch(ctx, i * batchSize, std::min<std::uint64_t>(config.rays, (i + 1) * batchSize), scratch.local(), out);
-        // Sorted here, in parallel, so that the reduction only merges.
-        if (!grid)
-          std::stable_sort(out.early.begin(), out.early.end(),
-                           [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
-      });
-      // The wave's early arrivals into the grid, in batch order, and its specular proposals into
-      // the reduction's list, then released: memory follows the cells and the distinct paths, not
-      // the rays.
-      for (std::size_t i = w0; i < w1 && grid; ++i) {
-        grid->add(batches[i].early);
-        Arrivals().swap(batches[i].early);
-      }
-      for (std::size_t i = w0; i < w1; ++i) {
-        proposed.insert(proposed.end(), batches[i].specular.begin(), batches[i].specular.end());
-        std::vector<SpecularPath>().swap(batches[i].specular);
-      }
-      if (proposed.size() > 2 * proposedDistinct + 4096) {
-        uniqueBySequence(proposed);
-        proposedDistinct = proposed.size();
-      }
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, late.energy.size(), 4096),
-                        [&](const tbb::blocked_range<std::size_t>& range) {
-                          for (std::size_t b = w0; b < w1; ++b)
-                            for (std::size_t k = range.begin(); k < range.end(); ++k) late.energy[k] += batches[b].late[k];
-                        });
-      for (std::size_t i = w0; i < w1; ++i) batches[i].late.swap(lateBuffers[i - w0]);
-    }
+    if (live == 0) return;
+    std::vector<std::vector<double>> lateBuffers(live);
+    std::size_t next = 0;
+    tbb::parallel_pipeline(
+        live,
+        tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
+                                            [&](tbb::flow_control& control) -> std::size_t {
+                                              if (next == batchCount) {
+                                                control.stop();
+                                                return 0;
+                                              }
+                                              return next++;
+                                            }) &
+            tbb::make_filter<std::size_t, std::size_t>(
+                tbb::filter_mode::parallel,
+                [&](std::size_t i) {
+                  BatchResult& out = batches[i];
+                  out.late.swap(lateBuffers[i % live]);
+                  out.late.assign(late.energy.size(), 0.0);
+                  traceBatch(ctx, i * batchSize, std::min<std::uint64_t>(config.rays, (i + 1) * batchSize), scratch.local(), out);
+                  // Sorted here, in parallel, so that the reduction only merges.
+                  if (!grid)
+                    std::stable_sort(out.early.begin(), out.early.end(),
+                                     [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
+                  return i;
+                }) &
+            tbb::make_filter<std::size_t, void>(tbb::filter_mode::serial_in_order, [&](std::size_t i) {
+              BatchResult& out = batches[i];
+              if (grid) {
+                grid->add(out.early);
+                Arrivals().swap(out.early);
+              }
+              proposed.insert(proposed.end(), out.specular.begin(), out.specular.end());
+              std::vector<SpecularPath>().swap(out.specular);
+              if (proposed.size() > 2 * proposedDistinct + 4096) {
+                uniqueBySequence(proposed);
+                proposedDistinct = proposed.size();
+              }
+              for (std::size_t k = 0; k < late.energy.size(); ++k) late.energy[k] += out.late[k];
+              out.late.swap(lateBuffers[i % live]);
+            }));
   };
   std::vector<SpecularPath> specular;
   inArena([&] {
