@@ -1,6 +1,5 @@
 #include "bv/sim/propagation.h"
 
-#include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_pipeline.h>
@@ -167,29 +166,28 @@ class EarlyGrid {
         index_((static_cast<std::size_t>(splitSeconds / binSeconds) + 1) * directions_, 0) {}
 
   // Arrivals are added in their order (so are the sums, bit for bit). The index and the cells
-  // are far larger than the caches and are hit at random: the keys come first, and each add
-  // prefetches the index slot kIndexAhead arrivals ahead and the cell kCellAhead ahead.
+  // are far larger than the caches and are hit at random: the keys and weights come first, and
+  // each add prefetches the index slot kIndexAhead arrivals ahead and the cell kCellAhead ahead.
   void add(const Arrivals& arrivals) {
     constexpr std::size_t kIndexAhead = 16, kCellAhead = 4;
-    constexpr std::uint64_t kSkip = ~std::uint64_t{0};
-    keys_.resize(arrivals.size());
+    constexpr std::uint64_t kSkip = ~std::uint64_t{0};  // an arrival without energy
+    keyed_.resize(arrivals.size());
     for (std::size_t i = 0; i < arrivals.size(); ++i) {
       const Arrival& a = arrivals[i];
       double w = 0;
       for (int b = 0; b < kBands; ++b) w += a.energy[b];
-      keys_[i] = w > 0 ? timeBin(a.delaySeconds) * directions_ + directionCell(a.directionWorld) : kSkip;
+      keyed_[i] = {w > 0 ? timeBin(a.delaySeconds) * directions_ + directionCell(a.directionWorld) : kSkip, w};
     }
     for (std::size_t i = 0; i < arrivals.size(); ++i) {
-      if (i + kIndexAhead < keys_.size() && keys_[i + kIndexAhead] != kSkip) __builtin_prefetch(&index_[keys_[i + kIndexAhead]]);
-      if (i + kCellAhead < keys_.size() && keys_[i + kCellAhead] != kSkip) {
-        const std::uint32_t ahead = index_[keys_[i + kCellAhead]];
+      if (i + kIndexAhead < keyed_.size() && keyed_[i + kIndexAhead].key != kSkip)
+        __builtin_prefetch(&index_[keyed_[i + kIndexAhead].key]);
+      if (i + kCellAhead < keyed_.size() && keyed_[i + kCellAhead].key != kSkip) {
+        const std::uint32_t ahead = index_[keyed_[i + kCellAhead].key];
         if (ahead != 0) __builtin_prefetch(&cells_[ahead - 1], 1);
       }
-      const std::uint64_t key = keys_[i];
+      const auto [key, w] = keyed_[i];
       if (key == kSkip) continue;
       const Arrival& a = arrivals[i];
-      double w = 0;
-      for (int b = 0; b < kBands; ++b) w += a.energy[b];
       std::uint32_t& slot = index_[key];  // the cell's position in cells_ plus one, 0: none yet
       if (slot == 0) {
         cells_.push_back(Cell{key, {}, 0.0, 0.0, Vec3::Zero(), a.order});
@@ -266,7 +264,11 @@ class EarlyGrid {
   std::uint64_t directions_;
   std::vector<std::uint32_t> index_;  // per (time bin, direction cell)
   std::vector<Cell> cells_;
-  std::vector<std::uint64_t> keys_;   // add()'s scratch
+  struct Keyed {
+    std::uint64_t key;  // cell, or kSkip
+    double weight;      // the arrival's energy summed over bands
+  };
+  std::vector<Keyed> keyed_;  // add()'s scratch
 };
 
 // Air attenuation without an exp per deposit: exp(-a L) = exp(-a k step) exp(-a delta), the first
@@ -314,7 +316,6 @@ struct Context {
   bool noAir = true;          // air absorption off: every attenuation is exp(-0) = 1, skipped
   const AirTable* airTable = nullptr;  // set when !noAir
 };
-
 
 // energy[b] *= the air attenuation of band b over `metres`, exp(-air_b metres); nothing without
 // air absorption.
