@@ -91,8 +91,8 @@ struct PropagationConfig {
   // bin i becomes its window's energy, of half-width this fraction of the bin's time (0.1: +-10 ms
   // at 100 ms, +-50 ms at 0.5 s), divided by the window's sum of exp(-d k), d the local decay per
   // bin of the band (from the direction-summed energy of the window's two halves), which makes it
-  // exact on any exponential decay. In the office's tail it cuts the level error at equal rays
-  // from 7.3 to 5.6 dB and in the shoebox's from 0.33 to 0.17 dB (bench/bench_time_to_error.cpp).
+  // exact on any exponential decay. In the office's tail it cuts the level error at 14 000 rays
+  // from 7.25 to 5.08 dB and in the shoebox's from 0.33 to 0.17 dB (bench/bench_time_to_error.cpp).
   double lateSmoothing = 0.1;
   // Receiver sphere for the late specular remainder, at most this radius: it shrinks to the
   // distance of the nearest surface, so it never reaches behind one (stats.receiverRadiusMetres).
