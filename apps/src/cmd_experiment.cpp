@@ -1,4 +1,4 @@
-// batvision experiment learning-curve | transfer | seed-table --out ROOT [--scale smoke|small|paper]
+// batvision experiment learning-curve | transfer | seed-table | ablation --out ROOT [--scale smoke|small|paper]
 //                      [--target DIR] [--threads N] [--plan]
 #include <cstdio>
 #include <memory>
@@ -17,9 +17,9 @@ Command addExperimentCommand(CLI::App& app) {
   };
   auto o = std::make_shared<Options>();
   CLI::App* cli = app.add_subcommand("experiment", kExperimentDescription);
-  cli->add_option("kind", o->kind, "learning-curve, transfer or seed-table")
+  cli->add_option("kind", o->kind, "learning-curve, transfer, seed-table or ablation")
       ->required()
-      ->check(CLI::IsMember({"learning-curve", "transfer", "seed-table"}));
+      ->check(CLI::IsMember({"learning-curve", "transfer", "seed-table", "ablation"}));
   cli->add_option("--out", o->out, "experiment root (data/, runs/, probes/, <experiment>/); shared by the three")->required();
   cli->add_option("--scale", o->scale, "smoke (seconds), small (a 2-core CPU, hours) or paper (a GPU or a cluster)")
       ->capture_default_str()

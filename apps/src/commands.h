@@ -32,7 +32,7 @@ Command addPredictCommand(CLI::App& app);
 Command addExperimentCommand(CLI::App& app);
 #endif
 inline constexpr const char* kExperimentDescription =
-    "The learning experiments: learning-curve, transfer or seed-table, at scale smoke, small or paper (resumable)";
+    "The learning experiments: learning-curve, transfer, seed-table or ablation, at scale smoke, small or paper (resumable)";
 
 // For unsigned options (counts, seeds): CLI11 alone would wrap "-1" to 2^64 - 1.
 inline CLI::Validator nonNegativeInteger() {

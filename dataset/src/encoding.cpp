@@ -54,12 +54,14 @@ AudioWindow cutWindow(const sim::AudioBuffer& recording, int windowSamples, cons
   AudioWindow out;
   long start = centre;
   Rng rng(0);
+  double noiseDraw = 0;  // uniform in [0, 1): the variance's or the SNR's position in its range
   if (aug.enabled) {
-    BV_CHECK(aug.startJitterFraction >= 0 && aug.maxNoiseVariance >= 0);
+    BV_CHECK(aug.startJitterFraction >= 0 && aug.maxNoiseVariance >= 0 && aug.minSnrDb <= aug.maxSnrDb);
     rng = Rng::keyed(aug.seed, kWindowStream, epoch, sampleIndex);
     const long jitter = std::lround(aug.startJitterFraction * windowSamples);
     start = centre - jitter + static_cast<long>(rng.below(static_cast<std::uint32_t>(2 * jitter + 1)));
-    out.noiseVariance = rng.uniform() * aug.maxNoiseVariance;
+    noiseDraw = rng.uniform();
+    if (aug.keepDirectSound) start = std::min(start, centre + window.prerollSamples);  // <= the onset
   }
   start = std::clamp(start, 0L, std::max(0L, frames - windowSamples));
   out.start = static_cast<int>(start);
@@ -68,6 +70,18 @@ AudioWindow cutWindow(const sim::AudioBuffer& recording, int windowSamples, cons
   const long n = std::min<long>(windowSamples, frames - start);
   std::copy_n(recording.channels[0].begin() + start, n, out.left.begin());
   std::copy_n(recording.channels[1].begin() + start, n, out.right.begin());
+  if (aug.enabled) {
+    if (aug.noise == NoiseModel::FullScaleVariance) {
+      out.noiseVariance = noiseDraw * aug.maxNoiseVariance;
+    } else {
+      double energy = 0;
+      for (float v : out.left) energy += static_cast<double>(v) * v;
+      for (float v : out.right) energy += static_cast<double>(v) * v;
+      const double meanSquare = energy / (2.0 * windowSamples);
+      const double snrDb = aug.minSnrDb + noiseDraw * (aug.maxSnrDb - aug.minSnrDb);
+      out.noiseVariance = meanSquare * std::pow(10.0, -snrDb / 10.0);
+    }
+  }
   if (out.noiseVariance > 0) {
     const double sd = std::sqrt(out.noiseVariance);
     for (float& v : out.left) v += static_cast<float>(sd * rng.normal());
@@ -76,13 +90,13 @@ AudioWindow cutWindow(const sim::AudioBuffer& recording, int windowSamples, cons
   return out;
 }
 
-GccPhat::GccPhat(int windowSamples, const std::vector<float>& chirp, double relativeEpsilon)
-    : fft_(windowSamples), relativeEpsilon_(relativeEpsilon) {
+GccPhat::GccPhat(int windowSamples, const std::vector<float>& chirp, double relativeEpsilon, bool linear)
+    : windowSamples_(windowSamples), fft_(linear ? 2 * windowSamples : windowSamples), relativeEpsilon_(relativeEpsilon) {
   BV_CHECK_MSG(!chirp.empty() && static_cast<int>(chirp.size()) <= windowSamples,
                "the chirp (" + std::to_string(chirp.size()) + " samples) must fit in the window (" +
                    std::to_string(windowSamples) + ")");
   BV_CHECK(relativeEpsilon >= 0);
-  std::vector<float> padded(windowSamples, 0.0f);
+  std::vector<float> padded(fft_.size(), 0.0f);
   std::copy(chirp.begin(), chirp.end(), padded.begin());
   chirpConj_ = fft_.forward(padded);
   for (auto& c : chirpConj_) c = std::conj(c);
@@ -90,8 +104,15 @@ GccPhat::GccPhat(int windowSamples, const std::vector<float>& chirp, double rela
 
 void GccPhat::compute(const float* x, float* out) const {
   thread_local std::vector<std::complex<float>> spectrum;
+  thread_local std::vector<float> padded, lags;
   spectrum.resize(fft_.bins());
-  fft_.forward(x, spectrum.data());
+  const bool pad = linear();
+  if (pad) {
+    padded.assign(fft_.size(), 0.0f);
+    std::copy_n(x, windowSamples_, padded.begin());
+    lags.resize(fft_.size());
+  }
+  fft_.forward(pad ? padded.data() : x, spectrum.data());
   float peak = 0;
   for (int k = 0; k < fft_.bins(); ++k) {
     spectrum[k] *= chirpConj_[k];
@@ -99,9 +120,10 @@ void GccPhat::compute(const float* x, float* out) const {
   }
   const float eps = static_cast<float>(relativeEpsilon_ * peak + 1e-30);
   for (auto& c : spectrum) c /= std::abs(c) + eps;
-  fft_.inverse(spectrum.data(), out);
+  fft_.inverse(spectrum.data(), pad ? lags.data() : out);
   const float scale = 1.0f / static_cast<float>(fft_.size());
-  for (int i = 0; i < fft_.size(); ++i) out[i] *= scale;
+  const float* from = pad ? lags.data() : out;
+  for (int i = 0; i < windowSamples_; ++i) out[i] = from[i] * scale;
 }
 
 std::vector<float> GccPhat::compute(const std::vector<float>& x) const {
@@ -201,6 +223,30 @@ AudioEncoding parseAudioEncoding(const std::string& name, const std::string& sou
   throw InputError("unknown audio encoding '" + name + "'", {source, "encoding", "waveform, spectrogram or gcc_phat"});
 }
 
+NoiseModel parseNoiseModel(const std::string& name, const std::string& source) {
+  if (name == "full_scale_variance") return NoiseModel::FullScaleVariance;
+  if (name == "snr") return NoiseModel::Snr;
+  throw InputError("unknown noise model '" + name + "'", {source, "noise", "full_scale_variance or snr"});
+}
+
+const char* noiseModelName(NoiseModel model) {
+  return model == NoiseModel::FullScaleVariance ? "full_scale_variance" : "snr";
+}
+
+Compression parseCompression(const std::string& name, const std::string& source) {
+  if (name == "none") return Compression::None;
+  if (name == "mu_law") return Compression::MuLaw;
+  throw InputError("unknown compression '" + name + "'", {source, "compression", "none or mu_law"});
+}
+
+const char* compressionName(Compression compression) { return compression == Compression::None ? "none" : "mu_law"; }
+
+float compressValue(float x, Compression compression, double mu) {
+  if (compression == Compression::None) return x;
+  const double y = std::log1p(mu * std::abs(static_cast<double>(x))) / std::log1p(mu);
+  return static_cast<float>(x < 0 ? -y : y);
+}
+
 const char* audioEncodingName(AudioEncoding encoding) {
   switch (encoding) {
     case AudioEncoding::Waveform: return "waveform";
@@ -211,11 +257,13 @@ const char* audioEncodingName(AudioEncoding encoding) {
 }
 
 AudioEncoder::AudioEncoder(AudioEncoding encoding, int windowSamples, const std::vector<float>& chirp,
-                           const SpectrogramConfig& spectrogram)
-    : encoding_(encoding), windowSamples_(windowSamples) {
+                           const EncodingOptions& options)
+    : encoding_(encoding), windowSamples_(windowSamples), options_(options) {
   BV_CHECK_GT(windowSamples, 0);
-  if (encoding == AudioEncoding::GccPhat) gcc_.emplace(windowSamples, chirp);
-  if (encoding == AudioEncoding::Spectrogram) spectrogram_.emplace(windowSamples, spectrogram);
+  BV_CHECK(options.mu > 0);
+  if (encoding == AudioEncoding::GccPhat)
+    gcc_.emplace(windowSamples, chirp, GccPhat::kDefaultRelativeEpsilon, options.gccLinear);
+  if (encoding == AudioEncoding::Spectrogram) spectrogram_.emplace(windowSamples, options.spectrogram);
 }
 
 std::vector<int> AudioEncoder::shape() const {
@@ -247,6 +295,8 @@ void AudioEncoder::encode(const AudioWindow& window, float* out) const {
       spectrogram_->compute(window.right.data(), out + perEar);
       break;
   }
+  if (options_.compression != Compression::None)
+    for (std::size_t i = 0; i < 2 * perEar; ++i) out[i] = compressValue(out[i], options_.compression, options_.mu);
 }
 
 std::vector<float> AudioEncoder::encode(const AudioWindow& window) const {

@@ -77,15 +77,19 @@ std::string folderName(const std::string& name) {
 }
 
 // Whole scenes to splits, in scene order: the last scenes are test, the ones before them val, the
-// rest train. With 3 or more scenes every split with a positive ratio gets at least one scene; with
+// rest train (at least one, unless the training ratio is 0). With 3 or more scenes every split with
+// a positive ratio gets at least one scene; with
 // 2 scenes val is dropped; 1 scene is all train.
 std::vector<Split> assignSplits(std::size_t count, const SplitRatios& r) {
   const double total = r.train + r.val + r.test;
+  if (r.train == 0 && r.val == 0) return std::vector<Split>(count, Split::Test);  // a test-only dataset
   std::size_t nTest = 0, nVal = 0;
   if (count >= 3) {
     nTest = r.test > 0 ? std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(count * r.test / total))) : 0;
     nVal = r.val > 0 ? std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(count * r.val / total))) : 0;
-    while (nTest + nVal >= count) (nVal > 0 ? nVal : nTest)--;
+    // One scene stays in training unless the training ratio is zero (a test-only dataset).
+    const std::size_t keep = r.train > 0 ? 1 : 0;
+    while (nTest + nVal + keep > count) (nVal > 0 ? nVal : nTest)--;
   } else if (count == 2 && r.test > 0) {
     nTest = 1;
   }
@@ -94,6 +98,38 @@ std::vector<Split> assignSplits(std::size_t count, const SplitRatios& r) {
   for (std::size_t i = 0; i < nVal; ++i) splits[count - 1 - nTest - i] = Split::Val;
   return splits;
 }
+
+// The preset a scene spec names ("preset:office?seed=3" -> "office"); "" for a mesh file.
+std::string presetOf(const std::string& spec) {
+  const std::string prefix = "preset:";
+  if (spec.compare(0, prefix.size(), prefix) != 0) return "";
+  return spec.substr(prefix.size(), spec.find('?') == std::string::npos ? std::string::npos : spec.find('?') - prefix.size());
+}
+
+}  // namespace
+
+std::vector<Split> assignSceneSplits(const std::vector<std::string>& specs, const SplitRatios& r) {
+  std::vector<std::string> groups;
+  std::vector<std::vector<std::size_t>> members;
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    const std::string g = presetOf(specs[i]);
+    const auto it = std::find(groups.begin(), groups.end(), g);
+    if (it == groups.end()) {
+      groups.push_back(g);
+      members.push_back({i});
+    } else {
+      members[static_cast<std::size_t>(it - groups.begin())].push_back(i);
+    }
+  }
+  std::vector<Split> splits(specs.size(), Split::Train);
+  for (const auto& m : members) {
+    const std::vector<Split> part = assignSplits(m.size(), r);
+    for (std::size_t k = 0; k < m.size(); ++k) splits[m[k]] = part[k];
+  }
+  return splits;
+}
+
+namespace {
 
 struct SceneContext {
   std::string spec;
@@ -217,7 +253,7 @@ void checkOptions(const GeneratorOptions& o) {
 std::vector<SceneContext> prepareScenes(const GeneratorOptions& o, const sim::SimulationConfig& config,
                                         const sim::SimulationResources* resources) {
   std::vector<SceneContext> contexts(o.scenes.size());
-  const std::vector<Split> splits = assignSplits(o.scenes.size(), o.splits);
+  const std::vector<Split> splits = assignSceneSplits(o.scenes, o.splits);
   std::vector<std::string> used;
   const std::uint64_t k = o.scenes.size();
   for (std::size_t s = 0; s < contexts.size(); ++s) {

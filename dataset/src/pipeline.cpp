@@ -43,8 +43,8 @@ std::vector<float> datasetChirp(const std::string& root, int sampleRate) {
   return sim::makeSourceSignal(sim.recording.source, rate);
 }
 
-PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node) {
-  PipelineConfig c;
+PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node, const PipelineConfig& base) {
+  PipelineConfig c = base;
   if (node.has("encoding")) {
     try {
       c.encoding = parseAudioEncoding(node.require<std::string>("encoding"), node.file());
@@ -60,6 +60,31 @@ PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node) {
   c.augmentation.startJitterFraction = node.get("start_jitter_fraction", c.augmentation.startJitterFraction);
   c.augmentation.maxNoiseVariance = node.get("max_noise_variance", c.augmentation.maxNoiseVariance);
   c.augmentation.seed = node.get("seed", c.augmentation.seed);
+  c.augmentation.keepDirectSound = node.get("keep_direct_sound", c.augmentation.keepDirectSound);
+  if (node.has("noise")) {
+    try {
+      c.augmentation.noise = parseNoiseModel(node.require<std::string>("noise"), node.file());
+    } catch (const InputError& e) {
+      node.fail("noise", e.message(), e.context().expected);
+    }
+  }
+  if (node.has("snr_db")) {
+    const std::vector<double> r = node.require<std::vector<double>>("snr_db");
+    if (r.size() != 2 || !(r[0] >= -20 && r[0] <= r[1] && r[1] <= 120))
+      node.fail("snr_db", "must be [min, max] dB with -20 <= min <= max <= 120", "e.g. [20, 40]");
+    c.augmentation.minSnrDb = r[0];
+    c.augmentation.maxSnrDb = r[1];
+  }
+  c.encodingOptions.gccLinear = node.get("gcc_linear", c.encodingOptions.gccLinear);
+  if (node.has("compression")) {
+    try {
+      c.encodingOptions.compression = parseCompression(node.require<std::string>("compression"), node.file());
+    } catch (const InputError& e) {
+      node.fail("compression", e.message(), e.context().expected);
+    }
+  }
+  c.encodingOptions.mu = node.get("mu", c.encodingOptions.mu);
+  if (!(c.encodingOptions.mu > 0 && c.encodingOptions.mu <= 1e6)) node.fail("mu", "out of range", "(0, 1e6]");
   if (c.window.samples < 0) node.fail("window_samples", "must not be negative", "samples > 0, or 0 for max_depth's");
   if (!(c.window.speedOfSoundMps > 0)) node.fail("speed_of_sound_m_s", "must be positive", "m/s > 0");
   if (c.window.prerollSamples < 0) node.fail("preroll_samples", "must not be negative", "samples >= 0");
@@ -67,7 +92,8 @@ PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node) {
     node.fail("onset_threshold", "out of range", "a fraction of the peak in (0, 1]");
   if (!(c.augmentation.startJitterFraction >= 0 && c.augmentation.startJitterFraction <= 1))
     node.fail("start_jitter_fraction", "out of range", "a fraction of the window in [0, 1]");
-  if (!(c.augmentation.maxNoiseVariance >= 0)) node.fail("max_noise_variance", "must not be negative", ">= 0");
+  if (!(c.augmentation.maxNoiseVariance >= 0 && c.augmentation.maxNoiseVariance <= 1))
+    node.fail("max_noise_variance", "out of range", "a variance in full-scale units in [0, 1]");
   return c;
 }
 
@@ -76,7 +102,7 @@ SamplePipeline::SamplePipeline(const DatasetReader& reader, const PipelineConfig
     : reader_(reader),
       config_(config),
       encoder_(config.encoding, config.window.resolve(reader.maxDepthM(), reader.sampleRate()), chirp,
-               config.spectrogram) {}
+               config.encodingOptions) {}
 
 TrainingItem SamplePipeline::get(std::size_t index, std::uint64_t epoch) const {
   Sample sample = reader_.read(index);

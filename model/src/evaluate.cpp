@@ -46,9 +46,14 @@ Built load(const std::string& path) {
   b.pipeline.window.samples = p.at("window_samples").get<int>();
   b.pipeline.window.prerollSamples = p.at("preroll_samples").get<int>();
   b.pipeline.window.onsetThreshold = p.at("onset_threshold").get<double>();
-  b.pipeline.spectrogram.nFft = p.at("n_fft").get<int>();
-  b.pipeline.spectrogram.windowLength = p.at("stft_window").get<int>();
-  b.pipeline.spectrogram.hop = p.at("hop").get<int>();
+  dataset::EncodingOptions& e = b.pipeline.encodingOptions;
+  e.spectrogram.nFft = p.at("n_fft").get<int>();
+  e.spectrogram.windowLength = p.at("stft_window").get<int>();
+  e.spectrogram.hop = p.at("hop").get<int>();
+  // Checkpoints from before these keys used the seed's circular GCC and linear amplitudes.
+  e.gccLinear = p.value("gcc_linear", false);
+  e.compression = dataset::parseCompression(p.value("compression", std::string("none")), path);
+  e.mu = p.value("mu", 255.0);
   return b;
 }
 
@@ -225,7 +230,7 @@ void predict(const PredictRequest& request) {
   for (const auto& ch : audio.channels)
     for (float v : ch)
       if (!std::isfinite(v)) throw InputError("the recording holds a non-finite sample", {request.audioPath});
-  const dataset::AudioEncoder encoder(b.pipeline.encoding, b.pipeline.window.samples, b.chirp, b.pipeline.spectrogram);
+  const dataset::AudioEncoder encoder(b.pipeline.encoding, b.pipeline.window.samples, b.chirp, b.pipeline.encodingOptions);
   const dataset::AudioWindow window =
       dataset::cutWindow(audio, b.pipeline.window.samples, b.pipeline.window, dataset::AugmentationConfig{}, 0, 0);
   std::vector<float> encoded = encoder.encode(window);

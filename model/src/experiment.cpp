@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -37,7 +39,8 @@ ExperimentKind parseExperimentKind(const std::string& name, const std::string& s
   if (name == "learning-curve") return ExperimentKind::LearningCurve;
   if (name == "transfer") return ExperimentKind::Transfer;
   if (name == "seed-table") return ExperimentKind::SeedTable;
-  throw InputError("unknown experiment '" + name + "'", {source, "", "learning-curve, transfer or seed-table"});
+  if (name == "ablation") return ExperimentKind::Ablation;
+  throw InputError("unknown experiment '" + name + "'", {source, "", "learning-curve, transfer, seed-table or ablation"});
 }
 
 ExperimentScale parseExperimentScale(const std::string& name, const std::string& source) {
@@ -52,6 +55,7 @@ const char* experimentName(ExperimentKind kind) {
     case ExperimentKind::LearningCurve: return "learning-curve";
     case ExperimentKind::Transfer: return "transfer";
     case ExperimentKind::SeedTable: return "seed-table";
+    case ExperimentKind::Ablation: return "ablation";
   }
   return "?";
 }
@@ -83,6 +87,14 @@ struct Scale {
   std::vector<std::uint64_t> seeds;
   std::vector<std::string> targetScenes;
   std::uint64_t targetSamples = 0;
+  // The ablation: its dataset (presets stratified into the splits), the out-of-domain preset's
+  // scenes (all test), the step budget and validation interval of every run, the seeds of the
+  // finalists.
+  std::vector<std::string> abScenes, oodScenes;
+  std::uint64_t abSamples = 0, oodSamples = 0;
+  std::int64_t abSteps = 0;
+  int abValEvery = 0;
+  std::vector<std::uint64_t> abSeeds;
   std::string expected;            // the expected time, in words
 };
 
@@ -115,6 +127,13 @@ Scale scaleFor(ExperimentScale s) {
       c.seeds = {0};
       c.targetScenes = sceneList({{"hallway", 2}, {"conference", 2}, {"office", 1}}, 401, "&jitter=2.5");
       c.targetSamples = 25;
+      c.abScenes = sceneList({{"office", 3}, {"hallway", 3}}, 501);
+      c.abSamples = 24;
+      c.oodScenes = sceneList({{"open-plan", 1}}, 601);
+      c.oodSamples = 4;
+      c.abSteps = 2;
+      c.abValEvery = 1;
+      c.abSeeds = {0, 1};
       c.expected = "about a minute on 2 cores";
       break;
     case ExperimentScale::Small:
@@ -133,10 +152,17 @@ Scale scaleFor(ExperimentScale s) {
       c.seeds = {0, 1, 2};
       c.targetScenes = sceneList({{"hallway", 5}, {"conference", 5}, {"office", 2}}, 401, "&jitter=2.5");
       c.targetSamples = 1500;
+      c.abScenes = sceneList({{"office", 16}, {"hallway", 8}, {"conference", 8}, {"mixed", 8}}, 501);
+      c.abSamples = 4000;  // 30 training scenes: about 3 000 samples; 5 val and 5 test scenes
+      c.oodScenes = sceneList({{"open-plan", 4}}, 601);
+      c.oodSamples = 400;
+      c.abSteps = 800;
+      c.abValEvery = 100;
+      c.abSeeds = {0, 1, 2};
       c.expected =
           "on 2 CPU cores: datasets about 20 minutes each (10 400 samples), a source run about 8 minutes, a "
           "finetune or target-only run about 4 minutes; learning curve about 3 hours, transfer about 1.5 hours "
-          "more, seed table about 1.5 hours more";
+          "more, seed table about 1.5 hours more; ablation: its datasets about 10 minutes, 20 runs of about 8 minutes";
       break;
     case ExperimentScale::Paper:
       c.simOverlay = Json::object();
@@ -150,6 +176,13 @@ Scale scaleFor(ExperimentScale s) {
       c.seeds = {0, 1, 2};
       c.targetScenes = sceneList({{"hallway", 5}, {"conference", 5}, {"office", 2}}, 401, "&jitter=2.5");
       c.targetSamples = 3000;
+      c.abScenes = sceneList({{"office", 16}, {"hallway", 8}, {"conference", 8}, {"mixed", 8}}, 501);
+      c.abSamples = 10400;
+      c.oodScenes = sceneList({{"open-plan", 4}}, 601);
+      c.oodSamples = 1000;
+      c.abSteps = 0;  // the epoch schedule
+      c.abValEvery = 0;
+      c.abSeeds = {0, 1, 2};
       c.expected =
           "for a GPU or a cluster (the c10d launcher): up to 100 epochs a run with early stopping; on one GPU "
           "expect hours per run at 128 x 128 and the full widths; the ETA printed after the first run is measured";
@@ -368,13 +401,16 @@ class Engine {
     return ev;
   }
 
-  Metrics probe(const ProbeSpec& p, const DataSpec& d, bool compute) {
+  // The probe's test metrics; with `ood`, also its metrics on that dataset's test split.
+  Metrics probe(const ProbeSpec& p, const DataSpec& d, bool compute, const DataSpec* ood = nullptr,
+                Metrics* oodMetrics = nullptr) {
     const std::string dir = root_ + "/probes/" + p.id;
     const std::string path = dir + "/probe.json";
     if (!fileExists(path)) {
       if (!compute) return {};
       ProbeRequest q;
       q.dataDir = dataDir(d);
+      if (ood) q.outOfDomainDir = dataDir(*ood);
       q.outputSize = scale_.model.value("output_size", 128);
       q.fraction = fractionFor(p.samples, trainSize(d));
       q.seed = p.seed;
@@ -384,10 +420,15 @@ class Engine {
              {"lambda", r.lambda}, {"val_l1", r.valL1}, {"val_l1_by_lambda", r.valL1ByLambda},
              {"lambdas", q.lambdas}, {"envelope_bins", q.envelopeBins}, {"max_depth_m", r.maxDepthM},
              {"test", metricsJson(metricsFrom(r.testNorm, r.testMetres, r.testImages))}};
+      if (ood) j["out_of_domain"] = metricsJson(metricsFrom(r.oodNorm, r.oodMetres, r.oodImages));
       makeDirectories(dir);
       writeFileAtomic(path, j.dump(2) + "\n");
     }
     const Json j = readJson(path);
+    if (oodMetrics) {
+      if (!j.contains("out_of_domain")) throw InputError("damaged probe: no out_of_domain metrics (delete it to redo it)", {path});
+      *oodMetrics = metricsFromJson(j["out_of_domain"], path);
+    }
     return metricsFromJson(j.contains("test") ? j["test"] : Json(nullptr), path);
   }
 
@@ -470,6 +511,91 @@ Json modelConfig(const Scale& s, const std::string& input, const std::string& ar
 
 const char* inputLabel(const std::string& input) {
   return input == "gcc" ? "GCC-PHAT" : input == "waveform" ? "waveform" : "spectrogram";
+}
+
+// The ablation's dataset: four presets, their held-out scenes stratified by preset.
+DataSpec ablationData(const Scale& s) {
+  DataSpec d;
+  d.key = "ab_calibrated";
+  d.options.scenes = s.abScenes;
+  d.options.samples = s.abSamples;
+  d.options.seed = 31;
+  d.options.splits = {0.8, 0.1, 0.1};
+  d.options.configText = mergedConfig(dataset::shippedCalibratedConfig(), s.simOverlay);
+  d.options.configSource = "experiment: the calibrated defaults";
+  d.description = "the calibrated defaults (bv2_sample_calibrated.json), offices, hallways, conference rooms and mixed "
+                  "floors, val and test scenes stratified by preset";
+  return d;
+}
+
+// A preset never trained on, all test: the out-of-domain column.
+DataSpec outOfDomainData(const Scale& s) {
+  DataSpec d;
+  d.key = "ood_open_plan";
+  d.options.scenes = s.oodScenes;
+  d.options.samples = s.oodSamples;
+  d.options.seed = 32;
+  d.options.splits = {0.0, 0.0, 1.0};
+  d.options.configText = mergedConfig(dataset::shippedCalibratedConfig(), s.simOverlay);
+  d.options.configSource = "experiment: the calibrated defaults";
+  d.description = "open-plan floors (a preset no run trains on), the calibrated defaults, every scene test";
+  return d;
+}
+
+// One row of the ablation: a training config over the scale's keys.
+struct AblationRow {
+  std::string id, label;
+  std::string input = "gcc";
+  Json overrides;  // merged into the row's training config
+  bool finalist = false;  // run with every seed of the scale
+};
+
+std::vector<AblationRow> ablationRows() {
+  const Json paper = {{"recipe", "paper"}}, echoes = {{"recipe", "echoes"}};
+  auto with = [](Json base, const Json& patch) {
+    base.merge_patch(patch);
+    return base;
+  };
+  const Json snr = {{"pipeline", {{"noise", "snr"}, {"snr_db", {20, 40}}}}};
+  const Json smallJitter = {{"pipeline", {{"start_jitter_fraction", 0.015}, {"keep_direct_sound", true}}}};
+  // In the order they run: the two recipes, then each factor taken out of the new one, then each
+  // put into the old one, then the inputs.
+  return {
+      {"paper", "the paper's recipe", "gcc", paper, true},
+      {"echoes", "the echoes recipe (every fix)", "gcc", echoes, true},
+      {"echoes_fullscale_noise", "echoes, but the paper's full-scale noise (variance [0, 0.1))", "gcc",
+       with(echoes, {{"pipeline", {{"noise", "full_scale_variance"}}}})},
+      {"echoes_wide_jitter", "echoes, but the paper's +-30 % start jitter (the direct sound may be cut)", "gcc",
+       with(echoes, {{"pipeline", {{"start_jitter_fraction", 0.3}, {"keep_direct_sound", false}}}})},
+      {"echoes_circular_gcc", "echoes, but the circular GCC", "gcc", with(echoes, {{"pipeline", {{"gcc_linear", false}}}})},
+      {"echoes_linear_amplitude", "echoes, but no compression (linear amplitudes)", "gcc",
+       with(echoes, {{"pipeline", {{"compression", "none"}}}})},
+      {"echoes_constant_lr", "echoes, but a constant learning rate", "gcc", with(echoes, {{"lr_schedule", "constant"}})},
+      {"echoes_no_augmentation", "echoes, augmentation off", "gcc", with(echoes, {{"augment", false}})},
+      {"echoes_gray_0.1", "echoes, grayscale weight 0.1", "gcc", with(echoes, {{"gray_weight", 0.1}})},
+      {"paper_snr_noise", "paper, with the noise at 20-40 dB SNR", "gcc", with(paper, snr)},
+      {"paper_small_jitter", "paper, with +-1.5 % jitter keeping the direct sound", "gcc", with(paper, smallJitter)},
+      {"paper_fixed_augmentation", "paper, with both augmentation fixes", "gcc", with(with(paper, snr), smallJitter)},
+      {"paper_linear_gcc", "paper, with the linear GCC", "gcc", with(paper, {{"pipeline", {{"gcc_linear", true}}}})},
+      {"paper_mu_law", "paper, with mu-law compression", "gcc", with(paper, {{"pipeline", {{"compression", "mu_law"}}}})},
+      {"echoes_waveform", "echoes, waveform input", "waveform", echoes},
+      {"echoes_spectrogram", "echoes, spectrogram input", "spectrogram", echoes},
+  };
+}
+
+RunSpec ablationRun(const Scale& s, const DataSpec& d, const AblationRow& row, std::uint64_t seed) {
+  RunSpec r;
+  r.id = "ab_" + row.id + "_s" + std::to_string(seed);
+  r.data = d.key;
+  r.config = modelConfig(s, row.input, "rrdb", false);
+  r.config.merge_patch(row.overrides);
+  r.config["seed"] = seed;
+  r.config["max_steps"] = s.abSteps;
+  r.config["val_batches"] = 0;  // every val scene
+  r.config["val_every_steps"] = s.abValEvery;
+  r.config["patience"] = 0;  // the same budget for every row: the best of its validations
+  r.description = row.label + " (" + inputLabel(row.input) + "), seed " + std::to_string(seed);
+  return r;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -604,6 +730,158 @@ std::string sizeLabel(std::size_t n) {
   return n >= 1000 && n % 1000 == 0 ? std::to_string(n / 1000) + "k" : std::to_string(n);
 }
 
+// The ablation's table: in-domain and out-of-domain columns per row (mean ± sd over the seeds
+// done), the baselines, the headline against the probe, and the picture.
+void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& abData, const DataSpec& ood,
+                   const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+                   bool computeMissing, const std::string& figDir) {
+  const bool ready = computeMissing && engine.dataReady(abData) && engine.dataReady(ood);
+  Metrics probeOod;
+  const bool haveProbeFile = fileExists(engine.root() + "/probes/ab_calibrated_probe/probe.json");
+  ProbeSpec ps;
+  ps.id = "ab_calibrated_probe";
+  ps.data = abData.key;
+  ps.samples = std::numeric_limits<std::size_t>::max();  // the whole training split, as every run
+  const Metrics probe = (ready || haveProbeFile) ? engine.probe(ps, abData, ready, &ood, &probeOod) : Metrics{};
+  std::optional<Evaluation> anyIn, anyOod;
+  struct RowStats {
+    AblationRow row;
+    std::vector<double> l1, d1, rmse, oodL1, oodD1;
+    std::vector<std::uint64_t> seeds;
+  };
+  std::vector<RowStats> stats;
+  for (const AblationRow& row : ablationRows()) {
+    RowStats st;
+    st.row = row;
+    for (std::uint64_t seed : row.finalist ? sc.abSeeds : std::vector<std::uint64_t>{sc.abSeeds.front()}) {
+      const RunSpec r = ablationRun(sc, abData, row, seed);
+      const Metrics none;
+      const auto& ei = evalOf(r.id, abData.key);
+      const auto& eo = evalOf(r.id, ood.key);
+      out.cell({{"group", "in_domain"}, {"row", row.id}, {"x", 0}, {"seed", seed}}, ei ? ei->model : none);
+      out.cell({{"group", "out_of_domain"}, {"row", row.id}, {"x", 0}, {"seed", seed}}, eo ? eo->model : none);
+      if (ei && !anyIn) anyIn = ei;
+      if (eo && !anyOod) anyOod = eo;
+      if (ei && eo) {
+        st.seeds.push_back(seed);
+        st.l1.push_back(ei->model.metres.at("l1"));
+        st.d1.push_back(ei->model.norm.at("d1"));
+        st.rmse.push_back(ei->model.metres.at("rmse"));
+        st.oodL1.push_back(eo->model.metres.at("l1"));
+        st.oodD1.push_back(eo->model.norm.at("d1"));
+      }
+    }
+    stats.push_back(std::move(st));
+  }
+  const Metrics none;
+  const Metrics& meanIn = anyIn ? anyIn->meanImage : none;
+  const Metrics& meanOod = anyOod ? anyOod->meanImage : none;
+  out.cell({{"group", "in_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, meanIn);
+  out.cell({{"group", "out_of_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, meanOod);
+  out.cell({{"group", "in_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, probe);
+  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, probeOod);
+
+  // The headline: the best row (by its mean in-domain L1) against the probe and the mean image.
+  const RowStats* best = nullptr;
+  for (const RowStats& st : stats)
+    if (!st.l1.empty() && (!best || spreadOf(st.l1).mean < spreadOf(best->l1).mean)) best = &st;
+  std::ostringstream head;
+  if (best && probe.done && meanIn.done) {
+    const Spread b = spreadOf(best->l1);
+    const double p = probe.metres.at("l1"), m = meanIn.metres.at("l1");
+    const double gainP = (p - b.mean) / p, gainM = (m - b.mean) / m;
+    head << "**Best network: " << best->row.label << " (" << inputLabel(best->row.input) << "), " << spreadText(b)
+         << " m in-domain L1 over " << b.n << " seed(s): "
+         << (gainP > 0 ? "beats the ridge probe (" + fmt(p) + " m) by " + fmt(100 * gainP, 1) + " %"
+                       : "does not beat the ridge probe (" + fmt(p) + " m; " + fmt(-100 * gainP, 1) + " % worse)")
+         << " and " << (gainM > 0 ? "the mean image (" + fmt(m) + " m) by " + fmt(100 * gainM, 1) + " %"
+                                  : "not the mean image (" + fmt(m) + " m)");
+    if (b.n > 1)
+      head << "; the gap to the probe is " << fmt(std::abs(p - b.mean) / std::max(b.sd, 1e-12), 1) << " sd of the seeds ("
+           << (std::abs(p - b.mean) > 2 * b.sd ? "more" : "less") << " than 2 sd)";
+    else
+      head << "; one seed so far: no spread";
+    head << ".**";
+    out.json["headline"] = {{"best_row", best->row.id}, {"l1_m", b.mean}, {"sd_m", b.sd}, {"seeds", b.n},
+                            {"probe_l1_m", p}, {"mean_image_l1_m", m}, {"gain_vs_probe", gainP}, {"gain_vs_mean_image", gainM}};
+  } else {
+    head << "**Best network: pending.**";
+    out.json["headline"] = nullptr;
+  }
+  out.md << head.str() << "\n\n";
+  out.md << "RRDB generator without the GAN, " << (sc.abSteps > 0 ? std::to_string(sc.abSteps) + " steps" : "the epoch schedule")
+         << " a run, validated on every val scene " << (sc.abValEvery > 0 ? "every " + std::to_string(sc.abValEvery) + " steps" : "at epoch ends")
+         << " (the best checkpoint by val L1; never chosen on test); the scale's training keys `" << sc.train.dump()
+         << "` under each row's recipe (training.h). Dataset: " << abData.description << " (" << engine.dataDir(abData)
+         << "). In-domain: its held-out test scenes (every preset trained on). Out-of-domain: " << ood.description
+         << ". L1 and RMSE in metres; d1 = share of pixels within 1.25x. Rows with several seeds: mean ± sd (min-max).\n\n"
+         << "| row | input | seeds | in-domain L1 (m) | vs probe | vs mean image | d1 | RMSE (m) | out-of-domain L1 (m) | OOD d1 |\n"
+            "|---|---|---|---|---|---|---|---|---|---|\n";
+  auto rel = [](double v, const Metrics& base) {
+    if (!base.done) return std::string("pending");
+    const double b = base.metres.at("l1");
+    return (v <= b ? "-" : "+") + fmt(100 * std::abs(v - b) / b, 1) + " %";
+  };
+  std::vector<std::vector<double>> bars;
+  std::vector<std::string> labels;
+  for (const RowStats& st : stats) {
+    const Spread l1 = spreadOf(st.l1);
+    out.md << "| " << st.row.label << " | " << inputLabel(st.row.input) << " | " << st.l1.size() << " | " << spreadText(l1)
+           << " | " << (l1.n ? rel(l1.mean, probe) : "pending") << " | " << (l1.n ? rel(l1.mean, meanIn) : "pending") << " | "
+           << spreadText(spreadOf(st.d1)) << " | " << spreadText(spreadOf(st.rmse)) << " | " << spreadText(spreadOf(st.oodL1))
+           << " | " << spreadText(spreadOf(st.oodD1)) << " |\n";
+    labels.push_back(st.row.id);
+    const Spread o = spreadOf(st.oodL1);
+    bars.push_back({static_cast<double>(bars.size()), l1.n ? l1.mean : std::nan(""), o.n ? o.mean : std::nan("")});
+  }
+  for (const auto& [label, in, oo] : std::vector<std::tuple<std::string, const Metrics*, const Metrics*>>{
+           {"baseline: mean depth image of the training split", &meanIn, &meanOod},
+           {"baseline: ridge probe on the log echo envelope", &probe, &probeOod}})
+    out.md << "| " << label << " | - | - | " << cellText(*in, "l1", true) << " | | | " << cellText(*in, "d1", false) << " | "
+           << cellText(*in, "rmse", true) << " | " << cellText(*oo, "l1", true) << " | " << cellText(*oo, "d1", false) << " |\n";
+  out.md << "\n";
+  // What moved the numbers: each factor's effect on the echoes recipe (taken out) and on the
+  // paper's (put in), seed 0 against seed 0.
+  auto seed0 = [&](const std::string& id) {
+    for (const RowStats& st : stats)
+      if (st.row.id == id && !st.seeds.empty() && st.seeds.front() == sc.abSeeds.front()) return st.l1.front();
+    return std::nan("");
+  };
+  const double e0 = seed0("echoes"), p0 = seed0("paper");
+  out.md << "Each factor, seed " << sc.abSeeds.front() << " (in-domain L1 in metres; positive: the factor helps):\n\n"
+         << "| factor | taken out of echoes | put into paper |\n|---|---|---|\n";
+  for (const auto& [factor, outId, inId] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"noise at 20-40 dB SNR instead of full-scale variance", "echoes_fullscale_noise", "paper_snr_noise"},
+           {"+-1.5 % start jitter keeping the direct sound instead of +-30 %", "echoes_wide_jitter", "paper_small_jitter"},
+           {"both augmentation fixes", "", "paper_fixed_augmentation"},
+           {"linear GCC instead of circular", "echoes_circular_gcc", "paper_linear_gcc"},
+           {"mu-law compression", "echoes_linear_amplitude", "paper_mu_law"},
+           {"cosine learning-rate schedule", "echoes_constant_lr", ""},
+           {"augmentation at all (echoes' own)", "echoes_no_augmentation", ""}}) {
+    auto effect = [&](double with, double without) {
+      return std::isfinite(with) && std::isfinite(without) ? (without >= with ? "+" : "-") + fmt(std::abs(without - with)) + " m"
+                                                           : std::string(outId.empty() && inId.empty() ? "-" : "pending");
+    };
+    out.md << "| " << factor << " | " << (outId.empty() ? "-" : effect(e0, seed0(outId))) << " | "
+           << (inId.empty() ? "-" : effect(seed0(inId), p0)) << " |\n";
+  }
+  out.md << "\n";
+  std::string xt;
+  for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
+  std::string lines;
+  if (probe.done) lines += ", " + plot::number(probe.metres.at("l1")) + " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
+  if (meanIn.done) lines += ", " + plot::number(meanIn.metres.at("l1")) + " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
+  writePicture(figDir, "ablation",
+               plot::dataBlock("b", bars) + "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\n"
+               "set ylabel 'test depth L1 (m)'\nset xtics (" + xt + ") rotate by -35 font ',9'\nset xrange [-0.6:" +
+               std::to_string(labels.size() - 0.4) + "]\nset yrange [0:*]\nset key top left\nset bmargin 9\n"
+               "plot $b using ($1-0.18):2 with boxes lc rgb '#1f5fa8' title 'in-domain (held-out scenes)', "
+               "$b using ($1+0.18):3 with boxes lc rgb '#c03020' title 'out-of-domain (open-plan)'" + lines + "\n",
+               1300, 620, anyFinite(bars));
+  out.pictures.push_back("ablation");
+  out.md << "![ablation](ablation.png)\n";
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -634,11 +912,14 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
   }
   std::map<std::string, DataSpec> data{{physical.key, physical}, {calibrated.key, calibrated}};
   if (!target.key.empty()) data[target.key] = target;
+  const DataSpec abData = ablationData(sc), ood = outOfDomainData(sc);
+  if (request.kind == ExperimentKind::Ablation) data[abData.key] = abData, data[ood.key] = ood;
 
   std::vector<DataSpec> needed;
   if (request.kind == ExperimentKind::LearningCurve) needed = {calibrated, physical};
   if (request.kind == ExperimentKind::Transfer) needed = {calibrated, target};
   if (request.kind == ExperimentKind::SeedTable) needed = {calibrated};
+  if (request.kind == ExperimentKind::Ablation) needed = {abData, ood};
   // The learning curve makes each dataset when its first run needs it (the calibrated one's
   // results come first); the others need theirs before planning.
   if (compute && request.kind != ExperimentKind::LearningCurve)
@@ -689,6 +970,20 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
         evals.emplace_back(scratch.id, target.key);
       }
     }
+  } else if (request.kind == ExperimentKind::Ablation) {
+    // The screen (one seed each), then the finalists' other seeds.
+    for (const AblationRow& row : ablationRows()) {
+      runs.push_back(ablationRun(sc, abData, row, sc.abSeeds.front()));
+      evals.emplace_back(runs.back().id, abData.key);
+      evals.emplace_back(runs.back().id, ood.key);
+    }
+    for (const AblationRow& row : ablationRows())
+      if (row.finalist)
+        for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) {
+          runs.push_back(ablationRun(sc, abData, row, sc.abSeeds[k]));
+          evals.emplace_back(runs.back().id, abData.key);
+          evals.emplace_back(runs.back().id, ood.key);
+        }
   } else {
     // The paper's headline row first, then the rows it is compared with, so that a plan cut short
     // has the comparisons that matter most (the table keeps Table 1's order).
@@ -923,6 +1218,8 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
       }
       out.md << "![transfer](transfer_curve.png)\n";
       if (!lossCmd.empty()) out.md << "![validation L1 by step](transfer_loss.png)\n";
+    } else if (request.kind == ExperimentKind::Ablation) {
+      ablationTable(engine, out, sc, abData, ood, evalOf, computeMissing, figDir);
     } else {
       out.md << "The seed paper's Table 1 rows on the held-out test scenes of " << calibrated.description << ", "
              << sizeLabel(largest) << " training samples, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")

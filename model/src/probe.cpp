@@ -150,6 +150,18 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
   r.testNorm = acc.normalised();
   r.testMetres = acc.metres();
   r.testImages = acc.images();
+  if (!request.outOfDomainDir.empty()) {
+    dataset::ReaderConfig oc = rc;
+    oc.maxDepthM = maxDepthM;
+    auto ood = dataset::openDataset(request.outOfDomainDir, dataset::Split::Test, oc);
+    if (ood->size() == 0) throw InputError("the test split is empty", {request.outOfDomainDir, "test.csv"});
+    Rows oo = readRows(*ood, everything(ood->size()), bins, request.workers);
+    standardise(oo.features);
+    const MetricsAccumulator o = score(oo, solve(r.lambda));
+    r.oodNorm = o.normalised();
+    r.oodMetres = o.metres();
+    r.oodImages = o.images();
+  }
   log::info("{}: ridge probe on {} training samples ({} features), lambda {} (val L1 {:.4f}); test L1 {:.4f} ({:.3f} m)",
             request.dataDir, r.trainSamples, d, r.lambda, r.valL1, r.testNorm.l1, r.testMetres.l1);
   return r;

@@ -1,4 +1,6 @@
 // TrainConfig: reading, checking and writing the training configuration (training.h).
+#include <algorithm>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "bv/core/error.h"
@@ -8,8 +10,32 @@ namespace bv::model {
 
 using Json = nlohmann::json;
 
-TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
+TrainConfig TrainConfig::recipeDefaults(const std::string& name, const std::string& source) {
   TrainConfig c;
+  c.recipe = name;
+  if (name == "paper") return c;  // the struct's own defaults are the paper's
+  if (name != "echoes") throw InputError("unknown recipe '" + name + "'", {source, "recipe", "echoes or paper"});
+  dataset::AugmentationConfig& a = c.pipeline.augmentation;
+  a.startJitterFraction = 0.015;  // +-48 samples of 3200: +-1.1 ms, +-0.19 m of range
+  a.keepDirectSound = true;
+  a.noise = dataset::NoiseModel::Snr;
+  a.minSnrDb = 20.0;
+  a.maxSnrDb = 40.0;
+  c.pipeline.encodingOptions.gccLinear = true;
+  c.pipeline.encodingOptions.compression = dataset::Compression::MuLaw;
+  c.lr = c.lrD = 5e-4;
+  c.lrSchedule = LrSchedule::Cosine;
+  return c;
+}
+
+double learningRateFactor(const TrainConfig& config, std::int64_t step) {
+  if (config.lrSchedule == LrSchedule::Constant || config.lrDecaySteps <= 0) return 1.0;
+  const double t = std::clamp(static_cast<double>(step) / static_cast<double>(config.lrDecaySteps), 0.0, 1.0);
+  return config.lrMinFraction + (1.0 - config.lrMinFraction) * 0.5 * (1.0 + std::cos(M_PI * t));
+}
+
+TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
+  TrainConfig c = recipeDefaults(node.get("recipe", std::string("echoes")), node.file());
   c.model = ModelSpec::fromConfig(node.child("model"));
   c.modelSet = node.has("model");
   c.inputSet = node.has("input");
@@ -34,7 +60,7 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   if (pipeline.has("encoding")) pipeline.fail("encoding", "set by the top-level \"input\"", "no encoding key here");
   if (pipeline.has("augment")) pipeline.fail("augment", "set by the top-level \"augment\"", "no augment key here");
   if (pipeline.has("seed")) pipeline.fail("seed", "set by the top-level \"seed\"", "no seed key here");
-  c.pipeline = dataset::PipelineConfig::fromConfig(pipeline);
+  c.pipeline = dataset::PipelineConfig::fromConfig(pipeline, c.pipeline);
   c.gan = node.get("gan", c.gan);
   c.lambdaGan = node.get("lambda_gan", c.lambdaGan);
   c.grayWeight = node.get("gray_weight", c.grayWeight);
@@ -43,6 +69,14 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   c.beta1 = node.get("beta1", c.beta1);
   c.beta2 = node.get("beta2", c.beta2);
   c.weightDecay = node.get("weight_decay", c.weightDecay);
+  if (node.has("lr_schedule")) {
+    const std::string v = node.require<std::string>("lr_schedule");
+    if (v == "constant") c.lrSchedule = LrSchedule::Constant;
+    else if (v == "cosine") c.lrSchedule = LrSchedule::Cosine;
+    else node.fail("lr_schedule", "unknown schedule '" + v + "'", "constant or cosine");
+  }
+  c.lrMinFraction = node.get("lr_min_fraction", c.lrMinFraction);
+  c.lrDecaySteps = node.get("lr_decay_steps", c.lrDecaySteps);
   c.batchSize = node.get("batch_size", c.batchSize);
   c.epochs = node.get("epochs", c.epochs);
   c.maxSteps = node.get("max_steps", c.maxSteps);
@@ -58,6 +92,7 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   c.logEverySteps = node.get("log_every_steps", c.logEverySteps);
   c.valPictures = node.get("val_pictures", c.valPictures);
   c.valBatches = node.get("val_batches", c.valBatches);
+  c.valEverySteps = node.get("val_every_steps", c.valEverySteps);
   c.fraction = node.get("fraction", c.fraction);
   c.freezeEncoder = node.get("freeze_encoder", c.freezeEncoder);
   c.maxDepthM = node.get("max_depth_m", c.maxDepthM);
@@ -88,6 +123,9 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   if (c.logEverySteps < 1) node.fail("log_every_steps", "must be at least 1", "an integer >= 1");
   nonNegative("val_pictures", c.valPictures);
   nonNegative("val_batches", c.valBatches);
+  nonNegative("val_every_steps", c.valEverySteps);
+  if (!(c.lrMinFraction > 0 && c.lrMinFraction <= 1)) node.fail("lr_min_fraction", "out of range", "(0, 1]");
+  nonNegative("lr_decay_steps", static_cast<double>(c.lrDecaySteps));
   if (!(c.fraction > 0 && c.fraction <= 1)) node.fail("fraction", "out of range", "(0, 1]");
   nonNegative("max_depth_m", c.maxDepthM);
   c.model.validate(node.file());
@@ -107,12 +145,20 @@ std::string TrainConfig::toJson() const {
   m.erase("arch");
   m.erase("input_shape");
   j["model"] = m;
+  const dataset::AugmentationConfig& a = pipeline.augmentation;
+  j["recipe"] = recipe;
   j["pipeline"] = {{"window_samples", pipeline.window.samples},
                    {"speed_of_sound_m_s", pipeline.window.speedOfSoundMps},
                    {"preroll_samples", pipeline.window.prerollSamples},
                    {"onset_threshold", pipeline.window.onsetThreshold},
-                   {"start_jitter_fraction", pipeline.augmentation.startJitterFraction},
-                   {"max_noise_variance", pipeline.augmentation.maxNoiseVariance}};
+                   {"start_jitter_fraction", a.startJitterFraction},
+                   {"keep_direct_sound", a.keepDirectSound},
+                   {"noise", dataset::noiseModelName(a.noise)},
+                   {"max_noise_variance", a.maxNoiseVariance},
+                   {"snr_db", {a.minSnrDb, a.maxSnrDb}},
+                   {"gcc_linear", pipeline.encodingOptions.gccLinear},
+                   {"compression", dataset::compressionName(pipeline.encodingOptions.compression)},
+                   {"mu", pipeline.encodingOptions.mu}};
   j["gan"] = gan;
   j["lambda_gan"] = lambdaGan;
   j["gray_weight"] = grayWeight;
@@ -121,6 +167,9 @@ std::string TrainConfig::toJson() const {
   j["beta1"] = beta1;
   j["beta2"] = beta2;
   j["weight_decay"] = weightDecay;
+  j["lr_schedule"] = lrSchedule == LrSchedule::Cosine ? "cosine" : "constant";
+  j["lr_min_fraction"] = lrMinFraction;
+  j["lr_decay_steps"] = lrDecaySteps;
   j["batch_size"] = batchSize;
   j["epochs"] = epochs;
   j["max_steps"] = maxSteps;
@@ -136,6 +185,7 @@ std::string TrainConfig::toJson() const {
   j["log_every_steps"] = logEverySteps;
   j["val_pictures"] = valPictures;
   j["val_batches"] = valBatches;
+  j["val_every_steps"] = valEverySteps;
   j["fraction"] = fraction;
   j["freeze_encoder"] = freezeEncoder;
   j["max_depth_m"] = maxDepthM;

@@ -133,13 +133,17 @@ void writeLogs(const std::string& dir, const Json& history) {
 }
 
 std::string pipelineJson(const dataset::PipelineConfig& p, int windowSamples) {
+  const dataset::EncodingOptions& e = p.encodingOptions;
   return Json{{"encoding", dataset::audioEncodingName(p.encoding)},
               {"window_samples", windowSamples},
               {"preroll_samples", p.window.prerollSamples},
               {"onset_threshold", p.window.onsetThreshold},
-              {"n_fft", p.spectrogram.nFft},
-              {"stft_window", p.spectrogram.windowLength},
-              {"hop", p.spectrogram.hop}}
+              {"n_fft", e.spectrogram.nFft},
+              {"stft_window", e.spectrogram.windowLength},
+              {"hop", e.spectrogram.hop},
+              {"gcc_linear", e.gccLinear},
+              {"compression", dataset::compressionName(e.compression)},
+              {"mu", e.mu}}
       .dump();
 }
 
@@ -228,6 +232,15 @@ TrainResult train(const TrainRequest& request) {
                            {request.fromCheckpoint, "model." + it.key()});
     }
     cfg.model = s;
+    // The input's encoding is the network's too: a finetune keeps the checkpoint's (checkpoints
+    // from before these keys had the circular GCC and linear amplitudes).
+    {
+      const Json p = Json::parse(from->meta.pipelineJson.empty() ? "{}" : from->meta.pipelineJson);
+      dataset::EncodingOptions& e = cfg.pipeline.encodingOptions;
+      e.gccLinear = p.value("gcc_linear", false);
+      e.compression = dataset::parseCompression(p.value("compression", std::string("none")), request.fromCheckpoint);
+      e.mu = p.value("mu", 255.0);
+    }
     // The network's output is depth / max_depth of its first training: keep that scale.
     if (cfg.maxDepthM == 0) cfg.maxDepthM = from->meta.maxDepthM;
   }
@@ -242,7 +255,11 @@ TrainResult train(const TrainRequest& request) {
         j.erase(key);
       return j;
     };
-    const Json saved = shaping(Json::parse(resumed->meta.trainConfigJson));
+    const Json savedConfig = Json::parse(resumed->meta.trainConfigJson);
+    // The schedule's length was fixed at the first start.
+    if (cfg.lrDecaySteps == 0 && savedConfig.contains("lr_decay_steps"))
+      cfg.lrDecaySteps = savedConfig.at("lr_decay_steps").get<std::int64_t>();
+    const Json saved = shaping(savedConfig);
     const Json now = shaping(Json::parse(cfg.toJson()));
     if (saved != now) {
       std::string keys;
@@ -313,6 +330,10 @@ TrainResult train(const TrainRequest& request) {
                        {request.dataDir, "train.csv"});
   }
   BatchLoader loader(trainPipeline, subset, lc);
+  if (cfg.lrSchedule == LrSchedule::Cosine && cfg.lrDecaySteps == 0) {
+    const std::int64_t planned = static_cast<std::int64_t>(loader.batchesPerEpoch()) * cfg.epochs;
+    cfg.lrDecaySteps = cfg.maxSteps > 0 ? std::min<std::int64_t>(cfg.maxSteps, planned) : planned;
+  }
   std::vector<std::size_t> valSamples(valReader->size());
   for (std::size_t i = 0; i < valSamples.size(); ++i) valSamples[i] = i;
   LoaderConfig vc = lc;
@@ -402,77 +423,45 @@ TrainResult train(const TrainRequest& request) {
   stepOptions.lambdaGan = cfg.lambdaGan;
   stepOptions.grayWeight = cfg.grayWeight;
   if (dist) stepOptions.afterBackward = [&](const std::vector<torch::Tensor>& p) { dist->averageGradients(p); };
+  // The learning rate of step s (0-based): a function of the step alone, so a resumed run follows
+  // the same schedule.
+  auto setLearningRates = [&](std::int64_t s) {
+    const double f = learningRateFactor(cfg, s);
+    for (auto& group : optG.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(cfg.lr * f);
+    if (optD)
+      for (auto& group : optD->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(cfg.lrD * f);
+  };
+  const bool byStep = cfg.valEverySteps > 0;
+  // The validation pictures are spread over the validated samples (which come scene by scene).
+  const std::size_t validatedCount =
+      cfg.valBatches > 0 ? std::min<std::size_t>(valReader->size(), static_cast<std::size_t>(cfg.valBatches) * cfg.batchSize)
+                         : valReader->size();
+  const std::size_t pictureStride = std::max<std::size_t>(1, validatedCount / std::max(1, cfg.valPictures));
   const auto runStart = std::chrono::steady_clock::now();
   double stepSeconds = 0;
   bool stop = false;
   std::int64_t stepsThisCall = 0;
-  for (int epoch = meta.epoch; epoch < cfg.epochs && !stop; ++epoch) {
-    const auto epochStart = std::chrono::steady_clock::now();
-    const double waitBefore = loader.waitSeconds();
-    const std::size_t first = epoch == meta.epoch ? static_cast<std::size_t>(meta.batchInEpoch) : 0;
-    meta.epoch = epoch;
-    loader.startEpoch(static_cast<std::uint64_t>(epoch), first);
-    setTrainMode();
-    double sumG = 0, sumL1 = 0, sumGray = 0, sumGan = 0, sumD = 0;
-    std::size_t seen = 0, steps = 0, seenHere = 0;  // seenHere: this call's samples (for the rate)
-    if (first > 0) {  // resumed mid-epoch: the epoch's sums so far
-      const Json p = Json::parse(meta.epochPartialJson);
-      sumG = p.value("sum_g", 0.0), sumL1 = p.value("sum_l1", 0.0), sumGray = p.value("sum_gray", 0.0);
-      sumGan = p.value("sum_gan", 0.0), sumD = p.value("sum_d", 0.0);
-      seen = p.value("seen", std::size_t{0}), steps = p.value("steps", std::size_t{0});
-    }
-    auto partial = [&] {
-      return Json{{"sum_g", sumG}, {"sum_l1", sumL1}, {"sum_gray", sumGray}, {"sum_gan", sumGan}, {"sum_d", sumD},
-                  {"seen", seen}, {"steps", steps}}
-          .dump();
-    };
-    std::size_t b = first;
-    while (auto batch = loader.next()) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const BatchTensors t = toTensors(*batch, device);
-      if (dist) {  // DistributedDataParallel's broadcast_buffers: BatchNorm statistics and u, v of rank 0
-        dist->broadcastBuffers(*net);
-        if (disc) dist->broadcastBuffers(*disc);
-      }
-      const StepLosses losses = trainingStep(*net, disc ? disc.get() : nullptr, optG, optD.get(), gParams, t.audio,
-                                             t.depth, t.mask, t.grayscale, stepOptions);
-      const double g = losses.lossG;
-      if (!std::isfinite(g))
-        throw InputError("the generator loss is not finite at step " + std::to_string(meta.step + 1) +
-                             " (diverged: lower lr, or check the data for NaN)",
-                         {request.dataDir});
-      result.trainLosses.push_back(g);
-      stepSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      sumG += g, sumL1 += losses.l1, sumGray += losses.l1Gray, sumGan += losses.ganG, sumD += losses.lossD;
-      seen += static_cast<std::size_t>(batch->size);
-      seenHere += static_cast<std::size_t>(batch->size);
-      ++steps;
-      ++b;
-      ++meta.step;
-      ++stepsThisCall;
-      meta.batchInEpoch = static_cast<std::int64_t>(b);
-      if (meta.step % cfg.logEverySteps == 0 || b == batches) {
-        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - runStart).count();
-        const double rate = stepsThisCall / std::max(elapsed, 1e-9);
-        const double eta = (totalSteps - meta.step) / std::max(rate, 1e-9);
-        log::info("epoch {}/{} step {}/{} (batch {}/{}): loss_g {:.5f} l1 {:.5f} gray {:.5f}{} | {:.1f} samples/s, ETA {}",
-                  epoch + 1, cfg.epochs, meta.step, totalSteps, b, batches, g, losses.l1, losses.l1Gray,
-                  disc ? fmt::format(" gan {:.4f} loss_d {:.4f}", losses.ganG, losses.lossD) : std::string(),
-                  rate * cfg.batchSize, Progress::formatDuration(std::max(0.0, eta)));
-      }
-      meta.epochPartialJson = partial();
-      if (cfg.checkpointEverySteps > 0 && meta.step % cfg.checkpointEverySteps == 0) {
-        meta.historyJson = history.dump();
-        save(lastPath);
-      }
-      if (cfg.maxSteps > 0 && meta.step >= cfg.maxSteps) {
-        stop = true;
-        break;
-      }
-    }
-    const bool epochDone = b >= batches;
+  // The training losses of the period in progress (an epoch, or val_every_steps steps), restored
+  // from a checkpoint written inside one.
+  double sumG = 0, sumL1 = 0, sumGray = 0, sumGan = 0, sumD = 0;
+  std::size_t seen = 0, steps = 0, seenHere = 0;  // seenHere: this call's samples of the period (for the rate)
+  {
+    const Json p = Json::parse(meta.epochPartialJson);
+    sumG = p.value("sum_g", 0.0), sumL1 = p.value("sum_l1", 0.0), sumGray = p.value("sum_gray", 0.0);
+    sumGan = p.value("sum_gan", 0.0), sumD = p.value("sum_d", 0.0);
+    seen = p.value("seen", std::size_t{0}), steps = p.value("steps", std::size_t{0});
+  }
+  auto partial = [&] {
+    return Json{{"sum_g", sumG}, {"sum_l1", sumL1}, {"sum_gray", sumGray}, {"sum_gan", sumGan}, {"sum_d", sumD},
+                {"seen", seen}, {"steps", steps}}
+        .dump();
+  };
+  auto periodStart = std::chrono::steady_clock::now();
+  double waitBefore = loader.waitSeconds();
 
-    // Validation.
+  // The end of a period: validation, the metrics row, the best checkpoint, last.ckpt and the
+  // early-stopping rule. `epochDone`: the epoch's batches are all done. Returns whether to stop.
+  auto endPeriod = [&](int epoch, bool epochDone) {
     EpochRow row;
     row.validated = haveVal;
     row.epoch = epoch + 1;
@@ -501,7 +490,7 @@ TrainResult train(const TrainRequest& request) {
           const float* gp = gray.data_ptr<float>() + i * pixels;
           for (std::size_t k = 0; k < pixels; ++k) graySum += std::abs(gp[k] - batch->grayscale[i * pixels + k]);
           grayCount += pixels;
-          if (static_cast<int>(pictures.size()) < cfg.valPictures) {
+          if (static_cast<int>(pictures.size()) < cfg.valPictures && (batch->samples[i] % pictureStride) == 0) {
             PictureRow r;
             r.label = fs::path(valReader->info(batch->samples[i]).audioPath).filename().string();
             r.camera.assign(batch->grayscale.begin() + i * pixels, batch->grayscale.begin() + (i + 1) * pixels);
@@ -524,8 +513,11 @@ TrainResult train(const TrainRequest& request) {
         for (const auto& p : pictures)
           for (float v : p.depthTruth) shown = std::max(shown, v);
         const double displayM = std::min(maxDepthM, std::ceil(static_cast<double>(shown)));
-        char name[32];
-        std::snprintf(name, sizeof name, "/val_%03d.png", epoch + 1);
+        char name[40];
+        if (byStep)
+          std::snprintf(name, sizeof name, "/val_step%07lld.png", static_cast<long long>(meta.step));
+        else
+          std::snprintf(name, sizeof name, "/val_%03d.png", epoch + 1);
         writePredictionGrid(out + name,
                             fmt::format("epoch {} (step {}): val L1 {:.4f} = {:.3f} m, RMSE {:.3f} m", epoch + 1, meta.step,
                                         row.valL1, row.valMetres.l1, row.valMetres.rmse),
@@ -533,10 +525,10 @@ TrainResult train(const TrainRequest& request) {
       }
       setTrainMode();
     }
-    const double epochSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - epochStart).count();
-    row.seconds = epochSeconds;
-    row.samplesPerSecond = seenHere / std::max(epochSeconds, 1e-9);
-    row.waitFraction = (loader.waitSeconds() - waitBefore) / std::max(epochSeconds, 1e-9);
+    const double periodSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - periodStart).count();
+    row.seconds = periodSeconds;
+    row.samplesPerSecond = seenHere / std::max(periodSeconds, 1e-9);
+    row.waitFraction = (loader.waitSeconds() - waitBefore) / std::max(periodSeconds, 1e-9);
 
     // Best checkpoint by validation (never by test); early stopping.
     const double score = haveVal ? row.valL1 : row.l1Depth;
@@ -544,11 +536,16 @@ TrainResult train(const TrainRequest& request) {
     if (epochDone) {
       meta.epoch = epoch + 1;
       meta.batchInEpoch = 0;
+    }
+    if (byStep || epochDone) {  // an epoch cut short by max_steps keeps its sums for a resumed run
+      sumG = sumL1 = sumGray = sumGan = sumD = 0;
+      seen = steps = 0;
       meta.epochPartialJson = "{}";
     }
+    seenHere = 0;
     if (better) {
       meta.bestValL1 = score;
-      meta.bestEpoch = epoch + 1;
+      meta.bestEpoch = byStep ? static_cast<int>(meta.step) : epoch + 1;
       meta.epochsWithoutImprovement = 0;
     } else {
       ++meta.epochsWithoutImprovement;
@@ -561,19 +558,94 @@ TrainResult train(const TrainRequest& request) {
       if (writer) saveStateDictForPython(out + "/best.weights.pt", *net);
     }
     save(lastPath);
+    const std::string when = byStep ? "step " + std::to_string(meta.step) : "epoch " + std::to_string(epoch + 1);
     if (haveVal)
-      log::info("epoch {} done in {}: train L1 {:.5f}, val L1 {:.5f} ({:.3f} m), val RMSE {:.3f} m, d1 {:.3f}{}; loader "
-                "wait {:.1f} % of the epoch",
-                epoch + 1, Progress::formatDuration(epochSeconds), row.l1Depth, row.valL1, row.valMetres.l1,
-                row.valMetres.rmse, row.valNorm.delta1, better ? " (best so far)" : "", 100 * row.waitFraction);
+      log::info("{} validated after {}: train L1 {:.5f}, val L1 {:.5f} ({:.3f} m), val RMSE {:.3f} m, d1 {:.3f}{}; loader "
+                "wait {:.1f} %",
+                when, Progress::formatDuration(periodSeconds), row.l1Depth, row.valL1, row.valMetres.l1, row.valMetres.rmse,
+                row.valNorm.delta1, better ? " (best so far)" : "", 100 * row.waitFraction);
     else
-      log::info("epoch {} done in {}: train L1 {:.5f}{} (no val split); loader wait {:.1f} % of the epoch", epoch + 1,
-                Progress::formatDuration(epochSeconds), row.l1Depth, better ? " (best so far)" : "", 100 * row.waitFraction);
+      log::info("{} done in {}: train L1 {:.5f}{} (no val split); loader wait {:.1f} %", when,
+                Progress::formatDuration(periodSeconds), row.l1Depth, better ? " (best so far)" : "", 100 * row.waitFraction);
+    periodStart = std::chrono::steady_clock::now();
+    waitBefore = loader.waitSeconds();
     if (haveVal && cfg.patience > 0 && meta.epochsWithoutImprovement >= cfg.patience) {
-      log::info("early stop: no better val L1 for {} epochs (best {:.5f} at epoch {})", cfg.patience, meta.bestValL1,
-                meta.bestEpoch);
+      log::info("early stop: no better val L1 for {} validations (best {:.5f} at {} {})", cfg.patience, meta.bestValL1,
+                byStep ? "step" : "epoch", meta.bestEpoch);
       result.stoppedEarly = true;
-      stop = true;
+      return true;
+    }
+    return false;
+  };
+
+  for (int epoch = meta.epoch; epoch < cfg.epochs && !stop; ++epoch) {
+    const std::size_t first = epoch == meta.epoch ? static_cast<std::size_t>(meta.batchInEpoch) : 0;
+    meta.epoch = epoch;
+    loader.startEpoch(static_cast<std::uint64_t>(epoch), first);
+    setTrainMode();
+    std::size_t b = first;
+    bool validatedNow = false;  // the last step of the loop ended a period
+    while (auto batch = loader.next()) {
+      validatedNow = false;
+      const auto t0 = std::chrono::steady_clock::now();
+      const BatchTensors t = toTensors(*batch, device);
+      if (dist) {  // DistributedDataParallel's broadcast_buffers: BatchNorm statistics and u, v of rank 0
+        dist->broadcastBuffers(*net);
+        if (disc) dist->broadcastBuffers(*disc);
+      }
+      setLearningRates(meta.step);
+      const StepLosses losses = trainingStep(*net, disc ? disc.get() : nullptr, optG, optD.get(), gParams, t.audio,
+                                             t.depth, t.mask, t.grayscale, stepOptions);
+      const double g = losses.lossG;
+      if (!std::isfinite(g))
+        throw InputError("the generator loss is not finite at step " + std::to_string(meta.step + 1) +
+                             " (diverged: lower lr, or check the data for NaN)",
+                         {request.dataDir});
+      result.trainLosses.push_back(g);
+      stepSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      sumG += g, sumL1 += losses.l1, sumGray += losses.l1Gray, sumGan += losses.ganG, sumD += losses.lossD;
+      seen += static_cast<std::size_t>(batch->size);
+      seenHere += static_cast<std::size_t>(batch->size);
+      ++steps;
+      ++b;
+      ++meta.step;
+      ++stepsThisCall;
+      meta.batchInEpoch = static_cast<std::int64_t>(b);
+      if (meta.step % cfg.logEverySteps == 0 || b == batches) {
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - runStart).count();
+        const double rate = stepsThisCall / std::max(elapsed, 1e-9);
+        const double eta = (totalSteps - meta.step) / std::max(rate, 1e-9);
+        log::info("epoch {}/{} step {}/{} (batch {}/{}): loss_g {:.5f} l1 {:.5f} gray {:.5f}{} lr {:.3g} | {:.1f} samples/s, ETA {}",
+                  epoch + 1, cfg.epochs, meta.step, totalSteps, b, batches, g, losses.l1, losses.l1Gray,
+                  disc ? fmt::format(" gan {:.4f} loss_d {:.4f}", losses.ganG, losses.lossD) : std::string(),
+                  cfg.lr * learningRateFactor(cfg, meta.step - 1), rate * cfg.batchSize,
+                  Progress::formatDuration(std::max(0.0, eta)));
+      }
+      meta.epochPartialJson = partial();
+      const bool lastStep = cfg.maxSteps > 0 && meta.step >= cfg.maxSteps;
+      if (byStep && (meta.step % cfg.valEverySteps == 0 || lastStep)) {
+        validatedNow = true;
+        if (endPeriod(epoch, b >= batches)) {
+          stop = true;
+          break;
+        }
+      } else if (cfg.checkpointEverySteps > 0 && meta.step % cfg.checkpointEverySteps == 0) {
+        meta.historyJson = history.dump();
+        save(lastPath);
+      }
+      if (lastStep) {
+        stop = true;
+        break;
+      }
+    }
+    const bool epochDone = b >= batches;
+    if (!byStep) {
+      if (endPeriod(epoch, epochDone)) stop = true;
+    } else if (epochDone && !validatedNow) {
+      meta.epoch = epoch + 1;
+      meta.batchInEpoch = 0;
+      meta.historyJson = history.dump();
+      save(lastPath);
     }
   }
   if (dist) {

@@ -277,5 +277,105 @@ TEST(AudioEncoder, ShapesAndChannelOrder) {
   EXPECT_THROW(parseAudioEncoding("mfcc", "x"), InputError);
 }
 
+TEST(GccPhat, LinearCorrelationDoesNotWrapNegativeLags) {
+  const int n = 3200;
+  const GccPhat circular(n, chirp()), linear(n, chirp(), GccPhat::kDefaultRelativeEpsilon, true);
+  EXPECT_TRUE(linear.linear());
+  EXPECT_EQ(linear.windowSamples(), n);
+  // A delayed chirp peaks at its lag with a unit peak in both forms.
+  for (int k : {0, 37, 500, 2500}) {
+    const std::vector<float> g = linear.compute(recording(n, {{k, 1.0}}));
+    ASSERT_EQ(static_cast<int>(g.size()), n);
+    EXPECT_EQ(std::max_element(g.begin(), g.end()) - g.begin(), k);
+    EXPECT_GT(g[k], 0.9f) << k;
+  }
+  // A window that starts 60 samples after the sound began (lag -60): the circular form puts a
+  // peak at n - 60, where it reads as an echo from 13 m; the linear one has nothing there.
+  const std::vector<float> late = recording(n, {{-60, 1.0}, {800, 0.5}});
+  const std::vector<float> c = circular.compute(late), l = linear.compute(late);
+  EXPECT_GT(c[n - 60], 0.2f);
+  EXPECT_LT(std::abs(l[n - 60]), 0.05f);
+  EXPECT_EQ(std::max_element(l.begin() + 100, l.end()) - l.begin(), 800) << "the echo is still where it was";
+}
+
+TEST(Window, SnrNoiseFollowsTheRecordingsLevel) {
+  // Two recordings 30 dB apart get noise 30 dB apart: the SNR is drawn, not the variance.
+  AugmentationConfig aug;
+  aug.enabled = true;
+  aug.seed = 4;
+  aug.startJitterFraction = 0;
+  aug.noise = NoiseModel::Snr;
+  aug.minSnrDb = 20;
+  aug.maxSnrDb = 40;
+  const sim::AudioBuffer loud = stereo(20000, 2000);
+  sim::AudioBuffer quiet = loud;
+  for (auto& ch : quiet.channels)
+    for (float& v : ch) v *= static_cast<float>(std::pow(10.0, -30.0 / 20));
+  double lo = 1e9, hi = -1e9, sum = 0;
+  const int count = 400;
+  for (int i = 0; i < count; ++i) {
+    const AudioWindow a = cutWindow(loud, 3200, {}, aug, 0, i), b = cutWindow(quiet, 3200, {}, aug, 0, i);
+    const AudioWindow clean = cutWindow(loud, 3200, {}, {}, 0, 0);
+    double e = 0;
+    for (const auto* ch : {&clean.left, &clean.right})
+      for (float v : *ch) e += double(v) * v;
+    const double snr = 10 * std::log10(e / 6400 / a.noiseVariance);
+    lo = std::min(lo, snr), hi = std::max(hi, snr), sum += snr;
+    EXPECT_NEAR(10 * std::log10(a.noiseVariance / b.noiseVariance), 30.0, 1e-3) << i;
+  }
+  EXPECT_GE(lo, 20.0 - 1e-9);
+  EXPECT_LE(hi, 40.0 + 1e-9);
+  EXPECT_LT(lo, 20.5);
+  EXPECT_GT(hi, 39.5);
+  // Mean of U[20, 40] dB over 400 draws: 30 +- 3 sigma (sigma = 20 / sqrt(12 * 400) = 0.29 dB).
+  EXPECT_NEAR(sum / count, 30.0, 0.87);
+}
+
+TEST(Window, KeepDirectSoundNeverStartsAfterTheOnset) {
+  const sim::AudioBuffer rec = stereo(20000, 2000);
+  const int onset = onsetSample(rec, 0.05);
+  AugmentationConfig aug;
+  aug.enabled = true;
+  aug.seed = 8;
+  aug.startJitterFraction = 0.05;  // +-160 samples: more than the 32-sample pre-roll
+  aug.keepDirectSound = true;
+  int lo = 1 << 30, hi = -1;
+  for (int i = 0; i < 500; ++i) {
+    const AudioWindow w = cutWindow(rec, 3200, {}, aug, 1, i);
+    lo = std::min(lo, w.start), hi = std::max(hi, w.start);
+  }
+  EXPECT_EQ(hi, onset) << "later draws are held at the onset";
+  EXPECT_LE(lo, onset - 32 - 150) << "earlier draws use the whole range";
+  aug.keepDirectSound = false;
+  int later = 0;
+  for (int i = 0; i < 500; ++i) later += cutWindow(rec, 3200, {}, aug, 1, i).start > onset;
+  EXPECT_GT(later, 150) << "without the rule a third of the draws cut the direct sound";
+}
+
+TEST(AudioEncoder, MuLawCompressesEveryEncodingAndKeepsSignAndZero) {
+  EXPECT_EQ(compressValue(0.0f, Compression::MuLaw, 255), 0.0f);
+  EXPECT_NEAR(compressValue(1.0f, Compression::MuLaw, 255), 1.0f, 1e-6);
+  EXPECT_NEAR(compressValue(-1.0f, Compression::MuLaw, 255), -1.0f, 1e-6);
+  // 40 dB below full scale: ln(1 + 2.55) / ln(256) = 0.2284.
+  EXPECT_NEAR(compressValue(0.01f, Compression::MuLaw, 255), std::log(3.55) / std::log(256.0), 1e-6);
+  EXPECT_EQ(compressValue(0.3f, Compression::None, 255), 0.3f);
+  const int n = 3200;
+  AudioWindow w;
+  w.left = recording(n, {{100, 0.5}, {900, 0.01}});
+  w.right = recording(n, {{140, 0.5}});
+  EncodingOptions mu;
+  mu.compression = Compression::MuLaw;
+  for (AudioEncoding e : {AudioEncoding::Waveform, AudioEncoding::GccPhat, AudioEncoding::Spectrogram}) {
+    const AudioEncoder plain(e, n, chirp()), compressed(e, n, chirp(), mu);
+    const std::vector<float> a = plain.encode(w), b = compressed.encode(w);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) ASSERT_EQ(b[i], compressValue(a[i], Compression::MuLaw, 255)) << i;
+  }
+  EXPECT_EQ(parseCompression("mu_law", "x"), Compression::MuLaw);
+  EXPECT_THROW(parseCompression("log", "x"), InputError);
+  EXPECT_EQ(parseNoiseModel("snr", "x"), NoiseModel::Snr);
+  EXPECT_THROW(parseNoiseModel("white", "x"), InputError);
+}
+
 }  // namespace
 }  // namespace bv::dataset

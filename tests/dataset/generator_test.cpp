@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -194,6 +196,31 @@ TEST(Generator, SplitsAreByWholeScenesAndTheReaderReadsThem) {
     EXPECT_EQ(sceneSplit.at("shoebox"), Split::Train);
     EXPECT_EQ(sceneSplit.at("l-office"), Split::Val);
   }
+}
+
+TEST(Generator, SplitsAreStratifiedByPreset) {
+  // 8 offices, then 4 hallways, then 4 conference rooms: every preset has held-out scenes (the
+  // last of its own), not only the last preset of the list.
+  std::vector<std::string> specs;
+  for (int i = 0; i < 8; ++i) specs.push_back("preset:office?seed=" + std::to_string(i));
+  for (int i = 0; i < 4; ++i) specs.push_back("preset:hallway?seed=" + std::to_string(i));
+  for (int i = 0; i < 4; ++i) specs.push_back("preset:conference");
+  const std::vector<Split> s = assignSceneSplits(specs, {0.8, 0.1, 0.1});
+  ASSERT_EQ(s.size(), specs.size());
+  auto count = [&](std::size_t from, std::size_t to, Split which) {
+    return std::count(s.begin() + from, s.begin() + to, which);
+  };
+  for (const auto& [from, to] : {std::pair<std::size_t, std::size_t>{0, 8}, {8, 12}, {12, 16}}) {
+    EXPECT_EQ(count(from, to, Split::Test), 1) << from;
+    EXPECT_EQ(count(from, to, Split::Val), 1) << from;
+    EXPECT_EQ(s[to - 1], Split::Test) << "the last scene of each preset is test";
+    EXPECT_EQ(s[to - 2], Split::Val);
+  }
+  // Mesh files are one group, split as before; a test-only list is all test.
+  const std::vector<Split> files = assignSceneSplits({"a.obj", "b.obj", "c.obj"}, {0.8, 0.1, 0.1});
+  EXPECT_EQ(files, (std::vector<Split>{Split::Train, Split::Val, Split::Test}));
+  EXPECT_EQ(assignSceneSplits({"preset:open-plan?seed=1", "preset:open-plan?seed=2"}, {0, 0, 1}),
+            (std::vector<Split>{Split::Test, Split::Test}));
 }
 
 #ifdef BV_BATVISION_EXE

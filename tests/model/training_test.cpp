@@ -81,7 +81,9 @@ TEST(Training, TinyModelOverfitsOneTinyBatch) {
 
 TEST(Training, ResumedRunMatchesTheUninterruptedOneBitForBit) {
   TempDir tmp;
-  const std::string extra = R"({"gan": true, "epochs": 3, "patience": 0})";
+  // The cosine schedule's length is set, so that the part run (first started with max_steps 3)
+  // and the whole one follow one schedule.
+  const std::string extra = R"({"gan": true, "epochs": 3, "patience": 0, "lr_decay_steps": 6})";
   TrainRequest whole;
   whole.dataDir = tinyDataset();
   whole.outDir = tmp.file("whole");
@@ -151,8 +153,86 @@ TEST(Training, RunFolderHoldsLogsPicturesCheckpointsAndPythonWeights) {
   EXPECT_EQ(std::system(load.c_str()), 0) << readFile(tmp.file("load.log"));
   EXPECT_NE(readFile(tmp.file("load.log")).find("depth (1, 1, 32, 32)"), std::string::npos) << readFile(tmp.file("load.log"));
   // config.json is a valid training config that reproduces the run's settings.
+  // The cosine's length is fixed at the start: 2 epochs of 2 batches.
   const TrainConfig back = TrainConfig::fromFile(tmp.file("run/config.json"));
-  EXPECT_EQ(back.toJson(), r.config.toJson());
+  TrainConfig effective = r.config;
+  effective.lrDecaySteps = 4;
+  EXPECT_EQ(back.toJson(), effective.toJson());
+}
+
+TEST(TrainConfig, RecipesSetTheDefaultsAndKeysOverrideThem) {
+  const TrainConfig paper = TrainConfig::fromConfig(ConfigNode::parseString(R"({"recipe": "paper"})", "<t>"));
+  EXPECT_EQ(paper.recipe, "paper");
+  EXPECT_EQ(paper.lr, 1e-4);
+  EXPECT_EQ(paper.lrSchedule, LrSchedule::Constant);
+  EXPECT_EQ(paper.pipeline.augmentation.startJitterFraction, 0.3);
+  EXPECT_EQ(paper.pipeline.augmentation.noise, dataset::NoiseModel::FullScaleVariance);
+  EXPECT_EQ(paper.pipeline.augmentation.maxNoiseVariance, 0.1);
+  EXPECT_FALSE(paper.pipeline.augmentation.keepDirectSound);
+  EXPECT_FALSE(paper.pipeline.encodingOptions.gccLinear);
+  EXPECT_EQ(paper.pipeline.encodingOptions.compression, dataset::Compression::None);
+  const TrainConfig echoes = TrainConfig::defaults();
+  EXPECT_EQ(echoes.recipe, "echoes");
+  EXPECT_EQ(echoes.lr, 5e-4);
+  EXPECT_EQ(echoes.lrSchedule, LrSchedule::Cosine);
+  EXPECT_EQ(echoes.pipeline.augmentation.noise, dataset::NoiseModel::Snr);
+  EXPECT_TRUE(echoes.pipeline.augmentation.keepDirectSound);
+  EXPECT_TRUE(echoes.pipeline.encodingOptions.gccLinear);
+  EXPECT_EQ(echoes.pipeline.encodingOptions.compression, dataset::Compression::MuLaw);
+  // A key overrides its recipe's value; the round trip through toJson keeps every key.
+  const TrainConfig mixed = TrainConfig::fromConfig(ConfigNode::parseString(
+      R"({"recipe": "paper", "lr_schedule": "cosine", "pipeline": {"noise": "snr", "snr_db": [10, 30], "gcc_linear": true}})", "<t>"));
+  EXPECT_EQ(mixed.lrSchedule, LrSchedule::Cosine);
+  EXPECT_EQ(mixed.pipeline.augmentation.minSnrDb, 10);
+  EXPECT_EQ(mixed.pipeline.augmentation.startJitterFraction, 0.3);
+  EXPECT_TRUE(mixed.pipeline.encodingOptions.gccLinear);
+  EXPECT_EQ(TrainConfig::fromConfig(ConfigNode::parseString(mixed.toJson(), "<t>")).toJson(), mixed.toJson());
+  auto message = [](const std::string& text) {
+    try {
+      (void)TrainConfig::fromConfig(ConfigNode::parseString(text, "t.json"));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message(R"({"recipe": "fast"})").find("recipe"), std::string::npos) << message(R"({"recipe": "fast"})");
+  EXPECT_NE(message(R"({"pipeline": {"snr_db": [40, 20]}})").find("pipeline.snr_db"), std::string::npos);
+  EXPECT_NE(message(R"({"pipeline": {"compression": "log"}})").find("compression"), std::string::npos);
+  EXPECT_NE(message(R"({"lr_schedule": "step"})").find("lr_schedule"), std::string::npos);
+  EXPECT_NE(message(R"({"lr_min_fraction": 0})").find("lr_min_fraction"), std::string::npos);
+}
+
+TEST(TrainConfig, CosineScheduleRunsFromTheRateToItsFloor) {
+  TrainConfig c = TrainConfig::defaults();
+  c.lrDecaySteps = 100;
+  EXPECT_DOUBLE_EQ(learningRateFactor(c, 0), 1.0);
+  EXPECT_NEAR(learningRateFactor(c, 50), 0.02 + 0.98 * 0.5, 1e-12);
+  EXPECT_DOUBLE_EQ(learningRateFactor(c, 100), 0.02);
+  EXPECT_DOUBLE_EQ(learningRateFactor(c, 1000), 0.02);
+  for (int s = 1; s <= 100; ++s) EXPECT_LT(learningRateFactor(c, s), learningRateFactor(c, s - 1));
+  c.lrSchedule = LrSchedule::Constant;
+  EXPECT_EQ(learningRateFactor(c, 70), 1.0);
+}
+
+TEST(Training, ValidatesEveryNStepsAndAfterTheLast) {
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("run");
+  // 8 training samples, batch 4: 2 steps an epoch, 3 epochs; validation at steps 2 and 4, and
+  // after the last step (5, the max_steps cut).
+  r.config = tinyConfig(R"({"epochs": 3, "max_steps": 5, "val_every_steps": 2, "patience": 0})");
+  const TrainResult result = train(r);
+  EXPECT_EQ(result.steps, 5);
+  std::vector<std::int64_t> steps;
+  std::istringstream in(readFile(tmp.file("run/metrics.jsonl")));
+  for (std::string line; std::getline(in, line);) steps.push_back(nlohmann::json::parse(line).at("step").get<std::int64_t>());
+  EXPECT_EQ(steps, (std::vector<std::int64_t>{2, 4, 5}));
+  for (const char* f : {"val_step0000002.png", "val_step0000004.png", "val_step0000005.png"})
+    EXPECT_TRUE(fileExists(tmp.file(std::string("run/") + f))) << f;
+  EXPECT_TRUE(result.bestEpoch == 2 || result.bestEpoch == 4 || result.bestEpoch == 5) << result.bestEpoch;
+  // The schedule's length was fixed at the start (max_steps 5) and is in config.json.
+  EXPECT_EQ(TrainConfig::fromFile(tmp.file("run/config.json")).lrDecaySteps, 5);
 }
 
 TEST(Training, EvaluateWritesTablesWithBaselines) {

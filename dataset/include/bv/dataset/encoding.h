@@ -36,14 +36,34 @@ struct WindowConfig {
   int resolve(double maxDepthM, int sampleRate) const;
 };
 
+// How the augmentation's noise level is drawn.
+//  - FullScaleVariance (the seed paper's): the variance is uniform in [0, maxNoiseVariance) in
+//    full-scale units (samples in [-1, 1)), whatever the recording's own level. On the calibrated
+//    recordings (window RMS about 0.08, echoes about 0.035) 0.1 means about -9 dB SNR over the
+//    window: the echoes drown.
+//  - Snr: the signal-to-noise ratio is uniform in [minSnrDb, maxSnrDb] dB relative to the clean
+//    window's RMS over both ears, so a quiet and a loud recording are disturbed alike.
+enum class NoiseModel { FullScaleVariance, Snr };
+// "full_scale_variance", "snr" (InputError naming `source` otherwise).
+NoiseModel parseNoiseModel(const std::string& name, const std::string& source);
+const char* noiseModelName(NoiseModel model);
+
 // Training-time augmentations; deterministic by (seed, epoch, sample index).
 struct AugmentationConfig {
   bool enabled = false;
   // The start is drawn uniformly from centre +- round(startJitterFraction * window length).
+  // The seed's 0.3 of a 3200-sample window is +-21.8 ms, +-3.7 m of apparent range: it erases the
+  // time of flight the depth is read from.
   double startJitterFraction = 0.3;
-  // The noise variance is drawn uniformly from [0, maxNoiseVariance); independent N(0, variance)
-  // noise is added to every sample of both ears (samples are in [-1, 1) full scale).
+  // The start never passes the onset: the direct sound (the time origin of every echo) stays in
+  // the window.
+  bool keepDirectSound = false;
+  NoiseModel noise = NoiseModel::FullScaleVariance;
+  // FullScaleVariance: independent N(0, variance) noise on every sample of both ears, the variance
+  // uniform in [0, maxNoiseVariance).
   double maxNoiseVariance = 0.1;
+  // Snr: the SNR uniform in [minSnrDb, maxSnrDb] (dB over the clean window's RMS, both ears).
+  double minSnrDb = 20.0, maxSnrDb = 40.0;
   std::uint64_t seed = 0;
 };
 
@@ -78,20 +98,28 @@ AudioWindow cutWindow(const sim::AudioBuffer& recording, int windowSamples, cons
 // result is invariant to the recording's gain (up to float rounding); a silent window gives 0.
 // (With 1e-3 a fractional delay of a band-limited chirp is recovered to 0.004 samples; with
 // 1e-6 the out-of-band bins bias it by up to 0.05 samples.)
+//
+// Linear (`linear` true): the window and the chirp are zero-padded to 2N before the transform and
+// out[k] is lag k for 0 <= k < N, with no wrap-around: a negative lag (a window that starts after
+// the sound) is dropped instead of landing at the end of the array, where it would read as a
+// distant echo. Same unit peak for a delayed chirp.
 class GccPhat {
  public:
   static constexpr double kDefaultRelativeEpsilon = 1e-3;
 
   // `chirp`: the emitted signal at the recordings' sample rate, 1 <= length <= windowSamples.
-  GccPhat(int windowSamples, const std::vector<float>& chirp, double relativeEpsilon = kDefaultRelativeEpsilon);
+  GccPhat(int windowSamples, const std::vector<float>& chirp, double relativeEpsilon = kDefaultRelativeEpsilon,
+          bool linear = false);
 
-  int windowSamples() const { return fft_.size(); }
+  int windowSamples() const { return windowSamples_; }
+  bool linear() const { return fft_.size() != windowSamples_; }
   // x: windowSamples() samples; out: windowSamples() lags.
   void compute(const float* x, float* out) const;
   std::vector<float> compute(const std::vector<float>& x) const;
 
  private:
-  sim::RealFft fft_;
+  int windowSamples_;
+  sim::RealFft fft_;                            // N, or 2N when linear
   std::vector<std::complex<float>> chirpConj_;  // S*(f), bins()
   double relativeEpsilon_;
 };
@@ -133,12 +161,33 @@ enum class AudioEncoding { Waveform, Spectrogram, GccPhat };
 AudioEncoding parseAudioEncoding(const std::string& name, const std::string& source);
 const char* audioEncodingName(AudioEncoding encoding);
 
+// An amplitude compression applied to every value of an encoding (after it is computed).
+//  - None: the values as they are (linear amplitudes: the calibrated direct sound sits 20-30 dB
+//    above the echoes, so the echoes are a few per cent of the input's range).
+//  - MuLaw: y = sign(x) ln(1 + mu |x|) / ln(1 + mu), the telephone mu-law: a full-scale value
+//    stays 1, a value 40 dB below it becomes about 0.23 with mu = 255 (a log envelope, in effect,
+//    that keeps the sign and the zero).
+enum class Compression { None, MuLaw };
+// "none", "mu_law" (InputError naming `source` otherwise).
+Compression parseCompression(const std::string& name, const std::string& source);
+const char* compressionName(Compression compression);
+float compressValue(float x, Compression compression, double mu);
+
+// What shapes an encoding beyond its kind and window length.
+struct EncodingOptions {
+  SpectrogramConfig spectrogram;
+  // GCC-PHAT only: a linear (zero-padded) correlation instead of the seed's circular one.
+  bool gccLinear = false;
+  Compression compression = Compression::None;
+  double mu = 255.0;
+};
+
 // One encoding of a 2-ear window, left ear first.
 class AudioEncoder {
  public:
   // `chirp` is used by GCC-PHAT only (may be empty otherwise).
   AudioEncoder(AudioEncoding encoding, int windowSamples, const std::vector<float>& chirp = {},
-               const SpectrogramConfig& spectrogram = {});
+               const EncodingOptions& options = {});
 
   AudioEncoding encoding() const { return encoding_; }
   int windowSamples() const { return windowSamples_; }
@@ -152,6 +201,7 @@ class AudioEncoder {
  private:
   AudioEncoding encoding_;
   int windowSamples_;
+  EncodingOptions options_;
   std::optional<GccPhat> gcc_;               // set for GCC-PHAT
   std::optional<Spectrogram> spectrogram_;  // set for the spectrogram
 };

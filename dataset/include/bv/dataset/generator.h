@@ -15,7 +15,10 @@
 //    `dataset.json` (configuration, seed, versions, per-file checksums). A single-process run is
 //    shard 0/1 followed by merge(), so shards merged give the same bytes as one run.
 //  - Splits are by scene: whole scenes go to train, val or test (test scenes never appear in
-//    training, as the real test set is another floor).
+//    training, as the real test set is another floor), stratified by preset: within each preset's
+//    scenes, in their order, the last ones are test and the ones before them val (with 3 or more
+//    scenes of a preset each split with a positive ratio gets at least one), so the held-out
+//    scenes cover every kind of room the training split has. Mesh files form one group.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -58,6 +61,12 @@ struct GeneratorTimings {
 
 // Makes the samples of `shard` under `outDir`. Throws InputError when `outDir` holds a dataset
 // made with other options (a mismatching generation.json).
+// The split of each scene (see "Splits" above): stratified by the preset a spec names
+// ("preset:NAME?..."), mesh files as one group; within a group, in order, the last scenes are
+// test and the ones before them val, at least one scene per split with a positive ratio from 3
+// scenes on, and at least one training scene unless the training ratio is 0.
+std::vector<Split> assignSceneSplits(const std::vector<std::string>& specs, const SplitRatios& ratios);
+
 GeneratorTimings generateShard(const GeneratorOptions& options, const std::string& outDir, Shard shard);
 
 // Writes the CSVs and dataset.json of a dataset whose shards are all done (InputError naming the

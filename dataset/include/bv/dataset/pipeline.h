@@ -21,11 +21,25 @@ struct PipelineConfig {
   AudioEncoding encoding = AudioEncoding::GccPhat;
   WindowConfig window;
   AugmentationConfig augmentation;  // enable for training only
-  SpectrogramConfig spectrogram;
+  EncodingOptions encodingOptions;  // spectrogram framing, linear GCC, compression
 
-  // Reads "encoding", "window_samples", "speed_of_sound_m_s", "preroll_samples",
-  // "onset_threshold", "augment", "start_jitter_fraction", "max_noise_variance", "seed" (all optional).
-  static PipelineConfig fromConfig(const ConfigNode& node);
+  // Reads, all optional, over `base`'s values:
+  //   encoding               waveform | spectrogram | gcc_phat
+  //   window_samples         int >= 0 (0: from the dataset's max depth)
+  //   speed_of_sound_m_s     > 0 (only for window_samples 0)
+  //   preroll_samples        int >= 0
+  //   onset_threshold        (0, 1]
+  //   augment, seed          the augmentation's switch and key
+  //   start_jitter_fraction  [0, 1] of the window
+  //   keep_direct_sound      bool
+  //   noise                  full_scale_variance | snr
+  //   max_noise_variance     >= 0 (full_scale_variance)
+  //   snr_db                 [min, max] dB, -20 <= min <= max <= 120 (snr)
+  //   gcc_linear             bool
+  //   compression            none | mu_law
+  //   mu                     (0, 1e6] (mu_law)
+  static PipelineConfig fromConfig(const ConfigNode& node, const PipelineConfig& base);
+  static PipelineConfig fromConfig(const ConfigNode& node) { return fromConfig(node, PipelineConfig{}); }
 };
 
 struct TrainingItem {

@@ -20,6 +20,15 @@
 //   seed-table      the seed paper's Table 1 rows (BatVision + waveform / spectrogram / GCC-PHAT,
 //                   RRDB + waveform / GCC-PHAT; each generator-only and with the GAN) on the
 //                   calibrated dataset's held-out scenes, with the baselines and the paper's numbers.
+//   ablation        the training recipe taken apart (RRDB + GCC-PHAT, generator only): the paper's
+//                   recipe and the "echoes" one (training.h), and each factor that separates them
+//                   (noise model, start jitter, linear GCC, compression, lr schedule; augmentation
+//                   off; the grayscale weight; waveform and spectrogram input) switched one at a
+//                   time, on a dataset of four presets with splits stratified by preset, evaluated
+//                   on its held-out scenes (in-domain) and on a preset never trained on (open-plan:
+//                   out-of-domain), with the mean image and the ridge probe as rows; one seed for
+//                   the screen, three for the two recipes. Every run validates on every val scene
+//                   at fixed step intervals, so the rows differ only in the factor named.
 //
 // Scales, one code path: "smoke" (a few samples and one step per run: the CI test), "small"
 // (a 2-core CPU: tiny widths, 64 x 64 output, a bounded step budget per run), "paper" (the paper's
@@ -43,12 +52,12 @@
 
 namespace bv::model {
 
-enum class ExperimentKind { LearningCurve, Transfer, SeedTable };
+enum class ExperimentKind { LearningCurve, Transfer, SeedTable, Ablation };
 enum class ExperimentScale { Smoke, Small, Paper };
 
 ExperimentKind parseExperimentKind(const std::string& name, const std::string& source);
 ExperimentScale parseExperimentScale(const std::string& name, const std::string& source);
-const char* experimentName(ExperimentKind kind);   // "learning-curve", "transfer", "seed-table"
+const char* experimentName(ExperimentKind kind);   // "learning-curve", "transfer", "seed-table", "ablation"
 const char* scaleName(ExperimentScale scale);      // "smoke", "small", "paper"
 
 struct ExperimentRequest {

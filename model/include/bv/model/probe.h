@@ -31,6 +31,9 @@ struct ProbeRequest {
   int envelopeBins = 64;
   std::vector<double> lambdas{1e-4, 1e-3, 1e-2, 1e-1, 1, 10, 100};
   int workers = 2;
+  // Also evaluate the fitted probe on this dataset's test split (an out-of-domain column: rooms of
+  // a kind never trained on), at the training data's depth scale. Empty: none.
+  std::string outOfDomainDir;
 };
 
 struct ProbeResult {
@@ -40,6 +43,8 @@ struct ProbeResult {
   DepthMetrics testNorm, testMetres;
   std::size_t trainSamples = 0, testImages = 0;
   double maxDepthM = 0;
+  DepthMetrics oodNorm, oodMetres;  // outOfDomainDir's test split (when given)
+  std::size_t oodImages = 0;
 };
 
 ProbeResult ridgeProbe(const ProbeRequest& request);

@@ -43,19 +43,32 @@
 namespace bv::model {
 
 // Config keys (a JSON file, all optional; unknown keys are errors naming the file and the key):
+//   recipe                 string  the defaults every other key starts from (docs/results/ablation-small):
+//                                  "echoes" (the default): noise at an SNR of 20-40 dB over the window's
+//                                    own level, +-1.5 % start jitter that keeps the direct sound, a linear
+//                                    GCC, mu-law compressed input, lr 5e-4 on a cosine schedule, patience 10;
+//                                  "paper": the seed paper's recipe as this project first ran it: noise of
+//                                    variance [0, 0.1) in full-scale units, +-30 % start jitter, the
+//                                    circular GCC, linear amplitudes, a constant lr 1e-4
 //   model                  object  the network (spec.h)
 //   input                  string  gcc | waveform | spectrogram; default gcc (--input overrides)
 //   arch                   string  rrdb | unet | direct; default rrdb (--arch overrides)
 //   gan                    bool    train with the discriminator; default false (--gan sets it)
 //   lambda_gan             double  weight of the generator's GAN term; default 0.1 (the seed's)
 //   gray_weight            double  weight of the grayscale L1; default 1
-//   lr, lr_d               double  Adam learning rates of G and D; default 1e-4 each
+//   lr, lr_d               double  Adam learning rates of G and D (their peak on a schedule); echoes 5e-4,
+//                                  paper 1e-4
+//   lr_schedule            string  constant | cosine (from lr down to lr * lr_min_fraction over the run's
+//                                  steps: max_steps, or epochs x batches); echoes cosine, paper constant
+//   lr_min_fraction        double  (0, 1]; default 0.02
+//   lr_decay_steps         int     the cosine's length in steps (0: fixed at the run's first start to
+//                                  max_steps, or epochs x batches; a resumed run keeps its length)
 //   beta1, beta2           double  Adam betas; default 0.5, 0.999
 //   weight_decay           double  L2 penalty in Adam (both networks); default 0
 //   batch_size             int     per process; default 16
 //   epochs                 int     default 100
 //   max_steps              int     stop after this many steps (0: no limit); default 0
-//   patience               int     early stopping: epochs without a better val L1 (0: off); default 10
+//   patience               int     early stopping: validations without a better val L1 (0: off); default 10
 //   min_delta              double  an improvement must exceed this (normalised L1); default 0
 //   seed                   uint64  weights, order, augmentation and subsets; default 0
 //   threads                int     torch intra-op threads (0: OMP_NUM_THREADS if set, else all cores); default 0
@@ -66,18 +79,26 @@ namespace bv::model {
 //   checkpoint_every_steps int     also write last.ckpt every so many steps (0: epoch ends only)
 //   log_every_steps        int     progress line interval; default 10
 //   val_pictures           int     samples in the validation picture; default 4
-//   val_batches            int     validate on at most this many batches (0: the whole split)
+//   val_batches            int     validate on at most this many batches (0: the whole split, default)
+//   val_every_steps        int     validate (and keep the best) every so many steps and after the last
+//                                  one, instead of at epoch ends (0, the default: epoch ends)
 //   fraction               double  keep this keyed fraction of the training split; default 1
 //   freeze_encoder         bool    train the generator only (finetuning); default false
 //   pipeline               object  window and augmentation (dataset::PipelineConfig keys except
 //                                  "encoding", which follows "input")
 //   max_depth_m            double  the depth scale (0: the dataset's); default 0
+enum class LrSchedule { Constant, Cosine };
+
 struct TrainConfig {
+  std::string recipe = "echoes";
   ModelSpec model;
   dataset::PipelineConfig pipeline;
   bool gan = false;
   double lambdaGan = 0.1, grayWeight = 1.0;
   double lr = 1e-4, lrD = 1e-4, beta1 = 0.5, beta2 = 0.999, weightDecay = 0.0;
+  LrSchedule lrSchedule = LrSchedule::Constant;
+  double lrMinFraction = 0.02;
+  std::int64_t lrDecaySteps = 0;
   int batchSize = 16, epochs = 100;
   std::int64_t maxSteps = 0;
   int patience = 10;
@@ -85,7 +106,7 @@ struct TrainConfig {
   std::uint64_t seed = 0;
   int threads = 0, workers = 2, prefetch = 4;
   bool augment = true, swapEars = true;
-  int checkpointEverySteps = 0, logEverySteps = 10, valPictures = 4, valBatches = 0;
+  int checkpointEverySteps = 0, logEverySteps = 10, valPictures = 4, valBatches = 0, valEverySteps = 0;
   double fraction = 1.0;
   bool freezeEncoder = false;
   double maxDepthM = 0.0;
@@ -98,9 +119,15 @@ struct TrainConfig {
   static TrainConfig fromConfig(const ConfigNode& node);
   static TrainConfig fromFile(const std::string& path);
   static TrainConfig defaults();
+  // A recipe's defaults ("echoes" or "paper"; InputError naming `source` otherwise).
+  static TrainConfig recipeDefaults(const std::string& name, const std::string& source);
   // The effective configuration as JSON (every key, defaults included): config.json of a run.
   std::string toJson() const;
 };
+
+// The learning-rate multiplier of 0-based step `step`: 1 for a constant schedule; for the cosine
+// one lr_min_fraction + (1 - lr_min_fraction) (1 + cos(pi min(step / lr_decay_steps, 1))) / 2.
+double learningRateFactor(const TrainConfig& config, std::int64_t step);
 
 struct TrainRequest {
   std::string dataDir;
@@ -114,7 +141,7 @@ struct TrainResult {
   int epochs = 0;               // epochs completed
   std::int64_t steps = 0;
   double bestValL1 = 0;         // normalised depth L1 on the val split
-  int bestEpoch = -1;
+  int bestEpoch = -1;            // the epoch of the best validation (its step with val_every_steps)
   bool stoppedEarly = false;
   std::vector<double> trainLosses;  // the G loss of every step run by this call, in order
   double loaderWaitFraction = 0;    // share of the step time spent waiting for data
