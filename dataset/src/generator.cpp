@@ -121,6 +121,10 @@ std::vector<Split> assignSceneSplits(const std::vector<std::string>& specs, cons
       members[static_cast<std::size_t>(it - groups.begin())].push_back(i);
     }
   }
+  // A group too small to hold out a scene of its own (fewer than 3) would give its scenes to
+  // train and test only: then the whole list is split in order, as one group.
+  for (const auto& m : members)
+    if (members.size() > 1 && m.size() < 3) return assignSplits(specs.size(), r);
   std::vector<Split> splits(specs.size(), Split::Train);
   for (const auto& m : members) {
     const std::vector<Split> part = assignSplits(m.size(), r);

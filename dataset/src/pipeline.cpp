@@ -1,5 +1,6 @@
 #include "bv/dataset/pipeline.h"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "bv/core/check.h"
@@ -43,6 +44,39 @@ std::vector<float> datasetChirp(const std::string& root, int sampleRate) {
   return sim::makeSourceSignal(sim.recording.source, rate);
 }
 
+std::vector<float> directSoundTemplate(const DatasetReader& reader, const WindowConfig& window, int length, int lead,
+                                       std::size_t maxRecordings) {
+  BV_CHECK(length > 0 && lead >= 0 && maxRecordings > 0);
+  std::vector<double> sum(static_cast<std::size_t>(length), 0.0);
+  const std::size_t n = reader.size();
+  const std::size_t count = std::min(n, maxRecordings);
+  std::size_t used = 0;
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::size_t index = k * n / count;  // evenly spaced, deterministic
+    const sim::AudioBuffer audio = reader.readRaw(index).audio;
+    for (const auto& channel : audio.channels) {
+      sim::AudioBuffer one;
+      one.channels = {channel};
+      const long onset = onsetSample(one, window.onsetThreshold);
+      std::vector<double> piece(static_cast<std::size_t>(length), 0.0);
+      double energy = 0;
+      for (int i = 0; i < length; ++i) {
+        const long t = onset - lead + i;
+        if (t >= 0 && t < static_cast<long>(channel.size())) piece[i] = channel[static_cast<std::size_t>(t)];
+        energy += piece[i] * piece[i];
+      }
+      if (!(energy > 0) || !std::isfinite(energy)) continue;
+      const double scale = 1.0 / std::sqrt(energy);
+      for (int i = 0; i < length; ++i) sum[i] += piece[i] * scale;
+      ++used;
+    }
+  }
+  if (used == 0) throw InputError("no recording with sound to estimate the direct sound from", {reader.root()});
+  std::vector<float> out(static_cast<std::size_t>(length));
+  for (int i = 0; i < length; ++i) out[i] = static_cast<float>(sum[i] / static_cast<double>(used));
+  return out;
+}
+
 PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node, const PipelineConfig& base) {
   PipelineConfig c = base;
   if (node.has("encoding")) {
@@ -76,6 +110,12 @@ PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node, const Pipeline
     c.augmentation.maxSnrDb = r[1];
   }
   c.encodingOptions.gccLinear = node.get("gcc_linear", c.encodingOptions.gccLinear);
+  if (node.has("gcc_reference")) {
+    const std::string v = node.require<std::string>("gcc_reference");
+    if (v == "source") c.gccReference = GccReference::Source;
+    else if (v == "direct_sound") c.gccReference = GccReference::DirectSound;
+    else node.fail("gcc_reference", "unknown reference '" + v + "'", "source or direct_sound");
+  }
   if (node.has("compression")) {
     try {
       c.encodingOptions.compression = parseCompression(node.require<std::string>("compression"), node.file());

@@ -572,6 +572,8 @@ std::vector<AblationRow> ablationRows() {
        with(echoes, {{"pipeline", {{"compression", "none"}}}})},
       {"echoes_constant_lr", "echoes, but a constant learning rate", "gcc", with(echoes, {{"lr_schedule", "constant"}})},
       {"echoes_no_augmentation", "echoes, augmentation off", "gcc", with(echoes, {{"augment", false}})},
+      {"echoes_direct_sound_reference", "echoes, GCC against the recordings' direct sound instead of the source", "gcc",
+       with(echoes, {{"pipeline", {{"gcc_reference", "direct_sound"}}}})},
       {"echoes_gray_0.1", "echoes, grayscale weight 0.1", "gcc", with(echoes, {{"gray_weight", 0.1}})},
       {"paper_snr_noise", "paper, with the noise at 20-40 dB SNR", "gcc", with(paper, snr)},
       {"paper_small_jitter", "paper, with +-1.5 % jitter keeping the direct sound", "gcc", with(paper, smallJitter)},
@@ -830,7 +832,9 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
            << " | " << (l1.n ? rel(l1.mean, probe) : "pending") << " | " << (l1.n ? rel(l1.mean, meanIn) : "pending") << " | "
            << spreadText(spreadOf(st.d1)) << " | " << spreadText(spreadOf(st.rmse)) << " | " << spreadText(spreadOf(st.oodL1))
            << " | " << spreadText(spreadOf(st.oodD1)) << " |\n";
-    labels.push_back(st.row.id);
+    std::string tick = st.row.id;  // gnuplot's enhanced text reads '_' as a subscript
+    std::replace(tick.begin(), tick.end(), '_', '-');
+    labels.push_back(tick);
     const Spread o = spreadOf(st.oodL1);
     bars.push_back({static_cast<double>(bars.size()), l1.n ? l1.mean : std::nan(""), o.n ? o.mean : std::nan("")});
   }

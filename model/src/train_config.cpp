@@ -157,6 +157,7 @@ std::string TrainConfig::toJson() const {
                    {"max_noise_variance", a.maxNoiseVariance},
                    {"snr_db", {a.minSnrDb, a.maxSnrDb}},
                    {"gcc_linear", pipeline.encodingOptions.gccLinear},
+                   {"gcc_reference", pipeline.gccReference == dataset::GccReference::DirectSound ? "direct_sound" : "source"},
                    {"compression", dataset::compressionName(pipeline.encodingOptions.compression)},
                    {"mu", pipeline.encodingOptions.mu}};
   j["gan"] = gan;

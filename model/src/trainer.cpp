@@ -142,6 +142,7 @@ std::string pipelineJson(const dataset::PipelineConfig& p, int windowSamples) {
               {"stft_window", e.spectrogram.windowLength},
               {"hop", e.spectrogram.hop},
               {"gcc_linear", e.gccLinear},
+              {"gcc_reference", p.gccReference == dataset::GccReference::DirectSound ? "direct_sound" : "source"},
               {"compression", dataset::compressionName(e.compression)},
               {"mu", e.mu}}
       .dump();
@@ -289,6 +290,9 @@ TrainResult train(const TrainRequest& request) {
   std::vector<float> chirp;
   if (from)
     chirp.assign(from->tensors.chirp.data_ptr<float>(), from->tensors.chirp.data_ptr<float>() + from->tensors.chirp.numel());
+  else if (cfg.model.input == dataset::AudioEncoding::GccPhat && cfg.pipeline.gccReference == dataset::GccReference::DirectSound)
+    chirp = dataset::directSoundTemplate(*trainReader, cfg.pipeline.window, dataset::kDirectSoundSamples,
+                                         dataset::kDirectSoundLead);
   else if (cfg.model.input == dataset::AudioEncoding::GccPhat)
     chirp = dataset::datasetChirp(request.dataDir, trainReader->sampleRate());
 

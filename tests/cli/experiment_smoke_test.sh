@@ -1,5 +1,5 @@
 #!/bin/sh
-# The three learning experiments at the smoke scale (a few samples, one step per run): every table
+# The four learning experiments at the smoke scale (a few samples, one step per run): every table
 # cell and curve point is produced and finite, the pictures are written, a second invocation trains
 # nothing and rewrites the same tables, a run folder re-evaluates (batvision evaluate) to the numbers
 # in its table, the transfer report embeds the experiments, and a run folder made by another plan
@@ -9,11 +9,11 @@ set -e
 exe="$1"
 d=$(mktemp -d)
 trap 'rm -rf "$d"' EXIT
-for e in learning-curve transfer seed-table; do
+for e in learning-curve transfer seed-table ablation; do
   "$exe" -q experiment "$e" --scale smoke --out "$d/x" > "$d/$e.out"
   cp "$d/x/$e/table.json" "$d/$e.first.json"
 done
-for e in learning-curve transfer seed-table; do
+for e in learning-curve transfer seed-table ablation; do
   "$exe" -q experiment "$e" --scale smoke --out "$d/x" > "$d/$e.again"
   grep -q "(0 trained now)" "$d/$e.again" || { echo "$e trained again on a second invocation"; exit 1; }
   cmp "$d/x/$e/table.json" "$d/$e.first.json" || { echo "$e: the tables changed on a second invocation"; exit 1; }
@@ -25,11 +25,15 @@ done
 "$exe" -q evaluate --ckpt "$d/x/runs/lc_physical_waveform_n8_s0/best.ckpt" --data "$d/x/data/lc_physical" --out "$d/e1" > /dev/null
 "$exe" -q evaluate --ckpt "$d/x/runs/tr_reallike_finetune_f30_s0/best.ckpt" --data "$d/x/data/reallike" --out "$d/e2" > /dev/null
 "$exe" -q evaluate --ckpt "$d/x/runs/st_lc_calibrated_direct_spectrogram_gan_n8_s0/best.ckpt" --data "$d/x/data/lc_calibrated" --out "$d/e3" > /dev/null
+"$exe" -q evaluate --ckpt "$d/x/runs/ab_echoes_s0/best.ckpt" --data "$d/x/data/ood_open_plan" --out "$d/e4" > /dev/null
+# The ablation's first line says how the best network compares with the probe.
+head -3 "$d/x/ablation/table.md" | grep -q "^\*\*Best network: .* the ridge probe" || { head -3 "$d/x/ablation/table.md"; exit 1; }
 /usr/bin/python3 - "$d" <<'PY'
 import json, math, sys
 d = sys.argv[1]
 metrics = ["abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3", "l1"]
-expected_cells = {"learning-curve": 2 * 2 * 5, "transfer": 3 * 4, "seed-table": 10 + 3}
+# ablation: 17 rows at seed 0 and the 2 recipes at seed 1, in- and out-of-domain, and 2 baselines each
+expected_cells = {"learning-curve": 2 * 2 * 5, "transfer": 3 * 4, "seed-table": 10 + 3, "ablation": 2 * (17 + 2) + 4}
 for e, n in expected_cells.items():
     t = json.load(open(f"{d}/x/{e}/table.json"))
     cells = t["cells"]
@@ -49,6 +53,7 @@ def cell(e, group, row, x=None):
             return c["metrics"]
     raise SystemExit(f"no cell {e} {group} {row} {x}")
 checks = [("e1", cell("learning-curve", "lc_physical", "waveform", 8)),
+          ("e4", cell("ablation", "out_of_domain", "echoes")),
           ("e2", cell("transfer", "fraction_30", "pretrain_finetune")),
           ("e3", cell("seed-table", "seed_table", "direct_spectrogram_gan"))]
 # Both run libtorch on every core (threads 0), so re-evaluation repeats the table's digits; with

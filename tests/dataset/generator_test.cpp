@@ -221,6 +221,9 @@ TEST(Generator, SplitsAreStratifiedByPreset) {
   EXPECT_EQ(files, (std::vector<Split>{Split::Train, Split::Val, Split::Test}));
   EXPECT_EQ(assignSceneSplits({"preset:open-plan?seed=1", "preset:open-plan?seed=2"}, {0, 0, 1}),
             (std::vector<Split>{Split::Test, Split::Test}));
+  // A group too small to hold out its own scenes: the list is split in order, as one group.
+  EXPECT_EQ(assignSceneSplits({"shoebox", "l-office", "preset:office?seed=3"}, {0.8, 0.1, 0.1}),
+            (std::vector<Split>{Split::Train, Split::Val, Split::Test}));
 }
 
 #ifdef BV_BATVISION_EXE

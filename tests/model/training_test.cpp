@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
@@ -17,6 +18,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
+#include "bv/dataset/pipeline.h"
 #include "bv/model/loader.h"
 #include "bv/model/torch/checkpoint.h"
 #include "bv/model/training.h"
@@ -212,6 +214,41 @@ TEST(TrainConfig, CosineScheduleRunsFromTheRateToItsFloor) {
   for (int s = 1; s <= 100; ++s) EXPECT_LT(learningRateFactor(c, s), learningRateFactor(c, s - 1));
   c.lrSchedule = LrSchedule::Constant;
   EXPECT_EQ(learningRateFactor(c, 70), 1.0);
+}
+
+TEST(Training, GccAgainstTheDirectSoundPutsItAtTheLeadAndKeepsEchoes) {
+  // The template is estimated from the training recordings and travels in the checkpoint; a
+  // training window correlated with it peaks at lag preroll - lead, the direct sound's place.
+  const auto reader = dataset::openDataset(tinyDataset(), dataset::Split::Train);
+  const dataset::WindowConfig window;
+  const std::vector<float> t =
+      dataset::directSoundTemplate(*reader, window, dataset::kDirectSoundSamples, dataset::kDirectSoundLead);
+  ASSERT_EQ(t.size(), static_cast<std::size_t>(dataset::kDirectSoundSamples));
+  for (std::size_t i = 0; i < reader->size(); ++i) {
+    const dataset::AudioWindow w = dataset::cutWindow(reader->read(i).audio, 3200, window, {}, 0, 0);
+    const dataset::GccPhat gcc(3200, t, dataset::GccPhat::kDefaultRelativeEpsilon, true);
+    // The window starts at the earlier ear's onset less the pre-roll; the later ear's direct
+    // sound follows by its interaural delay (at most about 30 samples).
+    const int expected = window.prerollSamples - dataset::kDirectSoundLead;
+    long first = 1 << 30;
+    for (const auto* ear : {&w.left, &w.right}) {
+      const std::vector<float> g = gcc.compute(*ear);
+      const long peak = std::max_element(g.begin(), g.end()) - g.begin();
+      EXPECT_GE(peak, expected - 2) << i;
+      EXPECT_LE(peak, expected + 40) << i;
+      first = std::min(first, peak);
+    }
+    EXPECT_NEAR(static_cast<double>(first), expected, 2.0) << i;
+  }
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("run");
+  r.config = tinyConfig(R"({"epochs": 1, "max_steps": 1, "pipeline": {"gcc_reference": "direct_sound"}})");
+  train(r);
+  const LoadedCheckpoint c = readCheckpoint(tmp.file("run/best.ckpt"));
+  ASSERT_EQ(c.tensors.chirp.numel(), dataset::kDirectSoundSamples);
+  for (int i = 0; i < dataset::kDirectSoundSamples; ++i) ASSERT_EQ(c.tensors.chirp.data_ptr<float>()[i], t[i]) << i;
 }
 
 TEST(Training, ValidatesEveryNStepsAndAfterTheLast) {

@@ -18,7 +18,8 @@
 //    training, as the real test set is another floor), stratified by preset: within each preset's
 //    scenes, in their order, the last ones are test and the ones before them val (with 3 or more
 //    scenes of a preset each split with a positive ratio gets at least one), so the held-out
-//    scenes cover every kind of room the training split has. Mesh files form one group.
+//    scenes cover every kind of room the training split has. Mesh files form one group; a list
+//    with a group of fewer than 3 scenes is split in order as one group.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -64,7 +65,9 @@ struct GeneratorTimings {
 // The split of each scene (see "Splits" above): stratified by the preset a spec names
 // ("preset:NAME?..."), mesh files as one group; within a group, in order, the last scenes are
 // test and the ones before them val, at least one scene per split with a positive ratio from 3
-// scenes on, and at least one training scene unless the training ratio is 0.
+// scenes on, and at least one training scene unless the training ratio is 0. When a group has
+// fewer than 3 scenes (too few to hold one out for val and for test) the whole list is split in
+// order as one group.
 std::vector<Split> assignSceneSplits(const std::vector<std::string>& specs, const SplitRatios& ratios);
 
 GeneratorTimings generateShard(const GeneratorOptions& options, const std::string& outDir, Shard shard);

@@ -17,11 +17,33 @@ namespace bv::dataset {
 // InputError naming dataset.json when it cannot be used.
 std::vector<float> datasetChirp(const std::string& root, int sampleRate);
 
+// The emitted signal as the recordings themselves hear it, for GCC-PHAT: the mean, over up to
+// `maxRecordings` recordings of `reader` (evenly spaced through it) and both ears, of `length`
+// samples from `lead` samples before each ear's onset (onsetSample at `window.onsetThreshold`),
+// each piece scaled to unit energy first. It holds what the assumed chirp lacks: the speaker's and
+// microphones' responses, the latency's fraction of a sample, the rig's constant near reflections
+// (the floor under a 0.3 m rig arrives about 80 samples after the direct sound). Correlated with it,
+// a window puts its direct sound at lag preroll - lead and every echo at its delay after the
+// direct sound, in synthetic and real recordings alike. InputError naming the reader's root when
+// it has no recording with sound.
+std::vector<float> directSoundTemplate(const DatasetReader& reader, const WindowConfig& window, int length, int lead,
+                                       std::size_t maxRecordings = 64);
+
+// What GCC-PHAT correlates the recordings with.
+//  - Source: the emitted signal the dataset was made with (datasetChirp: the synthetic dataset's
+//    source, the shipped calibration's sweep for real data).
+//  - DirectSound: directSoundTemplate() of the training recordings (kDirectSoundSamples from
+//    kDirectSoundLead before the onset).
+enum class GccReference { Source, DirectSound };
+constexpr int kDirectSoundSamples = 512;
+constexpr int kDirectSoundLead = 8;
+
 struct PipelineConfig {
   AudioEncoding encoding = AudioEncoding::GccPhat;
   WindowConfig window;
   AugmentationConfig augmentation;  // enable for training only
   EncodingOptions encodingOptions;  // spectrogram framing, linear GCC, compression
+  GccReference gccReference = GccReference::Source;
 
   // Reads, all optional, over `base`'s values:
   //   encoding               waveform | spectrogram | gcc_phat
@@ -36,6 +58,7 @@ struct PipelineConfig {
   //   max_noise_variance     >= 0 (full_scale_variance)
   //   snr_db                 [min, max] dB, -20 <= min <= max <= 120 (snr)
   //   gcc_linear             bool
+  //   gcc_reference          source | direct_sound
   //   compression            none | mu_law
   //   mu                     (0, 1e6] (mu_law)
   static PipelineConfig fromConfig(const ConfigNode& node, const PipelineConfig& base);

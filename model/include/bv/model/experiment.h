@@ -23,8 +23,8 @@
 //   ablation        the training recipe taken apart (RRDB + GCC-PHAT, generator only): the paper's
 //                   recipe and the "echoes" one (training.h), and each factor that separates them
 //                   (noise model, start jitter, linear GCC, compression, lr schedule; augmentation
-//                   off; the grayscale weight; waveform and spectrogram input) switched one at a
-//                   time, on a dataset of four presets with splits stratified by preset, evaluated
+//                   off; the GCC against the direct sound; the grayscale weight; waveform and
+//                   spectrogram input) switched one at a time, on a dataset of four presets with splits stratified by preset, evaluated
 //                   on its held-out scenes (in-domain) and on a preset never trained on (open-plan:
 //                   out-of-domain), with the mean image and the ridge probe as rows; one seed for
 //                   the screen, three for the two recipes. Every run validates on every val scene

@@ -84,8 +84,9 @@ namespace bv::model {
 //                                  one, instead of at epoch ends (0, the default: epoch ends)
 //   fraction               double  keep this keyed fraction of the training split; default 1
 //   freeze_encoder         bool    train the generator only (finetuning); default false
-//   pipeline               object  window and augmentation (dataset::PipelineConfig keys except
-//                                  "encoding", which follows "input")
+//   pipeline               object  window, augmentation, linear GCC, GCC reference, compression
+//                                  (dataset::PipelineConfig keys except "encoding", which follows
+//                                  "input"); its defaults are the recipe's
 //   max_depth_m            double  the depth scale (0: the dataset's); default 0
 enum class LrSchedule { Constant, Cosine };
 
