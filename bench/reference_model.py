@@ -337,13 +337,18 @@ class PatchDiscriminator(nn.Module):
 class SoundToVision(nn.Module):
     """Audio encoder + image generator."""
 
-    def __init__(self, encoder, generator):
+    def __init__(self, encoder, generator, prior_size=0):
         super().__init__()
         self.encoder = encoder
         self.generator = generator
+        # ModelSpec's depth_prior: the training split's mean depth image, added to the depth output.
+        self.register_buffer("depth_prior", torch.zeros(1, 1, prior_size, prior_size) if prior_size > 0 else None)
 
     def forward(self, audio):
-        return self.generator(self.encoder(audio))
+        depth, gray = self.generator(self.encoder(audio))
+        if self.depth_prior is not None:
+            depth = depth + self.depth_prior
+        return depth, gray
 
 
 def build_from_spec(spec):
@@ -373,7 +378,7 @@ def build_from_spec(spec):
                                     channels=spec["direct_channels"])
     else:
         raise ValueError("unknown arch " + repr(arch))
-    return SoundToVision(encoder, generator)
+    return SoundToVision(encoder, generator, spec["output_size"] if spec.get("depth_prior", False) else 0)
 
 
 def build_discriminator(spec):

@@ -44,17 +44,13 @@ std::vector<float> datasetChirp(const std::string& root, int sampleRate) {
   return sim::makeSourceSignal(sim.recording.source, rate);
 }
 
-std::vector<float> directSoundTemplate(const DatasetReader& reader, const WindowConfig& window, int length, int lead,
-                                       std::size_t maxRecordings) {
-  BV_CHECK(length > 0 && lead >= 0 && maxRecordings > 0);
+std::vector<float> directSoundTemplate(const std::vector<const sim::AudioBuffer*>& recordings, const WindowConfig& window,
+                                       int length, int lead, const std::string& source) {
+  BV_CHECK(length > 0 && lead >= 0);
   std::vector<double> sum(static_cast<std::size_t>(length), 0.0);
-  const std::size_t n = reader.size();
-  const std::size_t count = std::min(n, maxRecordings);
   std::size_t used = 0;
-  for (std::size_t k = 0; k < count; ++k) {
-    const std::size_t index = k * n / count;  // evenly spaced, deterministic
-    const sim::AudioBuffer audio = reader.readRaw(index).audio;
-    for (const auto& channel : audio.channels) {
+  for (const sim::AudioBuffer* audio : recordings)
+    for (const auto& channel : audio->channels) {
       sim::AudioBuffer one;
       one.channels = {channel};
       const long onset = onsetSample(one, window.onsetThreshold);
@@ -70,11 +66,23 @@ std::vector<float> directSoundTemplate(const DatasetReader& reader, const Window
       for (int i = 0; i < length; ++i) sum[i] += piece[i] * scale;
       ++used;
     }
-  }
-  if (used == 0) throw InputError("no recording with sound to estimate the direct sound from", {reader.root()});
+  if (used == 0) throw InputError("no recording with sound to estimate the direct sound from", {source});
   std::vector<float> out(static_cast<std::size_t>(length));
   for (int i = 0; i < length; ++i) out[i] = static_cast<float>(sum[i] / static_cast<double>(used));
   return out;
+}
+
+std::vector<float> directSoundTemplate(const DatasetReader& reader, const WindowConfig& window, int length, int lead,
+                                       std::size_t maxRecordings) {
+  BV_CHECK(maxRecordings > 0);
+  const std::size_t n = reader.size();
+  const std::size_t count = std::min(n, maxRecordings);
+  std::vector<sim::AudioBuffer> audio;
+  audio.reserve(count);
+  for (std::size_t k = 0; k < count; ++k) audio.push_back(reader.readRaw(k * n / count).audio);  // evenly spaced
+  std::vector<const sim::AudioBuffer*> pointers;
+  for (const auto& a : audio) pointers.push_back(&a);
+  return directSoundTemplate(pointers, window, length, lead, reader.root());
 }
 
 PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node, const PipelineConfig& base) {

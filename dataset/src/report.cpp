@@ -297,6 +297,46 @@ ReportDistances writeReport(const ReportRequest& r) {
     experiments.push_back(std::move(e));
   }
 
+  // The GCC-PHAT reference: where each set's direct sound lands against the signal it is
+  // correlated with today (its datasetChirp) and against the synthetic recordings' own direct
+  // sound (directSoundTemplate; lag preroll - lead by construction for synthetic data).
+  constexpr int kDirectSearch = 300;  // the direct sound's peak is looked for in the first lags
+  std::vector<const sim::AudioBuffer*> simAudio;
+  for (const RawSample& e : sim.examples) simAudio.push_back(&e.audio);
+  const WindowConfig window;
+  const std::vector<float> simDirect =
+      directSoundTemplate(simAudio, window, kDirectSoundSamples, kDirectSoundLead, r.simDir);
+  const GccPhat againstDirect(3200, simDirect, GccPhat::kDefaultRelativeEpsilon, true);
+  auto directLag = [&](const GccPhat& gcc, const std::vector<float>& x) {
+    const std::vector<float> g = gcc.compute(x);
+    return static_cast<int>(std::max_element(g.begin(), g.begin() + kDirectSearch) - g.begin());
+  };
+  std::ostringstream gccTable;
+  Json gccJson = Json::array();
+  std::vector<std::vector<double>> gccCurves(kDirectSearch + 100, std::vector<double>(3, 0.0));
+  for (const LoadedSamples* l : {&sim, &real}) {
+    const GccPhat own(3200, l->chirp);
+    for (std::size_t i = 0; i < l->examples.size(); ++i) {
+      const AudioWindow w = cutWindow(l->examples[i].audio, 3200, window, AugmentationConfig{}, 0, 0);
+      const int a = directLag(own, w.left), b = directLag(own, w.right);
+      const int c = directLag(againstDirect, w.left), e = directLag(againstDirect, w.right);
+      gccTable << "<tr><td class=\"text\">" << l->name << " " << i + 1 << "</td><td>" << a << " / " << b << "</td><td>" << c << " / "
+               << e << "</td></tr>\n";
+      gccJson.push_back({{"set", l->name}, {"sample", i + 1}, {"against_own_signal", {a, b}}, {"against_synthetic_direct_sound", {c, e}}});
+      if (i == 0) {
+        const std::vector<float> g = againstDirect.compute(w.left);
+        for (std::size_t k = 0; k < gccCurves.size(); ++k) {
+          gccCurves[k][0] = static_cast<double>(k);
+          gccCurves[k][l == &sim ? 1 : 2] = std::abs(g[k]);
+        }
+      }
+    }
+  }
+  j["gcc_reference"] = {{"expected_lag", window.prerollSamples - kDirectSoundLead}, {"samples", gccJson}};
+  md << "\n## GCC-PHAT reference\n\nThe direct sound's lag (left / right, the largest of the first " << kDirectSearch
+     << " lags): against each set's own signal, and against the synthetic recordings' direct sound (expected "
+     << window.prerollSamples - kDirectSoundLead << ").\n\n" << gccJson.dump() << "\n";
+
   // report.html with the plots.
   const std::string plots = r.outDir + "/.plots";
   makeDirectories(plots);
@@ -343,7 +383,21 @@ ReportDistances writeReport(const ReportRequest& r) {
     page << "<tr><td>" << plot::number(envX[k] - 2.5) << "-" << plot::number(envX[k] + 2.5) << "</td><td>" << v("envelope_spread_db") << "</td><td>"
          << v("corr_envelope_mean_depth") << "</td><td>" << v("corr_envelope_near_fraction") << "</td></tr>\n";
   }
-  page << "</table>\n<h2>Sample pairs</h2>\n<p>The first samples of each set as the network sees them (its " << 3200
+  page << "</table>\n<h2>GCC-PHAT reference</h2>\n<p>Where the direct sound lands in each set's GCC-PHAT (the lag of the "
+          "largest value among the first " << kDirectSearch << " lags, left / right ear), against the signal the set is "
+          "correlated with today (the synthetic source; for real data the shipped calibration's sweep) and against the "
+          "synthetic recordings' own direct sound (the mean of their first " << kDirectSoundSamples << " samples from "
+       << kDirectSoundLead << " before the onset; a linear GCC), which puts it at lag "
+       << window.prerollSamples - kDirectSoundLead << " (the window's pre-roll less the lead).</p>\n"
+          "<table><tr><th>sample</th><th>against its own signal</th><th>against the synthetic direct sound</th></tr>\n"
+       << gccTable.str() << "</table>\n"
+       << svgFigure(plots, plot::dataBlock("g", gccCurves) +
+                               "set title 'GCC-PHAT against the synthetic direct sound (left ear, first sample)'\n"
+                               "set xlabel 'lag (samples)'\nset ylabel '|GCC-PHAT|'\nset logscale y\nset grid\nset key top right\n"
+                               "plot $g using 1:2 with lines lw 2 lc rgb '#1f5fa8' title 'synthetic', "
+                               "$g using 1:3 with lines lw 2 lc rgb '#c03020' title 'real'\nunset logscale y\n")
+       << "\n";
+  page << "<h2>Sample pairs</h2>\n<p>The first samples of each set as the network sees them (its " << 3200
        << "-sample window from the onset), with the camera and the depth.</p>\n";
   for (const LoadedSamples* l : {&sim, &real})
     for (std::size_t i = 0; i < l->examples.size(); ++i)

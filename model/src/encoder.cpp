@@ -76,12 +76,17 @@ torch::Tensor SpectrogramEncoderImpl::forward(const torch::Tensor& audio) {
   return F::leaky_relu(fc2(x), slope);
 }
 
-SoundToVisionImpl::SoundToVisionImpl(std::shared_ptr<EncoderBase> e, std::shared_ptr<GeneratorBase> g) {
+SoundToVisionImpl::SoundToVisionImpl(std::shared_ptr<EncoderBase> e, std::shared_ptr<GeneratorBase> g, int priorSize) {
   encoder = register_module("encoder", std::move(e));
   generator = register_module("generator", std::move(g));
+  if (priorSize > 0) depthPrior = register_buffer("depth_prior", torch::zeros({1, 1, priorSize, priorSize}));
 }
 
-Images SoundToVisionImpl::forward(const torch::Tensor& audio) { return generator->forward(encoder->forward(audio)); }
+Images SoundToVisionImpl::forward(const torch::Tensor& audio) {
+  Images out = generator->forward(encoder->forward(audio));
+  if (depthPrior.defined()) out.depth = out.depth + depthPrior;
+  return out;
+}
 
 std::int64_t parameterCount(const torch::nn::Module& module) {
   std::int64_t n = 0;
@@ -141,7 +146,7 @@ SoundToVision buildSoundToVision(const ModelSpec& spec) {
       break;
     }
   }
-  return SoundToVision(encoder, generator);
+  return SoundToVision(encoder, generator, spec.depthPrior ? spec.outputSize : 0);
 }
 
 PatchDiscriminator buildDiscriminator(const ModelSpec& spec) {

@@ -546,8 +546,9 @@ DataSpec outOfDomainData(const Scale& s) {
 struct AblationRow {
   std::string id, label;
   std::string input = "gcc";
-  Json overrides;  // merged into the row's training config
+  Json overrides;  // merged into the row's training config, last (a row may change the step budget)
   bool finalist = false;  // run with every seed of the scale
+  bool seedsFirst = false;  // a finalist whose other seeds run right after its first (not at the end)
 };
 
 std::vector<AblationRow> ablationRows() {
@@ -558,11 +559,19 @@ std::vector<AblationRow> ablationRows() {
   };
   const Json snr = {{"pipeline", {{"noise", "snr"}, {"snr_db", {20, 40}}}}};
   const Json smallJitter = {{"pipeline", {{"start_jitter_fraction", 0.015}, {"keep_direct_sound", true}}}};
-  // In the order they run: the two recipes, then each factor taken out of the new one, then each
-  // put into the old one, then the inputs.
+  // In the order they run: the two recipes, the candidate for the best (with its seeds), the
+  // additions to the new recipe, the inputs, then each factor taken out of the new one and each put
+  // into the old one.
+  const Json prior = {{"model", {{"depth_prior", true}}}};
+  const Json longer = {{"max_steps_factor", 3}};  // read by ablationRun: 3 x the scale's step budget
   return {
       {"paper", "the paper's recipe", "gcc", paper, true},
       {"echoes", "the echoes recipe (every fix)", "gcc", echoes, true},
+      {"echoes_prior_3x", "echoes, depth prior and 3 x the steps", "gcc", with(with(echoes, prior), longer), true, true},
+      {"echoes_depth_prior", "echoes, depth as a residual over the training mean image", "gcc", with(echoes, prior)},
+      {"echoes_3x", "echoes, 3 x the steps", "gcc", with(echoes, longer)},
+      {"echoes_waveform", "echoes, waveform input", "waveform", echoes},
+      {"echoes_spectrogram", "echoes, spectrogram input", "spectrogram", echoes},
       {"echoes_fullscale_noise", "echoes, but the paper's full-scale noise (variance [0, 0.1))", "gcc",
        with(echoes, {{"pipeline", {{"noise", "full_scale_variance"}}}})},
       {"echoes_wide_jitter", "echoes, but the paper's +-30 % start jitter (the direct sound may be cut)", "gcc",
@@ -580,8 +589,6 @@ std::vector<AblationRow> ablationRows() {
       {"paper_fixed_augmentation", "paper, with both augmentation fixes", "gcc", with(with(paper, snr), smallJitter)},
       {"paper_linear_gcc", "paper, with the linear GCC", "gcc", with(paper, {{"pipeline", {{"gcc_linear", true}}}})},
       {"paper_mu_law", "paper, with mu-law compression", "gcc", with(paper, {{"pipeline", {{"compression", "mu_law"}}}})},
-      {"echoes_waveform", "echoes, waveform input", "waveform", echoes},
-      {"echoes_spectrogram", "echoes, spectrogram input", "spectrogram", echoes},
   };
 }
 
@@ -590,12 +597,17 @@ RunSpec ablationRun(const Scale& s, const DataSpec& d, const AblationRow& row, s
   r.id = "ab_" + row.id + "_s" + std::to_string(seed);
   r.data = d.key;
   r.config = modelConfig(s, row.input, "rrdb", false);
-  r.config.merge_patch(row.overrides);
   r.config["seed"] = seed;
   r.config["max_steps"] = s.abSteps;
   r.config["val_batches"] = 0;  // every val scene
   r.config["val_every_steps"] = s.abValEvery;
   r.config["patience"] = 0;  // the same budget for every row: the best of its validations
+  Json overrides = row.overrides;
+  if (overrides.contains("max_steps_factor")) {
+    r.config["max_steps"] = s.abSteps * overrides["max_steps_factor"].get<std::int64_t>();
+    overrides.erase("max_steps_factor");
+  }
+  r.config.merge_patch(overrides);
   r.description = row.label + " (" + inputLabel(row.input) + "), seed " + std::to_string(seed);
   return r;
 }
@@ -813,8 +825,11 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
   out.md << head.str() << "\n\n";
   out.md << "RRDB generator without the GAN, " << (sc.abSteps > 0 ? std::to_string(sc.abSteps) + " steps" : "the epoch schedule")
          << " a run, validated on every val scene " << (sc.abValEvery > 0 ? "every " + std::to_string(sc.abValEvery) + " steps" : "at epoch ends")
-         << " (the best checkpoint by val L1; never chosen on test); the scale's training keys `" << sc.train.dump()
-         << "` under each row's recipe (training.h). Dataset: " << abData.description << " (" << engine.dataDir(abData)
+         << " (the best checkpoint by val L1; never chosen on test); the training keys `" << [&] {
+              Json shared = sc.train;
+              shared.merge_patch({{"val_batches", 0}, {"val_every_steps", sc.abValEvery}, {"patience", 0}, {"max_steps", sc.abSteps}});
+              return shared.dump();
+            }() << "` under each row's recipe (training.h). Dataset: " << abData.description << " (" << engine.dataDir(abData)
          << "). In-domain: its held-out test scenes (every preset trained on). Out-of-domain: " << ood.description
          << ". L1 and RMSE in metres; d1 = share of pixels within 1.25x. Rows with several seeds: mean ± sd (min-max).\n\n"
          << "| row | input | seeds | in-domain L1 (m) | vs probe | vs mean image | d1 | RMSE (m) | out-of-domain L1 (m) | OOD d1 |\n"
@@ -868,6 +883,19 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
     };
     out.md << "| " << factor << " | " << (outId.empty() ? "-" : effect(e0, seed0(outId))) << " | "
            << (inId.empty() ? "-" : effect(seed0(inId), p0)) << " |\n";
+  }
+  // The factors added to the echoes recipe rather than taken out of it.
+  out.md << "\nAdded to the echoes recipe, seed " << sc.abSeeds.front() << " (positive: it helps):\n\n| addition | effect |\n|---|---|\n";
+  for (const auto& [label, id] : std::vector<std::pair<std::string, std::string>>{
+           {"GCC against the recordings' direct sound instead of the source", "echoes_direct_sound_reference"},
+           {"grayscale weight 0.1 instead of 1", "echoes_gray_0.1"},
+           {"depth prior (a residual over the mean image)", "echoes_depth_prior"},
+           {"3 x the steps", "echoes_3x"},
+           {"depth prior and 3 x the steps", "echoes_prior_3x"}}) {
+    const double v = seed0(id);
+    out.md << "| " << label << " | "
+           << (std::isfinite(v) && std::isfinite(e0) ? (v <= e0 ? "+" : "-") + fmt(std::abs(e0 - v)) + " m" : std::string("pending"))
+           << " |\n";
   }
   out.md << "\n";
   std::string xt;
@@ -976,13 +1004,18 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
     }
   } else if (request.kind == ExperimentKind::Ablation) {
     // The screen (one seed each), then the finalists' other seeds.
-    for (const AblationRow& row : ablationRows()) {
-      runs.push_back(ablationRun(sc, abData, row, sc.abSeeds.front()));
+    auto add = [&](const AblationRow& row, std::uint64_t seed) {
+      runs.push_back(ablationRun(sc, abData, row, seed));
       evals.emplace_back(runs.back().id, abData.key);
       evals.emplace_back(runs.back().id, ood.key);
+    };
+    for (const AblationRow& row : ablationRows()) {
+      add(row, sc.abSeeds.front());
+      if (row.finalist && row.seedsFirst)
+        for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) add(row, sc.abSeeds[k]);
     }
     for (const AblationRow& row : ablationRows())
-      if (row.finalist)
+      if (row.finalist && !row.seedsFirst)
         for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) {
           runs.push_back(ablationRun(sc, abData, row, sc.abSeeds[k]));
           evals.emplace_back(runs.back().id, abData.key);

@@ -107,8 +107,8 @@ void ModelSpec::validate(const std::string& source) const {
        "output_size / 2^disc_layers >= 3");
 }
 
-ModelSpec ModelSpec::fromConfig(const ConfigNode& node) {
-  ModelSpec s;
+ModelSpec ModelSpec::fromConfig(const ConfigNode& node, const ModelSpec& base) {
+  ModelSpec s = base;
   s.outputSize = node.get("output_size", s.outputSize);
   s.latentDim = node.get("latent_dim", s.latentDim);
   s.encoderChannels = node.get("encoder_channels", s.encoderChannels);
@@ -127,6 +127,7 @@ ModelSpec ModelSpec::fromConfig(const ConfigNode& node) {
   const std::string norm = node.get("disc_norm", "spectral");
   if (norm != "spectral" && norm != "batch") node.fail("disc_norm", "unknown normalisation '" + norm + "'", "spectral|batch");
   s.discSpectral = norm == "spectral";
+  s.depthPrior = node.get("depth_prior", s.depthPrior);
   return s;
 }
 
@@ -150,6 +151,7 @@ std::string ModelSpec::toJson() const {
   j["disc_ndf"] = discNdf;
   j["disc_layers"] = discLayers;
   j["disc_norm"] = discSpectral ? "spectral" : "batch";
+  j["depth_prior"] = depthPrior;
   j["input_shape"] = inputShape;
   return j.dump();
 }
@@ -176,6 +178,7 @@ ModelSpec ModelSpec::fromJson(const std::string& text, const std::string& source
     s.discNdf = j.at("disc_ndf").get<int>();
     s.discLayers = j.at("disc_layers").get<int>();
     s.discSpectral = j.at("disc_norm").get<std::string>() == "spectral";
+    s.depthPrior = j.value("depth_prior", false);  // absent in checkpoints from before the key
     s.inputShape = j.at("input_shape").get<std::vector<int>>();
     s.validate(source);
     return s;

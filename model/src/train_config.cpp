@@ -36,7 +36,7 @@ double learningRateFactor(const TrainConfig& config, std::int64_t step) {
 
 TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   TrainConfig c = recipeDefaults(node.get("recipe", std::string("echoes")), node.file());
-  c.model = ModelSpec::fromConfig(node.child("model"));
+  c.model = ModelSpec::fromConfig(node.child("model"), c.model);
   c.modelSet = node.has("model");
   c.inputSet = node.has("input");
   c.archSet = node.has("arch");

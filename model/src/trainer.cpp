@@ -396,6 +396,11 @@ TrainResult train(const TrainRequest& request) {
     meta.gan = cfg.gan;
     log::info("baselines: mean depth image and per-row mean over {} training samples", subset.size());
     tensors = baselines(*trainReader, subset, cfg.model.outputSize, cfg.workers);
+    if (net->depthPrior.defined() && !from) {  // a finetune keeps its checkpoint's prior (loaded with the weights)
+      torch::NoGradGuard noGrad;
+      const int size = cfg.model.outputSize;
+      net->depthPrior.copy_(tensors.baselineMean.view({1, 1, size, size}).to(net->depthPrior.device()));
+    }
     tensors.chirp = torch::from_blob(chirp.data(), {static_cast<std::int64_t>(chirp.size())}, torch::kFloat32).clone();
   }
   if (writer) {
@@ -666,8 +671,9 @@ TrainResult train(const TrainRequest& request) {
   result.bestEpoch = meta.bestEpoch;
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - runStart).count();
   result.loaderWaitFraction = loader.waitSeconds() / std::max(loader.waitSeconds() + stepSeconds, 1e-9);
-  log::info("done: {} steps, best val L1 {:.5f} at epoch {}; {} in {}; the loader stalled the step {:.1f} % of the time",
-            result.steps, result.bestValL1, result.bestEpoch, out, Progress::formatDuration(wall),
+  log::info("done: {} steps, best val L1 {:.5f} at {} {}; {} in {}; the loader stalled the step {:.1f} % of the time",
+            result.steps, result.bestValL1, cfg.valEverySteps > 0 ? "step" : "epoch", result.bestEpoch, out,
+            Progress::formatDuration(wall),
             100 * result.loaderWaitFraction);
   return result;
 }

@@ -152,6 +152,22 @@ std::vector<Case> cases() {
                    [spec] { return makeNet(buildSoundToVision(spec)); }, shape});
   }
   {
+    // The depth prior: a buffer added to the depth output, here a random image (as the training
+    // split's mean image would be), carried to Python with the state dict.
+    ModelSpec spec = smallSpec(dataset::AudioEncoding::GccPhat, Arch::Rrdb);
+    spec.depthPrior = true;
+    std::vector<std::int64_t> shape{kBatch};
+    for (int d : spec.inputShape) shape.push_back(d);
+    all.push_back({"sound_to_vision_depth_prior", R"({"module": "SoundToVision", "spec": )" + spec.toJson() + "}",
+                   [spec] {
+                     SoundToVision net = buildSoundToVision(spec);
+                     torch::NoGradGuard noGrad;
+                     net->depthPrior.copy_(torch::rand_like(net->depthPrior));
+                     return makeNet(net);
+                   },
+                   shape});
+  }
+  {
     const ModelSpec spec = smallSpec(dataset::AudioEncoding::GccPhat, Arch::Rrdb);  // disc_norm spectral
     all.push_back({"patchgan_spectral", R"({"module": "PatchDiscriminator", "spec": )" + spec.toJson() + "}",
                    [spec] { return makeNet(buildDiscriminator(spec)); }, {kBatch, 1, 32, 32}, true});

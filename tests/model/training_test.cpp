@@ -21,6 +21,7 @@
 #include "bv/dataset/pipeline.h"
 #include "bv/model/loader.h"
 #include "bv/model/torch/checkpoint.h"
+#include "bv/model/torch/networks.h"
 #include "bv/model/training.h"
 #include "bv/sim/audio.h"
 
@@ -249,6 +250,28 @@ TEST(Training, GccAgainstTheDirectSoundPutsItAtTheLeadAndKeepsEchoes) {
   const LoadedCheckpoint c = readCheckpoint(tmp.file("run/best.ckpt"));
   ASSERT_EQ(c.tensors.chirp.numel(), dataset::kDirectSoundSamples);
   for (int i = 0; i < dataset::kDirectSoundSamples; ++i) ASSERT_EQ(c.tensors.chirp.data_ptr<float>()[i], t[i]) << i;
+}
+
+TEST(Training, DepthPriorIsTheTrainingMeanImageAndStartsTheNetworkThere) {
+  TempDir tmp;
+  TrainRequest r;
+  r.dataDir = tinyDataset();
+  r.outDir = tmp.file("run");
+  r.config = tinyConfig(R"({"epochs": 1, "max_steps": 1, "lr": 1e-9, "model": {"depth_prior": true}})");
+  train(r);
+  const LoadedCheckpoint c = readCheckpoint(tmp.file("run/best.ckpt"));
+  ASSERT_TRUE(c.meta.spec.depthPrior);
+  SoundToVision net = buildSoundToVision(c.meta.spec);
+  loadWeights(c, *net, nullptr);
+  ASSERT_TRUE(net->depthPrior.defined());
+  EXPECT_TRUE(torch::equal(net->depthPrior.view({32, 32}), c.tensors.baselineMean.view({32, 32})));
+  // With the generator's output subtracted, the network's depth is the prior exactly.
+  net->eval();
+  torch::NoGradGuard noGrad;
+  const torch::Tensor audio = torch::randn({2, c.meta.spec.inputShape[0], c.meta.spec.inputShape[1]});
+  const Images withPrior = net->forward(audio);
+  const Images bare = net->generator->forward(net->encoder->forward(audio));
+  EXPECT_TRUE(torch::allclose(withPrior.depth - bare.depth, net->depthPrior.expand_as(bare.depth), 0, 1e-6));
 }
 
 TEST(Training, ValidatesEveryNStepsAndAfterTheLast) {

@@ -28,6 +28,9 @@ std::vector<float> datasetChirp(const std::string& root, int sampleRate);
 // it has no recording with sound.
 std::vector<float> directSoundTemplate(const DatasetReader& reader, const WindowConfig& window, int length, int lead,
                                        std::size_t maxRecordings = 64);
+// The same from recordings at hand (every one used); `source` names them in the error.
+std::vector<float> directSoundTemplate(const std::vector<const sim::AudioBuffer*>& recordings, const WindowConfig& window,
+                                       int length, int lead, const std::string& source);
 
 // What GCC-PHAT correlates the recordings with.
 //  - Source: the emitted signal the dataset was made with (datasetChirp: the synthetic dataset's

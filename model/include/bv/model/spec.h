@@ -19,6 +19,10 @@
 //                                  default 512 512 256 128 128 64
 //   disc_ndf, disc_layers  int     PatchGAN base width and strided layers; default 64, 3
 //   disc_norm              string  "spectral" (the seed's) or "batch" (BatVision's); default spectral
+//   depth_prior            bool    the depth output is the training split's mean depth image plus the
+//                                  generator's (a residual over the mean-image baseline, as the ridge
+//                                  probe fits; the image is a buffer fixed at the first training's
+//                                  start); default false (the seed's)
 #include <string>
 #include <vector>
 
@@ -49,6 +53,7 @@ struct ModelSpec {
   std::vector<int> directChannels{512, 512, 256, 128, 128, 64};
   int discNdf = 64, discLayers = 3;
   bool discSpectral = true;
+  bool depthPrior = false;
 
   // Set from the data pipeline, not the config: the encoded input's shape without the batch axis
   // ({2, N} or {2, bins, frames}).
@@ -59,7 +64,8 @@ struct ModelSpec {
 
   // Reads the keys above (ConfigErrors at the key's path for an impossible combination: an output
   // size the generator cannot reach, a U-Net latent that is not a square, ...).
-  static ModelSpec fromConfig(const ConfigNode& node);
+  static ModelSpec fromConfig(const ConfigNode& node, const ModelSpec& base);
+  static ModelSpec fromConfig(const ConfigNode& node) { return fromConfig(node, ModelSpec{}); }
   // Throws ConfigError-style InputError naming `source` when the sizes do not fit together.
   void validate(const std::string& source) const;
   std::string toJson() const;                                          // every field

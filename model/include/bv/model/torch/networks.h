@@ -241,10 +241,13 @@ TORCH_MODULE(PatchDiscriminator);
 
 // Audio encoder + image generator: what is trained with L1 (and the GAN), what predict runs.
 struct SoundToVisionImpl : torch::nn::Module {
-  SoundToVisionImpl(std::shared_ptr<EncoderBase> encoder, std::shared_ptr<GeneratorBase> generator);
+  // `priorSize` > 0: a buffer "depth_prior" [1, 1, size, size] (zeros until set) is added to the
+  // generator's depth (ModelSpec::depthPrior).
+  SoundToVisionImpl(std::shared_ptr<EncoderBase> encoder, std::shared_ptr<GeneratorBase> generator, int priorSize = 0);
   Images forward(const torch::Tensor& audio);
   std::shared_ptr<EncoderBase> encoder;      // "encoder"
   std::shared_ptr<GeneratorBase> generator;  // "generator"
+  torch::Tensor depthPrior;                  // "depth_prior" (undefined without the prior)
 };
 TORCH_MODULE(SoundToVision);
 
