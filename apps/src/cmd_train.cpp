@@ -74,8 +74,8 @@ Command addPretrainCommand(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* cli = app.add_subcommand("pretrain", "Train the network from scratch (typically on synthetic data)");
   addCommonTrainOptions(cli, o.get());
-  cli->add_option("--input", o->input, "audio encoding: gcc, waveform or spectrogram (default: the config's, gcc)")
-      ->check(CLI::IsMember({"gcc", "gcc_phat", "waveform", "spectrogram"}));
+  cli->add_option("--input", o->input, "audio encoding: gcc, waveform, spectrogram or envelope (default: the config's, gcc)")
+      ->check(CLI::IsMember({"gcc", "gcc_phat", "waveform", "spectrogram", "envelope"}));
   cli->add_option("--arch", o->arch, "generator: rrdb (the seed's), unet or direct (BatVision's)")
       ->check(CLI::IsMember({"rrdb", "unet", "direct"}));
   cli->add_flag("--gan", o->gan, "train with the spectral-norm PatchGAN (least squares, lambda 0.1)");
@@ -119,9 +119,12 @@ Command addPredictCommand(CLI::App& app) {
   cli->add_option("--ckpt", r->checkpoint, "checkpoint")->required();
   cli->add_option("--audio", r->audioPath, "stereo wav at the checkpoint's sample rate")->required();
   cli->add_option("--out", r->outPath, "the depth PNG (beside it: .exr and _gray.png)")->capture_default_str();
+  cli->add_option("--depth", r->depthPath,
+                  "the recording's true depth (BatVision V2 .npy in mm, or .exr in m): prints L1 and RMSE, writes _truth.png");
   r->outPath = "depth.png";
   return {cli, [r] {
-            model::predict(*r);
+            const model::PredictResult result = model::predict(*r);
+            if (result.haveTruth) std::printf("depth L1 %.4f m, RMSE %.4f m\n", result.metres.l1, result.metres.rmse);
             return 0;
           }};
 }

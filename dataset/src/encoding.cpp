@@ -220,7 +220,8 @@ AudioEncoding parseAudioEncoding(const std::string& name, const std::string& sou
   if (name == "waveform") return AudioEncoding::Waveform;
   if (name == "spectrogram") return AudioEncoding::Spectrogram;
   if (name == "gcc_phat") return AudioEncoding::GccPhat;
-  throw InputError("unknown audio encoding '" + name + "'", {source, "encoding", "waveform, spectrogram or gcc_phat"});
+  if (name == "envelope") return AudioEncoding::Envelope;
+  throw InputError("unknown audio encoding '" + name + "'", {source, "encoding", "waveform, spectrogram, gcc_phat or envelope"});
 }
 
 NoiseModel parseNoiseModel(const std::string& name, const std::string& source) {
@@ -252,6 +253,7 @@ const char* audioEncodingName(AudioEncoding encoding) {
     case AudioEncoding::Waveform: return "waveform";
     case AudioEncoding::Spectrogram: return "spectrogram";
     case AudioEncoding::GccPhat: return "gcc_phat";
+    case AudioEncoding::Envelope: return "envelope";
   }
   return "?";
 }
@@ -261,6 +263,9 @@ AudioEncoder::AudioEncoder(AudioEncoding encoding, int windowSamples, const std:
     : encoding_(encoding), windowSamples_(windowSamples), options_(options) {
   BV_CHECK_GT(windowSamples, 0);
   BV_CHECK(options.mu > 0);
+  if (encoding == AudioEncoding::Envelope)
+    BV_CHECK_MSG(options.envelopeBin >= 1 && options.envelopeBin <= windowSamples,
+                 "the envelope bin (" + std::to_string(options.envelopeBin) + " samples) must fit in the window");
   if (encoding == AudioEncoding::GccPhat)
     gcc_.emplace(windowSamples, chirp, GccPhat::kDefaultRelativeEpsilon, options.gccLinear);
   if (encoding == AudioEncoding::Spectrogram) spectrogram_.emplace(windowSamples, options.spectrogram);
@@ -268,6 +273,7 @@ AudioEncoder::AudioEncoder(AudioEncoding encoding, int windowSamples, const std:
 
 std::vector<int> AudioEncoder::shape() const {
   if (spectrogram_) return {2, spectrogram_->bins(), spectrogram_->frames()};
+  if (encoding_ == AudioEncoding::Envelope) return {2, windowSamples_ / options_.envelopeBin};
   return {2, windowSamples_};
 }
 
@@ -294,6 +300,19 @@ void AudioEncoder::encode(const AudioWindow& window, float* out) const {
       spectrogram_->compute(window.left.data(), out);
       spectrogram_->compute(window.right.data(), out + perEar);
       break;
+    case AudioEncoding::Envelope: {
+      const int bin = options_.envelopeBin;
+      for (int ear = 0; ear < 2; ++ear) {
+        const float* x = ear == 0 ? window.left.data() : window.right.data();
+        for (std::size_t b = 0; b < perEar; ++b) {
+          double e = 0;
+          for (int k = 0; k < bin; ++k) e += static_cast<double>(x[b * bin + k]) * x[b * bin + k];
+          const double db = std::max(-100.0, 10.0 * std::log10(e / bin + 1e-10));
+          out[ear * perEar + b] = static_cast<float>((db + 100.0) / 100.0);
+        }
+      }
+      return;  // already logarithmic: no compression
+    }
   }
   if (options_.compression != Compression::None)
     for (std::size_t i = 0; i < 2 * perEar; ++i) out[i] = compressValue(out[i], options_.compression, options_.mu);

@@ -132,6 +132,9 @@ PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node, const Pipeline
     }
   }
   c.encodingOptions.mu = node.get("mu", c.encodingOptions.mu);
+  c.encodingOptions.envelopeBin = node.get("envelope_bin", c.encodingOptions.envelopeBin);
+  if (c.encodingOptions.envelopeBin < 1 || c.encodingOptions.envelopeBin > 4096)
+    node.fail("envelope_bin", "out of range", "samples per bin in [1, 4096]");
   if (!(c.encodingOptions.mu > 0 && c.encodingOptions.mu <= 1e6)) node.fail("mu", "out of range", "(0, 1e6]");
   if (c.window.samples < 0) node.fail("window_samples", "must not be negative", "samples > 0, or 0 for max_depth's");
   if (!(c.window.speedOfSoundMps > 0)) node.fail("speed_of_sound_m_s", "must be positive", "m/s > 0");

@@ -10,7 +10,9 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
+#include "bv/dataset/depth.h"
 #include "bv/dataset/image_io.h"
+#include "bv/dataset/npy.h"
 #include "bv/model/metrics.h"
 #include "bv/model/torch/checkpoint.h"
 #include "bv/model/training.h"
@@ -54,6 +56,7 @@ Built load(const std::string& path) {
   e.gccLinear = p.value("gcc_linear", false);
   e.compression = dataset::parseCompression(p.value("compression", std::string("none")), path);
   e.mu = p.value("mu", 255.0);
+  e.envelopeBin = p.value("envelope_bin", 16);
   return b;
 }
 
@@ -222,7 +225,7 @@ std::string evaluate(const EvaluateRequest& request) {
   return md.str();
 }
 
-void predict(const PredictRequest& request) {
+PredictResult predict(const PredictRequest& request) {
   Built b = load(request.checkpoint);
   const CheckpointMeta& m = b.checkpoint.meta;
   if (!fileExists(request.audioPath)) throw InputError("no such recording", {request.audioPath});
@@ -256,13 +259,54 @@ void predict(const PredictRequest& request) {
   exr.height = size;
   exr.pixels = metres;
   dataset::writeExrDepth(stem + ".exr", exr);
-  const float deepest = *std::max_element(metres.begin(), metres.end());
-  writeDepthPicture(png, metres, size, size, std::min(m.maxDepthM, std::max(1.0, std::ceil(static_cast<double>(deepest)))));
+  PredictResult result;
+  float deepest = *std::max_element(metres.begin(), metres.end());
+  dataset::DepthMap truth;
+  if (!request.depthPath.empty()) {
+    const std::string& path = request.depthPath;
+    if (!fileExists(path)) throw InputError("no such depth file", {path, "--depth"});
+    dataset::DepthMap full;
+    if (fs::path(path).extension() == ".npy") {
+      const dataset::NpyArray a = dataset::readNpy(path);
+      if (a.shape.size() != 2) throw InputError("the depth array is not 2-D", {path, "--depth"});
+      full = dataset::depthFromRaw(static_cast<int>(a.shape[1]), static_cast<int>(a.shape[0]), a.toDouble(), 0.001);
+    } else if (fs::path(path).extension() == ".exr") {
+      const dataset::ImageF e = dataset::readExrDepth(path);
+      full = dataset::depthFromRaw(e.width, e.height, e.pixels, 1.0);
+    } else {
+      throw InputError("the depth must be a BatVision V2 .npy (millimetres) or an .exr (metres)", {path, "--depth"});
+    }
+    dataset::DepthResize resize;
+    resize.width = resize.height = size;
+    truth = dataset::resizeDepth(full, resize);
+    const std::vector<float> target = dataset::normalisedDepth(truth, m.maxDepthM);
+    std::vector<float> mask(pixels), predicted(pixels);
+    for (std::size_t i = 0; i < pixels; ++i) {
+      mask[i] = truth.valid[i] ? 1.0f : 0.0f;
+      predicted[i] = d.data_ptr<float>()[i];
+    }
+    MetricsAccumulator acc(m.maxDepthM);
+    acc.add(predicted.data(), target.data(), mask.data(), pixels);
+    result.haveTruth = true;
+    result.metres = acc.metres();
+    for (std::size_t i = 0; i < pixels; ++i)
+      if (truth.valid[i]) deepest = std::max(deepest, std::min(truth.metres[i], static_cast<float>(m.maxDepthM)));
+  }
+  const double shownM = std::min(m.maxDepthM, std::max(1.0, std::ceil(static_cast<double>(deepest))));
+  writeDepthPicture(png, metres, size, size, shownM);
   writeGrayPicture(stem + "_gray.png", gray, size, size);
+  if (result.haveTruth) {
+    std::vector<float> shown(pixels, 0.0f);  // 0: invalid, drawn as such
+    for (std::size_t i = 0; i < pixels; ++i) shown[i] = truth.valid[i] ? truth.metres[i] : 0.0f;
+    writeDepthPicture(stem + "_truth.png", shown, size, size, shownM);
+    log::info("{}: depth L1 {:.3f} m, RMSE {:.3f} m against {} ({} of {} pixels valid); wrote {}_truth.png",
+              request.audioPath, result.metres.l1, result.metres.rmse, request.depthPath, truth.validCount(), pixels, stem);
+  }
   double sum = 0;
   for (float v : metres) sum += v;
   log::info("{}: window at sample {}; predicted depth mean {:.2f} m (max depth {} m); wrote {}, {}.exr, {}_gray.png",
             request.audioPath, window.start, sum / pixels, m.maxDepthM, png, stem, stem);
+  return result;
 }
 
 }  // namespace bv::model

@@ -510,7 +510,7 @@ Json modelConfig(const Scale& s, const std::string& input, const std::string& ar
 }
 
 const char* inputLabel(const std::string& input) {
-  return input == "gcc" ? "GCC-PHAT" : input == "waveform" ? "waveform" : "spectrogram";
+  return input == "gcc" ? "GCC-PHAT" : input == "waveform" ? "waveform" : input == "envelope" ? "log envelope" : "spectrogram";
 }
 
 // The ablation's dataset: four presets, their held-out scenes stratified by preset.
@@ -548,7 +548,7 @@ struct AblationRow {
   std::string input = "gcc";
   Json overrides;  // merged into the row's training config, last (a row may change the step budget)
   bool finalist = false;  // run with every seed of the scale
-  bool seedsFirst = false;  // a finalist whose other seeds run right after its first (not at the end)
+  std::string seedsAfter;  // a finalist whose other seeds run right after this row (not at the end)
 };
 
 std::vector<AblationRow> ablationRows() {
@@ -564,14 +564,19 @@ std::vector<AblationRow> ablationRows() {
   // into the old one.
   const Json prior = {{"model", {{"depth_prior", true}}}};
   const Json longer = {{"max_steps_factor", 3}};  // read by ablationRun: 3 x the scale's step budget
+  // The temporal encoder for the envelope's 200 bins: short kernels, stride 2 down to one step.
+  const Json envelopeEncoder = {
+      {"model", {{"encoder_kernels", {9, 7, 5, 5, 3, 3, 3, 3}}, {"encoder_strides", {2, 2, 2, 2, 2, 2, 2, 2}}}}};
   return {
       {"paper", "the paper's recipe", "gcc", paper, true},
       {"echoes", "the echoes recipe (every fix)", "gcc", echoes, true},
-      {"echoes_prior_3x", "echoes, depth prior and 3 x the steps", "gcc", with(with(echoes, prior), longer), true, true},
+      {"echoes_prior_3x", "echoes, depth prior and 3 x the steps", "gcc", with(with(echoes, prior), longer), true,
+       "echoes_envelope"},
       {"echoes_depth_prior", "echoes, depth as a residual over the training mean image", "gcc", with(echoes, prior)},
       {"echoes_3x", "echoes, 3 x the steps", "gcc", with(echoes, longer)},
       {"echoes_waveform", "echoes, waveform input", "waveform", echoes},
       {"echoes_spectrogram", "echoes, spectrogram input", "spectrogram", echoes},
+      {"echoes_envelope", "echoes, log envelope input (16-sample bins)", "envelope", with(echoes, envelopeEncoder)},
       {"echoes_fullscale_noise", "echoes, but the paper's full-scale noise (variance [0, 0.1))", "gcc",
        with(echoes, {{"pipeline", {{"noise", "full_scale_variance"}}}})},
       {"echoes_wide_jitter", "echoes, but the paper's +-30 % start jitter (the direct sound may be cut)", "gcc",
@@ -1009,13 +1014,15 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
       evals.emplace_back(runs.back().id, abData.key);
       evals.emplace_back(runs.back().id, ood.key);
     };
-    for (const AblationRow& row : ablationRows()) {
+    const std::vector<AblationRow> rows = ablationRows();
+    for (const AblationRow& row : rows) {
       add(row, sc.abSeeds.front());
-      if (row.finalist && row.seedsFirst)
-        for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) add(row, sc.abSeeds[k]);
+      for (const AblationRow& early : rows)
+        if (early.finalist && early.seedsAfter == row.id)
+          for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) add(early, sc.abSeeds[k]);
     }
-    for (const AblationRow& row : ablationRows())
-      if (row.finalist && !row.seedsFirst)
+    for (const AblationRow& row : rows)
+      if (row.finalist && row.seedsAfter.empty())
         for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) {
           runs.push_back(ablationRun(sc, abData, row, sc.abSeeds[k]));
           evals.emplace_back(runs.back().id, abData.key);

@@ -28,7 +28,8 @@ dataset::AudioEncoding parseInputName(const std::string& name, const std::string
   if (name == "gcc" || name == "gcc_phat") return dataset::AudioEncoding::GccPhat;
   if (name == "waveform") return dataset::AudioEncoding::Waveform;
   if (name == "spectrogram") return dataset::AudioEncoding::Spectrogram;
-  throw InputError("unknown input encoding '" + name + "'", {source, "input", "one of gcc|waveform|spectrogram"});
+  if (name == "envelope") return dataset::AudioEncoding::Envelope;
+  throw InputError("unknown input encoding '" + name + "'", {source, "input", "one of gcc|waveform|spectrogram|envelope"});
 }
 
 const char* inputName(dataset::AudioEncoding encoding) {
@@ -36,6 +37,7 @@ const char* inputName(dataset::AudioEncoding encoding) {
     case dataset::AudioEncoding::GccPhat: return "gcc";
     case dataset::AudioEncoding::Waveform: return "waveform";
     case dataset::AudioEncoding::Spectrogram: return "spectrogram";
+    case dataset::AudioEncoding::Envelope: return "envelope";
   }
   return "?";
 }

@@ -159,7 +159,8 @@ std::string TrainConfig::toJson() const {
                    {"gcc_linear", pipeline.encodingOptions.gccLinear},
                    {"gcc_reference", pipeline.gccReference == dataset::GccReference::DirectSound ? "direct_sound" : "source"},
                    {"compression", dataset::compressionName(pipeline.encodingOptions.compression)},
-                   {"mu", pipeline.encodingOptions.mu}};
+                   {"mu", pipeline.encodingOptions.mu},
+                   {"envelope_bin", pipeline.encodingOptions.envelopeBin}};
   j["gan"] = gan;
   j["lambda_gan"] = lambdaGan;
   j["gray_weight"] = grayWeight;

@@ -144,7 +144,8 @@ std::string pipelineJson(const dataset::PipelineConfig& p, int windowSamples) {
               {"gcc_linear", e.gccLinear},
               {"gcc_reference", p.gccReference == dataset::GccReference::DirectSound ? "direct_sound" : "source"},
               {"compression", dataset::compressionName(e.compression)},
-              {"mu", e.mu}}
+              {"mu", e.mu},
+              {"envelope_bin", e.envelopeBin}}
       .dump();
 }
 

@@ -377,5 +377,23 @@ TEST(AudioEncoder, MuLawCompressesEveryEncodingAndKeepsSignAndZero) {
   EXPECT_THROW(parseNoiseModel("white", "x"), InputError);
 }
 
+TEST(AudioEncoder, EnvelopeIsTheBinsEnergyInDecibels) {
+  const int n = 3200;
+  AudioWindow w;
+  w.left.assign(n, 0.0f);
+  w.right.assign(n, 0.0f);
+  for (int i = 0; i < 16; ++i) w.left[160 + i] = 0.1f;  // bin 10: mean square 0.01, -20 dB
+  for (int i = 0; i < 8; ++i) w.right[320 + i] = 1.0f;  // bin 20: mean square 0.5, -3.01 dB
+  EncodingOptions o;
+  o.compression = Compression::MuLaw;  // not applied to the envelope
+  const AudioEncoder env(AudioEncoding::Envelope, n, {}, o);
+  EXPECT_EQ(env.shape(), (std::vector<int>{2, 200}));
+  const std::vector<float> e = env.encode(w);
+  EXPECT_NEAR(e[10], (-20.0 + 100) / 100, 1e-5);
+  EXPECT_NEAR(e[200 + 20], (10 * std::log10(0.5) + 100) / 100, 1e-5);
+  EXPECT_NEAR(e[11], 0.0, 1e-6) << "silence sits at the -100 dB floor";
+  EXPECT_EQ(parseAudioEncoding("envelope", "x"), AudioEncoding::Envelope);
+}
+
 }  // namespace
 }  // namespace bv::dataset

@@ -526,8 +526,24 @@ TEST(TrainingBadInput, CheckpointOfAnotherEncodingCorruptOrTruncatedAndWrongRate
   wav.sampleRate = 44100;
   sim::writeWav(tmp.file("ok.wav"), wav);
   p.audioPath = tmp.file("ok.wav");
-  predict(p);
+  EXPECT_FALSE(predict(p).haveTruth);
   for (const char* out : {"out/depth.png", "out/depth.exr", "out/depth_gray.png"}) EXPECT_TRUE(fileExists(tmp.file(out))) << out;
+  // With the true depth: its own prediction (an EXR in metres) scores L1 0, and the truth picture
+  // is written; a depth of another kind is refused, naming it.
+  p.depthPath = tmp.file("out/depth.exr");
+  p.outPath = tmp.file("out2/depth.png");
+  const PredictResult same = predict(p);
+  ASSERT_TRUE(same.haveTruth);
+  EXPECT_LT(same.metres.l1, 1e-4);
+  EXPECT_TRUE(fileExists(tmp.file("out2/depth_truth.png")));
+  writeFileAtomic(tmp.file("depth.txt"), "1 2 3\n");
+  p.depthPath = tmp.file("depth.txt");
+  try {
+    predict(p);
+    FAIL() << "a text depth was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("depth.txt"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -156,8 +156,11 @@ class Spectrogram {
   std::vector<float> window_;  // nFft, zero outside the centred Hann
 };
 
-enum class AudioEncoding { Waveform, Spectrogram, GccPhat };
-// "waveform", "spectrogram", "gcc_phat" (InputError naming `source` otherwise).
+// Envelope: per ear, the energy of consecutive bins of EncodingOptions::envelopeBin samples in
+// dB re full scale, mapped to [0, 1] as (dB + 100) / 100 (floor -100 dB): the ridge probe's
+// feature at a finer time step (16 samples: 0.36 ms, 6 cm of range), the level kept.
+enum class AudioEncoding { Waveform, Spectrogram, GccPhat, Envelope };
+// "waveform", "spectrogram", "gcc_phat", "envelope" (InputError naming `source` otherwise).
 AudioEncoding parseAudioEncoding(const std::string& name, const std::string& source);
 const char* audioEncodingName(AudioEncoding encoding);
 
@@ -178,8 +181,9 @@ struct EncodingOptions {
   SpectrogramConfig spectrogram;
   // GCC-PHAT only: a linear (zero-padded) correlation instead of the seed's circular one.
   bool gccLinear = false;
-  Compression compression = Compression::None;
+  Compression compression = Compression::None;  // not applied to the envelope (already in dB)
   double mu = 255.0;
+  int envelopeBin = 16;  // Envelope only: samples per bin (>= 1)
 };
 
 // One encoding of a 2-ear window, left ear first.
@@ -191,7 +195,7 @@ class AudioEncoder {
 
   AudioEncoding encoding() const { return encoding_; }
   int windowSamples() const { return windowSamples_; }
-  // waveform, GCC-PHAT: {2, N}; spectrogram: {2, bins, frames}.
+  // waveform, GCC-PHAT: {2, N}; spectrogram: {2, bins, frames}; envelope: {2, N / envelopeBin}.
   std::vector<int> shape() const;
   std::size_t size() const;
   // out: size() floats in shape() order.

@@ -64,6 +64,7 @@ struct PipelineConfig {
   //   gcc_reference          source | direct_sound
   //   compression            none | mu_law
   //   mu                     (0, 1e6] (mu_law)
+  //   envelope_bin           samples per bin of the envelope encoding, [1, 4096]
   static PipelineConfig fromConfig(const ConfigNode& node, const PipelineConfig& base);
   static PipelineConfig fromConfig(const ConfigNode& node) { return fromConfig(node, PipelineConfig{}); }
 };

@@ -38,6 +38,7 @@
 #include "bv/core/config.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"
+#include "bv/model/metrics.h"
 #include "bv/model/spec.h"
 
 namespace bv::model {
@@ -169,8 +170,17 @@ struct PredictRequest {
   std::string checkpoint;
   std::string audioPath;  // a two-ear wav at the checkpoint's sample rate
   std::string outPath;    // the coloured depth PNG; beside it <stem>.exr (metres) and <stem>_gray.png
+  // Optional: the true depth of the recording (a BatVision V2 .npy in millimetres, or an EXR in
+  // metres); then the depth L1 and RMSE (metres, as evaluate computes them) are logged and
+  // returned, and <stem>_truth.png is written beside, in the same colours and range.
+  std::string depthPath;
 };
 
-void predict(const PredictRequest& request);
+struct PredictResult {
+  bool haveTruth = false;
+  DepthMetrics metres;  // against depthPath's depth, resized to the output size
+};
+
+PredictResult predict(const PredictRequest& request);
 
 }  // namespace bv::model
