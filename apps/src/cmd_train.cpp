@@ -124,7 +124,9 @@ Command addPredictCommand(CLI::App& app) {
   r->outPath = "depth.png";
   return {cli, [r] {
             const model::PredictResult result = model::predict(*r);
-            if (result.haveTruth) std::printf("depth L1 %.4f m, RMSE %.4f m\n", result.metres.l1, result.metres.rmse);
+            if (result.haveTruth)
+              std::printf("depth L1 %.4f m, RMSE %.4f m (mean image: L1 %.4f m, RMSE %.4f m)\n", result.metres.l1,
+                          result.metres.rmse, result.meanImageMetres.l1, result.meanImageMetres.rmse);
             return 0;
           }};
 }

@@ -285,12 +285,23 @@ PredictResult predict(const PredictRequest& request) {
       mask[i] = truth.valid[i] ? 1.0f : 0.0f;
       predicted[i] = d.data_ptr<float>()[i];
     }
-    MetricsAccumulator acc(m.maxDepthM);
+    MetricsAccumulator acc(m.maxDepthM), baseline(m.maxDepthM);
     acc.add(predicted.data(), target.data(), mask.data(), pixels);
+    const torch::Tensor meanImage = b.checkpoint.tensors.baselineMean.contiguous();
+    baseline.add(meanImage.data_ptr<float>(), target.data(), mask.data(), pixels);
     result.haveTruth = true;
     result.metres = acc.metres();
+    result.meanImageMetres = baseline.metres();
+    // The colour range: the 95th percentile of the true depth (a few far pixels through a door
+    // would otherwise flatten the picture), or the prediction's deepest if more.
+    std::vector<float> valid;
     for (std::size_t i = 0; i < pixels; ++i)
-      if (truth.valid[i]) deepest = std::max(deepest, std::min(truth.metres[i], static_cast<float>(m.maxDepthM)));
+      if (truth.valid[i]) valid.push_back(truth.metres[i]);
+    if (!valid.empty()) {
+      const std::size_t k = std::min(valid.size() - 1, static_cast<std::size_t>(0.95 * static_cast<double>(valid.size())));
+      std::nth_element(valid.begin(), valid.begin() + static_cast<long>(k), valid.end());
+      deepest = std::max(deepest, valid[k]);
+    }
   }
   const double shownM = std::min(m.maxDepthM, std::max(1.0, std::ceil(static_cast<double>(deepest))));
   writeDepthPicture(png, metres, size, size, shownM);
@@ -299,8 +310,10 @@ PredictResult predict(const PredictRequest& request) {
     std::vector<float> shown(pixels, 0.0f);  // 0: invalid, drawn as such
     for (std::size_t i = 0; i < pixels; ++i) shown[i] = truth.valid[i] ? truth.metres[i] : 0.0f;
     writeDepthPicture(stem + "_truth.png", shown, size, size, shownM);
-    log::info("{}: depth L1 {:.3f} m, RMSE {:.3f} m against {} ({} of {} pixels valid); wrote {}_truth.png",
-              request.audioPath, result.metres.l1, result.metres.rmse, request.depthPath, truth.validCount(), pixels, stem);
+    log::info("{}: depth L1 {:.3f} m, RMSE {:.3f} m against {} ({} of {} pixels valid; the mean image: L1 {:.3f} m, "
+              "RMSE {:.3f} m); wrote {}_truth.png",
+              request.audioPath, result.metres.l1, result.metres.rmse, request.depthPath, truth.validCount(), pixels,
+              result.meanImageMetres.l1, result.meanImageMetres.rmse, stem);
   }
   double sum = 0;
   for (float v : metres) sum += v;

@@ -559,8 +559,8 @@ std::vector<AblationRow> ablationRows() {
   };
   const Json snr = {{"pipeline", {{"noise", "snr"}, {"snr_db", {20, 40}}}}};
   const Json smallJitter = {{"pipeline", {{"start_jitter_fraction", 0.015}, {"keep_direct_sound", true}}}};
-  // In the order they run: the two recipes, the candidate for the best (with its seeds), the
-  // additions to the new recipe, the inputs, then each factor taken out of the new one and each put
+  // In the order they run: the two recipes, the additions to the new recipe, the inputs, the
+  // candidate for the best (with its seeds), then each factor taken out of the new one and each put
   // into the old one.
   const Json prior = {{"model", {{"depth_prior", true}}}};
   const Json longer = {{"max_steps_factor", 3}};  // read by ablationRun: 3 x the scale's step budget
@@ -570,13 +570,15 @@ std::vector<AblationRow> ablationRows() {
   return {
       {"paper", "the paper's recipe", "gcc", paper, true},
       {"echoes", "the echoes recipe (every fix)", "gcc", echoes, true},
-      {"echoes_prior_3x", "echoes, depth prior and 3 x the steps", "gcc", with(with(echoes, prior), longer), true,
-       "echoes_envelope"},
+      {"echoes_prior_3x", "echoes, depth prior and 3 x the steps", "gcc", with(with(echoes, prior), longer)},
       {"echoes_depth_prior", "echoes, depth as a residual over the training mean image", "gcc", with(echoes, prior)},
       {"echoes_3x", "echoes, 3 x the steps", "gcc", with(echoes, longer)},
       {"echoes_waveform", "echoes, waveform input", "waveform", echoes},
       {"echoes_spectrogram", "echoes, spectrogram input", "spectrogram", echoes},
       {"echoes_envelope", "echoes, log envelope input (16-sample bins)", "envelope", with(echoes, envelopeEncoder)},
+      // The candidate for the best network (the spectrogram led the 800-step screen), with its seeds.
+      {"echoes_spectrogram_3x", "echoes, spectrogram input, 3 x the steps", "spectrogram", with(echoes, longer), true,
+       "echoes_spectrogram_3x"},
       {"echoes_fullscale_noise", "echoes, but the paper's full-scale noise (variance [0, 0.1))", "gcc",
        with(echoes, {{"pipeline", {{"noise", "full_scale_variance"}}}})},
       {"echoes_wide_jitter", "echoes, but the paper's +-30 % start jitter (the direct sound may be cut)", "gcc",
@@ -896,7 +898,11 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
            {"grayscale weight 0.1 instead of 1", "echoes_gray_0.1"},
            {"depth prior (a residual over the mean image)", "echoes_depth_prior"},
            {"3 x the steps", "echoes_3x"},
-           {"depth prior and 3 x the steps", "echoes_prior_3x"}}) {
+           {"depth prior and 3 x the steps", "echoes_prior_3x"},
+           {"waveform input instead of GCC-PHAT", "echoes_waveform"},
+           {"spectrogram input instead of GCC-PHAT", "echoes_spectrogram"},
+           {"log-envelope input instead of GCC-PHAT", "echoes_envelope"},
+           {"spectrogram input and 3 x the steps", "echoes_spectrogram_3x"}}) {
     const double v = seed0(id);
     out.md << "| " << label << " | "
            << (std::isfinite(v) && std::isfinite(e0) ? (v <= e0 ? "+" : "-") + fmt(std::abs(e0 - v)) + " m" : std::string("pending"))

@@ -32,8 +32,8 @@ head -3 "$d/x/ablation/table.md" | grep -q "^\*\*Best network: .* the ridge prob
 import json, math, sys
 d = sys.argv[1]
 metrics = ["abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3", "l1"]
-# ablation: 21 rows at seed 0 and the 3 finalists at seed 1, in- and out-of-domain, and 2 baselines each
-expected_cells = {"learning-curve": 2 * 2 * 5, "transfer": 3 * 4, "seed-table": 10 + 3, "ablation": 2 * (21 + 3) + 4}
+# ablation: 22 rows at seed 0 and the 3 finalists at seed 1, in- and out-of-domain, and 2 baselines each
+expected_cells = {"learning-curve": 2 * 2 * 5, "transfer": 3 * 4, "seed-table": 10 + 3, "ablation": 2 * (22 + 3) + 4}
 for e, n in expected_cells.items():
     t = json.load(open(f"{d}/x/{e}/table.json"))
     cells = t["cells"]

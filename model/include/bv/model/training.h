@@ -171,14 +171,16 @@ struct PredictRequest {
   std::string audioPath;  // a two-ear wav at the checkpoint's sample rate
   std::string outPath;    // the coloured depth PNG; beside it <stem>.exr (metres) and <stem>_gray.png
   // Optional: the true depth of the recording (a BatVision V2 .npy in millimetres, or an EXR in
-  // metres); then the depth L1 and RMSE (metres, as evaluate computes them) are logged and
-  // returned, and <stem>_truth.png is written beside, in the same colours and range.
+  // metres); then the depth L1 and RMSE (metres, as evaluate computes them), and the mean-image
+  // baseline's, are logged and returned, and <stem>_truth.png is written beside, in the same
+  // colours and range.
   std::string depthPath;
 };
 
 struct PredictResult {
   bool haveTruth = false;
-  DepthMetrics metres;  // against depthPath's depth, resized to the output size
+  DepthMetrics metres;           // against depthPath's depth, resized to the output size
+  DepthMetrics meanImageMetres;  // the checkpoint's mean-image baseline against the same depth
 };
 
 PredictResult predict(const PredictRequest& request);
