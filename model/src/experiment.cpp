@@ -917,7 +917,7 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
   writePicture(figDir, "ablation",
                plot::dataBlock("b", bars) + "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\n"
                "set ylabel 'test depth L1 (m)'\nset xtics (" + xt + ") rotate by -35 font ',9'\nset xrange [-0.6:" +
-               std::to_string(labels.size() - 0.4) + "]\nset yrange [0:*]\nset key top left\nset bmargin 9\n"
+               std::to_string(labels.size() - 0.4) + "]\nset yrange [0:*]\nset key outside top center horizontal\nset bmargin 9\n"
                "plot $b using ($1-0.18):2 with boxes lc rgb '#1f5fa8' title 'in-domain (held-out scenes)', "
                "$b using ($1+0.18):3 with boxes lc rgb '#c03020' title 'out-of-domain (open-plan)'" + lines + "\n",
                1300, 620, anyFinite(bars));
