@@ -513,32 +513,34 @@ const char* inputLabel(const std::string& input) {
   return input == "gcc" ? "GCC-PHAT" : input == "waveform" ? "waveform" : input == "envelope" ? "log envelope" : "spectrogram";
 }
 
+// A dataset made with the calibrated defaults and the scale's overlay.
+DataSpec calibratedData(const std::string& key, const std::vector<std::string>& scenes, std::uint64_t samples,
+                        std::uint64_t seed, dataset::SplitRatios splits, const std::string& description) {
+  DataSpec d;
+  d.key = key;
+  d.options.scenes = scenes;
+  d.options.samples = samples;
+  d.options.seed = seed;
+  d.options.splits = splits;
+  d.options.configSource = "experiment: the calibrated defaults";
+  d.description = description;
+  return d;
+}
+
 // The ablation's dataset: four presets, their held-out scenes stratified by preset.
 DataSpec ablationData(const Scale& s) {
-  DataSpec d;
-  d.key = "ab_calibrated";
-  d.options.scenes = s.abScenes;
-  d.options.samples = s.abSamples;
-  d.options.seed = 31;
-  d.options.splits = {0.8, 0.1, 0.1};
+  DataSpec d = calibratedData("ab_calibrated", s.abScenes, s.abSamples, 31, {0.8, 0.1, 0.1},
+                              "the calibrated defaults (bv2_sample_calibrated.json), offices, hallways, conference rooms "
+                              "and mixed floors, val and test scenes stratified by preset");
   d.options.configText = mergedConfig(dataset::shippedCalibratedConfig(), s.simOverlay);
-  d.options.configSource = "experiment: the calibrated defaults";
-  d.description = "the calibrated defaults (bv2_sample_calibrated.json), offices, hallways, conference rooms and mixed "
-                  "floors, val and test scenes stratified by preset";
   return d;
 }
 
 // A preset never trained on, all test: the out-of-domain column.
 DataSpec outOfDomainData(const Scale& s) {
-  DataSpec d;
-  d.key = "ood_open_plan";
-  d.options.scenes = s.oodScenes;
-  d.options.samples = s.oodSamples;
-  d.options.seed = 32;
-  d.options.splits = {0.0, 0.0, 1.0};
+  DataSpec d = calibratedData("ood_open_plan", s.oodScenes, s.oodSamples, 32, {0.0, 0.0, 1.0},
+                              "open-plan floors (a preset no run trains on), the calibrated defaults, every scene test");
   d.options.configText = mergedConfig(dataset::shippedCalibratedConfig(), s.simOverlay);
-  d.options.configSource = "experiment: the calibrated defaults";
-  d.description = "open-plan floors (a preset no run trains on), the calibrated defaults, every scene test";
   return d;
 }
 

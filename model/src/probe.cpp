@@ -144,9 +144,14 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
   } else {
     log::warn("{}: no val split; the probe keeps its first ridge strength {}", request.dataDir, r.lambda);
   }
-  Rows te = readRows(*test, everything(test->size()), bins, request.workers);
-  standardise(te.features);
-  const MetricsAccumulator acc = score(te, solve(r.lambda));
+  // The fitted probe on every sample of a split (its features standardised as the training ones).
+  const Eigen::MatrixXd w = solve(r.lambda);
+  auto scoreSplit = [&](const dataset::DatasetReader& reader) {
+    Rows rows = readRows(reader, everything(reader.size()), bins, request.workers);
+    standardise(rows.features);
+    return score(rows, w);
+  };
+  const MetricsAccumulator acc = scoreSplit(*test);
   r.testNorm = acc.normalised();
   r.testMetres = acc.metres();
   r.testImages = acc.images();
@@ -155,9 +160,7 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
     oc.maxDepthM = maxDepthM;
     auto ood = dataset::openDataset(request.outOfDomainDir, dataset::Split::Test, oc);
     if (ood->size() == 0) throw InputError("the test split is empty", {request.outOfDomainDir, "test.csv"});
-    Rows oo = readRows(*ood, everything(ood->size()), bins, request.workers);
-    standardise(oo.features);
-    const MetricsAccumulator o = score(oo, solve(r.lambda));
+    const MetricsAccumulator o = scoreSplit(*ood);
     r.oodNorm = o.normalised();
     r.oodMetres = o.metres();
     r.oodImages = o.images();
