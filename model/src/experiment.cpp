@@ -118,7 +118,7 @@ Scale scaleFor(ExperimentScale s) {
                  {"spectrogram_channels", {4, 8, 8, 16, 16, 32, 32, 32}}, {"rrdb_low_res", 8}, {"rrdb_nf", 8},
                  {"rrdb_gc", 4}, {"rrdb_blocks", 1}, {"direct_channels", {16, 16, 8, 8}}, {"disc_ndf", 8},
                  {"disc_layers", 3}};
-      c.train = {{"batch_size", 4}, {"epochs", 1}, {"patience", 0}, {"val_batches", 1}, {"workers", 1},
+      c.train = {{"recipe", "echoes"}, {"batch_size", 4}, {"epochs", 1}, {"patience", 0}, {"val_batches", 1}, {"workers", 1},
                  {"prefetch", 2}, {"log_every_steps", 1}, {"val_pictures", 1}};
       c.scenes = sceneList({{"office", 3}, {"hallway", 1}, {"conference", 1}}, 301);
       c.samples = 30;
@@ -142,8 +142,10 @@ Scale scaleFor(ExperimentScale s) {
                  {"spectrogram_channels", {8, 16, 16, 32, 32, 64, 64, 128}}, {"rrdb_low_res", 16}, {"rrdb_nf", 16},
                  {"rrdb_gc", 8}, {"rrdb_blocks", 2}, {"direct_channels", {64, 64, 32, 32, 16}}, {"disc_ndf", 16},
                  {"disc_layers", 3}};
-      c.train = {{"batch_size", 16}, {"epochs", 1000}, {"lr", 5e-4}, {"patience", 5}, {"val_batches", 16},
-                 {"log_every_steps", 50}};
+      // Every run: the echoes recipe, validated on every val scene every 100 steps, the best of those
+      // validations kept (the step budget is the stop, not a plateau).
+      c.train = {{"recipe", "echoes"}, {"batch_size", 16}, {"epochs", 1000}, {"lr", 5e-4}, {"patience", 0},
+                 {"val_batches", 0}, {"val_every_steps", 100}, {"log_every_steps", 50}};
       c.scenes = sceneList({{"office", 24}, {"hallway", 6}, {"conference", 6}}, 301);
       c.samples = 10400;  // 0.8 of 36 scenes for training: about 8 100 samples
       c.sizes = {1000, 2000, 4000, 8000};
@@ -381,6 +383,7 @@ class Engine {
     const std::string dir = runDir(r.id) + "/eval_" + d.key;
     if (!fileExists(dir + "/eval.json")) {
       if (!compute) return std::nullopt;
+      ensureData(d);
       EvaluateRequest e;
       e.checkpoints = {runDir(r.id) + "/best.ckpt"};
       e.dataDir = dataDir(d);
@@ -717,6 +720,33 @@ void writeOutputs(const std::string& dir, const ExperimentRequest& request, Outp
   writeFileAtomic(dir + "/plan.md", planMd);
 }
 
+// A table's first line: whether the best network (mean L1 over its seeds) beats the ridge probe
+// and the mean image, by how much, and whether the gap to the probe exceeds 2 sd of the seeds.
+std::string headline(Output& out, const std::string& id, const std::string& label, const Spread& b, const Metrics& probe,
+                     const Metrics& meanImage, const std::string& testSet = "in-domain") {
+  std::ostringstream head;
+  if (b.n == 0 || !probe.done || !meanImage.done) {
+    out.json["headline"] = nullptr;
+    return "**Best network: pending.**";
+  }
+  const double p = probe.metres.at("l1"), m = meanImage.metres.at("l1");
+  const double gainP = (p - b.mean) / p, gainM = (m - b.mean) / m;
+  head << "**Best network: " << label << ", " << spreadText(b) << " m " << testSet << " L1 over " << b.n << " seed(s): "
+       << (gainP > 0 ? "beats the ridge probe (" + fmt(p) + " m) by " + fmt(100 * gainP, 1) + " %"
+                     : "does not beat the ridge probe (" + fmt(p) + " m; " + fmt(-100 * gainP, 1) + " % worse)")
+       << " and " << (gainM > 0 ? "the mean image (" + fmt(m) + " m) by " + fmt(100 * gainM, 1) + " %"
+                                : "not the mean image (" + fmt(m) + " m)");
+  if (b.n > 1)
+    head << "; the gap to the probe is " << fmt(std::abs(p - b.mean) / std::max(b.sd, 1e-12), 1) << " sd of the seeds ("
+         << (std::abs(p - b.mean) > 2 * b.sd ? "more" : "less") << " than 2 sd)";
+  else
+    head << "; one seed so far: no spread";
+  head << ".**";
+  out.json["headline"] = {{"best_row", id}, {"l1_m", b.mean}, {"sd_m", b.sd}, {"seeds", b.n}, {"probe_l1_m", p},
+                          {"mean_image_l1_m", m}, {"gain_vs_probe", gainP}, {"gain_vs_mean_image", gainM}};
+  return head.str();
+}
+
 // ---------------------------------------------------------------------------------------------
 // The learning curve.
 
@@ -751,6 +781,19 @@ ProbeSpec lcProbe(const DataSpec& d, std::size_t n, std::uint64_t seed) {
 
 std::string sizeLabel(std::size_t n) {
   return n >= 1000 && n % 1000 == 0 ? std::to_string(n / 1000) + "k" : std::to_string(n);
+}
+
+// The seed table's inputs, ranked with every seed on the RRDB generator.
+const std::vector<std::string>& seedTableInputs() {
+  static const std::vector<std::string> inputs{"gcc", "spectrogram", "waveform"};
+  return inputs;
+}
+
+// The seed paper's Table 1 rows (architecture, input), in its order.
+const std::vector<std::pair<std::string, std::string>>& tableOneRows() {
+  static const std::vector<std::pair<std::string, std::string>> rows{
+      {"direct", "waveform"}, {"direct", "spectrogram"}, {"direct", "gcc"}, {"rrdb", "waveform"}, {"rrdb", "gcc"}};
+  return rows;
 }
 
 // The ablation's table: in-domain and out-of-domain columns per row (mean ± sd over the seeds
@@ -808,30 +851,9 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
   const RowStats* best = nullptr;
   for (const RowStats& st : stats)
     if (!st.l1.empty() && (!best || spreadOf(st.l1).mean < spreadOf(best->l1).mean)) best = &st;
-  std::ostringstream head;
-  if (best && probe.done && meanIn.done) {
-    const Spread b = spreadOf(best->l1);
-    const double p = probe.metres.at("l1"), m = meanIn.metres.at("l1");
-    const double gainP = (p - b.mean) / p, gainM = (m - b.mean) / m;
-    head << "**Best network: " << best->row.label << " (" << inputLabel(best->row.input) << "), " << spreadText(b)
-         << " m in-domain L1 over " << b.n << " seed(s): "
-         << (gainP > 0 ? "beats the ridge probe (" + fmt(p) + " m) by " + fmt(100 * gainP, 1) + " %"
-                       : "does not beat the ridge probe (" + fmt(p) + " m; " + fmt(-100 * gainP, 1) + " % worse)")
-         << " and " << (gainM > 0 ? "the mean image (" + fmt(m) + " m) by " + fmt(100 * gainM, 1) + " %"
-                                  : "not the mean image (" + fmt(m) + " m)");
-    if (b.n > 1)
-      head << "; the gap to the probe is " << fmt(std::abs(p - b.mean) / std::max(b.sd, 1e-12), 1) << " sd of the seeds ("
-           << (std::abs(p - b.mean) > 2 * b.sd ? "more" : "less") << " than 2 sd)";
-    else
-      head << "; one seed so far: no spread";
-    head << ".**";
-    out.json["headline"] = {{"best_row", best->row.id}, {"l1_m", b.mean}, {"sd_m", b.sd}, {"seeds", b.n},
-                            {"probe_l1_m", p}, {"mean_image_l1_m", m}, {"gain_vs_probe", gainP}, {"gain_vs_mean_image", gainM}};
-  } else {
-    head << "**Best network: pending.**";
-    out.json["headline"] = nullptr;
-  }
-  out.md << head.str() << "\n\n";
+  out.md << headline(out, best ? best->row.id : "", best ? best->row.label + " (" + inputLabel(best->row.input) + ")" : "",
+                    best ? spreadOf(best->l1) : Spread{}, probe, meanIn)
+         << "\n\n";
   out.md << "RRDB generator without the GAN, " << (sc.abSteps > 0 ? std::to_string(sc.abSteps) + " steps" : "the epoch schedule")
          << " a run, validated on every val scene " << (sc.abValEvery > 0 ? "every " + std::to_string(sc.abValEvery) + " steps" : "at epoch ends")
          << " (the best checkpoint by val L1; never chosen on test); the training keys `" << [&] {
@@ -927,6 +949,508 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
   out.md << "![ablation](ablation.png)\n";
 }
 
+void tableOneSection(Output& out, const Scale& sc, const DataSpec& calibrated, const Metrics& probe,
+                     const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+                     const std::string& figDir);
+
+// The seed table: the three inputs ranked with every seed (in- and out-of-domain, against the
+// probe and the mean image), then the seed paper's Table 1 rows at the first seed.
+void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& ood,
+               const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+               bool computeMissing, const std::string& figDir) {
+  const std::size_t largest = sc.sizes.back();
+  const bool ready = computeMissing && engine.dataReady(calibrated) && engine.dataReady(ood);
+  const ProbeSpec ps = lcProbe(calibrated, largest, 0);
+  const bool haveProbeFile = fileExists(engine.root() + "/probes/" + ps.id + "/probe.json");
+  Metrics probeOod;
+  const Metrics probe = (ready || haveProbeFile) ? engine.probe(ps, calibrated, ready, &ood, &probeOod) : Metrics{};
+  const Metrics none;
+  struct InputStats {
+    std::string input;
+    std::map<std::uint64_t, double> l1BySeed;
+    std::vector<double> l1, d1, rmse, oodL1, oodD1;
+  };
+  std::vector<InputStats> stats;
+  std::optional<Evaluation> anyIn, anyOod;
+  for (const std::string& input : seedTableInputs()) {
+    InputStats st;
+    st.input = input;
+    for (std::uint64_t seed : sc.seeds) {
+      const std::string id = lcRunId(calibrated, input, largest, seed);
+      const auto& ei = evalOf(id, calibrated.key);
+      const auto& eo = evalOf(id, ood.key);
+      out.cell({{"group", "in_domain"}, {"row", input}, {"x", 0}, {"seed", seed}}, ei ? ei->model : none);
+      out.cell({{"group", "out_of_domain"}, {"row", input}, {"x", 0}, {"seed", seed}}, eo ? eo->model : none);
+      if (ei && !anyIn) anyIn = ei;
+      if (eo && !anyOod) anyOod = eo;
+      if (!ei || !eo) continue;
+      st.l1BySeed[seed] = ei->model.metres.at("l1");
+      st.l1.push_back(ei->model.metres.at("l1"));
+      st.d1.push_back(ei->model.norm.at("d1"));
+      st.rmse.push_back(ei->model.metres.at("rmse"));
+      st.oodL1.push_back(eo->model.metres.at("l1"));
+      st.oodD1.push_back(eo->model.norm.at("d1"));
+    }
+    stats.push_back(std::move(st));
+  }
+  const Metrics& meanIn = anyIn ? anyIn->meanImage : none;
+  const Metrics& meanOod = anyOod ? anyOod->meanImage : none;
+  out.cell({{"group", "out_of_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, meanOod);
+  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, probeOod);
+
+  // Ranked by the mean over the seeds done (an input with fewer seeds is ranked, and says so).
+  std::vector<const InputStats*> ranked;
+  for (const InputStats& st : stats)
+    if (!st.l1.empty()) ranked.push_back(&st);
+  std::sort(ranked.begin(), ranked.end(),
+            [](const InputStats* a, const InputStats* b) { return spreadOf(a->l1).mean < spreadOf(b->l1).mean; });
+  const InputStats* best = ranked.empty() ? nullptr : ranked.front();
+  out.md << headline(out, best ? best->input : "", best ? "RRDB + " + std::string(inputLabel(best->input)) : "",
+                     best ? spreadOf(best->l1) : Spread{}, probe, meanIn)
+         << "\n\n";
+  out.md << "## The three inputs, " << sc.seeds.size() << " seeds\n\nRRDB generator without the GAN, the `echoes` recipe, "
+         << sizeLabel(largest) << " training samples of " << calibrated.description << ", "
+         << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule") << " a run, the best checkpoint by"
+         << " val L1 (never chosen on test); training keys `" << sc.train.dump() << "`. In-domain: the dataset's held-out"
+         << " test scenes (stratified: every preset trained on). Out-of-domain: " << ood.description
+         << ". L1 and RMSE in metres; d1 = share of pixels within 1.25x; mean ± sd (min-max) over seeds.\n\n"
+         << "| input | seeds | in-domain L1 (m) | vs probe | vs mean image | d1 | RMSE (m) | out-of-domain L1 (m) | OOD d1 |\n"
+            "|---|---|---|---|---|---|---|---|---|\n";
+  auto rel = [](double v, const Metrics& base) {
+    if (!base.done) return std::string("pending");
+    const double b = base.metres.at("l1");
+    return (v <= b ? "-" : "+") + fmt(100 * std::abs(v - b) / b, 1) + " %";
+  };
+  std::vector<std::vector<double>> bars;
+  std::vector<std::string> labels;
+  for (const InputStats& st : stats) {
+    const Spread l1 = spreadOf(st.l1), o = spreadOf(st.oodL1);
+    out.md << "| " << inputLabel(st.input) << " | " << st.l1.size() << " | " << spreadText(l1) << " | "
+           << (l1.n ? rel(l1.mean, probe) : "pending") << " | " << (l1.n ? rel(l1.mean, meanIn) : "pending") << " | "
+           << spreadText(spreadOf(st.d1)) << " | " << spreadText(spreadOf(st.rmse)) << " | " << spreadText(o) << " | "
+           << spreadText(spreadOf(st.oodD1)) << " |\n";
+    labels.push_back(inputLabel(st.input));
+    bars.push_back({static_cast<double>(bars.size()), l1.n ? l1.mean : std::nan(""), l1.sd, o.n ? o.mean : std::nan(""), o.sd});
+  }
+  for (const auto& [label, in, oo] : std::vector<std::tuple<std::string, const Metrics*, const Metrics*>>{
+           {"baseline: mean depth image of the training split", &meanIn, &meanOod},
+           {"baseline: ridge probe on the log echo envelope", &probe, &probeOod}})
+    out.md << "| " << label << " | - | " << cellText(*in, "l1", true) << " | | | " << cellText(*in, "d1", false) << " | "
+           << cellText(*in, "rmse", true) << " | " << cellText(*oo, "l1", true) << " | " << cellText(*oo, "d1", false) << " |\n";
+  // The ranking, each neighbour pair compared seed by seed.
+  out.md << "\nRanking by mean in-domain L1: ";
+  if (ranked.empty()) out.md << "pending";
+  for (std::size_t i = 0; i < ranked.size(); ++i) {
+    out.md << (i ? " < " : "") << inputLabel(ranked[i]->input) << " (" << fmt(spreadOf(ranked[i]->l1).mean) << " m)";
+  }
+  out.md << ".\n";
+  Json ranking = Json::array();
+  for (const InputStats* st : ranked) ranking.push_back(st->input);
+  out.json["ranking"] = ranking;
+  for (std::size_t i = 0; i + 1 < ranked.size(); ++i) {
+    std::vector<double> diff;
+    for (const auto& [seed, l] : ranked[i]->l1BySeed)
+      if (ranked[i + 1]->l1BySeed.count(seed)) diff.push_back(ranked[i + 1]->l1BySeed.at(seed) - l);
+    const Spread d = spreadOf(diff);
+    out.md << "- " << inputLabel(ranked[i]->input) << " against " << inputLabel(ranked[i + 1]->input) << ": ";
+    if (d.n == 0) {
+      out.md << "no seed done by both\n";
+      continue;
+    }
+    out.md << fmt(d.mean) << " m better in L1 paired by seed";
+    if (d.n > 1)
+      out.md << " (per seed " << fmt(d.lo) << " to " << fmt(d.hi) << " m; "
+             << (d.lo > 0 ? "better for every seed" : "the order changes between seeds") << ")";
+    else
+      out.md << " (one seed)";
+    out.md << "\n";
+  }
+  out.md << "\n";
+  std::string xt;
+  for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
+  std::string lines;
+  if (probe.done) lines += ", " + plot::number(probe.metres.at("l1")) + " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
+  if (meanIn.done) lines += ", " + plot::number(meanIn.metres.at("l1")) + " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
+  writePicture(figDir, "seed_inputs",
+               plot::dataBlock("b", bars) + "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\n"
+               "set ylabel 'test depth L1 (m), mean and sd over seeds'\nset xtics (" + xt + ")\nset xrange [-0.6:" +
+               std::to_string(labels.size() - 0.4) + "]\nset yrange [0:*]\nset key outside top center horizontal\n"
+               "plot $b using ($1-0.18):2 with boxes lc rgb '#1f5fa8' title 'in-domain (held-out scenes)', "
+               "$b using ($1-0.18):2:3 with yerrorbars lc rgb '#000000' pt 0 notitle, "
+               "$b using ($1+0.18):4 with boxes lc rgb '#c03020' title 'out-of-domain (open-plan)', "
+               "$b using ($1+0.18):4:5 with yerrorbars lc rgb '#000000' pt 0 notitle" + lines + "\n",
+               900, 560, anyFinite(bars));
+  out.pictures.push_back("seed_inputs");
+  out.md << "![the three inputs](seed_inputs.png)\n\n";
+
+  tableOneSection(out, sc, calibrated, probe, evalOf, figDir);
+}
+
+// The seed paper's Table 1 rows at the first seed (the RRDB generator's rows are the inputs' runs).
+void tableOneSection(Output& out, const Scale& sc, const DataSpec& calibrated, const Metrics& probe,
+                     const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+                     const std::string& figDir) {
+  const std::size_t largest = sc.sizes.back();
+  const Metrics none;
+  out.md << "## The seed paper's Table 1 rows\n\nSeed " << sc.seeds.front() << ", on the held-out test scenes of " << calibrated.description << ", "
+         << sizeLabel(largest) << " training samples, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")
+         << " per run. Metrics on normalised depth (depth / max depth, Table 1's scale) for the GAN rows as in"
+            " Table 1; L1 of both variants as Table 2; L1 and RMSE in metres for orientation.\n\n"
+         << "| model | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 gen-only | L1 GAN | L1 gen-only (m) | L1 GAN (m) | RMSE GAN (m) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::vector<std::vector<double>> bars;
+  std::vector<std::string> labels;
+  std::optional<Evaluation> baseline;
+  for (const auto& [arch, input] : tableOneRows()) {
+    const RunSpec gen = lcRun(sc, calibrated, input, largest, sc.seeds.front(), arch, false);
+    const RunSpec gan = lcRun(sc, calibrated, input, largest, sc.seeds.front(), arch, true);
+    const auto& eg = evalOf(gen.id, calibrated.key);
+    const auto& ea = evalOf(gan.id, calibrated.key);
+    if (!baseline && eg) baseline = eg;
+    const Metrics& mg = eg ? eg->model : none;
+    const Metrics& ma = ea ? ea->model : none;
+    const std::string label = std::string(arch == "direct" ? "BatVision" : "Ours (RRDB)") + " + " + inputLabel(input);
+    out.md << "| " << label;
+    for (const auto& metric : {"abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3"}) out.md << " | " << cellText(ma, metric, false);
+    out.md << " | " << cellText(mg, "l1", false, 4) << " | " << cellText(ma, "l1", false, 4) << " | " << cellText(mg, "l1", true)
+           << " | " << cellText(ma, "l1", true) << " | " << cellText(ma, "rmse", true) << " |\n";
+    out.cell({{"group", "seed_table"}, {"row", arch + "_" + input + "_gen"}, {"x", 0}, {"seed", 0}}, mg);
+    out.cell({{"group", "seed_table"}, {"row", arch + "_" + input + "_gan"}, {"x", 0}, {"seed", 0}}, ma);
+    labels.push_back(label);
+    bars.push_back({static_cast<double>(bars.size()), mg.done ? mg.metres.at("l1") : std::nan(""), ma.done ? ma.metres.at("l1") : std::nan("")});
+  }
+  for (const auto& [label, row, m] : std::vector<std::tuple<std::string, std::string, Metrics>>{
+           {"baseline: mean depth image", "mean_image", baseline ? baseline->meanImage : none},
+           {"baseline: per-row mean", "per_row", baseline ? baseline->perRow : none},
+           {"baseline: ridge probe on the log echo envelope", "ridge_probe", probe}}) {
+    out.md << "| " << label;
+    for (const auto& metric : {"abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3"}) out.md << " | " << cellText(m, metric, false);
+    out.md << " | " << cellText(m, "l1", false, 4) << " | " << cellText(m, "l1", false, 4) << " | " << cellText(m, "l1", true) << " | "
+           << cellText(m, "l1", true) << " | " << cellText(m, "rmse", true) << " |\n";
+    out.cell({{"group", "seed_table"}, {"row", row}, {"x", 0}, {"seed", 0}}, m);
+  }
+  // Which row is best, and does any beat every baseline?
+  std::string best;
+  double bestL1 = 1e300;
+  for (std::size_t i = 0; i < labels.size(); ++i)
+    for (int v : {1, 2})
+      if (std::isfinite(bars[i][v]) && bars[i][v] < bestL1) bestL1 = bars[i][v], best = labels[i] + (v == 1 ? " (gen-only)" : " (GAN)");
+  const double baseL1 = baseline && probe.done ? std::min({baseline->meanImage.metres.at("l1"), baseline->perRow.metres.at("l1"), probe.metres.at("l1")}) : std::nan("");
+  out.md << "\n- Best row by L1 (m): **" << (best.empty() ? "pending" : best + ", " + fmt(bestL1) + " m") << "**; best baseline: "
+         << (std::isfinite(baseL1) ? fmt(baseL1) + " m" : "pending") << "\n";
+  if (!best.empty() && std::isfinite(baseL1))
+    out.md << "- " << (bestL1 < baseL1 ? "It beats every baseline by " + fmt(baseL1 - bestL1) + " m (" + fmt(100 * (baseL1 - bestL1) / baseL1, 1) + " %)."
+                                       : "No row beats every baseline (the best is " + fmt(bestL1 - baseL1) + " m worse).")
+           << "\n";
+  out.json["best_row"] = best;
+  out.md << "\nThe seed paper's Table 1 (GAN models, its real data; normalised depth) and Table 2's L1, for orientation only:\n\n"
+            "| model | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 gen-only | L1 GAN |\n|---|---|---|---|---|---|---|---|---|---|\n"
+            "| BatVision + waveforms | 1.670 | 0.488 | 0.259 | 3.118 | 0.249 | 0.359 | 0.484 | 0.0880 | 0.0930 |\n"
+            "| BatVision + spectrograms | 1.544 | 0.398 | 0.241 | 3.177 | 0.256 | 0.369 | 0.521 | 0.0742 | 0.0878 |\n"
+            "| BatVision + GCC | 1.782 | 0.464 | 0.252 | 3.231 | 0.236 | 0.330 | 0.454 | 0.0678 | 0.0758 |\n"
+            "| Ours + waveforms | 1.839 | 0.472 | 0.245 | 3.253 | 0.252 | 0.357 | 0.471 | 0.0698 | 0.0773 |\n"
+            "| Ours + GCC | 1.542 | 0.454 | 0.235 | 3.168 | 0.290 | 0.424 | 0.556 | 0.0645 | 0.0732 |\n\n";
+  std::string xt;
+  for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
+  const double baseLine = std::isfinite(baseL1) ? baseL1 : 0;
+  writePicture(figDir, "seed_table",
+               plot::dataBlock("b", bars) + "set style data histograms\nset style histogram clustered gap 1\n"
+               "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\nset ylabel 'test depth L1 (m)'\n"
+               "set xtics (" + xt + ") rotate by -20\nset xrange [-0.6:" + std::to_string(labels.size() - 0.4) + "]\nset yrange [0:*]\n"
+               "plot $b using ($1-0.18):2 with boxes lc rgb '#1f5fa8' title 'generator only', "
+               "$b using ($1+0.18):3 with boxes lc rgb '#c03020' title 'with the GAN', " +
+               plot::number(baseLine) + " with lines dt 2 lw 2 lc rgb '#555555' title 'best baseline'\n",
+               1100, 520, anyFinite(bars));
+  out.pictures.push_back("seed_table");
+  out.md << "![seed table](seed_table.png)\n";
+}
+
+// The transfer study: per target fraction, target-only against pretrain + finetune (paired by seed),
+// the source network zero-shot, the target's mean image and a ridge probe on the same subset.
+void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& target,
+                   const DataSpec& ood,
+                   const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+                   bool computeMissing, const std::string& figDir) {
+  const std::size_t largest = sc.sizes.back();
+  std::ostringstream tbl;
+  tbl << "Target: " << target.description << " (" << engine.dataDir(target) << "). Source: " << calibrated.description
+         << ". Metrics on the target's test split; mean ± sd (min-max) over seeds " << sc.seeds.size()
+         << ". Pretrain: RRDB + GCC-PHAT on " << sizeLabel(largest) << " source samples; finetune and target-only: "
+         << (sc.transferSteps > 0 ? std::to_string(sc.transferSteps) + " steps" : "the epoch schedule")
+         << " each, best checkpoint on the target's val split; every run the `echoes` recipe, training keys `" << sc.train.dump()
+         << "`. The ridge probe is fitted on the same target subset. Out-of-domain: each network on " << ood.description
+         << " (the source's sensor).\n\n"
+         << "| target fraction | target samples | method | L1 (m) | RMSE (m) | Abs Rel | d1 | out-of-domain L1 (m) | seeds |\n"
+            "|---|---|---|---|---|---|---|---|---|\n";
+  const std::size_t targetTrain = engine.trainSize(target);
+  std::vector<std::vector<double>> curve;
+  std::ostringstream gains;
+  const bool ready = computeMissing && engine.dataReady(target) && engine.dataReady(ood) && targetTrain > 0;
+  struct AtFraction {
+    std::string method, label;
+    Spread l1;
+    Metrics probe, mean;
+  };
+  std::optional<AtFraction> first;  // the best network at the smallest fraction, for the first line
+  for (double f : sc.fractions) {
+    std::map<std::string, std::map<std::string, std::vector<double>>> values;  // method -> metric -> per seed
+    std::map<std::uint64_t, double> ftL1, scratchL1;
+    for (std::uint64_t seed : sc.seeds) {
+      const std::string pre = lcRunId(calibrated, "gcc", largest, seed);
+      const std::string ft = "tr_" + target.key + "_finetune_f" + percent(f) + "_s" + std::to_string(seed);
+      const std::string scratch = "tr_" + target.key + "_scratch_f" + percent(f) + "_s" + std::to_string(seed);
+      const Metrics none;
+      const auto& ez = evalOf(pre, target.key);
+      const auto& ef = evalOf(ft, target.key);
+      const auto& es = evalOf(scratch, target.key);
+      const auto& ozs = evalOf(pre, ood.key);
+      const auto& ofs = evalOf(ft, ood.key);
+      const auto& oss = evalOf(scratch, ood.key);
+      const Json keys{{"group", "fraction_" + percent(f)}, {"x", f}, {"seed", seed}};
+      auto add = [&](const std::string& method, const Metrics& m, const Metrics* oodM) {
+        Json k = keys;
+        k["row"] = method;
+        out.cell(k, m);
+        if (m.done)
+          for (const char* metric : {"l1", "rmse", "abs_rel", "d1"})
+            values[method][metric].push_back(std::string(metric) == "abs_rel" || std::string(metric) == "d1" ? m.norm.at(metric) : m.metres.at(metric));
+        if (!oodM) return;
+        k["group"] = "fraction_" + percent(f) + "_ood";
+        out.cell(k, *oodM);
+        if (oodM->done) values[method]["ood_l1"].push_back(oodM->metres.at("l1"));
+      };
+      add("target_only", es ? es->model : none, oss ? &oss->model : &none);
+      add("pretrain_finetune", ef ? ef->model : none, ofs ? &ofs->model : &none);
+      add("source_only", ez ? ez->model : none, ozs ? &ozs->model : &none);
+      add("target_mean_image", es ? es->meanImage : none, nullptr);
+      if (ef) ftL1[seed] = ef->model.metres.at("l1");
+      if (es) scratchL1[seed] = es->model.metres.at("l1");
+    }
+    const std::size_t n = targetTrain ? std::max<std::size_t>(2, std::llround(f * targetTrain)) : 0;
+    // The ridge probe on the same share of the target's training split.
+    Metrics probe, probeOod;
+    const ProbeSpec ps = lcProbe(target, n, 0);
+    if (n > 0 && (ready || fileExists(engine.root() + "/probes/" + ps.id + "/probe.json")))
+      probe = engine.probe(ps, target, ready, &ood, &probeOod);
+    out.cell({{"group", "fraction_" + percent(f)}, {"row", "ridge_probe"}, {"x", f}, {"seed", 0}}, probe);
+    out.cell({{"group", "fraction_" + percent(f) + "_ood"}, {"row", "ridge_probe"}, {"x", f}, {"seed", 0}}, probeOod);
+    std::vector<double> row{f};
+    for (const auto& [method, label] : std::vector<std::pair<std::string, std::string>>{
+             {"target_only", "target-only (from scratch)"}, {"pretrain_finetune", "pretrain + finetune"},
+             {"source_only", "source-only (zero-shot)"}, {"target_mean_image", "baseline: mean image of the target subset"}}) {
+      auto& v = values[method];
+      tbl << "| " << percent(f) << " % | " << (n ? std::to_string(n) : "-") << " | " << label << " | "
+          << spreadText(spreadOf(v["l1"])) << " | " << spreadText(spreadOf(v["rmse"])) << " | "
+          << spreadText(spreadOf(v["abs_rel"])) << " | " << spreadText(spreadOf(v["d1"])) << " | "
+          << (method == "target_mean_image" ? "-" : spreadText(spreadOf(v["ood_l1"]))) << " | " << v["l1"].size() << " |\n";
+      const Spread s = spreadOf(v["l1"]);
+      row.insert(row.end(), {s.n ? s.mean : std::nan(""), s.n ? s.lo : std::nan(""), s.n ? s.hi : std::nan("")});
+      const bool network = method == "target_only" || method == "pretrain_finetune";
+      if (f == sc.fractions.front() && network && s.n && (!first || s.mean < first->l1.mean)) {
+        Metrics mean;
+        if (!values["target_mean_image"]["l1"].empty()) {
+          mean.done = true;
+          mean.metres["l1"] = spreadOf(values["target_mean_image"]["l1"]).mean;
+        }
+        first = AtFraction{method, label + " at " + percent(f) + " % of the target", s, probe, mean};
+      }
+    }
+    tbl << "| " << percent(f) << " % | " << (n ? std::to_string(n) : "-") << " | baseline: ridge probe on the target subset | "
+        << cellText(probe, "l1", true) << " | " << cellText(probe, "rmse", true) << " | " << cellText(probe, "abs_rel", false) << " | "
+        << cellText(probe, "d1", false) << " | " << cellText(probeOod, "l1", true) << " | - |\n";
+    curve.push_back(row);
+    std::vector<double> diff;
+    for (const auto& [seed, l] : ftL1)
+      if (scratchL1.count(seed)) diff.push_back(scratchL1[seed] - l);
+    const Spread g = spreadOf(diff);
+    gains << "- " << percent(f) << " %: pretrain + finetune is ";
+    if (g.n == 0) {
+      gains << "pending\n";
+    } else {
+      const bool consistent = g.lo > 0 || g.hi < 0;
+      const double scratchMean = spreadOf(values["target_only"]["l1"]).mean;
+      gains << fmt(std::abs(g.mean)) << " m (" << fmt(100 * std::abs(g.mean) / scratchMean, 1) << " %) "
+            << (g.mean > 0 ? "better" : "worse") << " than target-only in L1"
+            << (g.n > 1 ? " (per-seed differences " + fmt(g.lo) + " to " + fmt(g.hi) + " m; " +
+                              (consistent ? "the same sign for every seed" : "inside the spread: the sign changes between seeds") + ")"
+                        : " (one seed: no spread)")
+            << "\n";
+    }
+    out.json["gain_m"][percent(f)] = g.n ? Json{{"mean", g.mean}, {"sd", g.sd}, {"min", g.lo}, {"max", g.hi}, {"seeds", g.n}} : Json(nullptr);
+  }
+  out.md << (first ? headline(out, first->method, first->label, first->l1, first->probe, first->mean, "target-test")
+                    : headline(out, "", "", Spread{}, Metrics{}, Metrics{}))
+         << "\n\n" << tbl.str();
+  out.md << "\nGain of pretraining (target-only L1 minus pretrain + finetune L1, paired by seed; the share of target-only's L1):\n\n"
+         << gains.str() << "\n";
+  writePicture(figDir, "transfer_curve",
+               plot::dataBlock("t", curve) +
+                   "set logscale x\nset grid\nset xlabel 'target fraction of its training split'\nset ylabel 'test depth L1 (m)'\n"
+                   "set xtics (" + [&] {
+                     std::string t;
+                     for (double f : sc.fractions) t += (t.empty() ? "" : ", ") + plot::quoted(percent(f) + " %%") + " " + plot::number(f);  // tic labels are formats
+                     return t;
+                   }() + ")\nset key top right\nset offsets graph 0.05, graph 0.05, 0, 0\n"
+                   "plot $t using 1:2:3:4 with yerrorlines lw 2 pt 7 lc rgb '#c03020' title 'target-only', "
+                   "$t using 1:5:6:7 with yerrorlines lw 2 pt 5 lc rgb '#1f5fa8' title 'pretrain + finetune', "
+                   "$t using 1:8:9:10 with yerrorlines lw 2 pt 9 lc rgb '#2a9d3a' title 'source-only (zero-shot)', "
+                   "$t using 1:11 with lines dt 2 lw 2 lc rgb '#555555' title 'mean image of the target subset'\n",
+               900, 520, anyFinite(curve));
+  out.pictures.push_back("transfer_curve");
+  // Validation L1 against the optimiser step (seed 0): how fast each starts and where it ends.
+  std::string loss, lossCmd;
+  int k = 0;
+  for (double f : sc.fractions)
+    for (const std::string method : {"finetune", "scratch"}) {
+      const std::string id = "tr_" + target.key + "_" + method + "_f" + percent(f) + "_s" + std::to_string(sc.seeds.front());
+      std::vector<std::vector<double>> pts;
+      const std::string path = engine.runDir(id) + "/metrics.jsonl";
+      if (fileExists(path)) {
+        std::istringstream in(readFile(path));
+        for (std::string line; std::getline(in, line);)
+          if (!line.empty()) {
+            const Json j = Json::parse(line);
+            if (j.contains("val_l1_m")) pts.push_back({j.at("step").get<double>(), j.at("val_l1_m").get<double>()});
+          }
+      }
+      if (pts.empty()) continue;
+      const std::string b = "loss" + std::to_string(k++);
+      loss += plot::dataBlock(b, pts);
+      lossCmd += std::string(lossCmd.empty() ? "plot " : ", ") + "$" + b + " using 1:2 with linespoints lw 2 " +
+                 (method == std::string("finetune") ? "dt 1 lc rgb '#1f5fa8'" : "dt 2 lc rgb '#c03020'") +
+                 " title " + plot::quoted((method == std::string("finetune") ? "finetune " : "target-only ") + percent(f) + " %");
+    }
+  if (!lossCmd.empty()) {
+    writePicture(figDir, "transfer_loss",
+                 loss + "set grid\nset xlabel 'optimiser step'\nset ylabel 'val depth L1 (m)'\nset key top right\n" + lossCmd + "\n");
+    out.pictures.push_back("transfer_loss");
+  }
+  out.md << "![transfer](transfer_curve.png)\n";
+  if (!lossCmd.empty()) out.md << "![validation L1 by step](transfer_loss.png)\n";
+}
+
+// The learning curve: per training-set size, both inputs against the three baselines fitted on the
+// same subset, for both domains; out-of-domain columns for the calibrated one.
+void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& physical,
+                        const DataSpec& ood,
+                        const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+                        bool computeMissing, const std::string& figDir) {
+  const std::size_t largest = sc.sizes.back();
+  std::ostringstream tbl;
+  tbl << "Depth L1 and RMSE in metres on the held-out test scenes (whole scenes never seen in training)."
+            " Networks: RRDB generator, no GAN, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")
+         << " per run, best checkpoint on the val split; the `echoes` recipe, training keys `" << sc.train.dump()
+     << "`. Baselines, fitted on the same training subset: the mean depth image, the per-row mean, and a ridge probe on"
+        " the log echo envelope (its strength chosen on the val split). Out-of-domain (calibrated defaults only, the"
+        " physical ones have another sensor): " << ood.description << ".\n\n";
+  std::string plotData, plotCmd;
+  int panel = 0;
+  out.json["first_beats_baselines"] = Json::object();
+  struct Best {
+    std::string input;
+    double l1 = 0;
+    Metrics probe, mean;
+  };
+  std::optional<Best> best;  // the calibrated defaults' best network at the largest size
+  for (const DataSpec& d : {calibrated, physical}) {
+    tbl << "## " << d.description << "\n\n"
+           << "| samples | GCC-PHAT L1 (m) | waveform L1 (m) | mean image L1 | per-row L1 | ridge probe L1 | GCC-PHAT RMSE | waveform RMSE | GCC-PHAT d1 | waveform d1 | GCC-PHAT OOD L1 | waveform OOD L1 | mean image OOD L1 | probe OOD L1 |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    const bool withOod = d.key == calibrated.key;
+    std::vector<std::vector<double>> rows;
+    std::map<std::string, std::string> firstBeat;
+    std::map<std::string, bool> pendingFor;
+    for (const std::string input : {"gcc", "waveform"}) firstBeat[input] = "", pendingFor[input] = false;
+    for (std::size_t n : sc.sizes) {
+      const ProbeSpec ps = lcProbe(d, n, 0);
+      const bool ready = computeMissing && engine.dataReady(d) && (!withOod || engine.dataReady(ood));
+      Metrics probeOod;
+      const Metrics probe = engine.probe(ps, d, ready, withOod ? &ood : nullptr, withOod ? &probeOod : nullptr);
+      const auto& g = evalOf(lcRunId(d, "gcc", n, 0), d.key);
+      const auto& w = evalOf(lcRunId(d, "waveform", n, 0), d.key);
+      const Metrics none;
+      const Metrics& gm = g ? g->model : none;
+      const Metrics& wm = w ? w->model : none;
+      const Metrics& mean = g ? g->meanImage : w ? w->meanImage : none;
+      const Metrics& perRow = g ? g->perRow : w ? w->perRow : none;
+      const auto& go = withOod ? evalOf(lcRunId(d, "gcc", n, 0), ood.key) : std::optional<Evaluation>{};
+      const auto& wo = withOod ? evalOf(lcRunId(d, "waveform", n, 0), ood.key) : std::optional<Evaluation>{};
+      const Metrics& meanOod = go ? go->meanImage : wo ? wo->meanImage : none;
+      const std::size_t size = engine.trainSize(d);
+      const std::size_t actual = size ? std::min(n, size) : n;
+      tbl << "| " << actual << " | " << cellText(gm, "l1", true) << " | " << cellText(wm, "l1", true) << " | "
+             << cellText(mean, "l1", true) << " | " << cellText(perRow, "l1", true) << " | " << cellText(probe, "l1", true)
+             << " | " << cellText(gm, "rmse", true) << " | " << cellText(wm, "rmse", true) << " | "
+             << cellText(gm, "d1", false) << " | " << cellText(wm, "d1", false);
+      if (withOod)
+        tbl << " | " << cellText(go ? go->model : none, "l1", true) << " | " << cellText(wo ? wo->model : none, "l1", true)
+            << " | " << cellText(meanOod, "l1", true) << " | " << cellText(probeOod, "l1", true) << " |\n";
+      else
+        tbl << " | - | - | - | - |\n";
+      const double x = static_cast<double>(actual);
+      out.cell({{"group", d.key}, {"row", "gcc"}, {"x", x}, {"seed", 0}}, gm);
+      out.cell({{"group", d.key}, {"row", "waveform"}, {"x", x}, {"seed", 0}}, wm);
+      out.cell({{"group", d.key}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, mean);
+      out.cell({{"group", d.key}, {"row", "per_row"}, {"x", x}, {"seed", 0}}, perRow);
+      out.cell({{"group", d.key}, {"row", "ridge_probe"}, {"x", x}, {"seed", 0}}, probe);
+      if (withOod) {
+        out.cell({{"group", d.key + "_ood"}, {"row", "gcc"}, {"x", x}, {"seed", 0}}, go ? go->model : none);
+        out.cell({{"group", d.key + "_ood"}, {"row", "waveform"}, {"x", x}, {"seed", 0}}, wo ? wo->model : none);
+        out.cell({{"group", d.key + "_ood"}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, meanOod);
+        out.cell({{"group", d.key + "_ood"}, {"row", "ridge_probe"}, {"x", x}, {"seed", 0}}, probeOod);
+      }
+      auto l1 = [](const Metrics& m) { return m.done ? m.metres.at("l1") : std::nan(""); };
+      if (withOod && n == largest)
+        for (const auto& [input, model] : {std::pair<std::string, const Metrics*>{"gcc", &gm}, {"waveform", &wm}})
+          if (model->done && (!best || l1(*model) < best->l1)) best = Best{input, l1(*model), probe, mean};
+      rows.push_back({x, l1(gm), l1(wm), l1(mean), l1(perRow), l1(probe)});
+      for (const auto& [input, model] : {std::pair<std::string, const Metrics*>{"gcc", &gm}, {"waveform", &wm}}) {
+        if (!model->done || !mean.done || !perRow.done || !probe.done) pendingFor[input] = true;
+        if (!firstBeat[input].empty() || !model->done || !mean.done || !perRow.done || !probe.done) continue;
+        const double bestBaseline = std::min({l1(mean), l1(perRow), l1(probe)});
+        if (l1(*model) < bestBaseline) firstBeat[input] = std::to_string(actual);
+      }
+    }
+    tbl << "\n";
+    for (const std::string input : {"gcc", "waveform"}) {
+      const std::string text = !firstBeat[input].empty() ? firstBeat[input] + " samples"
+                               : pendingFor[input]     ? "not at the sizes done so far (others pending)"
+                                                       : "no tested size (up to " + sizeLabel(largest) + ")";
+      tbl << "- " << inputLabel(input) << " first beats every baseline (L1 in metres) at: **" << text << "**\n";
+      out.json["first_beats_baselines"][d.key][input] = firstBeat[input].empty() ? Json(nullptr) : Json(std::stoul(firstBeat[input]));
+    }
+    tbl << "\n";
+    const std::string block = "lc" + std::to_string(panel);
+    plotData += plot::dataBlock(block, rows);
+    if (!anyFinite(rows)) {
+      plotCmd += "set title " + plot::quoted(d.key) + "\n" + kPendingPanel;
+      ++panel;
+      continue;
+    }
+    plotCmd += "set title " + plot::quoted(d.key == "lc_calibrated" ? "calibrated defaults" : "physical defaults") +
+               "\nplot $" + block + " using 1:2 with linespoints lw 2 pt 7 lc rgb '#1f5fa8' title 'GCC-PHAT', $" + block +
+               " using 1:3 with linespoints lw 2 pt 5 lc rgb '#c03020' title 'waveform', $" + block +
+               " using 1:4 with lines dt 2 lw 2 lc rgb '#555555' title 'mean image', $" + block +
+               " using 1:5 with lines dt 3 lw 2 lc rgb '#888888' title 'per-row mean', $" + block +
+               " using 1:6 with linespoints dt 4 lw 2 pt 9 lc rgb '#2a9d3a' title 'ridge probe'\n";
+    ++panel;
+  }
+  Spread b;
+  if (best) b.n = 1, b.mean = b.lo = b.hi = best->l1;
+  out.md << headline(out, best ? best->input : "", best ? "RRDB + " + std::string(inputLabel(best->input)) + " on " + sizeLabel(largest) + " samples" : "",
+                     b, best ? best->probe : Metrics{}, best ? best->mean : Metrics{})
+         << "\n\n" << tbl.str();
+  std::string ticks;
+  for (std::size_t n : sc.sizes) ticks += (ticks.empty() ? "" : ", ") + plot::quoted(sizeLabel(n)) + " " + std::to_string(n);
+  writePicture(figDir, "learning_curve",
+               plotData + "set multiplot layout 1,2\nset logscale x 2\nset grid\nset xlabel 'training samples'\n"
+                          "set xtics (" + ticks + ")\nset offsets graph 0.05, graph 0.05, 0, 0\n"
+                          "set ylabel 'test depth L1 (m)'\nset key below\n" + plotCmd + "unset multiplot\n",
+               1200, 560);
+  out.pictures.push_back("learning_curve");
+  tbl << "![learning curve](learning_curve.png)\n";
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -958,12 +1482,13 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
   std::map<std::string, DataSpec> data{{physical.key, physical}, {calibrated.key, calibrated}};
   if (!target.key.empty()) data[target.key] = target;
   const DataSpec abData = ablationData(sc), ood = outOfDomainData(sc);
-  if (request.kind == ExperimentKind::Ablation) data[abData.key] = abData, data[ood.key] = ood;
+  data[ood.key] = ood;  // every experiment's out-of-domain column
+  if (request.kind == ExperimentKind::Ablation) data[abData.key] = abData;
 
   std::vector<DataSpec> needed;
-  if (request.kind == ExperimentKind::LearningCurve) needed = {calibrated, physical};
-  if (request.kind == ExperimentKind::Transfer) needed = {calibrated, target};
-  if (request.kind == ExperimentKind::SeedTable) needed = {calibrated};
+  if (request.kind == ExperimentKind::LearningCurve) needed = {calibrated, physical, ood};
+  if (request.kind == ExperimentKind::Transfer) needed = {calibrated, target, ood};
+  if (request.kind == ExperimentKind::SeedTable) needed = {calibrated, ood};
   if (request.kind == ExperimentKind::Ablation) needed = {abData, ood};
   // The learning curve makes each dataset when its first run needs it (the calibrated one's
   // results come first); the others need theirs before planning.
@@ -980,16 +1505,22 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
         for (const std::string input : {"gcc", "waveform"}) {
           runs.push_back(lcRun(sc, d, input, n, 0));
           evals.emplace_back(runs.back().id, d.key);
+          if (d.key == calibrated.key) evals.emplace_back(runs.back().id, ood.key);
         }
       }
   } else if (request.kind == ExperimentKind::Transfer) {
     const std::size_t targetTrain = engine.trainSize(target);
     const double sourceDepth = engine.dataReady(calibrated) ? engine.maxDepth(calibrated) : 0;
+    // The source networks first (the seed table's GCC-PHAT runs, in a shared root), then each
+    // fraction with every seed, the smallest first: a plan cut short has its hardest case complete.
     for (std::uint64_t seed : sc.seeds) {
       runs.push_back(lcRun(sc, calibrated, "gcc", largest, seed));
-      const std::string pretrain = runs.back().id;
-      evals.emplace_back(pretrain, target.key);
-      for (double f : sc.fractions) {
+      evals.emplace_back(runs.back().id, target.key);
+      evals.emplace_back(runs.back().id, ood.key);
+    }
+    for (double f : sc.fractions)
+      for (std::uint64_t seed : sc.seeds) {
+        const std::string pretrain = lcRunId(calibrated, "gcc", largest, seed);
         RunSpec ft;
         ft.id = "tr_" + target.key + "_finetune_f" + percent(f) + "_s" + std::to_string(seed);
         ft.data = target.key;
@@ -1002,6 +1533,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
                          std::to_string(static_cast<std::size_t>(std::llround(f * targetTrain))) + " samples)";
         runs.push_back(ft);
         evals.emplace_back(ft.id, target.key);
+        evals.emplace_back(ft.id, ood.key);
         RunSpec scratch;
         scratch.id = "tr_" + target.key + "_scratch_f" + percent(f) + "_s" + std::to_string(seed);
         scratch.data = target.key;
@@ -1013,8 +1545,8 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
         scratch.description = "target-only from scratch on " + percent(f) + " % of the target";
         runs.push_back(scratch);
         evals.emplace_back(scratch.id, target.key);
+        evals.emplace_back(scratch.id, ood.key);
       }
-    }
   } else if (request.kind == ExperimentKind::Ablation) {
     // The screen (one seed each), then the finalists' other seeds.
     auto add = [&](const AblationRow& row, std::uint64_t seed) {
@@ -1037,12 +1569,19 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
           evals.emplace_back(runs.back().id, ood.key);
         }
   } else {
-    // The paper's headline row first, then the rows it is compared with, so that a plan cut short
-    // has the comparisons that matter most (the table keeps Table 1's order).
-    for (const auto& [arch, input] : std::vector<std::pair<std::string, std::string>>{
-             {"rrdb", "gcc"}, {"direct", "gcc"}, {"rrdb", "waveform"}, {"direct", "waveform"}, {"direct", "spectrogram"}})
+    // The three inputs on the RRDB generator with every seed, seed by seed (a plan cut short has a
+    // full ranking first); then the rest of the seed paper's Table 1 (the BatVision network, the GAN)
+    // at the first seed.
+    for (std::uint64_t seed : sc.seeds)
+      for (const std::string& input : seedTableInputs()) {
+        runs.push_back(lcRun(sc, calibrated, input, largest, seed));
+        evals.emplace_back(runs.back().id, calibrated.key);
+        evals.emplace_back(runs.back().id, ood.key);
+      }
+    for (const auto& [arch, input] : tableOneRows())
       for (bool gan : {false, true}) {
-        runs.push_back(lcRun(sc, calibrated, input, largest, 0, arch, gan));
+        if (arch == "rrdb" && !gan) continue;  // above
+        runs.push_back(lcRun(sc, calibrated, input, largest, sc.seeds.front(), arch, gan));
         evals.emplace_back(runs.back().id, calibrated.key);
       }
   }
@@ -1078,277 +1617,13 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
     makeDirectories(figDir);
 
     if (request.kind == ExperimentKind::LearningCurve) {
-      out.md << "Depth L1 and RMSE in metres on the held-out test scenes (whole scenes never seen in training)."
-                " Networks: RRDB generator, no GAN, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")
-             << " per run, best checkpoint on the val split. Baselines, fitted on the same training subset: the"
-                " mean depth image, the per-row mean, and a ridge probe on the log echo envelope (its strength chosen"
-                " on the val split).\n\n";
-      std::string plotData, plotCmd;
-      int panel = 0;
-      out.json["headline"] = Json::object();
-      for (const DataSpec& d : {calibrated, physical}) {
-        out.md << "## " << d.description << "\n\n"
-               << "| samples | GCC-PHAT L1 (m) | waveform L1 (m) | mean image L1 | per-row L1 | ridge probe L1 | GCC-PHAT RMSE | waveform RMSE | GCC-PHAT d1 | waveform d1 |\n"
-                  "|---|---|---|---|---|---|---|---|---|---|\n";
-        std::vector<std::vector<double>> rows;
-        std::map<std::string, std::string> firstBeat;
-        std::map<std::string, bool> pendingFor;
-        for (const std::string input : {"gcc", "waveform"}) firstBeat[input] = "", pendingFor[input] = false;
-        for (std::size_t n : sc.sizes) {
-          const ProbeSpec ps = lcProbe(d, n, 0);
-          const Metrics probe = engine.probe(ps, d, computeMissing && engine.dataReady(d));
-          const auto& g = evalOf(lcRunId(d, "gcc", n, 0), d.key);
-          const auto& w = evalOf(lcRunId(d, "waveform", n, 0), d.key);
-          const Metrics none;
-          const Metrics& gm = g ? g->model : none;
-          const Metrics& wm = w ? w->model : none;
-          const Metrics& mean = g ? g->meanImage : w ? w->meanImage : none;
-          const Metrics& perRow = g ? g->perRow : w ? w->perRow : none;
-          const std::size_t size = engine.trainSize(d);
-          const std::size_t actual = size ? std::min(n, size) : n;
-          out.md << "| " << actual << " | " << cellText(gm, "l1", true) << " | " << cellText(wm, "l1", true) << " | "
-                 << cellText(mean, "l1", true) << " | " << cellText(perRow, "l1", true) << " | " << cellText(probe, "l1", true)
-                 << " | " << cellText(gm, "rmse", true) << " | " << cellText(wm, "rmse", true) << " | "
-                 << cellText(gm, "d1", false) << " | " << cellText(wm, "d1", false) << " |\n";
-          const double x = static_cast<double>(actual);
-          out.cell({{"group", d.key}, {"row", "gcc"}, {"x", x}, {"seed", 0}}, gm);
-          out.cell({{"group", d.key}, {"row", "waveform"}, {"x", x}, {"seed", 0}}, wm);
-          out.cell({{"group", d.key}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, mean);
-          out.cell({{"group", d.key}, {"row", "per_row"}, {"x", x}, {"seed", 0}}, perRow);
-          out.cell({{"group", d.key}, {"row", "ridge_probe"}, {"x", x}, {"seed", 0}}, probe);
-          auto l1 = [](const Metrics& m) { return m.done ? m.metres.at("l1") : std::nan(""); };
-          rows.push_back({x, l1(gm), l1(wm), l1(mean), l1(perRow), l1(probe)});
-          for (const auto& [input, model] : {std::pair<std::string, const Metrics*>{"gcc", &gm}, {"waveform", &wm}}) {
-            if (!model->done || !mean.done || !perRow.done || !probe.done) pendingFor[input] = true;
-            if (!firstBeat[input].empty() || !model->done || !mean.done || !perRow.done || !probe.done) continue;
-            const double best = std::min({l1(mean), l1(perRow), l1(probe)});
-            if (l1(*model) < best) firstBeat[input] = std::to_string(actual);
-          }
-        }
-        out.md << "\n";
-        for (const std::string input : {"gcc", "waveform"}) {
-          const std::string text = !firstBeat[input].empty() ? firstBeat[input] + " samples"
-                                   : pendingFor[input]     ? "not at the sizes done so far (others pending)"
-                                                           : "no tested size (up to " + sizeLabel(largest) + ")";
-          out.md << "- " << inputLabel(input) << " first beats every baseline (L1 in metres) at: **" << text << "**\n";
-          out.json["headline"][d.key][input] = firstBeat[input].empty() ? Json(nullptr) : Json(std::stoul(firstBeat[input]));
-        }
-        out.md << "\n";
-        const std::string block = "lc" + std::to_string(panel);
-        plotData += plot::dataBlock(block, rows);
-        if (!anyFinite(rows)) {
-          plotCmd += "set title " + plot::quoted(d.key) + "\n" + kPendingPanel;
-          ++panel;
-          continue;
-        }
-        plotCmd += "set title " + plot::quoted(d.key == "lc_calibrated" ? "calibrated defaults" : "physical defaults") +
-                   "\nplot $" + block + " using 1:2 with linespoints lw 2 pt 7 lc rgb '#1f5fa8' title 'GCC-PHAT', $" + block +
-                   " using 1:3 with linespoints lw 2 pt 5 lc rgb '#c03020' title 'waveform', $" + block +
-                   " using 1:4 with lines dt 2 lw 2 lc rgb '#555555' title 'mean image', $" + block +
-                   " using 1:5 with lines dt 3 lw 2 lc rgb '#888888' title 'per-row mean', $" + block +
-                   " using 1:6 with linespoints dt 4 lw 2 pt 9 lc rgb '#2a9d3a' title 'ridge probe'\n";
-        ++panel;
-      }
-      std::string ticks;
-      for (std::size_t n : sc.sizes) ticks += (ticks.empty() ? "" : ", ") + plot::quoted(sizeLabel(n)) + " " + std::to_string(n);
-      writePicture(figDir, "learning_curve",
-                   plotData + "set multiplot layout 1,2\nset logscale x 2\nset grid\nset xlabel 'training samples'\n"
-                              "set xtics (" + ticks + ")\nset offsets graph 0.05, graph 0.05, 0, 0\n"
-                              "set ylabel 'test depth L1 (m)'\nset key below\n" + plotCmd + "unset multiplot\n",
-                   1200, 560);
-      out.pictures.push_back("learning_curve");
-      out.md << "![learning curve](learning_curve.png)\n";
+      learningCurveTable(engine, out, sc, calibrated, physical, ood, evalOf, computeMissing, figDir);
     } else if (request.kind == ExperimentKind::Transfer) {
-      out.md << "Target: " << target.description << " (" << engine.dataDir(target) << "). Source: " << calibrated.description
-             << ". Metrics on the target's test split; mean ± sd (min-max) over seeds " << sc.seeds.size()
-             << ". Pretrain: RRDB + GCC-PHAT on " << sizeLabel(largest) << " source samples; finetune and target-only: "
-             << (sc.transferSteps > 0 ? std::to_string(sc.transferSteps) + " steps" : "the epoch schedule")
-             << " each, best checkpoint on the target's val split.\n\n"
-             << "| target fraction | target samples | method | L1 (m) | RMSE (m) | Abs Rel | d1 | seeds |\n|---|---|---|---|---|---|---|---|\n";
-      const std::size_t targetTrain = engine.trainSize(target);
-      std::vector<std::vector<double>> curve;
-      std::ostringstream gains;
-      for (double f : sc.fractions) {
-        std::map<std::string, std::map<std::string, std::vector<double>>> values;  // method -> metric -> per seed
-        std::map<std::uint64_t, double> ftL1, scratchL1;
-        for (std::uint64_t seed : sc.seeds) {
-          const std::string pre = lcRunId(calibrated, "gcc", largest, seed);
-          const std::string ft = "tr_" + target.key + "_finetune_f" + percent(f) + "_s" + std::to_string(seed);
-          const std::string scratch = "tr_" + target.key + "_scratch_f" + percent(f) + "_s" + std::to_string(seed);
-          const Metrics none;
-          const auto& ez = evalOf(pre, target.key);
-          const auto& ef = evalOf(ft, target.key);
-          const auto& es = evalOf(scratch, target.key);
-          const Json keys{{"group", "fraction_" + percent(f)}, {"x", f}, {"seed", seed}};
-          auto add = [&](const std::string& method, const Metrics& m) {
-            Json k = keys;
-            k["row"] = method;
-            out.cell(k, m);
-            if (m.done)
-              for (const char* metric : {"l1", "rmse", "abs_rel", "d1"})
-                values[method][metric].push_back(std::string(metric) == "abs_rel" || std::string(metric) == "d1" ? m.norm.at(metric) : m.metres.at(metric));
-          };
-          add("target_only", es ? es->model : none);
-          add("pretrain_finetune", ef ? ef->model : none);
-          add("source_only", ez ? ez->model : none);
-          add("target_mean_image", es ? es->meanImage : none);
-          if (ef) ftL1[seed] = ef->model.metres.at("l1");
-          if (es) scratchL1[seed] = es->model.metres.at("l1");
-        }
-        const std::size_t n = targetTrain ? std::max<std::size_t>(2, std::llround(f * targetTrain)) : 0;
-        std::vector<double> row{f};
-        for (const auto& [method, label] : std::vector<std::pair<std::string, std::string>>{
-                 {"target_only", "target-only (from scratch)"}, {"pretrain_finetune", "pretrain + finetune"},
-                 {"source_only", "source-only (zero-shot)"}, {"target_mean_image", "baseline: mean image of the target subset"}}) {
-          auto& v = values[method];
-          out.md << "| " << percent(f) << " % | " << (n ? std::to_string(n) : "-") << " | " << label << " | "
-                 << spreadText(spreadOf(v["l1"])) << " | " << spreadText(spreadOf(v["rmse"])) << " | "
-                 << spreadText(spreadOf(v["abs_rel"])) << " | " << spreadText(spreadOf(v["d1"])) << " | " << v["l1"].size() << " |\n";
-          const Spread s = spreadOf(v["l1"]);
-          row.insert(row.end(), {s.n ? s.mean : std::nan(""), s.n ? s.lo : std::nan(""), s.n ? s.hi : std::nan("")});
-        }
-        curve.push_back(row);
-        std::vector<double> diff;
-        for (const auto& [seed, l] : ftL1)
-          if (scratchL1.count(seed)) diff.push_back(scratchL1[seed] - l);
-        const Spread g = spreadOf(diff);
-        gains << "- " << percent(f) << " %: pretrain + finetune is ";
-        if (g.n == 0) {
-          gains << "pending\n";
-        } else {
-          const bool consistent = g.lo > 0 || g.hi < 0;
-          gains << fmt(std::abs(g.mean)) << " m " << (g.mean > 0 ? "better" : "worse") << " than target-only in L1"
-                << (g.n > 1 ? " (per-seed differences " + fmt(g.lo) + " to " + fmt(g.hi) + " m; " +
-                                  (consistent ? "the same sign for every seed" : "inside the spread: the sign changes between seeds") + ")"
-                            : " (one seed: no spread)")
-                << "\n";
-        }
-        out.json["gain_m"][percent(f)] = g.n ? Json{{"mean", g.mean}, {"sd", g.sd}, {"min", g.lo}, {"max", g.hi}, {"seeds", g.n}} : Json(nullptr);
-      }
-      out.md << "\nGain of pretraining (target-only L1 minus pretrain + finetune L1, paired by seed):\n\n" << gains.str() << "\n";
-      writePicture(figDir, "transfer_curve",
-                   plot::dataBlock("t", curve) +
-                       "set logscale x\nset grid\nset xlabel 'target fraction of its training split'\nset ylabel 'test depth L1 (m)'\n"
-                       "set xtics (" + [&] {
-                         std::string t;
-                         for (double f : sc.fractions) t += (t.empty() ? "" : ", ") + plot::quoted(percent(f) + " %%") + " " + plot::number(f);  // tic labels are formats
-                         return t;
-                       }() + ")\nset key top right\nset offsets graph 0.05, graph 0.05, 0, 0\n"
-                       "plot $t using 1:2:3:4 with yerrorlines lw 2 pt 7 lc rgb '#c03020' title 'target-only', "
-                       "$t using 1:5:6:7 with yerrorlines lw 2 pt 5 lc rgb '#1f5fa8' title 'pretrain + finetune', "
-                       "$t using 1:8:9:10 with yerrorlines lw 2 pt 9 lc rgb '#2a9d3a' title 'source-only (zero-shot)', "
-                       "$t using 1:11 with lines dt 2 lw 2 lc rgb '#555555' title 'mean image of the target subset'\n",
-                   900, 520, anyFinite(curve));
-      out.pictures.push_back("transfer_curve");
-      // Validation L1 against the optimiser step (seed 0): how fast each starts and where it ends.
-      std::string loss, lossCmd;
-      int k = 0;
-      for (double f : sc.fractions)
-        for (const std::string method : {"finetune", "scratch"}) {
-          const std::string id = "tr_" + target.key + "_" + method + "_f" + percent(f) + "_s" + std::to_string(sc.seeds.front());
-          std::vector<std::vector<double>> pts;
-          const std::string path = engine.runDir(id) + "/metrics.jsonl";
-          if (fileExists(path)) {
-            std::istringstream in(readFile(path));
-            for (std::string line; std::getline(in, line);)
-              if (!line.empty()) {
-                const Json j = Json::parse(line);
-                if (j.contains("val_l1_m")) pts.push_back({j.at("step").get<double>(), j.at("val_l1_m").get<double>()});
-              }
-          }
-          if (pts.empty()) continue;
-          const std::string b = "loss" + std::to_string(k++);
-          loss += plot::dataBlock(b, pts);
-          lossCmd += std::string(lossCmd.empty() ? "plot " : ", ") + "$" + b + " using 1:2 with linespoints lw 2 " +
-                     (method == std::string("finetune") ? "dt 1 lc rgb '#1f5fa8'" : "dt 2 lc rgb '#c03020'") +
-                     " title " + plot::quoted((method == std::string("finetune") ? "finetune " : "target-only ") + percent(f) + " %");
-        }
-      if (!lossCmd.empty()) {
-        writePicture(figDir, "transfer_loss",
-                     loss + "set grid\nset xlabel 'optimiser step'\nset ylabel 'val depth L1 (m)'\nset key top right\n" + lossCmd + "\n");
-        out.pictures.push_back("transfer_loss");
-      }
-      out.md << "![transfer](transfer_curve.png)\n";
-      if (!lossCmd.empty()) out.md << "![validation L1 by step](transfer_loss.png)\n";
+      transferTable(engine, out, sc, calibrated, target, ood, evalOf, computeMissing, figDir);
     } else if (request.kind == ExperimentKind::Ablation) {
       ablationTable(engine, out, sc, abData, ood, evalOf, computeMissing, figDir);
     } else {
-      out.md << "The seed paper's Table 1 rows on the held-out test scenes of " << calibrated.description << ", "
-             << sizeLabel(largest) << " training samples, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")
-             << " per run. Metrics on normalised depth (depth / max depth, Table 1's scale) for the GAN rows as in"
-                " Table 1; L1 of both variants as Table 2; L1 and RMSE in metres for orientation.\n\n"
-             << "| model | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 gen-only | L1 GAN | L1 gen-only (m) | L1 GAN (m) | RMSE GAN (m) |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-      std::vector<std::vector<double>> bars;
-      std::vector<std::string> labels;
-      std::optional<Evaluation> baseline;
-      for (const auto& [arch, input] : std::vector<std::pair<std::string, std::string>>{
-               {"direct", "waveform"}, {"direct", "spectrogram"}, {"direct", "gcc"}, {"rrdb", "waveform"}, {"rrdb", "gcc"}}) {
-        const RunSpec gen = lcRun(sc, calibrated, input, largest, 0, arch, false);
-        const RunSpec gan = lcRun(sc, calibrated, input, largest, 0, arch, true);
-        const Metrics none;
-        const auto& eg = evalOf(gen.id, calibrated.key);
-        const auto& ea = evalOf(gan.id, calibrated.key);
-        if (!baseline && eg) baseline = eg;
-        const Metrics& mg = eg ? eg->model : none;
-        const Metrics& ma = ea ? ea->model : none;
-        const std::string label = std::string(arch == "direct" ? "BatVision" : "Ours (RRDB)") + " + " + inputLabel(input);
-        out.md << "| " << label;
-        for (const auto& metric : {"abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3"}) out.md << " | " << cellText(ma, metric, false);
-        out.md << " | " << cellText(mg, "l1", false, 4) << " | " << cellText(ma, "l1", false, 4) << " | " << cellText(mg, "l1", true)
-               << " | " << cellText(ma, "l1", true) << " | " << cellText(ma, "rmse", true) << " |\n";
-        out.cell({{"group", "seed_table"}, {"row", arch + "_" + input + "_gen"}, {"x", 0}, {"seed", 0}}, mg);
-        out.cell({{"group", "seed_table"}, {"row", arch + "_" + input + "_gan"}, {"x", 0}, {"seed", 0}}, ma);
-        labels.push_back(label);
-        bars.push_back({static_cast<double>(bars.size()), mg.done ? mg.metres.at("l1") : std::nan(""), ma.done ? ma.metres.at("l1") : std::nan("")});
-      }
-      const Metrics none;
-      const Metrics probe = engine.probe(lcProbe(calibrated, largest, 0), calibrated,
-                                         computeMissing && engine.dataReady(calibrated));
-      for (const auto& [label, row, m] : std::vector<std::tuple<std::string, std::string, Metrics>>{
-               {"baseline: mean depth image", "mean_image", baseline ? baseline->meanImage : none},
-               {"baseline: per-row mean", "per_row", baseline ? baseline->perRow : none},
-               {"baseline: ridge probe on the log echo envelope", "ridge_probe", probe}}) {
-        out.md << "| " << label;
-        for (const auto& metric : {"abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3"}) out.md << " | " << cellText(m, metric, false);
-        out.md << " | " << cellText(m, "l1", false, 4) << " | " << cellText(m, "l1", false, 4) << " | " << cellText(m, "l1", true) << " | "
-               << cellText(m, "l1", true) << " | " << cellText(m, "rmse", true) << " |\n";
-        out.cell({{"group", "seed_table"}, {"row", row}, {"x", 0}, {"seed", 0}}, m);
-      }
-      // Which row is best, and does any beat every baseline?
-      std::string best;
-      double bestL1 = 1e300;
-      for (std::size_t i = 0; i < labels.size(); ++i)
-        for (int v : {1, 2})
-          if (std::isfinite(bars[i][v]) && bars[i][v] < bestL1) bestL1 = bars[i][v], best = labels[i] + (v == 1 ? " (gen-only)" : " (GAN)");
-      const double baseL1 = baseline && probe.done ? std::min({baseline->meanImage.metres.at("l1"), baseline->perRow.metres.at("l1"), probe.metres.at("l1")}) : std::nan("");
-      out.md << "\n- Best row by L1 (m): **" << (best.empty() ? "pending" : best + ", " + fmt(bestL1) + " m") << "**; best baseline: "
-             << (std::isfinite(baseL1) ? fmt(baseL1) + " m" : "pending") << "\n";
-      if (!best.empty() && std::isfinite(baseL1))
-        out.md << "- " << (bestL1 < baseL1 ? "It beats every baseline by " + fmt(baseL1 - bestL1) + " m (" + fmt(100 * (baseL1 - bestL1) / baseL1, 1) + " %)."
-                                           : "No row beats every baseline (the best is " + fmt(bestL1 - baseL1) + " m worse).")
-               << "\n";
-      out.json["best_row"] = best;
-      out.md << "\nThe seed paper's Table 1 (GAN models, its real data; normalised depth) and Table 2's L1, for orientation only:\n\n"
-                "| model | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 gen-only | L1 GAN |\n|---|---|---|---|---|---|---|---|---|---|\n"
-                "| BatVision + waveforms | 1.670 | 0.488 | 0.259 | 3.118 | 0.249 | 0.359 | 0.484 | 0.0880 | 0.0930 |\n"
-                "| BatVision + spectrograms | 1.544 | 0.398 | 0.241 | 3.177 | 0.256 | 0.369 | 0.521 | 0.0742 | 0.0878 |\n"
-                "| BatVision + GCC | 1.782 | 0.464 | 0.252 | 3.231 | 0.236 | 0.330 | 0.454 | 0.0678 | 0.0758 |\n"
-                "| Ours + waveforms | 1.839 | 0.472 | 0.245 | 3.253 | 0.252 | 0.357 | 0.471 | 0.0698 | 0.0773 |\n"
-                "| Ours + GCC | 1.542 | 0.454 | 0.235 | 3.168 | 0.290 | 0.424 | 0.556 | 0.0645 | 0.0732 |\n\n";
-      std::string xt;
-      for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
-      const double baseLine = std::isfinite(baseL1) ? baseL1 : 0;
-      writePicture(figDir, "seed_table",
-                   plot::dataBlock("b", bars) + "set style data histograms\nset style histogram clustered gap 1\n"
-                   "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\nset ylabel 'test depth L1 (m)'\n"
-                   "set xtics (" + xt + ") rotate by -20\nset xrange [-0.6:" + std::to_string(labels.size() - 0.4) + "]\nset yrange [0:*]\n"
-                   "plot $b using ($1-0.18):2 with boxes lc rgb '#1f5fa8' title 'generator only', "
-                   "$b using ($1+0.18):3 with boxes lc rgb '#c03020' title 'with the GAN', " +
-                   plot::number(baseLine) + " with lines dt 2 lw 2 lc rgb '#555555' title 'best baseline'\n",
-                   1100, 520, anyFinite(bars));
-      out.pictures.push_back("seed_table");
-      out.md << "![seed table](seed_table.png)\n";
+      seedTable(engine, out, sc, calibrated, ood, evalOf, computeMissing, figDir);
     }
     out.md << "\n" << (out.pending ? std::to_string(out.pending) + " cell(s) pending: run the command again to continue.\n" : "All cells done.\n");
     writeOutputs(expDir, request, out, planText());

@@ -26,14 +26,22 @@ done
 "$exe" -q evaluate --ckpt "$d/x/runs/tr_reallike_finetune_f30_s0/best.ckpt" --data "$d/x/data/reallike" --out "$d/e2" > /dev/null
 "$exe" -q evaluate --ckpt "$d/x/runs/st_lc_calibrated_direct_spectrogram_gan_n8_s0/best.ckpt" --data "$d/x/data/lc_calibrated" --out "$d/e3" > /dev/null
 "$exe" -q evaluate --ckpt "$d/x/runs/ab_echoes_s0/best.ckpt" --data "$d/x/data/ood_open_plan" --out "$d/e4" > /dev/null
-# The ablation's first line says how the best network compares with the probe.
-head -3 "$d/x/ablation/table.md" | grep -q "^\*\*Best network: .* the ridge probe" || { head -3 "$d/x/ablation/table.md"; exit 1; }
+# Every table's first line says how the best network compares with the probe.
+for e in learning-curve transfer seed-table ablation; do
+  head -1 "$d/x/$e/table.md" | grep -q "^# $e" || { echo "$e: no title"; exit 1; }
+  sed -n 3p "$d/x/$e/table.md" | grep -q "^\*\*Best network: .* the ridge probe" || { echo "$e:"; head -3 "$d/x/$e/table.md"; exit 1; }
+done
 /usr/bin/python3 - "$d" <<'PY'
 import json, math, sys
 d = sys.argv[1]
 metrics = ["abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3", "l1"]
+# learning curve: 2 sizes x 2 domains x (2 inputs + 3 baselines), and the calibrated domain's
+#   out-of-domain column (2 inputs + 2 baselines);
+# transfer: 3 fractions x (4 methods, 3 of them out-of-domain too, and the probe in and out of domain);
+# seed table: 3 inputs in and out of domain, 2 out-of-domain baselines, and Table 1's 10 rows + 3 baselines;
 # ablation: 22 rows at seed 0 and the 3 finalists at seed 1, in- and out-of-domain, and 2 baselines each
-expected_cells = {"learning-curve": 2 * 2 * 5, "transfer": 3 * 4, "seed-table": 10 + 3, "ablation": 2 * (22 + 3) + 4}
+expected_cells = {"learning-curve": 2 * 2 * 5 + 2 * 4, "transfer": 3 * (4 + 3 + 2), "seed-table": 3 * 2 + 2 + 10 + 3,
+                  "ablation": 2 * (22 + 3) + 4}
 for e, n in expected_cells.items():
     t = json.load(open(f"{d}/x/{e}/table.json"))
     cells = t["cells"]
@@ -47,6 +55,11 @@ for e, n in expected_cells.items():
                 assert math.isfinite(v), f"{e}: {c['group']}/{c['row']} {scale} {m} = {v}"
     md = open(f"{d}/x/{e}/table.md").read()
     assert "pending" not in md, f"{e}: table.md says pending"
+st = json.load(open(f"{d}/x/seed-table/table.json"))
+assert sorted(st["ranking"]) == ["gcc", "spectrogram", "waveform"], st["ranking"]
+for e in expected_cells:
+    h = json.load(open(f"{d}/x/{e}/table.json"))["headline"]
+    assert h and math.isfinite(h["gain_vs_probe"]) and math.isfinite(h["gain_vs_mean_image"]), f"{e}: headline {h}"
 def cell(e, group, row, x=None):
     for c in json.load(open(f"{d}/x/{e}/table.json"))["cells"]:
         if c["group"] == group and c["row"] == row and (x is None or c["x"] == x):
