@@ -216,6 +216,7 @@ struct ProbeSpec {
   std::string id, data;
   std::size_t samples = 0;
   std::uint64_t seed = 0;
+  dataset::AudioEncoding input = dataset::AudioEncoding::Waveform;  // the envelope, or GCC-PHAT's lag energy
 };
 
 // The keyed fraction that keeps n samples of a split of `size`.
@@ -417,11 +418,13 @@ class Engine {
       q.outputSize = scale_.model.value("output_size", 128);
       q.fraction = fractionFor(p.samples, trainSize(d));
       q.seed = p.seed;
+      q.input = p.input;
       q.workers = 2;
       const ProbeResult r = ridgeProbe(q);
       Json j{{"data", q.dataDir}, {"fraction", q.fraction}, {"seed", p.seed}, {"train_samples", r.trainSamples},
              {"lambda", r.lambda}, {"val_l1", r.valL1}, {"val_l1_by_lambda", r.valL1ByLambda},
              {"lambdas", q.lambdas}, {"envelope_bins", q.envelopeBins}, {"max_depth_m", r.maxDepthM},
+             {"features", p.input == dataset::AudioEncoding::GccPhat ? "gcc_phat_lag_energy" : "echo_envelope"},
              {"test", metricsJson(metricsFrom(r.testNorm, r.testMetres, r.testImages))}};
       if (ood) j["out_of_domain"] = metricsJson(metricsFrom(r.oodNorm, r.oodMetres, r.oodImages));
       makeDirectories(dir);
@@ -964,6 +967,16 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
   const bool haveProbeFile = fileExists(engine.root() + "/probes/" + ps.id + "/probe.json");
   Metrics probeOod;
   const Metrics probe = (ready || haveProbeFile) ? engine.probe(ps, calibrated, ready, &ood, &probeOod) : Metrics{};
+  // The same probe on GCC-PHAT's lag energy: what a linear map still reads after the phase transform.
+  ProbeSpec gps = ps;
+  gps.id += "_gcc";
+  gps.input = dataset::AudioEncoding::GccPhat;
+  Metrics gccProbeOod;
+  const Metrics gccProbe = (ready || fileExists(engine.root() + "/probes/" + gps.id + "/probe.json"))
+                               ? engine.probe(gps, calibrated, ready, &ood, &gccProbeOod)
+                               : Metrics{};
+  out.cell({{"group", "in_domain"}, {"row", "ridge_probe_gcc"}, {"x", 0}, {"seed", 0}}, gccProbe);
+  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe_gcc"}, {"x", 0}, {"seed", 0}}, gccProbeOod);
   const Metrics none;
   struct InputStats {
     std::string input;
@@ -1034,10 +1047,16 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
   }
   for (const auto& [label, in, oo] : std::vector<std::tuple<std::string, const Metrics*, const Metrics*>>{
            {"baseline: mean depth image of the training split", &meanIn, &meanOod},
-           {"baseline: ridge probe on the log echo envelope", &probe, &probeOod}})
+           {"baseline: ridge probe on the log echo envelope", &probe, &probeOod},
+           {"baseline: ridge probe on GCC-PHAT's lag energy", &gccProbe, &gccProbeOod}})
     out.md << "| " << label << " | - | " << cellText(*in, "l1", true) << " | | | " << cellText(*in, "d1", false) << " | "
            << cellText(*in, "rmse", true) << " | " << cellText(*oo, "l1", true) << " | " << cellText(*oo, "d1", false) << " |\n";
   // The ranking, each neighbour pair compared seed by seed.
+  if (probe.done && gccProbe.done && meanIn.done)
+    out.md << "\nWhat a linear map reads from each representation (in-domain L1): the echo envelope "
+           << fmt(probe.metres.at("l1")) << " m, GCC-PHAT's lag energy " << fmt(gccProbe.metres.at("l1"))
+           << " m, the mean image " << fmt(meanIn.metres.at("l1")) << " m (the same " << sizeLabel(largest)
+           << " samples, bins and ridge grid; features probe.h).\n";
   out.md << "\nRanking by mean in-domain L1: ";
   if (ranked.empty()) out.md << "pending";
   for (std::size_t i = 0; i < ranked.size(); ++i) {

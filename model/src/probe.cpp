@@ -1,4 +1,5 @@
-// The linear probe (probe.h): ridge regression on the log echo envelope. libtorch-free (Eigen).
+// The linear probe (probe.h): ridge regression on the log echo envelope (or the GCC-PHAT lag
+// energy). libtorch-free (Eigen).
 #include "bv/model/probe.h"
 
 #include <Eigen/Dense>
@@ -22,10 +23,12 @@ struct Rows {
 };
 
 // The features and targets of `samples` of one split, read by the batch loader's workers.
-Rows readRows(const dataset::DatasetReader& reader, const std::vector<std::size_t>& samples, int bins, int workers) {
+Rows readRows(const dataset::DatasetReader& reader, const std::vector<std::size_t>& samples, int bins, int workers,
+              dataset::AudioEncoding input, const std::vector<float>& chirp) {
   dataset::PipelineConfig pc;
-  pc.encoding = dataset::AudioEncoding::Waveform;
-  const dataset::SamplePipeline pipeline(reader, pc, {});
+  pc.encoding = input;
+  pc.encodingOptions.gccLinear = true;
+  const dataset::SamplePipeline pipeline(reader, pc, chirp);
   LoaderConfig lc;
   lc.batchSize = 32;
   lc.workers = std::max(1, workers);
@@ -70,6 +73,8 @@ std::vector<std::size_t> everything(std::size_t n) {
 ProbeResult ridgeProbe(const ProbeRequest& request) {
   if (request.envelopeBins < 1) throw InputError("the probe needs at least one envelope bin", {request.dataDir});
   if (request.lambdas.empty()) throw InputError("the probe needs at least one ridge strength", {request.dataDir});
+  if (request.input != dataset::AudioEncoding::Waveform && request.input != dataset::AudioEncoding::GccPhat)
+    throw InputError("the probe reads the echo envelope (waveform) or the GCC-PHAT lag energy only", {request.dataDir});
   dataset::ReaderConfig rc;
   rc.maxDepthM = request.maxDepthM;
   rc.depthResize.width = request.outputSize;
@@ -81,7 +86,13 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
   if (test->size() == 0) throw InputError("the test split is empty", {request.dataDir, "test.csv"});
   const int bins = request.envelopeBins;
   const std::vector<std::size_t> subset = trainingSubset(train->size(), request.fraction, request.seed);
-  Rows tr = readRows(*train, subset, bins, request.workers);
+  const std::vector<float> chirp = request.input == dataset::AudioEncoding::GccPhat
+                                       ? dataset::datasetChirp(request.dataDir, train->sampleRate())
+                                       : std::vector<float>{};
+  auto rowsOf = [&](const dataset::DatasetReader& reader, const std::vector<std::size_t>& samples) {
+    return readRows(reader, samples, bins, request.workers, request.input, chirp);
+  };
+  Rows tr = rowsOf(*train, subset);
   const Eigen::Index n = static_cast<Eigen::Index>(tr.count), d = 2 * bins;
   const std::size_t pixels = static_cast<std::size_t>(request.outputSize) * request.outputSize;
 
@@ -133,7 +144,7 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
   r.lambda = request.lambdas.front();
   r.valL1 = std::numeric_limits<double>::quiet_NaN();
   if (val->size() > 0) {
-    Rows va = readRows(*val, everything(val->size()), bins, request.workers);
+    Rows va = rowsOf(*val, everything(val->size()));
     standardise(va.features);
     double best = std::numeric_limits<double>::infinity();
     for (double lambda : request.lambdas) {
@@ -147,7 +158,7 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
   // The fitted probe on every sample of a split (its features standardised as the training ones).
   const Eigen::MatrixXd w = solve(r.lambda);
   auto scoreSplit = [&](const dataset::DatasetReader& reader) {
-    Rows rows = readRows(reader, everything(reader.size()), bins, request.workers);
+    Rows rows = rowsOf(reader, everything(reader.size()));
     standardise(rows.features);
     return score(rows, w);
   };

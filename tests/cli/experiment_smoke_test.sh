@@ -38,9 +38,10 @@ metrics = ["abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3", "l1"]
 # learning curve: 2 sizes x 2 domains x (2 inputs + 3 baselines), and the calibrated domain's
 #   out-of-domain column (2 inputs + 2 baselines);
 # transfer: 3 fractions x (4 methods, 3 of them out-of-domain too, and the probe in and out of domain);
-# seed table: 3 inputs in and out of domain, 2 out-of-domain baselines, and Table 1's 10 rows + 3 baselines;
+# seed table: 3 inputs in and out of domain, 2 out-of-domain baselines, the GCC-PHAT probe in and out
+#   of domain, and Table 1's 10 rows + 3 baselines;
 # ablation: 22 rows at seed 0 and the 3 finalists at seed 1, in- and out-of-domain, and 2 baselines each
-expected_cells = {"learning-curve": 2 * 2 * 5 + 2 * 4, "transfer": 3 * (4 + 3 + 2), "seed-table": 3 * 2 + 2 + 10 + 3,
+expected_cells = {"learning-curve": 2 * 2 * 5 + 2 * 4, "transfer": 3 * (4 + 3 + 2), "seed-table": 3 * 2 + 2 + 2 + 10 + 3,
                   "ablation": 2 * (22 + 3) + 4}
 for e, n in expected_cells.items():
     t = json.load(open(f"{d}/x/{e}/table.json"))

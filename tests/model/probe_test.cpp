@@ -88,6 +88,31 @@ TEST(RidgeProbe, StrongRidgeIsTheMeanImageAndTheBestStrengthIsKept) {
   EXPECT_EQ(again.lambda, grid.lambda);
 }
 
+// On the GCC-PHAT lag energy: an overwhelming ridge is still the mean image (the same targets and
+// subset), and a weak one reads other features than the envelope's (another val L1).
+TEST(RidgeProbe, GccPhatLagEnergyIsAnotherFeatureOnTheSameTargets) {
+  TempDir tmp;
+  const std::string dir = makeDataset(tmp);
+  ProbeRequest q;
+  q.dataDir = dir;
+  q.outputSize = kSize;
+  q.envelopeBins = 16;
+  q.input = dataset::AudioEncoding::GccPhat;
+  q.lambdas = {1e12};
+  const ProbeResult strong = ridgeProbe(q);
+  const DepthMetrics expected = meanImageMetres(dir, 1.0, 0);
+  EXPECT_NEAR(strong.testMetres.l1, expected.l1, 1e-4 * expected.l1);
+  q.lambdas = {1e-3};
+  const ProbeResult gcc = ridgeProbe(q);
+  q.input = dataset::AudioEncoding::Waveform;
+  const ProbeResult envelope = ridgeProbe(q);
+  ASSERT_TRUE(std::isfinite(gcc.valL1) && std::isfinite(envelope.valL1));
+  EXPECT_NE(gcc.valL1, envelope.valL1);
+  EXPECT_NE(gcc.valL1, strong.valL1);
+  q.input = dataset::AudioEncoding::Spectrogram;
+  EXPECT_THROW(ridgeProbe(q), InputError);
+}
+
 TEST(RidgeProbe, BadRequestsNameTheDataset) {
   TempDir tmp;
   ProbeRequest q;

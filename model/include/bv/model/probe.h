@@ -5,7 +5,11 @@
 //
 // Features (per sample): the data pipeline's window of each ear (waveform encoding, no
 // augmentation), cut into `envelopeBins` equal bins; each bin gives ln(mean energy + 1e-12), so
-// 2 x envelopeBins numbers, standardised with the training subset's mean and spread.
+// 2 x envelopeBins numbers, standardised with the training subset's mean and spread. With
+// `input` GccPhat the same bins are taken over each ear's linear GCC-PHAT against the dataset's
+// emitted signal (the networks' GCC-PHAT input, uncompressed): the log energy per lag bin, the
+// level PHAT keeps. Comparing the two probes measures what a linear map can still read after the
+// phase transform.
 // Targets: normalised depth at the model's output size; a pixel without a valid depth takes the
 // training mean of that pixel (the mean-image baseline), so the fit learns deviations from it and
 // invalid pixels pull towards the mean, never towards 0.
@@ -18,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bv/dataset/encoding.h"
 #include "bv/model/metrics.h"
 
 namespace bv::model {
@@ -29,6 +34,7 @@ struct ProbeRequest {
   double fraction = 1.0;
   std::uint64_t seed = 0;
   int envelopeBins = 64;
+  dataset::AudioEncoding input = dataset::AudioEncoding::Waveform;  // Waveform (the envelope) or GccPhat
   std::vector<double> lambdas{1e-4, 1e-3, 1e-2, 1e-1, 1, 10, 100};
   int workers = 2;
   // Also evaluate the fitted probe on this dataset's test split (an out-of-domain column: rooms of
