@@ -60,6 +60,24 @@ ConfigText resolveConfig(const std::string& option) {
   return {readConfigText(option), option, true};
 }
 
+namespace {
+
+const char* const kTrainingCommands[] = {"pretrain", "finetune", "evaluate", "predict", "experiment"};
+
+// The training command the command line names (its first word that is not a global flag), or "".
+std::string trainingCommandIn(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-q" || a == "--quiet" || a == "-v" || a == "--verbose") continue;
+    for (const char* name : kTrainingCommands)
+      if (a == name) return a;
+    break;
+  }
+  return "";
+}
+
+}  // namespace
+
 #ifdef BV_FORWARD_TRAINING
 namespace {
 
@@ -74,8 +92,6 @@ std::string trainExecutable() {
           "batvision-train")
       .string();
 }
-
-const char* const kTrainingCommands[] = {"pretrain", "finetune", "evaluate", "predict", "experiment"};
 
 [[noreturn]] void runTrainExecutable() {
   const std::string exe = trainExecutable();
@@ -102,15 +118,16 @@ void setCommandLine(int argc, char** argv) {
 #ifdef BV_FORWARD_TRAINING
   savedArgc = argc;
   savedArgv = argv;
-  // The first word that is not a global flag names the command: a training command goes, with
-  // the whole command line (its --help included), to batvision-train.
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-q" || a == "--quiet" || a == "-v" || a == "--verbose") continue;
-    for (const char* name : kTrainingCommands)
-      if (a == name) runTrainExecutable();
-    break;
-  }
+  // A training command goes, with the whole command line (its --help included), to batvision-train.
+  if (!trainingCommandIn(argc, argv).empty()) runTrainExecutable();
+#elif !defined(BV_TRAIN_EXECUTABLE)
+  // A build without libtorch: one line saying so, before the command line is parsed against
+  // commands it does not have.
+  const std::string command = trainingCommandIn(argc, argv);
+  if (!command.empty())
+    throw InputError("'" + command + "' is not built: this batvision was built without libtorch (BV_WITH_TORCH=OFF, or "
+                     "libtorch-dev was not found); install it (scripts/install-deps.sh) and rebuild (scripts/build.sh) "
+                     "for the training commands (pretrain, finetune, evaluate, predict, experiment)");
 #else
   (void)argc;
   (void)argv;

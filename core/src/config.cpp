@@ -182,12 +182,72 @@ void finishState(const ConfigNode::State& s) {
   for (const auto& c : s.children) finishState(*c);
 }
 
+// Parser state for the duplicate-key check: one frame per open object or array, with the keys an
+// object has so far and the element index of an array.
+struct DuplicateGuard {
+  struct Frame {
+    bool object = true;
+    std::set<std::string> keys;
+    std::string key;  // the key whose value is being read (objects)
+    long index = -1;  // the element being read (arrays)
+  };
+  std::vector<Frame> frames;
+  std::string source;
+
+  std::string path() const {
+    std::string p;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const Frame& f = frames[i];
+      if (i + 1 == frames.size() && f.object) break;  // the key being added is named by the caller
+      if (f.object)
+        p = keyPath(p, f.key);
+      else
+        p += "[" + std::to_string(f.index) + "]";
+    }
+    return p;
+  }
+  void element() {
+    if (!frames.empty() && !frames.back().object) ++frames.back().index;
+  }
+  bool operator()(int /*depth*/, Json::parse_event_t event, Json& parsed) {
+    using E = Json::parse_event_t;
+    switch (event) {
+      case E::object_start:
+      case E::array_start:
+        element();
+        frames.push_back(Frame{event == E::object_start, {}, "", -1});
+        break;
+      case E::object_end:
+      case E::array_end:
+        frames.pop_back();
+        break;
+      case E::key: {
+        Frame& f = frames.back();
+        const std::string key = parsed.get<std::string>();
+        if (!f.keys.insert(key).second)
+          throw ConfigError("the key appears twice in one object (a JSON parser would keep only one of the two values)",
+                            {source, keyPath(path(), key), "each key once", -1});
+        f.key = key;
+        break;
+      }
+      case E::value:
+        element();
+        break;
+    }
+    return true;
+  }
+};
+
 }  // namespace
 
 ConfigNode ConfigNode::parseString(const std::string& text, const std::string& sourceName) {
   Json j;
+  DuplicateGuard guard;
+  guard.source = sourceName;
   try {
-    j = Json::parse(text);
+    j = Json::parse(text, [&guard](int depth, Json::parse_event_t event, Json& parsed) {
+      return guard(depth, event, parsed);
+    });
   } catch (const Json::exception& e) {
     // A syntax error (nlohmann's message carries the line and column) or a number out of range
     // (1e999): either way the file is named.

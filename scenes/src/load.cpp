@@ -1,6 +1,7 @@
 #include "bv/scenes/load.h"
 
 #include <cstdlib>
+#include <set>
 #include <sstream>
 
 #include "bv/core/error.h"
@@ -31,10 +32,12 @@ LoadedScene loadPreset(const std::string& spec) {
   if (q != std::string::npos) {
     std::stringstream ss(body.substr(q + 1));
     std::string pair;
+    std::set<std::string> seen;
     while (std::getline(ss, pair, '&')) {
       const auto eq = pair.find('=');
       if (eq == std::string::npos) throw ConfigError("expected key=value, found '" + pair + "'", {spec});
       const std::string key = pair.substr(0, eq), value = pair.substr(eq + 1);
+      if (!seen.insert(key).second) throw ConfigError("the key appears twice in the scene spec", {spec, key, "each key once"});
       const double v = number(spec, key, value);
       if (key == "seed") {
         if (v < 0 || v != static_cast<double>(static_cast<std::uint64_t>(v)))

@@ -153,8 +153,21 @@ add_test(NAME cli.determinism_threads_shards_training
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/determinism_test.sh" "${BV_EXE}")
 
 # Out of memory (address-space limits 120-420 MB) is one clear error, never a crash or a bug report.
+# Skipped (77) in a sanitizer build: ASan reserves terabytes of shadow address space at start-up,
+# which no such limit admits.
 add_test(NAME cli.out_of_memory_is_an_error_not_a_crash
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/memory_limit_test.sh" "${BV_EXE}")
+set_tests_properties(cli.out_of_memory_is_an_error_not_a_crash PROPERTIES SKIP_RETURN_CODE 77
+  ENVIRONMENT "BV_SANITIZED=$<BOOL:${BV_SANITIZE}>")
+
+# A build without libtorch names the training commands it lacks in one line (exit 1), instead of
+# failing to parse their options.
+if(NOT BV_WITH_TORCH)
+  add_test(NAME cli.training_commands_not_built_say_so
+    COMMAND sh -c "'${BV_EXE}' pretrain --data x --out y --threads 2 2>&1; echo rc=$?")
+  set_tests_properties(cli.training_commands_not_built_say_so PROPERTIES
+    PASS_REGULAR_EXPRESSION "^batvision: error: 'pretrain' is not built: .*libtorch.*scripts/build.sh.*\nrc=1")
+endif()
 
 # A config that is a device (read for ever) or huge is refused up front, naming the file.
 add_test(NAME cli.config_from_a_device_is_refused

@@ -63,5 +63,7 @@ for scale in ("normalised", "metres"):
 assert worst < 1e-6, f"training: 1 and 2 threads differ by {worst:.2e} relative"
 print(f"training: two runs identical; 1 and 2 threads within {worst:.1e} relative")
 PY
+else
+  echo "training: skipped, this build has no training commands (no libtorch)"
 fi
 echo "identical bytes for 1 and 2 threads and for 3 shards"

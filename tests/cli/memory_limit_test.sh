@@ -3,6 +3,10 @@
 # limits from 120 MB (nothing fits) to 420 MB (everything fits) end with exit 0, or exit 1 and one
 # line "batvision: error: ..." last on stderr (no internal error, no signal). Usage: memory_limit_test.sh BATVISION_EXE
 exe="$1"
+if [ "${BV_SANITIZED:-0}" = 1 ]; then
+  echo "skipped: a sanitizer build cannot run under an address-space limit (ASan's shadow memory needs terabytes of it)"
+  exit 77
+fi
 d=$(mktemp -d)
 trap 'rm -rf "$d"' EXIT
 fails=0

@@ -55,6 +55,23 @@ TEST(Config, UnknownKeyNamesFileAndKey) {
   EXPECT_NE(msg.find("did you mean 'head_height_m'"), std::string::npos) << msg;
 }
 
+// A key twice in one object is an error naming its path (nlohmann alone keeps one of the two
+// values silently), at the top level, in a nested object and in an array's object; the same key in
+// two different objects is fine.
+TEST(Config, DuplicateKeysAreErrorsNamingThePath) {
+  EXPECT_NE(errorOf([] { ConfigNode::parseString(R"({"rays": 1500, "rays": 9})", "sim.json"); })
+                .find("sim.json: rays: the key appears twice"),
+            std::string::npos);
+  EXPECT_NE(errorOf([] { ConfigNode::parseString(R"({"rig": {"a": 1, "b": {"c": 1, "c": 2}}})", "sim.json"); })
+                .find("sim.json: rig.b.c: the key appears twice"),
+            std::string::npos);
+  EXPECT_NE(errorOf([] {
+              ConfigNode::parseString(R"({"m": [{"x": 1}, 5, [1], {"name": "a", "name": "b"}]})", "lib.json");
+            }).find("lib.json: m[3].name: the key appears twice"),
+            std::string::npos);
+  EXPECT_NO_THROW(ConfigNode::parseString(R"({"a": {"x": 1}, "b": {"x": 2}, "c": [{"x": 1}, {"x": 2}], "x": 3})", "ok.json"));
+}
+
 TEST(Config, UnknownKeyInNestedObjectNamesThePath) {
   auto c = ConfigNode::parseString(R"({"rig": {"speaker": {"gain_db": 0, "gian": 1}}})", "sim.json");
   c.child("rig").child("speaker").get("gain_db", 0.0);

@@ -112,6 +112,13 @@ TEST(Load, PresetSpecsAndErrors) {
   EXPECT_EQ(geometryChecksum(a), geometryChecksum(b));
   EXPECT_THROW(loadScene("preset:office?sed=3"), ConfigError);
   EXPECT_THROW(loadScene("preset:palace"), ConfigError);
+  // A key given twice is an error, not a silent winner.
+  try {
+    loadScene("preset:office?seed=1&rooms=4&seed=2");
+    ADD_FAILURE() << "a scene spec with seed twice was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("seed: the key appears twice"), std::string::npos) << e.what();
+  }
   EXPECT_THROW(loadScene("/no/such/scene.glb"), InputError);
   // jitter scales the randomisation bounds: 0 gives the library's materials, 2.5 spreads them
   // further than the default, above 3 is refused.
