@@ -1,6 +1,7 @@
 // batvision <command>: the one command-line entry point.
 // Exit codes: 0 success, 1 bad input or a failed operation (one line on stderr says which file and
-// what is wrong), 2 a usage error (unknown command or flag), 3 an internal error (a bug).
+// what is wrong), 2 a usage error (unknown command or flag), 3 an internal error (a bug), 128 + the
+// signal when SIGTERM or SIGINT stopped a long job after it saved what resumes it (143, 130).
 #include <cstdio>
 #include <exception>
 #include <new>
@@ -11,6 +12,7 @@
 #include "bv/core/check.h"
 #include "bv/core/error.h"
 #include "bv/core/log.h"
+#include "bv/core/stop.h"
 #include "commands.h"
 
 namespace {
@@ -55,6 +57,10 @@ int main(int argc, char** argv) {
       if (command.cli->parsed()) return command.run();
     std::fputs(app.help().c_str(), stdout);
     return 0;
+  } catch (const bv::Interrupted& e) {
+    // SIGTERM or SIGINT: what resumes the job was saved (the message says what and how).
+    std::fprintf(stderr, "batvision: %s\n", e.what());
+    return e.exitCode();
   } catch (const bv::CheckFailure& e) {
     std::fprintf(stderr, "batvision: internal error (a bug, please report it): %s\n", e.what());
     return 3;

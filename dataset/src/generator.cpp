@@ -19,6 +19,7 @@
 #include "bv/core/log.h"
 #include "bv/core/progress.h"
 #include "bv/core/rng.h"
+#include "bv/core/stop.h"
 #include "bv/core/version.h"
 #include "bv/dataset/writer.h"
 #include "bv/hrtf/version.h"
@@ -420,7 +421,15 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
   Progress progress("make-dataset" + (shard.count > 1 ? " shard " + std::to_string(shard.index) + "/" + std::to_string(shard.count) : std::string()),
                     mine.size());
   const std::uint64_t k = contexts.size();
+  // SIGTERM or SIGINT: the samples in flight finish, no new one starts, and the job ends with what
+  // is done on disk (a rerun continues from there).
+  installStopHandlers();
+  std::atomic<std::uint64_t> skipped{0};
   tbb::parallel_for(std::size_t{0}, mine.size(), [&](std::size_t j) {
+    if (stopRequested()) {
+      skipped.fetch_add(1);
+      return;
+    }
     const std::uint64_t sample = mine[j];
     const std::size_t s = sample % k;
     const SceneContext& c = contexts[s];
@@ -476,6 +485,10 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
     generated.fetch_add(1);
     progress.advance();
   });
+  if (skipped > 0)
+    throw Interrupted("make-dataset stopped with " + std::to_string(kept + generated) + " of " + std::to_string(mine.size()) +
+                      " samples on disk; run the same command again to make the other " + std::to_string(skipped.load()) +
+                      " (" + outDir + ")");
   progress.finish();
 
   timings.sceneSeconds = clock.scene * 1e-9;

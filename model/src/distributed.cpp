@@ -130,4 +130,12 @@ double Distributed::maxParameterDifference(torch::nn::Module& module) {
 
 void Distributed::barrier() { impl_->group->barrier()->wait(); }
 
+bool Distributed::anyRank(bool mine) {
+  std::vector<torch::Tensor> flag{torch::full({1}, mine ? 1.0f : 0.0f)};
+  c10d::AllreduceOptions max;
+  max.reduceOp = c10d::ReduceOp::MAX;
+  impl_->group->allreduce(flag, max)->wait();
+  return flag[0].item<float>() > 0.5f;
+}
+
 }  // namespace bv::model

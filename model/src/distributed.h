@@ -34,6 +34,8 @@ class Distributed {
   // max |p - p_rank0| over parameters and ranks (0 when the ranks agree).
   double maxParameterDifference(torch::nn::Module& module);
   void barrier();
+  // Whether `mine` holds on any rank (every rank gets the same answer at the same step).
+  bool anyRank(bool mine);
 
  private:
   struct Impl;

@@ -22,6 +22,7 @@
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
 #include "bv/core/plot.h"
+#include "bv/core/stop.h"
 #include "bv/dataset/calibrate.h"
 #include "bv/dataset/generator.h"
 #include "bv/dataset/reader.h"
@@ -1480,6 +1481,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
     throw InputError("--target is for the transfer experiment", {request.targetDir, "--target"});
   makeDirectories(request.outDir);
   DirectoryLock lock(request.outDir);
+  installStopHandlers();  // a signal during an evaluation or a probe stops before the next run
   Engine engine(request, scaleFor(request.scale));
   const Scale& sc = engine.scale();
   const std::string name = experimentName(request.kind);
@@ -1656,6 +1658,8 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
     for (const RunSpec& r : runs) {
       ++k;
       if (engine.runDone(r)) continue;
+      if (stopRequested())
+        throw Interrupted("experiment " + name + " stopped before run " + r.id + "; run it again to continue");
       if (!r.from.empty() && !engine.runDone(runById.at(r.from)))
         throw InputError("internal plan order: " + r.from + " must run before " + r.id, {expDir});
       const bool trained = engine.ensureRun(r, data);

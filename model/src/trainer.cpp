@@ -16,6 +16,7 @@
 #include "bv/core/log.h"
 #include "bv/core/progress.h"
 #include "bv/core/rng.h"
+#include "bv/core/stop.h"
 #include "bv/model/metrics.h"
 #include "bv/model/torch/checkpoint.h"
 #include "bv/model/torch/step.h"
@@ -196,6 +197,7 @@ TrainResult train(const TrainRequest& request) {
   const std::unique_ptr<Distributed> dist = Distributed::fromEnvironment();
   const bool writer = !dist || dist->rank() == 0;
   std::optional<DirectoryLock> lock;
+  installStopHandlers();
   if (writer) {
     lock.emplace(out);
     // A run killed while writing a checkpoint left its temporary: gone before anything else.
@@ -646,6 +648,13 @@ TrainResult train(const TrainRequest& request) {
       if (lastStep) {
         stop = true;
         break;
+      }
+      // SIGTERM or SIGINT (on any rank): last.ckpt at this step, so a resumed run loses nothing.
+      if (dist ? dist->anyRank(stopRequested()) : stopRequested()) {
+        meta.historyJson = history.dump();
+        save(lastPath);
+        throw Interrupted("training stopped after step " + std::to_string(meta.step) + " with last.ckpt written; run it " +
+                          "again with --resume to continue (" + out + ")");
       }
     }
     const bool epochDone = b >= batches;

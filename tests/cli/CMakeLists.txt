@@ -141,6 +141,11 @@ if(BV_WITH_TORCH)
   add_test(NAME cli.training_killed_resumes_to_the_same_run
     COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/training_kill_test.sh" "${BV_EXE}")
   set_tests_properties(cli.training_killed_resumes_to_the_same_run PROPERTIES TIMEOUT 600)
+  # SIGTERM and SIGINT checkpoint a training run at its step and stop make-dataset cleanly; both
+  # resume to the uninterrupted bytes.
+  add_test(NAME cli.stop_signals_checkpoint_and_resume
+    COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/stop_signal_test.sh" "${BV_EXE}")
+  set_tests_properties(cli.stop_signals_checkpoint_and_resume PROPERTIES TIMEOUT 600)
 endif()
 
 # -q silences the progress line too: nothing on stderr from a successful make-dataset.

@@ -1,0 +1,40 @@
+#pragma once
+// A cooperative stop on SIGTERM and SIGINT. Slurm sends SIGTERM before it preempts or requeues a
+// job, a user presses Ctrl-C: long jobs (training, dataset generation) install the handlers, look
+// at stopRequested() between their units of work (a training step, a sample), save what resumes
+// them, and throw Interrupted; main() prints its message and exits with 128 + the signal.
+//
+//   bv::installStopHandlers();
+//   for (...) {
+//     step();
+//     if (bv::stopRequested()) { saveCheckpoint(); throw bv::Interrupted("stopped at step 12: last.ckpt written"); }
+//   }
+//
+// The first signal only sets the flag and gives both signals back their default action, so a
+// second SIGTERM or Ctrl-C ends the process at once, as it would without the handlers.
+#include <string>
+
+#include "bv/core/error.h"
+
+namespace bv {
+
+// Installs the handlers for SIGTERM and SIGINT (idempotent; nothing once a stop was asked for).
+void installStopHandlers();
+// Whether a stop was asked for since the handlers were installed, and by which signal (0: none).
+bool stopRequested();
+int stopSignal();
+// The signal's name: "SIGTERM", "SIGINT".
+std::string signalName(int signal);
+
+// A job that stopped on a signal after saving what resumes it. exitCode(): 128 + the signal.
+class Interrupted : public Error {
+ public:
+  explicit Interrupted(const std::string& message);
+  int signal() const { return signal_; }
+  int exitCode() const { return 128 + signal_; }
+
+ private:
+  int signal_;
+};
+
+}  // namespace bv
