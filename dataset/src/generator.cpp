@@ -380,8 +380,9 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
   // recording's bytes exactly, and 1 byte per camera pixel for the compressed depth and camera
   // images together (measured: about 0.55).
   {
-    std::uint64_t toMake = 0;
-    for (std::uint64_t i = shard.index; i < options.samples; i += shard.count) ++toMake;
+    // This shard's samples (index, index + count, ...), counted without a loop over them.
+    const std::uint64_t toMake =
+        options.samples > shard.index ? (options.samples - shard.index - 1) / shard.count + 1 : 0;
     const double pixels = static_cast<double>(config.camera.width) * config.camera.height;
     const double perSample = 2.0 * 4.0 * config.recording.sensor.frames + pixels + 2048.0;
     std::error_code ec;

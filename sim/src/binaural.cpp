@@ -25,7 +25,9 @@ BinauralConfig BinauralConfig::fromConfig(const ConfigNode& node) {
   c.diffuseDirections = node.get("diffuse_directions", c.diffuseDirections);
   if (c.diffuseDirections < 1) node.fail("diffuse_directions", "needs at least one direction", ">= 1");
   c.exactDiffuseUntilSeconds = node.get("exact_diffuse_until_s", c.exactDiffuseUntilSeconds);
-  if (!(c.exactDiffuseUntilSeconds >= 0.0)) node.fail("exact_diffuse_until_s", "negative time", ">= 0");
+  if (!(c.exactDiffuseUntilSeconds >= 0.0 && c.exactDiffuseUntilSeconds <= 30.0))
+    node.fail("exact_diffuse_until_s", "is " + std::to_string(c.exactDiffuseUntilSeconds) + ", out of range",
+              "0 ... 30 s (duration_s at most)");
   c.latePart = node.get("late_part", c.latePart);
   c.threads = node.get("threads", c.threads);
   // A huge arena crashes TBB (1e6 slots): the same bound as every --threads flag.

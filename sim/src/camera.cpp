@@ -49,7 +49,9 @@ CameraConfig parseCamera(const ConfigNode& node) {
   if (!(c.hfovDeg > 1 && c.hfovDeg < 179)) node.fail("hfov_deg", "out of range", "1 ... 179 degrees");
   if (!(c.vfovDeg > 1 && c.vfovDeg < 179)) node.fail("vfov_deg", "out of range", "1 ... 179 degrees");
   if (c.supersample < 1 || c.supersample > 8) node.fail("supersample", "out of range", "1 ... 8");
-  if (!(c.maxRangeM > 0)) node.fail("max_range_m", "must be positive", "metres > 0");
+  // Indoor depth: a 1 km range is past any floor the rig drives on.
+  if (!(c.maxRangeM > 0 && c.maxRangeM <= 1000))
+    node.fail("max_range_m", "is " + std::to_string(c.maxRangeM) + ", out of range", "(0, 1000] m");
   if (!(c.ambient >= 0 && c.ambient <= 1)) node.fail("ambient", "out of range", "0 ... 1");
   const ConfigNode s = node.child("sensor");
   DepthSensorModel& m = c.sensor;

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <limits>
 #include <numeric>
@@ -1024,9 +1025,19 @@ void smoothLateField(LateField& late, double fraction) {
   }
 }
 
+// Every key's range, physical or practical: values outside them describe no room, air or rig (or
+// ask for a request no machine finishes), so they are errors, not outputs. The message names the
+// value and the range.
 void validate(const PropagationConfig& c) {
   auto fail = [](const std::string& field, const std::string& expected) {
     throw InputError("invalid simulation setting", {"", field, expected});
+  };
+  auto within = [](const std::string& field, double v, double lo, double hi, const std::string& expected) {
+    if (!(v >= lo && v <= hi)) {
+      char text[96];
+      std::snprintf(text, sizeof text, "is %.6g, out of range", v);
+      throw InputError(text, {"", field, expected});
+    }
   };
   if (c.rays < 1) fail("rays", "at least 1");
   if (c.batchRays < 1) fail("batch_rays", "at least 1");
@@ -1035,22 +1046,29 @@ void validate(const PropagationConfig& c) {
     fail("specular_order", "0 ... " + std::to_string(PropagationConfig::kMaxSpecularOrder));
   // The enumeration keeps a P x P table (8 bytes a pair): 1e7 bounds it at 80 MB.
   if (c.specularCompleteBudget > 10'000'000) fail("specular_complete_budget", "0 ... 1e7 plane sequences");
-  if (!(c.durationSeconds > 0)) fail("duration_s", "> 0");
-  if (!(c.splitTimeSeconds >= 0)) fail("split_time_s", ">= 0");
-  if (!(c.lateBinSeconds > 0)) fail("late_bin_s", "> 0");
+  // 1 ms (a few dozen samples) to 30 s (three times a cathedral's reverberation time).
+  within("duration_s", c.durationSeconds, 1e-3, 30.0, "1e-3 ... 30 s");
+  within("split_time_s", c.splitTimeSeconds, 0.0, 30.0, "0 ... 30 s (at or past duration_s: no late field)");
+  // From below one sample at 96 kHz to 0.1 s (coarser bins would blur the decay they carry).
+  within("late_bin_s", c.lateBinSeconds, 1e-5, 0.1, "1e-5 ... 0.1 s");
   if (!(c.lateSmoothing >= 0 && c.lateSmoothing <= 1)) fail("late_smoothing", "0 (off) ... 1");
-  if (!(c.earlyBinSeconds >= 0)) fail("early_bin_s", ">= 0 (0: every early arrival kept)");
+  within("early_bin_s", c.earlyBinSeconds, 0.0, 0.01, "0 (every early arrival kept) ... 0.01 s");
   if (c.earlyDirectionCells < 1 || c.earlyDirectionCells > 64) fail("early_direction_cells", "1 ... 64");
   // The grid's cells bound its memory (4 bytes of index each, 100 bytes where occupied): at most 1e7.
   if (c.earlyBinSeconds > 0 &&
       std::min(c.splitTimeSeconds, c.durationSeconds) / c.earlyBinSeconds * 6.0 * c.earlyDirectionCells * c.earlyDirectionCells > 1e7)
     fail("early_bin_s", "min(split_time_s, duration_s) / early_bin_s x 6 early_direction_cells^2 at most 1e7 cells");
+  // A sphere around the head: it shrinks to the nearest surface anyway; 2 m is past any rig.
   if (!(c.receiverRadiusMetres > 0)) fail("receiver_radius_m", "> 0");
+  within("receiver_radius_m", c.receiverRadiusMetres, 0.0, 2.0, "(0, 2] m");
+  // 300 dB is past the dynamic range of doubles' use here (and of any recording by 150 dB).
+  within("energy_threshold_db", c.energyThresholdDb, -300.0, 0.0, "-300 ... 0 dB, below 0");
   if (!(c.energyThresholdDb < 0)) fail("energy_threshold_db", "< 0");
   if (!(c.rouletteDb <= 0 && c.rouletteDb > -300)) fail("roulette_db", "0 (off) or in (-300, 0)");
   if (!(c.air.relativeHumidity >= 0 && c.air.relativeHumidity <= 100)) fail("air.humidity_percent", "0 ... 100");
-  if (!(c.air.temperatureC > -273.15)) fail("air.temperature_c", "> -273.15");
-  if (!(c.air.pressureKPa > 0)) fail("air.pressure_kpa", "> 0");
+  // Air a rig can drive in: indoor and outdoor temperatures, pressures from sea level to 5 km up.
+  within("air.temperature_c", c.air.temperatureC, -50.0, 60.0, "-50 ... 60 C");
+  within("air.pressure_kpa", c.air.pressureKPa, 50.0, 120.0, "50 ... 120 kPa");
   if (c.threads < 0 || c.threads > 4096) fail("threads", "0 (all) ... 4096");
 }
 

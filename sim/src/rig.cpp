@@ -19,6 +19,14 @@ Rig parseRig(const ConfigNode& node) {
   if (!(rig.headHeightM > 0.0 && rig.headHeightM < 3.0)) node.fail("head_height_m", "out of range", "0 < h < 3 m");
   rig.speakerOffsetRig = readVec3(node, "speaker_offset_m", rig.speakerOffsetRig);
   rig.cameraOffsetRig = readVec3(node, "camera_offset_m", rig.cameraOffsetRig);
+  // Both sit on the car: within 2 m of the head's centre on every axis.
+  for (const auto& [key, offset] : {std::pair<const char*, Vec3>{"speaker_offset_m", rig.speakerOffsetRig},
+                                    {"camera_offset_m", rig.cameraOffsetRig}})
+    if (!(offset.cwiseAbs().maxCoeff() <= 2.0)) {
+      char message[160];
+      std::snprintf(message, sizeof message, "is [%.6g, %.6g, %.6g], off the car", offset.x(), offset.y(), offset.z());
+      node.fail(key, message, "each component within -2 ... 2 m of the head's centre");
+    }
   rig.headRadiusM = node.get("head_radius_m", rig.headRadiusM);
   if (!(rig.headRadiusM >= 0.0 && rig.headRadiusM < 0.5)) node.fail("head_radius_m", "out of range", "0 <= r < 0.5 m");
   auto outside = [&](const char* key, const Vec3& offset, const char* what) {

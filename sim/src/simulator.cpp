@@ -72,7 +72,9 @@ ResourceEstimate estimateResources(const SimulationConfig& c) {
   e.bytesByKey = {{"duration_s", c.acoustics.propagation.durationSeconds * fs * 80.0},
                   {"recording.sensor.frames", static_cast<double>(c.recording.sensor.frames) * 320.0},
                   {"camera", cameraRays * 48.0},
-                  {"rays", std::min(rays, static_cast<double>(c.acoustics.propagation.batchRays) * e.cores) * 512.0}};
+                  {"rays", std::min(rays, static_cast<double>(c.acoustics.propagation.batchRays) * e.cores) * 512.0},
+                  // the octave bank and its spectra: about 330 bytes a tap (measured at 1e7 taps: 3.3 GB)
+                  {"synthesis.filter_length", static_cast<double>(c.acoustics.synthesis.filterLength) * 330.0}};
   for (const auto& [key, v] : e.secondsByKey) e.seconds += v;
   e.bytes = 64.0e6;  // the program, the scene and the HRIRs
   for (const auto& [key, v] : e.bytesByKey) e.bytes += v;

@@ -300,8 +300,10 @@ std::vector<float> BandTrains::render() const {
 void validate(const SynthesisConfig& c) {
   if (c.sampleRate < 8000 || c.sampleRate > 384000)
     throw InputError("invalid synthesis setting", {"", "sample_rate_hz", "8000 ... 384000"});
-  if (c.filterLength < 65 || c.filterLength % 2 == 0)
-    throw InputError("invalid synthesis setting", {"", "filter_length", "an odd number >= 65"});
+  // 65535 taps are 1.5 s at 44.1 kHz, hundreds of periods of the lowest octave (125 Hz): longer
+  // banks only cost memory (about 330 bytes a tap) and time.
+  if (c.filterLength < 65 || c.filterLength > 65535 || c.filterLength % 2 == 0)
+    throw InputError("is " + std::to_string(c.filterLength) + ", out of range", {"", "filter_length", "an odd number, 65 ... 65535"});
   if (c.sincHalfWidth < 2 || c.sincHalfWidth > 256)
     throw InputError("invalid synthesis setting", {"", "sinc_half_width", "2 ... 256"});
 }

@@ -191,7 +191,8 @@ set_tests_properties(cli.slurm_cluster_array_requeue_merge PROPERTIES SKIP_RETUR
 # Requests that would exhaust time, memory or disk are refused up front with the estimate and the
 # key that causes it; nothing is written.
 foreach(case "rays_1e12|{\\\"rays\\\": 1000000000000}|rays: one pose would take about .* days"
-              "duration_1e6|{\\\"duration_s\\\": 1000000}|duration_s: one pose would need about .* GB of memory"
+              "duration_1e6|{\\\"duration_s\\\": 1000000}|duration_s: is 1e\\+06, out of range \\(expected 1e-3 ... 30 s\\)"
+              "filter_length_1e9|{\\\"synthesis\\\": {\\\"filter_length\\\": 999999999}}|synthesis.filter_length: is 999999999, out of range"
               "frames_1e9|{\\\"recording\\\": {\\\"sensor\\\": {\\\"frames\\\": 1000000000}}}|recording.sensor.frames: one pose would need about"
               "binaural_threads_1e6|{\\\"binaural\\\": {\\\"threads\\\": 1000000}}|binaural.threads: out of range")
   string(REPLACE "|" ";" parts "${case}")
@@ -200,8 +201,14 @@ foreach(case "rays_1e12|{\\\"rays\\\": 1000000000000}|rays: one pose would take 
   list(GET parts 2 expected)
   add_test(NAME cli.refuses_exhausting_${name}
     COMMAND sh -c "d=$(mktemp -d) && echo \"${json}\" > $d/c.json && '${BV_EXE}' simulate --scene shoebox --pose 3,2,0.3,0 --config $d/c.json --out $d/o 2>&1; echo rc=$?; test ! -e $d/o; rm -r $d")
-  set_tests_properties(cli.refuses_exhausting_${name} PROPERTIES PASS_REGULAR_EXPRESSION "c.json: ${expected}.*rc=1")
+  set_tests_properties(cli.refuses_exhausting_${name} PROPERTIES PASS_REGULAR_EXPRESSION "c.json: ${expected}.*rc=1" TIMEOUT 20)
 endforeach()
+# A sample count far past any disk is refused at once with the estimate (it was counted in a loop
+# over the samples: a minute of silence at 1e14).
+add_test(NAME cli.refuses_exhausting_samples_1e14
+  COMMAND sh -c "d=$(mktemp -d) && '${BV_EXE}' make-dataset --scenes shoebox --samples 99999999999999 --out $d/o 2>&1; echo rc=$?; test ! -e $d/o/dataset.json; rm -r $d")
+set_tests_properties(cli.refuses_exhausting_samples_1e14 PROPERTIES
+  PASS_REGULAR_EXPRESSION "--samples: 99999999999999 samples would take about .* GB.*rc=1" TIMEOUT 20)
 add_test(NAME cli.refuses_a_dataset_larger_than_the_disk
   COMMAND sh -c "d=$(mktemp -d) && '${BV_EXE}' make-dataset --samples 1000000000 --out $d/o/ds 2>&1; echo rc=$?; test ! -e $d/o; rm -r $d")
 set_tests_properties(cli.refuses_a_dataset_larger_than_the_disk PROPERTIES PASS_REGULAR_EXPRESSION "--samples: 1000000000 samples would take about .* GB .* free.*rc=1")

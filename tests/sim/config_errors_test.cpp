@@ -110,6 +110,30 @@ TEST(ConfigErrors, AcousticsAndSynthesis) {
   expectNamed(R"({"rig": {"head_height_m": 5}})", "rig.head_height_m", "out of range");
 }
 
+// The values no room, air or rig has (issue 26's list), each refused naming the key, the value and
+// the range; the edges of each range are accepted.
+TEST(ConfigErrors, PhysicalRanges) {
+  expectNamed(R"({"air": {"temperature_c": 1e300}})", "air.temperature_c", "is 1e+300, out of range (expected -50 ... 60 C)");
+  expectNamed(R"({"air": {"temperature_c": -60}})", "air.temperature_c", "-50 ... 60 C");
+  expectNamed(R"({"air": {"pressure_kpa": 1e300}})", "air.pressure_kpa", "50 ... 120 kPa");
+  expectNamed(R"({"air": {"pressure_kpa": 10}})", "air.pressure_kpa", "is 10, out of range");
+  expectNamed(R"({"rig": {"camera_offset_m": [1e9, 0, 0]}})", "rig.camera_offset_m", "is [1e+09, 0, 0], off the car");
+  expectNamed(R"({"rig": {"speaker_offset_m": [100, 0, 0]}})", "rig.speaker_offset_m", "within -2 ... 2 m");
+  expectNamed(R"({"receiver_radius_m": 1e300})", "receiver_radius_m", "(0, 2] m");
+  expectNamed(R"({"duration_s": 1e-300})", "duration_s", "1e-3 ... 30 s");
+  expectNamed(R"({"late_bin_s": 1e-12})", "late_bin_s", "1e-5 ... 0.1 s");
+  expectNamed(R"({"late_bin_s": 1e-300})", "late_bin_s", "1e-5 ... 0.1 s");
+  expectNamed(R"({"energy_threshold_db": -1e300})", "energy_threshold_db", "-300 ... 0 dB");
+  expectNamed(R"({"binaural": {"exact_diffuse_until_s": 1e300}})", "binaural.exact_diffuse_until_s", "0 ... 30 s");
+  expectNamed(R"({"split_time_s": 1e300})", "split_time_s", "0 ... 30 s");
+  expectNamed(R"({"camera": {"max_range_m": 1e300}})", "camera.max_range_m", "(0, 1000] m");
+  expectNamed(R"({"synthesis": {"filter_length": 999999999}})", "synthesis.filter_length", "is 999999999, out of range");
+  EXPECT_EQ(errorOf(R"({"air": {"temperature_c": -50, "pressure_kpa": 120}, "duration_s": 0.001, "late_bin_s": 1e-5,
+                        "receiver_radius_m": 2, "energy_threshold_db": -300, "rig": {"camera_offset_m": [2, -2, 0.5]},
+                        "synthesis": {"filter_length": 65535}, "camera": {"max_range_m": 1000}})"),
+            "(no error)");
+}
+
 TEST(ConfigErrors, PosesAndHrtf) {
   expectNamed(R"({"poses": {"count": 0}})", "poses.count", "out of range");
   expectNamed(R"({"poses": {"step_m": 1}})", "poses.step_m", "out of range");
