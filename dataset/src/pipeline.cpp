@@ -137,7 +137,9 @@ PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node, const Pipeline
     node.fail("envelope_bin", "out of range", "samples per bin in [1, 4096]");
   if (!(c.encodingOptions.mu > 0 && c.encodingOptions.mu <= 1e6)) node.fail("mu", "out of range", "(0, 1e6]");
   if (c.window.samples < 0) node.fail("window_samples", "must not be negative", "samples > 0, or 0 for max_depth's");
-  if (!(c.window.speedOfSoundMps > 0)) node.fail("speed_of_sound_m_s", "must be positive", "m/s > 0");
+  // Air from -50 to 60 C (sim's range) carries sound at 300-370 m/s; 200-400 leaves room for a user's own.
+  if (!(c.window.speedOfSoundMps >= 200 && c.window.speedOfSoundMps <= 400))
+    node.fail("speed_of_sound_m_s", "is " + std::to_string(c.window.speedOfSoundMps) + " m/s, out of range", "200 ... 400 m/s");
   if (c.window.prerollSamples < 0) node.fail("preroll_samples", "must not be negative", "samples >= 0");
   if (!(c.window.onsetThreshold > 0 && c.window.onsetThreshold <= 1))
     node.fail("onset_threshold", "out of range", "a fraction of the peak in (0, 1]");

@@ -104,8 +104,20 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   auto nonNegative = [&](const char* key, double v) {
     if (!(v >= 0)) node.fail(key, "must not be negative", "a number >= 0");
   };
+  // Practical ranges: an Adam step above 1, a loss weight above 1e4 or a depth past 1 km trains
+  // nothing a user meant.
+  auto within = [&](const char* key, double v, double lo, double hi, const char* expected) {
+    if (!(v >= lo && v <= hi)) node.fail(key, "is " + std::to_string(v) + ", out of range", expected);
+  };
   positive("lr", c.lr);
   positive("lr_d", c.lrD);
+  within("lr", c.lr, 0, 1, "(0, 1]");
+  within("lr_d", c.lrD, 0, 1, "(0, 1]");
+  within("weight_decay", c.weightDecay, 0, 1, "0 ... 1");
+  within("lambda_gan", c.lambdaGan, 0, 1e4, "0 ... 1e4");
+  within("gray_weight", c.grayWeight, 0, 1e4, "0 ... 1e4");
+  within("min_delta", c.minDelta, 0, 1, "0 ... 1 (of the normalised L1)");
+  within("max_depth_m", c.maxDepthM, 0, 1000, "0 (the dataset's) ... 1000 m");
   if (!(c.beta1 >= 0 && c.beta1 < 1)) node.fail("beta1", "out of range", "[0, 1)");
   if (!(c.beta2 >= 0 && c.beta2 < 1)) node.fail("beta2", "out of range", "[0, 1)");
   nonNegative("weight_decay", c.weightDecay);

@@ -44,8 +44,8 @@ void PoseSamplerConfig::validate(const std::string& source, const std::string& k
   if (count < 1 || count > 10000000) fail("count", "1 ... 10^7");
   if (!(headHeightM > 0 && headHeightM < 3)) fail("head_height_m", "(0, 3) m");
   if (!(clearanceRadiusM > 0 && clearanceRadiusM < 5)) fail("clearance_radius_m", "(0, 5) m");
-  if (!(floorClearanceM >= 0 && floorClearanceM < rigTopM)) fail("floor_clearance_m", "[0, rig_top_m)");
   if (!(rigTopM >= headHeightM && rigTopM < 5)) fail("rig_top_m", "[head_height_m, 5) m");
+  if (!(floorClearanceM >= 0 && floorClearanceM < rigTopM)) fail("floor_clearance_m", "[0, rig_top_m)");
   if (!(stepM > 0 && stepM <= clearanceRadiusM))
     fail("step_m", "(0, clearance_radius_m]: a step longer than the clearance could jump through a thin obstacle");
   if (!(turnSigmaRadians >= 0 && turnSigmaRadians <= kPi)) fail("turn_sigma_rad", "[0, pi]");

@@ -73,8 +73,11 @@ CameraConfig parseCamera(const ConfigNode& node) {
   if (!(m.grazingCosine >= 0 && m.grazingCosine < 1)) s.fail("grazing_cosine", "out of range", "0 ... 1");
   if (!(m.edgeDropProbability >= 0 && m.edgeDropProbability <= 1))
     s.fail("edge_drop_probability", "out of range", "0 ... 1");
-  if (!(m.edgeRelativeJump > 0)) s.fail("edge_relative_jump", "must be positive");
-  if (!(m.noiseCoefficientPerM >= 0)) s.fail("noise_coefficient_per_m", "must be non-negative");
+  // A relative depth jump (0.1: 10 %) above 100 x marks no edge; a noise sd of 1 / m gives 100 % at 1 m.
+  if (!(m.edgeRelativeJump > 0 && m.edgeRelativeJump <= 100))
+    s.fail("edge_relative_jump", "is " + std::to_string(m.edgeRelativeJump) + ", out of range", "(0, 100]");
+  if (!(m.noiseCoefficientPerM >= 0 && m.noiseCoefficientPerM <= 1))
+    s.fail("noise_coefficient_per_m", "is " + std::to_string(m.noiseCoefficientPerM) + ", out of range", "0 ... 1 per metre");
   return c;
 }
 

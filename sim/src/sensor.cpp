@@ -28,6 +28,7 @@ std::optional<BadValue> checkBandPass(const ResponseConfig& c, int sampleRate) {
   const std::string corners = "band-pass corners " + number(c.lowHz) + " and " + number(c.highHz) + " Hz";
   const std::string expected =
       "0 < low_hz < high_hz < " + number(nyquist) + " Hz, the Nyquist frequency at " + std::to_string(sampleRate) + " Hz";
+  if (!(c.highHz > 0.0 && c.highHz < nyquist)) return BadValue{"high_hz", corners, expected};
   if (!(c.lowHz > 0.0 && c.lowHz < c.highHz)) return BadValue{"low_hz", corners, expected};
   if (!(c.highHz < nyquist)) return BadValue{"high_hz", corners, expected};
   if (c.order < 2 || c.order > 8 || c.order % 2 != 0)
@@ -80,7 +81,8 @@ NoiseConfig NoiseConfig::fromConfig(const ConfigNode& node) {
   c.ambientEqDb = readOctaveGains(node, "ambient_eq_db");
   for (const auto& [key, v] : {std::pair<const char*, double>{"self_noise_dbfs", c.selfNoiseDbfs},
                                 {"ambient_noise_dbfs", c.ambientNoiseDbfs}})
-    if (!std::isfinite(v) || v > 20.0) node.fail(key, "noise level " + std::to_string(v) + " dBFS", "<= 20");
+    // -200 dBFS is 150 dB below any converter's floor: a noise-free recording.
+    if (!(v >= -200.0 && v <= 20.0)) node.fail(key, "noise level " + std::to_string(v) + " dBFS", "-200 ... 20");
   return c;
 }
 

@@ -27,7 +27,10 @@ std::optional<BadValue> checkSweep(const SourceSignalConfig& c, int sampleRate) 
   if (!(c.f1Hz > 0.0 && c.f1Hz < nyquist)) return BadValue{"f1_hz", "end frequency " + number(c.f1Hz) + " Hz", band};
   if (!(c.durationSeconds > 0.0) || c.durationSeconds > 60.0)
     return BadValue{"duration_s", "duration " + number(c.durationSeconds) + " s", "in (0, 60]"};
-  if (!std::isfinite(c.amplitude)) return BadValue{"amplitude", "non-finite amplitude", "a number"};
+  // Full scale is 1; 100 (40 dB over it) is past any recording the sensor can clip to.
+  if (!(std::abs(c.amplitude) <= 100.0)) return BadValue{"amplitude", "amplitude " + number(c.amplitude), "-100 ... 100 (full scale 1)"};
+  if (!(c.fadeOutSeconds >= 0.0 && c.fadeOutSeconds <= c.durationSeconds))
+    return BadValue{"fade_out_s", "fade-out " + number(c.fadeOutSeconds) + " s", "0 ... duration_s"};
   if (!(c.fadeInSeconds >= 0.0 && c.fadeOutSeconds >= 0.0 && c.fadeInSeconds + c.fadeOutSeconds <= c.durationSeconds))
     return BadValue{"fade_in_s",
                     "fades of " + number(c.fadeInSeconds) + " + " + number(c.fadeOutSeconds) + " s do not fit the sweep",

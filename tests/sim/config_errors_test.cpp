@@ -83,7 +83,7 @@ TEST(ConfigErrors, SensorValues) {
   expectNamed(R"({"recording": {"sensor": {"latency_samples": 30000}}})", "recording.sensor.latency_samples",
               "in [0, frames)");
   expectNamed(R"({"recording": {"sensor": {"noise": {"self_noise_dbfs": 30}}}})",
-              "recording.sensor.noise.self_noise_dbfs", "<= 20");
+              "recording.sensor.noise.self_noise_dbfs", "-200 ... 20");
   expectNamed(R"({"recording": {"sensor": {"gain_db": 1e9}}})", "recording.sensor.gain_db", "gain 1e+09 dB");
 }
 
