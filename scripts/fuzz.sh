@@ -3,7 +3,7 @@
 # build-fuzz/, libtorch off) and runs each for SECONDS (default 10) from a seed corpus of valid
 # files (tests' shipped scenes, a generated wav, npy and CSV). Prints the executions per target;
 # a crash stops with libFuzzer's report and the input saved as BUILD_DIR/crash-*.
-#   scripts/fuzz.sh [SECONDS] [TARGET ...]        (targets: npy csv wav config plan mesh)
+#   scripts/fuzz.sh [SECONDS] [TARGET ...]        (targets: npy csv wav config plan mesh obj gltf glb)
 # The CI test runs every target for a few seconds with a fixed seed; a longer run, e.g.
 #   scripts/fuzz.sh 3600 config plan
 # is what to do before a release.
@@ -13,7 +13,7 @@ build="${BUILD_DIR:-$root/build-fuzz}"
 seconds="${1:-10}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(npy csv wav config plan mesh)
+[ ${#targets[@]} -gt 0 ] || targets=(npy csv wav config plan mesh obj gltf glb)
 mkdir -p "$build"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DBV_FUZZ=ON -DBV_SANITIZE=ON -DBV_WITH_TORCH=OFF -DBV_BUILD_TESTS=OFF -DBV_BUILD_BENCH=OFF > "$build/configure.log" 2>&1 ||
@@ -29,6 +29,9 @@ seed() {  # seed <target> <files...>
 }
 seed plan "$root"/scenes/data/scenes/*.plan.json
 seed mesh "$root"/scenes/data/scenes/plate.obj
+seed obj "$root"/tests/fuzz/seeds/triangle.obj "$root"/scenes/data/scenes/plate.obj
+seed gltf "$root"/tests/fuzz/seeds/triangle.gltf
+seed glb "$root"/tests/fuzz/seeds/triangle.glb
 seed config "$root"/scripts/configs/*.json
 printf 'audio path,audio file name,depth path,depth file name,camera path,camera file name\naudio,0.wav,depth,0.npy,camera,0.jpeg\n' > "$corpus/csv.seed"
 seed csv "$corpus/csv.seed"
@@ -51,7 +54,8 @@ for t in "${targets[@]}"; do
   log="$build/fuzz_$t.log"
   if ASAN_OPTIONS=detect_leaks=0 "$build/tests/fuzz/fuzz_$t" -seed=1 -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=2048 \
        -timeout=10 -artifact_prefix="$build/crash-$t-" "$corpus/$t" > "$log" 2>&1; then
-    echo "fuzz_$t: $(grep -o 'Done [0-9]* runs' "$log" | tail -1 | cut -d' ' -f2) executions in ${seconds} s, no crash"
+    runs=$(grep -o 'Done [0-9]* runs' "$log" | tail -1 | cut -d' ' -f2)
+    echo "fuzz_$t: $runs executions in ${seconds} s ($((runs * 60 / seconds)) a minute), no crash"
   else
     echo "fuzz_$t: FOUND A CRASH (input: $(ls "$build"/crash-$t-* 2>/dev/null | head -1)); log: $log"
     tail -30 "$log"

@@ -1654,6 +1654,9 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
   ExperimentSummary summary;
   summary.runs = static_cast<int>(runs.size());
   if (compute) {
+    // The evaluations and probes of what is already trained come before more training, so a
+    // table resumed for a short while gains its baselines first.
+    tables(true);
     std::size_t k = 0;
     for (const RunSpec& r : runs) {
       ++k;

@@ -2,6 +2,7 @@
 
 #include <assimp/Exporter.hpp>
 #include <assimp/DefaultIOSystem.h>
+#include <assimp/IOStream.hpp>
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
@@ -29,6 +30,26 @@
 namespace bv::scenes {
 namespace {
 
+// assimp 5.2's MTL reader writes through its current material, which is null before the first
+// `newmtl`: a material library whose first statement is anything else ("norm...", "map_Kd ...",
+// "Kd 1 1 1") crashes it (found by the obj fuzzer). Such a library is refused before assimp reads
+// it; the text says which line. Empty when the library starts as it must.
+std::string mtlStatementBeforeNewmtl(const std::string& text) {
+  std::size_t line = 0;
+  for (std::size_t at = 0; at < text.size();) {
+    const std::size_t end = std::min(text.find('\n', at), text.size());
+    ++line;
+    std::size_t b = at;
+    while (b < end && (text[b] == ' ' || text[b] == '\t' || text[b] == '\r')) ++b;
+    if (b < end && text[b] != '#') {
+      if (text.compare(b, 6, "newmtl") == 0) return "";
+      return "line " + std::to_string(line) + " has a statement before any newmtl (a material library starts with newmtl)";
+    }
+    at = end + 1;
+  }
+  return "";
+}
+
 // The files a mesh refers to (glTF buffers and images, an OBJ's material library) are read only
 // from the mesh's own folder or below it: a URI such as "../../etc/passwd" or "/etc/passwd" is
 // refused (and remembered, so the import fails naming it) instead of followed.
@@ -42,9 +63,12 @@ class ConfinedIOSystem : public Assimp::DefaultIOSystem {
       if (refused_.empty()) refused_ = file;
       return nullptr;
     }
+    if (badMaterialFile(file)) return nullptr;
     return Assimp::DefaultIOSystem::Open(file, mode);
   }
   const std::string& refused() const { return refused_; }
+  // A material library assimp must not parse (see mtlStatementBeforeNewmtl), with what is wrong.
+  const std::string& badMaterial() const { return badMaterial_; }
   const std::filesystem::path& base() const { return base_; }
 
  private:
@@ -54,8 +78,18 @@ class ConfinedIOSystem : public Assimp::DefaultIOSystem {
     if (!ok && refused_.empty()) refused_ = file;
     return ok;
   }
+  bool badMaterialFile(const char* file) {
+    std::string ext = std::filesystem::path(file).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (ext != ".mtl" || !Assimp::DefaultIOSystem::Exists(file)) return false;
+    const std::string why = mtlStatementBeforeNewmtl(readFile(file));
+    if (why.empty()) return false;
+    if (badMaterial_.empty()) badMaterial_ = std::string(file) + ": " + why;
+    return true;
+  }
   std::filesystem::path base_;
   mutable std::string refused_;
+  std::string badMaterial_;
 };
 
 
@@ -468,39 +502,34 @@ void exportScene(const Scene& scene, const std::string& path) {
   }
 }
 
+namespace {
+
 // assimp builds a glTF node hierarchy, and frees it, recursively: a deep one overflows the stack
 // (100,000 nested nodes crashed the import). The hierarchy is measured here first, iteratively,
 // from the file's JSON (a .gltf, or a .glb's first chunk), and refused beyond kMaxNodeDepth or
 // when a node is its own ancestor (assimp would recurse forever).
 constexpr std::size_t kMaxNodeDepth = 1000;
 
-void checkGltfNodeHierarchy(const std::string& path) {
-  const std::string ext = lowerExtension(path);
-  if (ext != ".gltf" && ext != ".glb") return;
-  std::string text;
-  if (ext == ".gltf") {
-    text = readFile(path);
-  } else {
-    std::ifstream in(path, std::ios::binary);
-    std::string head(20, '\0');
-    in.read(head.data(), 20);
-    head.resize(static_cast<std::size_t>(std::max<std::streamsize>(0, in.gcount())));
-    auto u32 = [&](std::size_t at) {
-      return static_cast<std::uint32_t>(static_cast<unsigned char>(head[at])) |
-             static_cast<std::uint32_t>(static_cast<unsigned char>(head[at + 1])) << 8 |
-             static_cast<std::uint32_t>(static_cast<unsigned char>(head[at + 2])) << 16 |
-             static_cast<std::uint32_t>(static_cast<unsigned char>(head[at + 3])) << 24;
-    };
-    if (head.size() < 20 || head.compare(0, 4, "glTF") != 0 || u32(16) != 0x4E4F534Au)
-      return;  // not a glTF 2 binary: assimp says what is wrong with it
-    const std::uint64_t length = u32(12);
-    std::error_code ec;
-    const std::uint64_t size = fs::file_size(path, ec);
-    if (ec || length > size - 20) throw InputError("truncated glb: its JSON chunk is cut short", {path});
-    text.resize(length);
-    in.read(text.data(), static_cast<std::streamsize>(length));
-    if (static_cast<std::uint64_t>(in.gcount()) != length) throw IoError("cannot read the glb's JSON chunk", {path});
-  }
+// A little-endian 32-bit word of `b` at `at` (the caller checked the length).
+std::uint32_t le32(const std::string& b, std::size_t at) {
+  return static_cast<std::uint32_t>(static_cast<unsigned char>(b[at])) |
+         static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 1])) << 8 |
+         static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 2])) << 16 |
+         static_cast<std::uint32_t>(static_cast<unsigned char>(b[at + 3])) << 24;
+}
+
+// The JSON of a glTF: a .gltf's bytes, or a .glb's first chunk (empty when the bytes are not a
+// glTF 2 binary: assimp says what is wrong with them). `source` names the file in messages.
+std::string gltfJson(const std::string& bytes, bool binary, const std::string& source) {
+  if (!binary) return bytes;
+  auto u32 = [&](std::size_t at) { return le32(bytes, at); };
+  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0 || u32(16) != 0x4E4F534Au) return "";
+  const std::uint64_t length = u32(12);
+  if (length > bytes.size() - 20) throw InputError("truncated glb: its JSON chunk is cut short", {source});
+  return bytes.substr(20, static_cast<std::size_t>(length));
+}
+
+void checkGltfHierarchyJson(const std::string& text, const std::string& path) {
   nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object() || !j.contains("nodes") || !j["nodes"].is_array()) return;  // assimp's to judge
   const nlohmann::json& nodes = j["nodes"];
@@ -544,42 +573,80 @@ void checkGltfNodeHierarchy(const std::string& path) {
     if (state[i] == 0) throw InputError("the node hierarchy has a cycle (node " + std::to_string(i) + ")", {path});
 }
 
-Scene importMesh(const std::string& path, const ImportOptions& options, ImportReport* report) {
-  ImportReport local;
-  ImportReport& rep = report ? *report : local;
-  rep = ImportReport{};
-  if (!fileExists(path)) throw IoError("mesh file not found", {path});
-  if (!(options.unitScale > 0 && std::isfinite(options.unitScale)))
-    throw InputError("unit scale must be a positive number", {path, "unit_scale"});
-  const std::string sidecar = sidecarPath(path);
-  const bool haveSidecar = options.useSidecar && fileExists(sidecar);
+// The guard on a file: a .gltf whole, a .glb's header and JSON chunk only (its buffers may be large).
+void checkGltfNodeHierarchy(const std::string& path) {
+  const std::string ext = lowerExtension(path);
+  if (ext != ".gltf" && ext != ".glb") return;
+  if (ext == ".gltf") return checkGltfHierarchyJson(readFile(path), path);
+  std::ifstream in(path, std::ios::binary);
+  std::string head(20, '\0');
+  in.read(head.data(), 20);
+  head.resize(static_cast<std::size_t>(std::max<std::streamsize>(0, in.gcount())));
+  if (head.size() < 20 || head.compare(0, 4, "glTF") != 0) return;
+  auto u32 = [&](std::size_t at) { return le32(head, at); };
+  if (u32(16) != 0x4E4F534Au) return;
+  const std::uint64_t length = u32(12);
+  std::error_code ec;
+  const std::uint64_t size = fs::file_size(path, ec);
+  if (ec || length > size - 20) throw InputError("truncated glb: its JSON chunk is cut short", {path});
+  std::string text(length, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(length));
+  if (static_cast<std::uint64_t>(in.gcount()) != length) throw IoError("cannot read the glb's JSON chunk", {path});
+  checkGltfHierarchyJson(text, path);
+}
 
+// An in-memory mesh refers to no other file: every name assimp asks for besides the mesh itself
+// (an OBJ's .mtl, a glTF's external buffer or image) is refused and remembered, as ConfinedIOSystem
+// refuses names outside the mesh's folder.
+class NoFilesIOSystem : public Assimp::IOSystem {
+ public:
+  bool Exists(const char* file) const override {
+    if (refused_.empty()) refused_ = file;
+    return false;
+  }
+  char getOsSeparator() const override { return '/'; }
+  Assimp::IOStream* Open(const char* file, const char* /*mode*/) override {
+    if (refused_.empty()) refused_ = file;
+    return nullptr;
+  }
+  void Close(Assimp::IOStream* stream) override { delete stream; }
+  const std::string& refused() const { return refused_; }
+
+ private:
+  mutable std::string refused_;
+};
+
+// The shipped name-pattern rules over the shipped library, read once (the fuzzers import thousands
+// of meshes a second); a copy is taken because an import may set its default material.
+const MaterialMapping& shippedMapping() {
+  static const MaterialMapping mapping = MaterialMapping::load(defaultMappingPath(), MaterialLibrary::shipped());
+  return mapping;
+}
+
+// The axis convention of a mesh named `path` (its sidecar's, when it has one and it is used).
+bool meshYUp(const std::string& path, const ImportOptions& options, const std::string* sidecar) {
   bool yUp = yUpByDefault(path);
   if (options.upAxis == UpAxis::Y) yUp = true;
   if (options.upAxis == UpAxis::Z) yUp = false;
-  if (options.upAxis == UpAxis::Auto && haveSidecar) {
-    const ConfigNode peek = ConfigNode::parseFile(sidecar);
+  if (options.upAxis == UpAxis::Auto && sidecar) {
+    const ConfigNode peek = ConfigNode::parseFile(*sidecar);
     yUp = peek.get("up_axis", yUp ? "y" : "z") == "y";
   }
+  return yUp;
+}
 
-  checkGltfNodeHierarchy(path);
-  Assimp::Importer importer;
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
-  auto* io = new ConfinedIOSystem(std::filesystem::path(path).parent_path());
-  importer.SetIOHandler(io);  // the importer owns it
-  const aiScene* ai = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_SortByPType);
-  if (!io->refused().empty())
-    throw InputError("names " + io->refused() + ", outside the mesh's folder " + io->base().string() +
-                         " (a mesh's buffers, images and material files must lie beside it)",
-                     {path});
-  if (!ai || !ai->mRootNode) throw InputError(std::string("cannot read mesh: ") + importer.GetErrorString(), {path});
-
+// assimp's scene as batvision's: triangles in world (z-up) metres with their materials, labels and
+// objects, every vertex and index checked. `path` names the mesh in messages.
+Scene sceneFromAssimp(const aiScene* ai, const std::string& path, const ImportOptions& options, bool yUp, bool haveSidecar,
+                      ImportReport& rep) {
   const MaterialLibrary loadedLib =
       options.libraryFile.empty() ? MaterialLibrary{} : MaterialLibrary::load(options.libraryFile);
   const MaterialLibrary& lib = options.libraryFile.empty() ? MaterialLibrary::shipped() : loadedLib;
   std::optional<MaterialMapping> mapping;
   if (!haveSidecar) {
-    mapping = MaterialMapping::load(options.mappingFile.empty() ? defaultMappingPath() : options.mappingFile, lib);
+    mapping = options.mappingFile.empty() && options.libraryFile.empty()
+                  ? shippedMapping()
+                  : MaterialMapping::load(options.mappingFile.empty() ? defaultMappingPath() : options.mappingFile, lib);
     if (options.defaultMaterial) {
       if (!lib.contains(*options.defaultMaterial)) {
         std::string known;
@@ -684,7 +751,78 @@ Scene importMesh(const std::string& path, const ImportOptions& options, ImportRe
                          "0.001 for mm)",
                      {path, "unit_scale", "an extent between " + std::to_string(options.minExtentM) + " and " +
                                               std::to_string(options.maxExtentM) + " m"});
+  return scene;
+}
+
+void checkUnitScale(const ImportOptions& options, const std::string& path) {
+  if (!(options.unitScale > 0 && std::isfinite(options.unitScale)))
+    throw InputError("unit scale must be a positive number", {path, "unit_scale"});
+}
+
+constexpr unsigned kImportSteps = aiProcess_Triangulate | aiProcess_SortByPType;
+
+}  // namespace
+
+Scene importMesh(const std::string& path, const ImportOptions& options, ImportReport* report) {
+  ImportReport local;
+  ImportReport& rep = report ? *report : local;
+  rep = ImportReport{};
+  if (!fileExists(path)) throw IoError("mesh file not found", {path});
+  checkUnitScale(options, path);
+  const std::string sidecar = sidecarPath(path);
+  const bool haveSidecar = options.useSidecar && fileExists(sidecar);
+  const bool yUp = meshYUp(path, options, haveSidecar ? &sidecar : nullptr);
+
+  checkGltfNodeHierarchy(path);
+  Assimp::Importer importer;
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
+  auto* io = new ConfinedIOSystem(std::filesystem::path(path).parent_path());
+  importer.SetIOHandler(io);  // the importer owns it
+  const aiScene* ai = importer.ReadFile(path, kImportSteps);
+  if (!io->refused().empty())
+    throw InputError("names " + io->refused() + ", outside the mesh's folder " + io->base().string() +
+                         " (a mesh's buffers, images and material files must lie beside it)",
+                     {path});
+  if (!io->badMaterial().empty()) throw InputError("its material library " + io->badMaterial(), {path});
+  if (!ai || !ai->mRootNode) throw InputError(std::string("cannot read mesh: ") + importer.GetErrorString(), {path});
+  Scene scene = sceneFromAssimp(ai, path, options, yUp, haveSidecar, rep);
   if (haveSidecar) rep.usedSidecar = applySidecar(scene, path, sidecar);
+  scene.checkConsistent();
+  return scene;
+}
+
+Scene importMeshBytes(const std::string& bytes, const std::string& name, const ImportOptions& options, ImportReport* report) {
+  ImportReport local;
+  ImportReport& rep = report ? *report : local;
+  rep = ImportReport{};
+  checkUnitScale(options, name);
+  const std::string ext = lowerExtension(name);
+  if (ext != ".obj" && ext != ".gltf" && ext != ".glb")
+    throw InputError("cannot read a mesh from memory in this format", {name, "", ".obj, .gltf or .glb"});
+  if (bytes.empty()) throw InputError("mesh is empty: no bytes", {name});
+  if (ext != ".obj") checkGltfHierarchyJson(gltfJson(bytes, ext == ".glb", name), name);
+  // An OBJ's material library is another file; refused here, before assimp, whose memory reader
+  // would otherwise fall back to reading the OBJ's own bytes as its material library.
+  if (ext == ".obj")
+    for (std::size_t at = 0; at < bytes.size();) {
+      const std::size_t end = std::min(bytes.find('\n', at), bytes.size());
+      std::size_t b = at;
+      while (b < end && (bytes[b] == ' ' || bytes[b] == '\t')) ++b;
+      if (bytes.compare(b, 6, "mtllib") == 0)
+        throw InputError("names a material library (" + bytes.substr(b, std::min<std::size_t>(end - b, 80)) +
+                             "): a mesh read from memory cannot refer to other files",
+                         {name});
+      at = end + 1;
+    }
+  Assimp::Importer importer;
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
+  auto* io = new NoFilesIOSystem;
+  importer.SetIOHandler(io);  // the importer owns it
+  const aiScene* ai = importer.ReadFileFromMemory(bytes.data(), bytes.size(), kImportSteps, ext.c_str() + 1);
+  if (!io->refused().empty())
+    throw InputError("names " + io->refused() + ": a mesh read from memory cannot refer to other files", {name});
+  if (!ai || !ai->mRootNode) throw InputError(std::string("cannot read mesh: ") + importer.GetErrorString(), {name});
+  Scene scene = sceneFromAssimp(ai, name, options, meshYUp(name, options, nullptr), false, rep);
   scene.checkConsistent();
   return scene;
 }

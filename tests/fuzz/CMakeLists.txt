@@ -1,10 +1,12 @@
-# The fuzz targets for the readers of user files: npy, CSV, WAV, simulation config, floor plan, OBJ
-# mesh. Each target is one LLVMFuzzerTestOneInput.
+# The fuzz targets for the readers of user files: npy, CSV, WAV, simulation config, floor plan, and
+# meshes: a file through importMesh (mesh), and each format from memory through importMeshBytes
+# (obj, gltf, glb: no file system in the loop, hundreds of times faster). Each target is one
+# LLVMFuzzerTestOneInput.
 #  - BV_FUZZ=ON (clang; scripts/fuzz.sh): fuzz_<target>, coverage-guided by libFuzzer, every library
 #    built with -fsanitize=fuzzer-no-link (and ASan + UBSan with BV_SANITIZE).
 #  - Otherwise (the tests' build, any compiler): fuzz_<target>_replay, the same target driven by
 #    replay_main.cpp (the seed files, then fixed-seed mutants of them); CTest runs them.
-set(BV_FUZZ_TARGETS npy csv wav config plan mesh)
+set(BV_FUZZ_TARGETS npy csv wav config plan mesh obj gltf glb)
 foreach(target ${BV_FUZZ_TARGETS})
   if(BV_FUZZ)
     add_executable(fuzz_${target} fuzz_${target}.cpp)
@@ -28,6 +30,9 @@ if(NOT BV_FUZZ)
   set(BV_FUZZ_SEEDS_config ${PROJECT_SOURCE_DIR}/scripts/configs/demo_real_like.json ${PROJECT_SOURCE_DIR}/scripts/configs/bv2_sample_calibrated.json)
   set(BV_FUZZ_SEEDS_plan ${scenes_dir}/shoebox.plan.json ${scenes_dir}/l_office.plan.json)
   set(BV_FUZZ_SEEDS_mesh ${scenes_dir}/plate.obj)
+  set(BV_FUZZ_SEEDS_obj ${seeds}/triangle.obj ${scenes_dir}/plate.obj)
+  set(BV_FUZZ_SEEDS_gltf ${seeds}/triangle.gltf)
+  set(BV_FUZZ_SEEDS_glb ${seeds}/triangle.glb)
   foreach(target ${BV_FUZZ_TARGETS})
     set(mutations 3000)
     if(target STREQUAL "plan" OR target STREQUAL "mesh" OR target STREQUAL "config")

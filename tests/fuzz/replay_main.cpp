@@ -84,14 +84,18 @@ int main(int argc, char** argv) {
   }
   std::mt19937_64 rng(seed);
   long runs = 0;
+  // BV_FUZZ_SAVE=FILE: every input is written there before it runs, so the one a crash stops at
+  // can be replayed alone (as libFuzzer saves its crash-* files).
+  const char* save = std::getenv("BV_FUZZ_SAVE");
+  auto run = [&](const std::vector<std::uint8_t>& b) {
+    if (save) std::ofstream(save, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+    LLVMFuzzerTestOneInput(b.data(), b.size());
+  };
   for (const std::string& f : files) {
     const std::vector<std::uint8_t> bytes = readBytes(f);
-    LLVMFuzzerTestOneInput(bytes.data(), bytes.size());
+    run(bytes);
     ++runs;
-    for (long m = 0; m < mutations; ++m, ++runs) {
-      const std::vector<std::uint8_t> b = mutate(bytes, rng);
-      LLVMFuzzerTestOneInput(b.data(), b.size());
-    }
+    for (long m = 0; m < mutations; ++m, ++runs) run(mutate(bytes, rng));
   }
   std::printf("%ld inputs from %zu seed file(s), no crash\n", runs, files.size());
   return 0;

@@ -346,6 +346,83 @@ TEST(MeshIo, DeepOrCyclicNodeHierarchiesAreRefusedNotACrash) {
   EXPECT_NE(truncated.find("truncated"), std::string::npos) << truncated;
 }
 
+// From memory: each format gives the scene its file gives (the name rules, no sidecar); a mesh that
+// names another file is refused naming it; the hierarchy guard holds; an unknown format is refused.
+TEST(MeshIo, BytesImportAsTheirFileAndReferToNoOtherFile) {
+  const std::string dir = tempDir("bytes");
+  OfficeParams p;
+  p.preset = "office";
+  p.rooms = 2;
+  const Scene scene = generateOffice(p, 3);
+  ImportOptions o;
+  o.useSidecar = false;
+  for (const char* ext : {".glb", ".gltf", ".obj"}) {
+    SCOPED_TRACE(ext);
+    const std::string path = dir + "/office" + ext;
+    exportScene(scene, path);
+    if (std::string(ext) == ".gltf") {
+      // The exported .gltf keeps its buffer in office.bin: refused from memory, naming it.
+      try {
+        (void)importMeshBytes(readFile(path), "office.gltf", o);
+        ADD_FAILURE() << "a .gltf naming an external buffer was read from memory";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("office.bin: a mesh read from memory cannot refer to other files"),
+                  std::string::npos) << e.what();
+      }
+      continue;
+    }
+    if (std::string(ext) == ".obj") {
+      try {
+        (void)importMeshBytes(readFile(path), "office.obj", o);
+        ADD_FAILURE() << "an .obj naming its .mtl was read from memory";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("mtllib office.mtl): a mesh read from memory cannot refer"), std::string::npos)
+            << e.what();
+      }
+      std::string text = readFile(path);
+      const auto at = text.find("mtllib");
+      text.erase(at, text.find('\n', at) - at);  // the same mesh without its material file
+      write(dir + "/plain.obj", text);
+      expectSameScene(importMesh(dir + "/plain.obj", o), importMeshBytes(text, "plain.obj", o));
+      continue;
+    }
+    expectSameScene(importMesh(path, o), importMeshBytes(readFile(path), "office.glb", o));
+  }
+  ImportOptions tiny = o;
+  tiny.defaultMaterial = "painted_plasterboard";
+  tiny.minExtentM = 0.01;
+  try {
+    (void)importMeshBytes(glbOf(chainGltf(100000)), "deep.glb", tiny);
+    ADD_FAILURE() << "a 100 000-deep hierarchy was read from memory";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("deep.glb: the node hierarchy is more than 1000 levels deep"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(importMeshBytes(chainGltf(200), "chain.gltf", tiny).triangleCount(), 1u);
+  EXPECT_THROW((void)importMeshBytes("solid x\nendsolid x\n", "x.stl", o), InputError);
+  EXPECT_THROW((void)importMeshBytes("", "x.obj", o), InputError);
+  fs::remove_all(dir);
+}
+
+// A material library whose first statement is not newmtl crashed assimp 5.2.4 (a null material):
+// refused naming the library and the line; one that starts with comments and newmtl reads.
+TEST(MeshIo, AMaterialLibraryThatDoesNotStartWithNewmtlIsRefused) {
+  const std::string dir = tempDir("mtl");
+  write(dir + "/a.obj", "mtllib a.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl wall\nf 1 2 3\n");
+  ImportOptions o;
+  o.useSidecar = false;
+  o.defaultMaterial = "painted_plasterboard";
+  for (const char* bad : {"normals\n", "# c\n\n  map_Kd x.png\nnewmtl wall\n", "Kd 1 1 1\n"}) {
+    write(dir + "/a.mtl", bad);
+    const std::string message = errorOf(dir + "/a.obj", o);
+    EXPECT_NE(message.find("a.mtl: line "), std::string::npos) << bad << ": " << message;
+    EXPECT_NE(message.find("before any newmtl"), std::string::npos) << message;
+  }
+  write(dir + "/a.mtl", "# made by hand\n\nnewmtl wall\nKd 0.8 0.8 0.8\n");
+  EXPECT_EQ(importMesh(dir + "/a.obj", o).triangleCount(), 1u);
+  fs::remove_all(dir);
+}
+
 TEST(MeshIo, ExportLeavesNoPrivateDirectoryAndCleansAKilledOnesUp) {
   // A killed export leaves ".<name>.export-<pid>"; the next export to that target removes it once
   // its process is gone, and an export never leaves its own.

@@ -47,6 +47,12 @@ struct ImportReport {
 // empty mesh, NaN/inf positions, out-of-range indices, absurd extents, unmapped names (without a
 // default), a sidecar that does not match.
 Scene importMesh(const std::string& path, const ImportOptions& options = {}, ImportReport* report = nullptr);
+// The same import from bytes in memory (the fuzzers' entry, and meshes that come from no folder):
+// `name` gives the format by its extension (.obj, .gltf, .glb) and names the mesh in messages. No
+// sidecar is read, and a mesh that refers to another file (an .mtl, an external buffer or image)
+// is refused naming it; embedded (data: URI or GLB) buffers are read.
+Scene importMeshBytes(const std::string& bytes, const std::string& name, const ImportOptions& options = {},
+                      ImportReport* report = nullptr);
 
 // Writes the mesh (format from the extension: .glb, .gltf, .obj) and its sidecar, each atomically.
 // Materials are named and carry the albedo as their diffuse colour, so the files open in Blender
