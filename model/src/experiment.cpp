@@ -1265,14 +1265,18 @@ void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
           << (method == "target_mean_image" ? "-" : spreadText(spreadOf(v["ood_l1"]))) << " | " << v["l1"].size() << " |\n";
       const Spread s = spreadOf(v["l1"]);
       row.insert(row.end(), {s.n ? s.mean : std::nan(""), s.n ? s.lo : std::nan(""), s.n ? s.hi : std::nan("")});
-      const bool network = method == "target_only" || method == "pretrain_finetune";
+      const bool network = method == "target_only" || method == "pretrain_finetune" || method == "source_only";
       if (f == sc.fractions.front() && network && s.n && (!first || s.mean < first->l1.mean)) {
         Metrics mean;
         if (!values["target_mean_image"]["l1"].empty()) {
           mean.done = true;
           mean.metres["l1"] = spreadOf(values["target_mean_image"]["l1"]).mean;
         }
-        first = AtFraction{method, label + " at " + percent(f) + " % of the target", s, probe, mean};
+        first = AtFraction{method,
+                           method == "source_only" ? label + ", no target data (against the baselines of " + percent(f) +
+                                                         " % of the target)"
+                                                   : label + " at " + percent(f) + " % of the target",
+                           s, probe, mean};
       }
     }
     tbl << "| " << percent(f) << " % | " << (n ? std::to_string(n) : "-") << " | baseline: ridge probe on the target subset | "
