@@ -704,6 +704,13 @@ Spread spreadOf(const std::vector<double>& v) {
   return s;
 }
 
+// An L1 against a baseline's, in per cent ("-12.3 %": lower, better).
+std::string relativeL1(double v, const Metrics& base) {
+  if (!base.done) return "pending";
+  const double b = base.metres.at("l1");
+  return (v <= b ? "-" : "+") + fmt(100 * std::abs(v - b) / b, 1) + " %";
+}
+
 std::string spreadText(const Spread& s, int digits = 3) {
   if (s.n == 0) return "pending";
   std::string t = fmt(s.mean, digits);
@@ -869,17 +876,12 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
          << ". L1 and RMSE in metres; d1 = share of pixels within 1.25x. Rows with several seeds: mean ± sd (min-max).\n\n"
          << "| row | input | seeds | in-domain L1 (m) | vs probe | vs mean image | d1 | RMSE (m) | out-of-domain L1 (m) | OOD d1 |\n"
             "|---|---|---|---|---|---|---|---|---|---|\n";
-  auto rel = [](double v, const Metrics& base) {
-    if (!base.done) return std::string("pending");
-    const double b = base.metres.at("l1");
-    return (v <= b ? "-" : "+") + fmt(100 * std::abs(v - b) / b, 1) + " %";
-  };
   std::vector<std::vector<double>> bars;
   std::vector<std::string> labels;
   for (const RowStats& st : stats) {
     const Spread l1 = spreadOf(st.l1);
     out.md << "| " << st.row.label << " | " << inputLabel(st.row.input) << " | " << st.l1.size() << " | " << spreadText(l1)
-           << " | " << (l1.n ? rel(l1.mean, probe) : "pending") << " | " << (l1.n ? rel(l1.mean, meanIn) : "pending") << " | "
+           << " | " << (l1.n ? relativeL1(l1.mean, probe) : "pending") << " | " << (l1.n ? relativeL1(l1.mean, meanIn) : "pending") << " | "
            << spreadText(spreadOf(st.d1)) << " | " << spreadText(spreadOf(st.rmse)) << " | " << spreadText(spreadOf(st.oodL1))
            << " | " << spreadText(spreadOf(st.oodD1)) << " |\n";
     std::string tick = st.row.id;  // gnuplot's enhanced text reads '_' as a subscript
@@ -1030,17 +1032,12 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
          << ". L1 and RMSE in metres; d1 = share of pixels within 1.25x; mean ± sd (min-max) over seeds.\n\n"
          << "| input | seeds | in-domain L1 (m) | vs probe | vs mean image | d1 | RMSE (m) | out-of-domain L1 (m) | OOD d1 |\n"
             "|---|---|---|---|---|---|---|---|---|\n";
-  auto rel = [](double v, const Metrics& base) {
-    if (!base.done) return std::string("pending");
-    const double b = base.metres.at("l1");
-    return (v <= b ? "-" : "+") + fmt(100 * std::abs(v - b) / b, 1) + " %";
-  };
   std::vector<std::vector<double>> bars;
   std::vector<std::string> labels;
   for (const InputStats& st : stats) {
     const Spread l1 = spreadOf(st.l1), o = spreadOf(st.oodL1);
     out.md << "| " << inputLabel(st.input) << " | " << st.l1.size() << " | " << spreadText(l1) << " | "
-           << (l1.n ? rel(l1.mean, probe) : "pending") << " | " << (l1.n ? rel(l1.mean, meanIn) : "pending") << " | "
+           << (l1.n ? relativeL1(l1.mean, probe) : "pending") << " | " << (l1.n ? relativeL1(l1.mean, meanIn) : "pending") << " | "
            << spreadText(spreadOf(st.d1)) << " | " << spreadText(spreadOf(st.rmse)) << " | " << spreadText(o) << " | "
            << spreadText(spreadOf(st.oodD1)) << " |\n";
     labels.push_back(inputLabel(st.input));
