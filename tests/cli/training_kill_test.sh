@@ -13,19 +13,32 @@ tiny_train_config "$d/train.json" '"batch_size": 4, "epochs": 30, "patience": 0,
  "checkpoint_every_steps": 1, "log_every_steps": 1, "gan": true, "seed": 5'
 "$exe" -q make-dataset --scenes shoebox l-office "preset:office?seed=3&rooms=2" --samples 24 --config "$d/sim.json" \
   --out "$d/data" --threads 2 > /dev/null
+t0=$(date +%s%N)
 "$exe" -q pretrain --data "$d/data" --out "$d/whole" --config "$d/train.json" --threads 1 > /dev/null
+whole_ms=$(( ($(date +%s%N) - t0) / 1000000 ))
 
-# Kill the run at random moments, resume, until it finishes.
-delays=${KILL_DELAYS:-$(for i in 1 2 3 4 5 6; do printf '%d.%d ' $((RANDOM % 4)) $((RANDOM % 10)); done)}
-echo "kill delays (s): $delays"
+# Kill the run at random moments, resume, until it finishes. The delays are drawn from 20-33 % of
+# the uninterrupted run's wall time, measured above, so that on any machine, fast or slow, at
+# least three kills land inside a run (each kill leaves more than two thirds of the work, start-up
+# included, to the next run) and the run still finishes within the six tries. The first
+# checkpoint comes at about 15 % of the run, so most kills land after some steps were saved.
+delays=${KILL_DELAYS:-$(for i in 1 2 3 4 5 6; do
+  ms=$(( whole_ms * (200 + RANDOM % 131) / 1000 )); printf '%d.%03d ' $((ms / 1000)) $((ms % 1000)); done)}
+echo "uninterrupted run: $whole_ms ms; kill delays (s): $delays"
 kills=0
+advanced=0
 for delay in $delays; do
   resume=""
   [ -f "$d/part/last.ckpt" ] && resume="--resume"
   "$exe" -q pretrain --data "$d/data" --out "$d/part" --config "$d/train.json" --threads 1 $resume > "$d/log" 2>&1 &
   pid=$!
+  before=$( { cksum < "$d/part/last.ckpt"; } 2>/dev/null || true)
   sleep "$delay"
-  if kill -9 $pid 2>/dev/null; then kills=$((kills + 1)); fi
+  if kill -9 $pid 2>/dev/null; then
+    kills=$((kills + 1))
+    after=$( { cksum < "$d/part/last.ckpt"; } 2>/dev/null || true)
+    [ -n "$after" ] && [ "$after" != "$before" ] && advanced=$((advanced + 1))
+  fi
   wait $pid 2>/dev/null || true
   # Nothing half-written is ever visible under its own name: every file present is complete.
   for f in "$d"/part/*.ckpt; do
@@ -38,8 +51,9 @@ resume=""
 [ -f "$d/part/last.ckpt" ] && resume="--resume"
 "$exe" -q pretrain --data "$d/data" --out "$d/part" --config "$d/train.json" --threads 1 $resume > "$d/log" 2>&1 ||
   { cat "$d/log"; exit 1; }
-echo "killed $kills times"
+echo "killed $kills times, $advanced of them after the run had saved new steps"
 test $kills -ge 3 || { echo "fewer than 3 kills landed inside a run: the test proves too little"; exit 1; }
+test $advanced -ge 2 || { echo "fewer than 2 kills came after new steps were saved: the test proves too little"; exit 1; }
 
 # The same losses and validation metrics in every epoch (timing columns aside) ...
 /usr/bin/python3 - "$d/whole/metrics.jsonl" "$d/part/metrics.jsonl" <<'PY'
