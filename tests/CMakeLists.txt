@@ -14,7 +14,7 @@ endfunction()
 
 bv_add_test(NAME core_tests
   SOURCES core/rng_test.cpp core/config_test.cpp core/check_test.cpp core/math_test.cpp
-          core/progress_test.cpp core/fs_test.cpp core/plot_test.cpp
+          core/progress_test.cpp core/fs_test.cpp core/plot_test.cpp core/stop_test.cpp
   LIBS bv::core)
 
 # Each module's tests live in tests/<module>/ and are globbed, one executable per module.

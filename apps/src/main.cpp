@@ -26,6 +26,7 @@ std::string commandLine(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  bv::startSignalWatcher();  // before any thread: SIGTERM and SIGINT never interrupt a compute thread
   CLI::App app{"batvision: simulate two-ear echoes in office scenes and learn depth from them"};
   app.set_version_flag("--version", bv::app::versionText());
   app.require_subcommand(0, 1);

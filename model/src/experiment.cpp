@@ -165,7 +165,7 @@ Scale scaleFor(ExperimentScale s) {
       c.expected =
           "on 2 CPU cores: datasets about 20 minutes each (10 400 samples), a source run about 8 minutes, a "
           "finetune or target-only run about 4 minutes; learning curve about 3 hours, transfer about 1.5 hours "
-          "more, seed table about 1.5 hours more; ablation: its datasets about 10 minutes, 20 runs of about 8 minutes";
+          "more, seed table about 5 hours more (1.5 at the step budget, 3 at 3 x the steps); ablation: its datasets about 10 minutes, 20 runs of about 8 minutes";
       break;
     case ExperimentScale::Paper:
       c.simOverlay = Json::object();
@@ -761,23 +761,26 @@ std::string headline(Output& out, const std::string& id, const std::string& labe
 // ---------------------------------------------------------------------------------------------
 // The learning curve.
 
-std::string lcRunId(const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed) {
-  return d.key + "_" + input + "_n" + std::to_string(n) + "_s" + std::to_string(seed);
+// A source run's id; stepsFactor > 1 names a run with that multiple of the scale's step budget.
+std::string lcRunId(const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed, int stepsFactor = 1) {
+  return d.key + "_" + input + "_n" + std::to_string(n) + (stepsFactor > 1 ? "_x" + std::to_string(stepsFactor) : "") +
+         "_s" + std::to_string(seed);
 }
 
 RunSpec lcRun(const Scale& s, const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed,
-              const std::string& arch = "rrdb", bool gan = false) {
+              const std::string& arch = "rrdb", bool gan = false, int stepsFactor = 1) {
   RunSpec r;
-  r.id = arch == "rrdb" && !gan ? lcRunId(d, input, n, seed)
+  r.id = arch == "rrdb" && !gan ? lcRunId(d, input, n, seed, stepsFactor)
                                 : "st_" + d.key + "_" + arch + "_" + input + (gan ? "_gan" : "_gen") + "_n" +
                                       std::to_string(n) + "_s" + std::to_string(seed);
   r.data = d.key;
   r.config = modelConfig(s, input, arch, gan);
   r.samples = n;
   r.config["seed"] = seed;
-  r.config["max_steps"] = s.steps;
+  r.config["max_steps"] = s.steps * stepsFactor;
   r.description = std::string(arch) + " + " + inputLabel(input) + (gan ? " + GAN" : "") + " on " +
-                  std::to_string(n) + " samples of " + d.key + ", seed " + std::to_string(seed);
+                  std::to_string(n) + " samples of " + d.key +
+                  (stepsFactor > 1 ? ", " + std::to_string(stepsFactor) + " x the steps" : "") + ", seed " + std::to_string(seed);
   return r;
 }
 
@@ -797,6 +800,14 @@ std::string sizeLabel(std::size_t n) {
 // The seed table's inputs, ranked with every seed on the RRDB generator.
 const std::vector<std::string>& seedTableInputs() {
   static const std::vector<std::string> inputs{"gcc", "spectrogram", "waveform"};
+  return inputs;
+}
+
+// ... and again with 3 x the step budget (nearer convergence: the ablation's 3 x rows moved the
+// spectrogram from 0.601 to 0.514 m), the ablation's best input first.
+constexpr int kSeedTableLongFactor = 3;
+const std::vector<std::string>& seedTableLongInputs() {
+  static const std::vector<std::string> inputs{"spectrogram", "gcc", "waveform"};
   return inputs;
 }
 
@@ -983,20 +994,29 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
   const Metrics none;
   struct InputStats {
     std::string input;
+    int factor = 1;  // the step budget's multiple
     std::map<std::uint64_t, double> l1BySeed;
     std::vector<double> l1, d1, rmse, oodL1, oodD1;
+    std::string row() const { return factor > 1 ? input + "_x" + std::to_string(factor) : input; }
+    std::string label() const {
+      return inputLabel(input) + (factor > 1 ? ", " + std::to_string(factor) + " x the steps" : std::string());
+    }
   };
   std::vector<InputStats> stats;
   std::optional<Evaluation> anyIn, anyOod;
-  for (const std::string& input : seedTableInputs()) {
+  std::vector<std::pair<std::string, int>> rows;
+  for (const std::string& input : seedTableInputs()) rows.emplace_back(input, 1);
+  for (const std::string& input : seedTableLongInputs()) rows.emplace_back(input, kSeedTableLongFactor);
+  for (const auto& [input, factor] : rows) {
     InputStats st;
     st.input = input;
+    st.factor = factor;
     for (std::uint64_t seed : sc.seeds) {
-      const std::string id = lcRunId(calibrated, input, largest, seed);
+      const std::string id = lcRunId(calibrated, input, largest, seed, factor);
       const auto& ei = evalOf(id, calibrated.key);
       const auto& eo = evalOf(id, ood.key);
-      out.cell({{"group", "in_domain"}, {"row", input}, {"x", 0}, {"seed", seed}}, ei ? ei->model : none);
-      out.cell({{"group", "out_of_domain"}, {"row", input}, {"x", 0}, {"seed", seed}}, eo ? eo->model : none);
+      out.cell({{"group", "in_domain"}, {"row", st.row()}, {"x", 0}, {"seed", seed}}, ei ? ei->model : none);
+      out.cell({{"group", "out_of_domain"}, {"row", st.row()}, {"x", 0}, {"seed", seed}}, eo ? eo->model : none);
       if (ei && !anyIn) anyIn = ei;
       if (eo && !anyOod) anyOod = eo;
       if (!ei || !eo) continue;
@@ -1014,19 +1034,29 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
   out.cell({{"group", "out_of_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, meanOod);
   out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, probeOod);
 
-  // Ranked by the mean over the seeds done (an input with fewer seeds is ranked, and says so).
-  std::vector<const InputStats*> ranked;
-  for (const InputStats& st : stats)
-    if (!st.l1.empty()) ranked.push_back(&st);
-  std::sort(ranked.begin(), ranked.end(),
-            [](const InputStats* a, const InputStats* b) { return spreadOf(a->l1).mean < spreadOf(b->l1).mean; });
-  const InputStats* best = ranked.empty() ? nullptr : ranked.front();
-  out.md << headline(out, best ? best->input : "", best ? "RRDB + " + std::string(inputLabel(best->input)) : "",
-                     best ? spreadOf(best->l1) : Spread{}, probe, meanIn)
+  // Ranked by the mean over the seeds done (an input with fewer seeds is ranked, and says so), among
+  // the rows of one step budget; the headline's best network is the best row of any budget.
+  auto rankedAt = [&](int factor) {
+    std::vector<const InputStats*> r;
+    for (const InputStats& st : stats)
+      if (!st.l1.empty() && st.factor == factor) r.push_back(&st);
+    std::sort(r.begin(), r.end(), [](const InputStats* a, const InputStats* b) { return spreadOf(a->l1).mean < spreadOf(b->l1).mean; });
+    return r;
+  };
+  const std::vector<const InputStats*> ranked = rankedAt(1), rankedLong = rankedAt(kSeedTableLongFactor);
+  const InputStats* best = nullptr;
+  for (const InputStats* st : {ranked.empty() ? nullptr : ranked.front(), rankedLong.empty() ? nullptr : rankedLong.front()})
+    if (st && (!best || spreadOf(st->l1).mean < spreadOf(best->l1).mean)) best = st;
+  out.md << headline(out, best ? best->row() : "", best ? "RRDB + " + best->label() : "", best ? spreadOf(best->l1) : Spread{},
+                     probe, meanIn)
          << "\n\n";
   out.md << "## The three inputs, " << sc.seeds.size() << " seeds\n\nRRDB generator without the GAN, the `echoes` recipe, "
          << sizeLabel(largest) << " training samples of " << calibrated.description << ", "
-         << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule") << " a run, the best checkpoint by"
+         << (sc.steps > 0 ? std::to_string(sc.steps) + " steps a run (and " + std::to_string(kSeedTableLongFactor * sc.steps) +
+                                " in the rows with " + std::to_string(kSeedTableLongFactor) + " x the steps; the learning rate's"
+                                " cosine spans each run's budget)"
+                          : "the epoch schedule a run")
+         << ", the best checkpoint by"
          << " val L1 (never chosen on test); training keys `" << sc.train.dump() << "`. In-domain: the dataset's held-out"
          << " test scenes (stratified: every preset trained on). Out-of-domain: " << ood.description
          << ". L1 and RMSE in metres; d1 = share of pixels within 1.25x; mean ± sd (min-max) over seeds.\n\n"
@@ -1036,11 +1066,11 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
   std::vector<std::string> labels;
   for (const InputStats& st : stats) {
     const Spread l1 = spreadOf(st.l1), o = spreadOf(st.oodL1);
-    out.md << "| " << inputLabel(st.input) << " | " << st.l1.size() << " | " << spreadText(l1) << " | "
+    out.md << "| " << st.label() << " | " << st.l1.size() << " | " << spreadText(l1) << " | "
            << (l1.n ? relativeL1(l1.mean, probe) : "pending") << " | " << (l1.n ? relativeL1(l1.mean, meanIn) : "pending") << " | "
            << spreadText(spreadOf(st.d1)) << " | " << spreadText(spreadOf(st.rmse)) << " | " << spreadText(o) << " | "
            << spreadText(spreadOf(st.oodD1)) << " |\n";
-    labels.push_back(inputLabel(st.input));
+    labels.push_back(st.factor > 1 ? std::string(inputLabel(st.input)) + ", " + std::to_string(st.factor) + "x" : inputLabel(st.input));
     bars.push_back({static_cast<double>(bars.size()), l1.n ? l1.mean : std::nan(""), l1.sd, o.n ? o.mean : std::nan(""), o.sd});
   }
   for (const auto& [label, in, oo] : std::vector<std::tuple<std::string, const Metrics*, const Metrics*>>{
@@ -1055,32 +1085,37 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
            << fmt(probe.metres.at("l1")) << " m, GCC-PHAT's lag energy " << fmt(gccProbe.metres.at("l1"))
            << " m, the mean image " << fmt(meanIn.metres.at("l1")) << " m (the same " << sizeLabel(largest)
            << " samples, bins and ridge grid; features probe.h).\n";
-  out.md << "\nRanking by mean in-domain L1: ";
-  if (ranked.empty()) out.md << "pending";
-  for (std::size_t i = 0; i < ranked.size(); ++i) {
-    out.md << (i ? " < " : "") << inputLabel(ranked[i]->input) << " (" << fmt(spreadOf(ranked[i]->l1).mean) << " m)";
-  }
-  out.md << ".\n";
-  Json ranking = Json::array();
-  for (const InputStats* st : ranked) ranking.push_back(st->input);
-  out.json["ranking"] = ranking;
-  for (std::size_t i = 0; i + 1 < ranked.size(); ++i) {
-    std::vector<double> diff;
-    for (const auto& [seed, l] : ranked[i]->l1BySeed)
-      if (ranked[i + 1]->l1BySeed.count(seed)) diff.push_back(ranked[i + 1]->l1BySeed.at(seed) - l);
-    const Spread d = spreadOf(diff);
-    out.md << "- " << inputLabel(ranked[i]->input) << " against " << inputLabel(ranked[i + 1]->input) << ": ";
-    if (d.n == 0) {
-      out.md << "no seed done by both\n";
-      continue;
+  auto rankingText = [&](const std::vector<const InputStats*>& r, const std::string& budget) {
+    out.md << "\nRanking by mean in-domain L1, " << budget << ": ";
+    if (r.empty()) out.md << "pending";
+    for (std::size_t i = 0; i < r.size(); ++i)
+      out.md << (i ? " < " : "") << inputLabel(r[i]->input) << " (" << fmt(spreadOf(r[i]->l1).mean) << " m)";
+    out.md << ".\n";
+    for (std::size_t i = 0; i + 1 < r.size(); ++i) {
+      std::vector<double> diff;
+      for (const auto& [seed, l] : r[i]->l1BySeed)
+        if (r[i + 1]->l1BySeed.count(seed)) diff.push_back(r[i + 1]->l1BySeed.at(seed) - l);
+      const Spread d = spreadOf(diff);
+      out.md << "- " << inputLabel(r[i]->input) << " against " << inputLabel(r[i + 1]->input) << ": ";
+      if (d.n == 0) {
+        out.md << "no seed done by both\n";
+        continue;
+      }
+      out.md << fmt(d.mean) << " m better in L1 paired by seed";
+      if (d.n > 1)
+        out.md << " (per seed " << fmt(d.lo) << " to " << fmt(d.hi) << " m; "
+               << (d.lo > 0 ? "better for every seed" : "the order changes between seeds") << ")";
+      else
+        out.md << " (one seed)";
+      out.md << "\n";
     }
-    out.md << fmt(d.mean) << " m better in L1 paired by seed";
-    if (d.n > 1)
-      out.md << " (per seed " << fmt(d.lo) << " to " << fmt(d.hi) << " m; "
-             << (d.lo > 0 ? "better for every seed" : "the order changes between seeds") << ")";
-    else
-      out.md << " (one seed)";
-    out.md << "\n";
+  };
+  rankingText(ranked, std::to_string(sc.steps) + " steps");
+  rankingText(rankedLong, std::to_string(kSeedTableLongFactor * sc.steps) + " steps");
+  for (const auto& [key, r] : {std::pair{"ranking", &ranked}, std::pair{"ranking_long", &rankedLong}}) {
+    Json ranking = Json::array();
+    for (const InputStats* st : *r) ranking.push_back(st->input);
+    out.json[key] = ranking;
   }
   out.md << "\n";
   std::string xt;
@@ -1592,11 +1627,18 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
         }
   } else {
     // The three inputs on the RRDB generator with every seed, seed by seed (a plan cut short has a
-    // full ranking first); then the rest of the seed paper's Table 1 (the BatVision network, the GAN)
-    // at the first seed.
+    // full ranking first); then the same with 3 x the steps; then the rest of the seed paper's
+    // Table 1 (the BatVision network, the GAN) at the first seed.
     for (std::uint64_t seed : sc.seeds)
       for (const std::string& input : seedTableInputs()) {
         runs.push_back(lcRun(sc, calibrated, input, largest, seed));
+        evals.emplace_back(runs.back().id, calibrated.key);
+        evals.emplace_back(runs.back().id, ood.key);
+      }
+    // The three inputs again with 3 x the steps, every seed of the best input first.
+    for (const std::string& input : seedTableLongInputs())
+      for (std::uint64_t seed : sc.seeds) {
+        runs.push_back(lcRun(sc, calibrated, input, largest, seed, "rrdb", false, kSeedTableLongFactor));
         evals.emplace_back(runs.back().id, calibrated.key);
         evals.emplace_back(runs.back().id, ood.key);
       }

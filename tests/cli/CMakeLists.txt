@@ -142,13 +142,10 @@ if(BV_WITH_TORCH)
     COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/training_kill_test.sh" "${BV_EXE}")
   set_tests_properties(cli.training_killed_resumes_to_the_same_run PROPERTIES TIMEOUT 600)
   # SIGTERM and SIGINT checkpoint a training run at its step and stop make-dataset cleanly; both
-  # resume to the uninterrupted bytes. DISABLED while an open bug stands: in about 1 of 30 stops
-  # a training process aborts with glibc's "corrupted size vs. prev_size" instead of stopping
-  # (seen in this test and in an experiment stopped by SIGTERM during its first steps); the cause
-  # is not found yet (issue 26's note). Run it by hand: ctest -R stop_signals -C any (or the script).
+  # resume to the uninterrupted bytes.
   add_test(NAME cli.stop_signals_checkpoint_and_resume
     COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/stop_signal_test.sh" "${BV_EXE}")
-  set_tests_properties(cli.stop_signals_checkpoint_and_resume PROPERTIES TIMEOUT 600 DISABLED TRUE)
+  set_tests_properties(cli.stop_signals_checkpoint_and_resume PROPERTIES TIMEOUT 600)
 endif()
 
 # -q silences the progress line too: nothing on stderr from a successful make-dataset.

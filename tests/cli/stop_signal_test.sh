@@ -36,9 +36,14 @@ diff -r -x .lock "$d/big" "$d/part_big" > "$d/diff" || { echo "make-dataset stop
 # Training: last.ckpt is written at epoch ends only (every few steps), unless a signal comes.
 tiny_train_config "$d/train.json" '"batch_size": 4, "epochs": 40, "patience": 0, "val_batches": 1, "val_pictures": 1,
  "log_every_steps": 1, "gan": true, "seed": 5'
+t0=$(date +%s%N)
 "$exe" pretrain --data "$d/data" --out "$d/whole" --config "$d/train.json" --threads 1 > /dev/null 2>&1
-delays=${STOP_DELAYS:-$(for i in 1 2 3 4; do printf '%d.%d ' $((RANDOM % 2)) $((RANDOM % 10)); done)}
-echo "signal delays (s): $delays"
+whole_ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+# Each signal comes 3-20 % of the uninterrupted run's wall time after the run's first step, so that
+# on a fast machine or a slow one the four signals land inside runs that still have work to do.
+delays=${STOP_DELAYS:-$(for i in 1 2 3 4; do
+  ms=$(( whole_ms * (30 + RANDOM % 171) / 1000 )); printf '%d.%03d ' $((ms / 1000)) $((ms % 1000)); done)}
+echo "uninterrupted run: $whole_ms ms; signal delays (s): $delays"
 stops=0
 between=0
 i=0

@@ -4,6 +4,8 @@
 // at stopRequested() between their units of work (a training step, a sample), save what resumes
 // them, and throw Interrupted; main() prints its message and exits with 128 + the signal.
 //
+//   int main() { bv::startSignalWatcher(); ... }   // first, before any thread starts
+//   ...
 //   bv::installStopHandlers();
 //   for (...) {
 //     step();
@@ -18,7 +20,13 @@
 
 namespace bv {
 
-// Installs the handlers for SIGTERM and SIGINT (idempotent; nothing once a stop was asked for).
+// Blocks SIGTERM and SIGINT in the calling thread (and so in every thread it starts later) and
+// starts the one thread that takes them, synchronously: no signal handler ever interrupts a compute
+// thread. Until installStopHandlers(), a signal ends the process as its default action would.
+// Call it first in main(), before any thread exists (idempotent).
+void startSignalWatcher();
+// Makes SIGTERM and SIGINT a cooperative stop (idempotent; nothing once a stop was asked for).
+// Without the watcher (a main() that did not start it), an asynchronous handler sets the flag.
 void installStopHandlers();
 // Whether a stop was asked for since the handlers were installed, and by which signal (0: none).
 bool stopRequested();
