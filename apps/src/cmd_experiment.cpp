@@ -1,8 +1,9 @@
 // batvision experiment learning-curve | transfer | seed-table | ablation --out ROOT [--scale smoke|small|paper]
-//                      [--target DIR] [--threads N] [--plan]
+//                      [--target DIR] [--threads N] [--plan] [--only TEXT ...]
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "bv/model/experiment.h"
 #include "commands.h"
@@ -12,6 +13,7 @@ namespace bv::app {
 Command addExperimentCommand(CLI::App& app) {
   struct Options {
     std::string kind, scale = "small", out, target;
+    std::vector<std::string> only;
     int threads = 0;
     bool plan = false;
   };
@@ -28,6 +30,9 @@ Command addExperimentCommand(CLI::App& app) {
   cli->add_option("--threads", o->threads, "threads for generation and libtorch (0: all); results do not depend on it")
       ->check(CLI::Range(0, 4096));
   cli->add_flag("--plan", o->plan, "write plan.md and the tables of what is finished; train nothing");
+  cli->add_option("--only", o->only,
+                  "train only the planned runs whose id contains this text (repeatable; plan.md lists the ids); the "
+                  "other cells stay pending");
   return {cli, [o] {
             model::ExperimentRequest r;
             r.kind = model::parseExperimentKind(o->kind, "kind");
@@ -36,6 +41,7 @@ Command addExperimentCommand(CLI::App& app) {
             r.targetDir = o->target;
             r.threads = o->threads;
             r.planOnly = o->plan;
+            r.only = o->only;
             const model::ExperimentSummary s = model::runExperiment(r);
             std::fputs(s.markdown.c_str(), stdout);
             std::printf("\n%s: %d of %d runs done (%d trained now); tables in %s/%s/\n", o->kind.c_str(), s.runsDone, s.runs,

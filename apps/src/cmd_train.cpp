@@ -74,7 +74,7 @@ Command addPretrainCommand(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* cli = app.add_subcommand("pretrain", "Train the network from scratch (typically on synthetic data)");
   addCommonTrainOptions(cli, o.get());
-  cli->add_option("--input", o->input, "audio encoding: gcc, waveform, spectrogram or envelope (default: the config's, gcc)")
+  cli->add_option("--input", o->input, "audio encoding: gcc, waveform, spectrogram or envelope (default: the config's; the echoes recipe's is spectrogram, the paper's gcc)")
       ->check(CLI::IsMember({"gcc", "gcc_phat", "waveform", "spectrogram", "envelope"}));
   cli->add_option("--arch", o->arch, "generator: rrdb (the seed's), unet or direct (BatVision's)")
       ->check(CLI::IsMember({"rrdb", "unet", "direct"}));

@@ -1694,6 +1694,27 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
     return out;
   };
 
+  // --only: the selected runs, each with its source done or selected too (checked before any work).
+  auto selected = [&](const RunSpec& r) {
+    if (request.only.empty()) return true;
+    for (const std::string& text : request.only)
+      if (r.id.find(text) != std::string::npos) return true;
+    return false;
+  };
+  for (const std::string& text : request.only) {
+    bool any = false;
+    for (const RunSpec& r : runs) any = any || r.id.find(text) != std::string::npos;
+    if (!any)
+      throw InputError("--only '" + text + "' names no run of this plan (plan.md lists the " + std::to_string(runs.size()) +
+                           " run ids)",
+                       {expDir});
+  }
+  if (compute)
+    for (const RunSpec& r : runs)
+      if (selected(r) && !engine.runDone(r) && !r.from.empty() && !selected(runById.at(r.from)) &&
+          !engine.runDone(runById.at(r.from)))
+        throw InputError("run " + r.id + " starts from run " + r.from + ", which is not done: add it to --only", {expDir});
+
   ExperimentSummary summary;
   summary.runs = static_cast<int>(runs.size());
   if (compute) {
@@ -1703,7 +1724,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
     std::size_t k = 0;
     for (const RunSpec& r : runs) {
       ++k;
-      if (engine.runDone(r)) continue;
+      if (engine.runDone(r) || !selected(r)) continue;
       if (stopRequested())
         throw Interrupted("experiment " + name + " stopped before run " + r.id + "; run it again to continue");
       if (!r.from.empty() && !engine.runDone(runById.at(r.from)))
@@ -1712,7 +1733,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
       if (trained) {
         const double perRun = engine.secondsTrained() / engine.trainedNow();
         std::size_t left = 0;
-        for (const RunSpec& q : runs) left += engine.runDone(q) ? 0 : 1;
+        for (const RunSpec& q : runs) left += engine.runDone(q) || !selected(q) ? 0 : 1;
         log::info("experiment {}: run {}/{} done ({}); {} left, about {:.0f} min at this pace", name, k, runs.size(), r.id,
                   left, left * perRun / 60.0);
         tables(true);  // the tables so far (evaluations of finished runs included)

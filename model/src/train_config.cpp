@@ -25,6 +25,8 @@ TrainConfig TrainConfig::recipeDefaults(const std::string& name, const std::stri
   c.pipeline.encodingOptions.compression = dataset::Compression::MuLaw;
   c.lr = c.lrD = 5e-4;
   c.lrSchedule = LrSchedule::Cosine;
+  // The seed table's best input on this recipe, for every seed (docs/results/seed-table-small).
+  c.model.input = dataset::AudioEncoding::Spectrogram;
   return c;
 }
 

@@ -69,6 +69,12 @@ MaterialLibrary MaterialLibrary::load(const std::string& path) {
     mat.absorption = readBands(m, "absorption", true, 1.0);
     mat.scattering = readBands(m, "scattering", true, 1.0);
     mat.transmission = readBands(m, "transmission", false, 1.0);
+    // The renderer does not model sound through surfaces: a transmitting material is refused.
+    for (int b = 0; b < kNumBands; ++b)
+      if (mat.transmission[b] != 0.0f)
+        m.fail("transmission", "band " + std::to_string(b) + " is " + std::to_string(mat.transmission[b]) +
+                                   ": the renderer does not model transmission through surfaces",
+               "0 in every band (an opaque surface)");
     mat.albedo = static_cast<float>(m.require<double>("albedo"));
     if (!(mat.albedo >= 0.0f && mat.albedo <= 1.0f)) m.fail("albedo", "out of range", "a value in [0, 1]");
     std::string source = "absorption: " + requireSource(m, "absorption_source") +

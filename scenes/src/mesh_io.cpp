@@ -241,6 +241,11 @@ bool applySidecar(Scene& scene, const std::string& meshPath, const std::string& 
         // Outside [0, 1] a reflection would gain energy or a transmission exceed the incident sound.
         if (!(v[b] >= 0.0 && v[b] <= 1.0))
           m.fail(key, "band " + std::to_string(b) + " is " + std::to_string(v[b]), "each band in [0, 1]");
+        // The renderer does not model sound through surfaces: a transmitting material is refused.
+        if (dst == &mat.transmission && v[b] != 0.0)
+          m.fail(key, "band " + std::to_string(b) + " is " + std::to_string(v[b]) +
+                          ": the renderer does not model transmission through surfaces",
+                 "0 in every band (an opaque surface)");
         (*dst)[b] = static_cast<float>(v[b]);
       }
     }

@@ -831,6 +831,14 @@ double LateField::totalEnergy(int band) const {
 }
 
 AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& scene) : tracer_(device, scene) {
+  // Sound through partitions is not modelled: a material that would pass some is refused, never
+  // rendered as if opaque (the sidecar and material readers refuse it first, naming their file).
+  for (const scenes::Material& m : scene.materials)
+    for (int b = 0; b < scenes::kNumBands; ++b)
+      if (m.transmission[b] != 0.0f)
+        throw InputError("material '" + m.name + "' transmits " + std::to_string(m.transmission[b]) + " of the energy in band " +
+                             std::to_string(b) + ": the renderer does not model transmission through surfaces",
+                         {scene.name, "materials." + m.name + ".transmission", "0 in every band (an opaque surface)"});
   // Coplanar triangles share one plane: quantised (normal, offset) cells, matched with a tolerance
   // across neighbouring cells so rounding at a cell border cannot split a wall.
   constexpr double kNormalTol = 1e-5, kOffsetTol = 1e-5;  // unit normal components; metres

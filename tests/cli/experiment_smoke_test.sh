@@ -3,7 +3,8 @@
 # cell and curve point is produced and finite, the pictures are written, a second invocation trains
 # nothing and rewrites the same tables, a run folder re-evaluates (batvision evaluate) to the numbers
 # in its table, the transfer report embeds the experiments, and a run folder made by another plan
-# is refused.
+# is refused; --only trains just the runs it names, and refuses a name of no run and a run whose
+# source would not be there.
 # Usage: experiment_smoke_test.sh BATVISION_EXE
 set -e
 exe="$1"
@@ -38,10 +39,10 @@ metrics = ["abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3", "l1"]
 # learning curve: 2 sizes x 2 domains x (2 inputs + 3 baselines), and the calibrated domain's
 #   out-of-domain column (2 inputs + 2 baselines);
 # transfer: 3 fractions x (4 methods, 3 of them out-of-domain too, and the probe in and out of domain);
-# seed table: 3 inputs in and out of domain, 2 out-of-domain baselines, the GCC-PHAT probe in and out
-#   of domain, and Table 1's 10 rows + 3 baselines;
+# seed table: 3 inputs in and out of domain at the steps and at 3 x the steps, 2 out-of-domain
+#   baselines, the GCC-PHAT probe in and out of domain, and Table 1's 10 rows + 3 baselines;
 # ablation: 22 rows at seed 0 and the 3 finalists at seed 1, in- and out-of-domain, and 2 baselines each
-expected_cells = {"learning-curve": 2 * 2 * 5 + 2 * 4, "transfer": 3 * (4 + 3 + 2), "seed-table": 3 * 2 + 2 + 2 + 10 + 3,
+expected_cells = {"learning-curve": 2 * 2 * 5 + 2 * 4, "transfer": 3 * (4 + 3 + 2), "seed-table": 2 * 3 * 2 + 2 + 2 + 10 + 3,
                   "ablation": 2 * (22 + 3) + 4}
 for e, n in expected_cells.items():
     t = json.load(open(f"{d}/x/{e}/table.json"))
@@ -58,6 +59,7 @@ for e, n in expected_cells.items():
     assert "pending" not in md, f"{e}: table.md says pending"
 st = json.load(open(f"{d}/x/seed-table/table.json"))
 assert sorted(st["ranking"]) == ["gcc", "spectrogram", "waveform"], st["ranking"]
+assert sorted(st["ranking_long"]) == ["gcc", "spectrogram", "waveform"], st["ranking_long"]
 for e in expected_cells:
     h = json.load(open(f"{d}/x/{e}/table.json"))["headline"]
     assert h and math.isfinite(h["gain_vs_probe"]) and math.isfinite(h["gain_vs_mean_image"]), f"{e}: headline {h}"
@@ -94,3 +96,20 @@ sed -i 's/"max_steps": 2/"max_steps": 1/' "$run/plan.json"
 if "$exe" -q experiment transfer --scale smoke --out "$d/x" 2> "$d/err"; then echo "a dataset of other options was reused"; exit 1; fi
 grep -q "reallike/generation.json: this folder holds a dataset generated with other options" "$d/err" || { cat "$d/err"; exit 1; }
 echo "a changed plan and a dataset of other options are refused"
+# --only: the named runs train, every other run stays pending.
+"$exe" -q experiment seed-table --scale smoke --out "$d/o" --only _x3_ > "$d/only.out"
+/usr/bin/python3 - "$d/o/seed-table/plan.md" <<'PY'
+import sys
+plan = open(sys.argv[1]).read().split("## Runs", 1)[1]
+rows = [l.split("|")[1:3] for l in plan.splitlines() if l.startswith("| lc_") or l.startswith("| st_")]
+named = [(r.strip(), s.strip()) for r, s in rows]
+assert any("_x3_" in r for r, _ in named) and any("_x3_" not in r for r, _ in named), named
+for r, s in named:
+    assert s == ("done" if "_x3_" in r else "pending"), f"--only _x3_: run {r} is {s}"
+print("--only trained", sum("_x3_" in r for r, _ in named), "of", len(named), "runs")
+PY
+if "$exe" -q experiment seed-table --scale smoke --out "$d/o" --only no_such_run 2> "$d/err"; then echo "--only of no run was accepted"; exit 1; fi
+grep -q "'no_such_run' names no run of this plan" "$d/err" || { cat "$d/err"; exit 1; }
+if "$exe" -q experiment transfer --scale smoke --out "$d/o" --only finetune_f10 2> "$d/err"; then echo "a finetune without its source was accepted"; exit 1; fi
+grep -q "starts from run lc_calibrated_gcc.*add it to --only" "$d/err" || { cat "$d/err"; exit 1; }
+echo "--only trains what it names and refuses what cannot run"

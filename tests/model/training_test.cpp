@@ -174,6 +174,7 @@ TEST(TrainConfig, RecipesSetTheDefaultsAndKeysOverrideThem) {
   EXPECT_FALSE(paper.pipeline.augmentation.keepDirectSound);
   EXPECT_FALSE(paper.pipeline.encodingOptions.gccLinear);
   EXPECT_EQ(paper.pipeline.encodingOptions.compression, dataset::Compression::None);
+  EXPECT_EQ(paper.model.input, dataset::AudioEncoding::GccPhat);
   const TrainConfig echoes = TrainConfig::defaults();
   EXPECT_EQ(echoes.recipe, "echoes");
   EXPECT_EQ(echoes.lr, 5e-4);
@@ -182,6 +183,7 @@ TEST(TrainConfig, RecipesSetTheDefaultsAndKeysOverrideThem) {
   EXPECT_TRUE(echoes.pipeline.augmentation.keepDirectSound);
   EXPECT_TRUE(echoes.pipeline.encodingOptions.gccLinear);
   EXPECT_EQ(echoes.pipeline.encodingOptions.compression, dataset::Compression::MuLaw);
+  EXPECT_EQ(echoes.model.input, dataset::AudioEncoding::Spectrogram);
   // A key overrides its recipe's value; the round trip through toJson keeps every key.
   const TrainConfig mixed = TrainConfig::fromConfig(ConfigNode::parseString(
       R"({"recipe": "paper", "lr_schedule": "cosine", "pipeline": {"noise": "snr", "snr_db": [10, 30], "gcc_linear": true}})", "<t>"));
@@ -385,7 +387,7 @@ TEST(Training, FinetuneTakesTheCheckpointsNetworkAndDepthScale) {
   r.outDir = tmp.file("wave");
   r.config = tinyConfig(R"({"epochs": 1, "input": "waveform", "arch": "direct", "val_pictures": 0})");
   train(r);
-  // A finetune with the default config (gcc, rrdb) takes the checkpoint's waveform + direct network.
+  // A finetune with the default config (spectrogram, rrdb) takes the checkpoint's waveform + direct network.
   TrainRequest f;
   f.dataDir = tinyDataset();
   f.outDir = tmp.file("ft");

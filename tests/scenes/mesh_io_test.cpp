@@ -236,7 +236,9 @@ TEST(MeshIo, SidecarMaterialValuesOutOfRangeAreRefused) {
   const std::string path = dir + "/office.glb";
   exportScene(scene, path);
   const std::string sidecar = readFile(sidecarPath(path));
-  for (const auto& [key, value] : {std::pair<std::string, std::string>{"absorption", "-0.5"}, {"albedo", "7"}}) {
+  // A transmission is refused too: the renderer does not model sound through surfaces.
+  for (const auto& [key, value] : {std::pair<std::string, std::string>{"absorption", "-0.5"}, {"albedo", "7"},
+                                   {"transmission", "0.3"}}) {
     // The first number after the key (inside its array for the bands) becomes `value`.
     std::string bad = sidecar;
     auto at = bad.find("\"" + key + "\":");

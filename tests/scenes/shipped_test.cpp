@@ -89,6 +89,19 @@ TEST(Materials, LibraryRejectsUnknownKeysAndBadBands) {
   std::string unknownSource = good;
   unknownSource.replace(unknownSource.find("\"s: x\""), 6, "\"nobody: x\"");
   EXPECT_THROW(MaterialLibrary::load(write("cite.json", head + unknownSource + "}}}")), ConfigError);
+  // Transmission is not modelled: zeros are accepted, a transmitting material is refused by name.
+  const std::string zeros = R"(, "transmission": [0,0,0,0,0,0,0,0], "transmission_source": "s")";
+  EXPECT_NO_THROW(MaterialLibrary::load(write("opaque.json", head + good + zeros + "}}}")));
+  std::string glass = zeros;
+  glass.replace(glass.find("0,0]"), 4, "0,0.2]");
+  try {
+    MaterialLibrary::load(write("glass.json", head + good + glass + "}}}"));
+    FAIL() << "a transmitting material was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("materials.m.transmission"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("does not model transmission"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("glass.json"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Materials, MappingFirstMatchWinsCaseInsensitive) {

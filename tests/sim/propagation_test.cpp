@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "bv/core/error.h"
 #include "bv/core/rng.h"
 #include "bv/scenes/load.h"
 #include "test_materials.h"
@@ -625,6 +626,22 @@ TEST(EarlyGrid, ArrivalsAreBoundedByTheCellsNotTheRays) {
     for (const Arrival& x : p.arrivals) diffuse += x.kind == ArrivalKind::Diffuse;
     EXPECT_LE(diffuse, 80u * 6u) << rays << " rays";
     EXPECT_GT(diffuse, 80u * 3u) << rays << " rays";
+  }
+}
+
+// Transmission is not modelled: a scene whose material passes sound through is refused with the
+// material and band named, never rendered as if it were opaque.
+TEST(Propagation, ATransmittingMaterialIsRefusedNotRenderedOpaque) {
+  scenes::Scene room = boxScene(Box{Vec3(4, 3, 2.5), {0.1, 0.1, 0.1, 0.1, 0.1, 0.1}});
+  room.materials[0].transmission[3] = 0.1f;
+  const EmbreeDevice device;
+  try {
+    const AcousticScene scene(device, room);
+    FAIL() << "a transmitting material was rendered";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(room.materials[0].name), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("band 3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("does not model transmission"), std::string::npos) << e.what();
   }
 }
 

@@ -67,6 +67,10 @@ struct ExperimentRequest {
   std::string targetDir;  // transfer: a real dataset to use as the target domain
   int threads = 0;        // dataset generation and libtorch threads (0: all)
   bool planOnly = false;  // write plan.md and the tables of what is done, train nothing
+  // Train only the planned runs whose id contains one of these (empty: every run); the others keep
+  // their state and their cells stay pending. A selected run whose source run is neither done nor
+  // selected is refused before anything trains.
+  std::vector<std::string> only;
 };
 
 struct ExperimentSummary {

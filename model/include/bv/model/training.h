@@ -52,7 +52,8 @@ namespace bv::model {
 //                                    variance [0, 0.1) in full-scale units, +-30 % start jitter, the
 //                                    circular GCC, linear amplitudes, a constant lr 1e-4
 //   model                  object  the network (spec.h)
-//   input                  string  gcc | waveform | spectrogram; default gcc (--input overrides)
+//   input                  string  gcc | waveform | spectrogram; default the recipe's: echoes spectrogram
+//                                  (the seed table's best), paper gcc (--input overrides)
 //   arch                   string  rrdb | unet | direct; default rrdb (--arch overrides)
 //   gan                    bool    train with the discriminator; default false (--gan sets it)
 //   lambda_gan             double  weight of the generator's GAN term; default 0.1 (the seed's)

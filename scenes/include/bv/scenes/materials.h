@@ -4,7 +4,8 @@
 // The library is a JSON data file (scenes/data/materials.json by default) read with
 // bv::ConfigNode, so an unknown or misspelled key is an error naming the file and the key. Each
 // material carries 8 octave bands (125 Hz ... 16 kHz) of absorption and scattering, an optional
-// transmission (absent: opaque), a grayscale albedo, and a citation for every value.
+// transmission that must be 0 in every band when given (the renderer does not model sound through
+// surfaces, so a transmitting material is refused), a grayscale albedo, and a citation for every value.
 //
 // The mapping file (scenes/data/material_mapping.json by default) holds rules tried in order,
 // first match wins: {"pattern": <ECMAScript regex, searched case-insensitively>, "material":

@@ -21,7 +21,8 @@ struct Material {
   std::string name;
   BandArray absorption{};    // energy absorption coefficient per band, [0, 1]
   BandArray scattering{};    // fraction of reflected energy scattered diffusely per band, [0, 1]
-  BandArray transmission{};  // fraction of incident energy transmitted per band, [0, 1] (0: opaque)
+  BandArray transmission{};  // fraction of incident energy transmitted per band: 0 (opaque) in every band, the only
+                             // value the readers and the renderer accept (transmission is not modelled)
   float albedo = 0.5f;       // grayscale diffuse reflectance for the camera, [0, 1]
   std::string source;        // where the values come from (citation)
 };
