@@ -310,6 +310,11 @@ TrainResult train(const TrainRequest& request) {
     throw ConfigError("the window (" + std::to_string(window) + " samples) is shorter than the chirp GCC-PHAT correlates with (" +
                           std::to_string(chirp.size()) + " samples)",
                       {"training config", "pipeline.window_samples", ">= " + std::to_string(chirp.size())});
+  const int halfFft = pipe.encodingOptions.spectrogram.nFft / 2;
+  if (cfg.model.input == dataset::AudioEncoding::Spectrogram && window <= halfFft)
+    throw ConfigError("the window (" + std::to_string(window) + " samples) is too short for the spectrogram's reflect padding of " +
+                          std::to_string(halfFft) + " samples (n_fft / 2)",
+                      {"training config", "pipeline.window_samples", "> " + std::to_string(halfFft)});
   const dataset::SamplePipeline trainPipeline(*trainReader, pipe, chirp);
   const dataset::SamplePipeline valPipeline(*valReader, valPipe, chirp);
   const std::vector<int> shape = trainPipeline.encoder().shape();

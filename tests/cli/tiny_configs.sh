@@ -9,6 +9,7 @@ JSON
 tiny_train_config() {  # FILE TRAINING_KEYS (JSON members, e.g. '"batch_size": 4, "epochs": 3')
   cat > "$1" <<JSON
 {"model": {"output_size": 32, "latent_dim": 64, "encoder_channels": [8, 8, 16, 16, 32, 32, 32, 64],
+  "spectrogram_channels": [4, 8, 8, 16, 16, 32, 32, 32],
   "rrdb_low_res": 8, "rrdb_nf": 8, "rrdb_gc": 4, "rrdb_blocks": 1, "disc_ndf": 8, "disc_layers": 3}, $2}
 JSON
 }

@@ -247,7 +247,7 @@ TEST(Training, GccAgainstTheDirectSoundPutsItAtTheLeadAndKeepsEchoes) {
   TrainRequest r;
   r.dataDir = tinyDataset();
   r.outDir = tmp.file("run");
-  r.config = tinyConfig(R"({"epochs": 1, "max_steps": 1, "pipeline": {"gcc_reference": "direct_sound"}})");
+  r.config = tinyConfig(R"({"epochs": 1, "max_steps": 1, "input": "gcc", "pipeline": {"gcc_reference": "direct_sound"}})");
   train(r);
   const LoadedCheckpoint c = readCheckpoint(tmp.file("run/best.ckpt"));
   ASSERT_EQ(c.tensors.chirp.numel(), dataset::kDirectSoundSamples);
@@ -259,7 +259,7 @@ TEST(Training, DepthPriorIsTheTrainingMeanImageAndStartsTheNetworkThere) {
   TrainRequest r;
   r.dataDir = tinyDataset();
   r.outDir = tmp.file("run");
-  r.config = tinyConfig(R"({"epochs": 1, "max_steps": 1, "lr": 1e-9, "model": {"depth_prior": true}})");
+  r.config = tinyConfig(R"({"epochs": 1, "max_steps": 1, "lr": 1e-9, "input": "gcc", "model": {"depth_prior": true}})");
   train(r);
   const LoadedCheckpoint c = readCheckpoint(tmp.file("run/best.ckpt"));
   ASSERT_TRUE(c.meta.spec.depthPrior);
@@ -414,12 +414,16 @@ TEST(TrainingBadInput, WindowShorterThanTheChirpIsAConfigError) {
   TrainRequest r;
   r.dataDir = tinyDataset();
   r.outDir = tmp.file("run");
-  r.config = tinyConfig(R"({"pipeline": {"window_samples": 10}})");
-  try {
-    train(r);
-    FAIL() << "expected a ConfigError";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("pipeline.window_samples"), std::string::npos) << e.what();
+  // GCC-PHAT needs the chirp inside the window; the spectrogram needs more than n_fft / 2 samples.
+  for (const char* input : {"gcc", "spectrogram"}) {
+    r.outDir = tmp.file(std::string("run_") + input);
+    r.config = tinyConfig(std::string(R"({"pipeline": {"window_samples": 10}, "input": ")") + input + "\"}");
+    try {
+      train(r);
+      FAIL() << input << ": expected a ConfigError";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("pipeline.window_samples"), std::string::npos) << e.what();
+    }
   }
 }
 
@@ -477,7 +481,7 @@ TEST(TrainingBadInput, CheckpointOfAnotherEncodingCorruptOrTruncatedAndWrongRate
   TrainRequest r;
   r.dataDir = tinyDataset();
   r.outDir = tmp.file("run");
-  r.config = tinyConfig(R"({"epochs": 1, "val_pictures": 0})");
+  r.config = tinyConfig(R"({"epochs": 1, "val_pictures": 0, "input": "gcc"})");
   train(r);
   const std::string ckpt = tmp.file("run/best.ckpt");
 
