@@ -163,8 +163,8 @@ Scale scaleFor(ExperimentScale s) {
       c.abValEvery = 100;
       c.abSeeds = {0, 1, 2};
       c.expected =
-          "on 2 CPU cores: datasets about 20 minutes each (10 400 samples), a source run about 8 minutes, a "
-          "finetune or target-only run about 4 minutes; learning curve about 3 hours, transfer about 1.5 hours "
+          "on 2 CPU cores: datasets about 20 minutes each (10 400 samples), a source run about 8 minutes (15 at 3 x the "
+          "steps), a finetune or target-only run about 4 minutes; learning curve about 3 hours, transfer about 2 hours "
           "more, seed table about 5 hours more (1.5 at the step budget, 3 at 3 x the steps); ablation: its datasets about 10 minutes, 20 runs of about 8 minutes";
       break;
     case ExperimentScale::Paper:
@@ -806,6 +806,10 @@ const std::vector<std::string>& seedTableInputs() {
 // ... and again with 3 x the step budget (nearer convergence: the ablation's 3 x rows moved the
 // spectrogram from 0.601 to 0.514 m), the ablation's best input first.
 constexpr int kSeedTableLongFactor = 3;
+// The transfer study's source networks: the seed table's best row, spectrogram input at 3 x the
+// steps (docs/results/seed-table-small-3x); target-only runs take the same input.
+constexpr const char* kTransferInput = "spectrogram";
+constexpr int kTransferSourceFactor = kSeedTableLongFactor;
 const std::vector<std::string>& seedTableLongInputs() {
   static const std::vector<std::string> inputs{"spectrogram", "gcc", "waveform"};
   return inputs;
@@ -1227,7 +1231,9 @@ void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
   std::ostringstream tbl;
   tbl << "Target: " << target.description << " (" << engine.dataDir(target) << "). Source: " << calibrated.description
          << ". Metrics on the target's test split; mean ± sd (min-max) over seeds " << sc.seeds.size()
-         << ". Pretrain: RRDB + GCC-PHAT on " << sizeLabel(largest) << " source samples; finetune and target-only: "
+         << ". Pretrain: RRDB + " << inputLabel(kTransferInput) << " on " << sizeLabel(largest) << " source samples, "
+         << (sc.steps > 0 ? std::to_string(kTransferSourceFactor * sc.steps) + " steps" : std::string("the epoch schedule"))
+         << " (the seed table's best row); finetune and target-only (the same input): "
          << (sc.transferSteps > 0 ? std::to_string(sc.transferSteps) + " steps" : "the epoch schedule")
          << " each, best checkpoint on the target's val split; every run the `echoes` recipe, training keys `" << sc.train.dump()
          << "`. The ridge probe is fitted on the same target subset. Out-of-domain: each network on " << ood.description
@@ -1248,7 +1254,7 @@ void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
     std::map<std::string, std::map<std::string, std::vector<double>>> values;  // method -> metric -> per seed
     std::map<std::uint64_t, double> ftL1, scratchL1;
     for (std::uint64_t seed : sc.seeds) {
-      const std::string pre = lcRunId(calibrated, "gcc", largest, seed);
+      const std::string pre = lcRunId(calibrated, kTransferInput, largest, seed, kTransferSourceFactor);
       const std::string ft = "tr_" + target.key + "_finetune_f" + percent(f) + "_s" + std::to_string(seed);
       const std::string scratch = "tr_" + target.key + "_scratch_f" + percent(f) + "_s" + std::to_string(seed);
       const Metrics none;
@@ -1568,16 +1574,16 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
   } else if (request.kind == ExperimentKind::Transfer) {
     const std::size_t targetTrain = engine.trainSize(target);
     const double sourceDepth = engine.dataReady(calibrated) ? engine.maxDepth(calibrated) : 0;
-    // The source networks first (the seed table's GCC-PHAT runs, in a shared root), then each
+    // The source networks first (the seed table's best runs, in a shared root), then each
     // fraction with every seed, the smallest first: a plan cut short has its hardest case complete.
     for (std::uint64_t seed : sc.seeds) {
-      runs.push_back(lcRun(sc, calibrated, "gcc", largest, seed));
+      runs.push_back(lcRun(sc, calibrated, kTransferInput, largest, seed, "rrdb", false, kTransferSourceFactor));
       evals.emplace_back(runs.back().id, target.key);
       evals.emplace_back(runs.back().id, ood.key);
     }
     for (double f : sc.fractions)
       for (std::uint64_t seed : sc.seeds) {
-        const std::string pretrain = lcRunId(calibrated, "gcc", largest, seed);
+        const std::string pretrain = lcRunId(calibrated, kTransferInput, largest, seed, kTransferSourceFactor);
         RunSpec ft;
         ft.id = "tr_" + target.key + "_finetune_f" + percent(f) + "_s" + std::to_string(seed);
         ft.data = target.key;
@@ -1594,7 +1600,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
         RunSpec scratch;
         scratch.id = "tr_" + target.key + "_scratch_f" + percent(f) + "_s" + std::to_string(seed);
         scratch.data = target.key;
-        scratch.config = modelConfig(sc, "gcc", "rrdb", false);
+        scratch.config = modelConfig(sc, kTransferInput, "rrdb", false);
         scratch.config["fraction"] = f;
         scratch.config["seed"] = seed;
         scratch.config["max_steps"] = sc.transferSteps;

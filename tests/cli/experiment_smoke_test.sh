@@ -96,7 +96,10 @@ sed -i 's/"max_steps": 2/"max_steps": 1/' "$run/plan.json"
 if "$exe" -q experiment transfer --scale smoke --out "$d/x" 2> "$d/err"; then echo "a dataset of other options was reused"; exit 1; fi
 grep -q "reallike/generation.json: this folder holds a dataset generated with other options" "$d/err" || { cat "$d/err"; exit 1; }
 echo "a changed plan and a dataset of other options are refused"
-# --only: the named runs train, every other run stays pending.
+# --only: a run whose source is not trained is refused (in a new root); the named runs train,
+# every other run stays pending.
+if "$exe" -q experiment transfer --scale smoke --out "$d/o" --only finetune_f10 2> "$d/err"; then echo "a finetune without its source was accepted"; exit 1; fi
+grep -q "starts from run lc_calibrated_spectrogram_n8_x3_s0, which is not done: add it to --only" "$d/err" || { cat "$d/err"; exit 1; }
 "$exe" -q experiment seed-table --scale smoke --out "$d/o" --only _x3_ > "$d/only.out"
 /usr/bin/python3 - "$d/o/seed-table/plan.md" <<'PY'
 import sys
@@ -110,6 +113,4 @@ print("--only trained", sum("_x3_" in r for r, _ in named), "of", len(named), "r
 PY
 if "$exe" -q experiment seed-table --scale smoke --out "$d/o" --only no_such_run 2> "$d/err"; then echo "--only of no run was accepted"; exit 1; fi
 grep -q "'no_such_run' names no run of this plan" "$d/err" || { cat "$d/err"; exit 1; }
-if "$exe" -q experiment transfer --scale smoke --out "$d/o" --only finetune_f10 2> "$d/err"; then echo "a finetune without its source was accepted"; exit 1; fi
-grep -q "starts from run lc_calibrated_gcc.*add it to --only" "$d/err" || { cat "$d/err"; exit 1; }
 echo "--only trains what it names and refuses what cannot run"
