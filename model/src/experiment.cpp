@@ -79,8 +79,11 @@ struct Scale {
   Json simOverlay;                 // merged into each domain's simulation config
   Json model;                      // the training config's "model" section
   Json train;                      // the other training keys every run shares
-  std::vector<std::string> scenes; // the learning-curve dataset's scenes
+  std::vector<std::string> scenes; // the source dataset's scenes (seed table, transfer source)
   std::uint64_t samples = 0;       // ... and its size
+  std::size_t sourceSamples = 0;   // the training subset of every source run
+  std::vector<std::string> curveScenes;  // the learning curve's own dataset, large enough for its
+  std::uint64_t curveSamples = 0;        // largest training subset
   std::vector<std::size_t> sizes;  // learning-curve training subsets
   std::int64_t steps = 0;          // step budget of a source run (learning curve, pretrain, seed table)
   std::int64_t transferSteps = 0;  // step budget of a finetune or target-only run
@@ -123,6 +126,9 @@ Scale scaleFor(ExperimentScale s) {
                  {"prefetch", 2}, {"log_every_steps", 1}, {"val_pictures", 1}};
       c.scenes = sceneList({{"office", 3}, {"hallway", 1}, {"conference", 1}}, 301);
       c.samples = 30;
+      c.sourceSamples = 8;
+      c.curveScenes = c.scenes;
+      c.curveSamples = 30;
       c.sizes = {4, 8};
       c.steps = c.transferSteps = 1;
       c.seeds = {0};
@@ -149,7 +155,12 @@ Scale scaleFor(ExperimentScale s) {
                  {"val_batches", 0}, {"val_every_steps", 100}, {"log_every_steps", 50}};
       c.scenes = sceneList({{"office", 24}, {"hallway", 6}, {"conference", 6}}, 301);
       c.samples = 10400;  // 0.8 of 36 scenes for training: about 8 100 samples
-      c.sizes = {1000, 2000, 4000, 8000};
+      c.sourceSamples = 8000;
+      // The curve's dataset has twice the scenes and samples, so that its largest subset is 16k
+      // (0.8 of 72 scenes: about 16 600 training samples).
+      c.curveScenes = sceneList({{"office", 48}, {"hallway", 12}, {"conference", 12}}, 701);
+      c.curveSamples = 20800;
+      c.sizes = {1000, 2000, 4000, 8000, 16000};
       c.steps = 800;          // 12 800 samples seen: about 8 minutes a run on 2 cores
       c.transferSteps = 400;  // about 4 minutes
       c.seeds = {0, 1, 2};
@@ -163,8 +174,9 @@ Scale scaleFor(ExperimentScale s) {
       c.abValEvery = 100;
       c.abSeeds = {0, 1, 2};
       c.expected =
-          "on 2 CPU cores: datasets about 20 minutes each (10 400 samples), a source run about 8 minutes (15 at 3 x the "
-          "steps), a finetune or target-only run about 4 minutes; learning curve about 3 hours, transfer about 2 hours "
+          "on 2 CPU cores: datasets about 15 minutes each (10 400 samples; the learning curve's 20 800 about 30), a source "
+          "run about 8 minutes (15 at 3 x the steps), a finetune or target-only run about 4 minutes; learning curve "
+          "about 3 hours (10 runs at 3 x the steps, the larger the longer its validations), transfer about 2 hours "
           "more, seed table about 5 hours more (1.5 at the step budget, 3 at 3 x the steps); ablation: its datasets about 10 minutes, 20 runs of about 8 minutes";
       break;
     case ExperimentScale::Paper:
@@ -173,7 +185,10 @@ Scale scaleFor(ExperimentScale s) {
       c.train = {{"batch_size", 16}, {"epochs", 100}, {"patience", 10}};
       c.scenes = sceneList({{"office", 24}, {"hallway", 6}, {"conference", 6}}, 301);
       c.samples = 10400;
-      c.sizes = {1000, 2000, 4000, 8000};
+      c.sourceSamples = 8000;
+      c.curveScenes = sceneList({{"office", 48}, {"hallway", 12}, {"conference", 12}}, 701);
+      c.curveSamples = 20800;
+      c.sizes = {1000, 2000, 4000, 8000, 16000};
       c.steps = 0;  // the epoch schedule with early stopping
       c.transferSteps = 0;
       c.seeds = {0, 1, 2};
@@ -466,17 +481,28 @@ std::string mergedConfig(const std::string& baseText, const Json& overlay) {
   return j.dump(2) + "\n";
 }
 
-DataSpec sourceData(const Scale& s, bool calibrated) {
+DataSpec sourceData(const Scale& s) {
   DataSpec d;
-  d.key = calibrated ? "lc_calibrated" : "lc_physical";
+  d.key = "lc_calibrated";
   d.options.scenes = s.scenes;
   d.options.samples = s.samples;
-  d.options.seed = calibrated ? 11 : 12;
+  d.options.seed = 11;
   d.options.splits = {0.8, 0.1, 0.1};
-  d.options.configText = mergedConfig(calibrated ? dataset::shippedCalibratedConfig() : "{}", s.simOverlay);
-  d.options.configSource = calibrated ? "experiment: the calibrated defaults" : "experiment: the physical defaults";
-  d.description = calibrated ? "the calibrated defaults (bv2_sample_calibrated.json)"
-                             : "the physical defaults (builtin:physical, before calibration)";
+  d.options.configText = mergedConfig(dataset::shippedCalibratedConfig(), s.simOverlay);
+  d.options.configSource = "experiment: the calibrated defaults";
+  d.description = "the calibrated defaults (bv2_sample_calibrated.json)";
+  return d;
+}
+
+// The learning curve's dataset: the calibrated defaults over its own, larger scene list.
+DataSpec curveData(const Scale& s) {
+  DataSpec d = sourceData(s);
+  d.key = "lc_curve";
+  d.options.scenes = s.curveScenes;
+  d.options.samples = s.curveSamples;
+  d.options.seed = 13;
+  d.description = "the calibrated defaults (bv2_sample_calibrated.json), " + std::to_string(s.curveScenes.size()) +
+                  " scenes of offices, hallways and conference rooms";
   return d;
 }
 
@@ -815,6 +841,14 @@ const std::vector<std::string>& seedTableLongInputs() {
   return inputs;
 }
 
+// The learning curve's inputs, each at every size with 3 x the step budget: the seed table's best
+// input first (a plan cut short has its curve), then the seed paper's.
+constexpr int kCurveFactor = kSeedTableLongFactor;
+const std::vector<std::string>& curveInputs() {
+  static const std::vector<std::string> inputs{"spectrogram", "gcc"};
+  return inputs;
+}
+
 // The seed paper's Table 1 rows (architecture, input), in its order.
 const std::vector<std::pair<std::string, std::string>>& tableOneRows() {
   static const std::vector<std::pair<std::string, std::string>> rows{
@@ -979,7 +1013,7 @@ void tableOneSection(Output& out, const Scale& sc, const DataSpec& calibrated, c
 void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& ood,
                const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
                bool computeMissing, const std::string& figDir) {
-  const std::size_t largest = sc.sizes.back();
+  const std::size_t largest = sc.sourceSamples;
   const bool ready = computeMissing && engine.dataReady(calibrated) && engine.dataReady(ood);
   const ProbeSpec ps = lcProbe(calibrated, largest, 0);
   const bool haveProbeFile = fileExists(engine.root() + "/probes/" + ps.id + "/probe.json");
@@ -1146,7 +1180,7 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
 void tableOneSection(Output& out, const Scale& sc, const DataSpec& calibrated, const Metrics& probe,
                      const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
                      const std::string& figDir) {
-  const std::size_t largest = sc.sizes.back();
+  const std::size_t largest = sc.sourceSamples;
   const Metrics none;
   out.md << "## The seed paper's Table 1 rows\n\nSeed " << sc.seeds.front() << ", on the held-out test scenes of " << calibrated.description << ", "
          << sizeLabel(largest) << " training samples, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")
@@ -1227,7 +1261,7 @@ void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
                    const DataSpec& ood,
                    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
                    bool computeMissing, const std::string& figDir) {
-  const std::size_t largest = sc.sizes.back();
+  const std::size_t largest = sc.sourceSamples;
   std::ostringstream tbl;
   tbl << "Target: " << target.description << " (" << engine.dataDir(target) << "). Source: " << calibrated.description
          << ". Metrics on the target's test split; mean ± sd (min-max) over seeds " << sc.seeds.size()
@@ -1391,126 +1425,122 @@ void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
   if (!lossCmd.empty()) out.md << "![validation L1 by step](transfer_loss.png)\n";
 }
 
-// The learning curve: per training-set size, both inputs against the three baselines fitted on the
-// same subset, for both domains; out-of-domain columns for the calibrated one.
-void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& physical,
-                        const DataSpec& ood,
+// The learning curve: per training-set size, each input against the three baselines fitted on the
+// same subset, in domain and out of domain.
+void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& curve, const DataSpec& ood,
                         const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
                         bool computeMissing, const std::string& figDir) {
   const std::size_t largest = sc.sizes.back();
+  const std::vector<std::string>& inputs = curveInputs();
   std::ostringstream tbl;
-  tbl << "Depth L1 and RMSE in metres on the held-out test scenes (whole scenes never seen in training)."
-            " Networks: RRDB generator, no GAN, " << (sc.steps > 0 ? std::to_string(sc.steps) + " steps" : "the epoch schedule")
-         << " per run, best checkpoint on the val split; the `echoes` recipe, training keys `" << sc.train.dump()
-     << "`. Baselines, fitted on the same training subset: the mean depth image, the per-row mean, and a ridge probe on"
-        " the log echo envelope (its strength chosen on the val split). Out-of-domain (calibrated defaults only, the"
-        " physical ones have another sensor): " << ood.description << ".\n\n";
-  std::string plotData, plotCmd;
-  int panel = 0;
+  tbl << "Depth L1 and RMSE in metres on the held-out test scenes of " << curve.description
+      << " (whole scenes never seen in training, stratified by preset). Networks: RRDB generator, no GAN, "
+      << (sc.steps > 0 ? std::to_string(kCurveFactor * sc.steps) + " steps" : std::string("the epoch schedule"))
+      << " per run at every size, best checkpoint on the val split; the `echoes` recipe, training keys `" << sc.train.dump()
+      << "`. Baselines, fitted on the same training subset: the mean depth image, the per-row mean, and a ridge probe on"
+         " the log echo envelope (its strength chosen on the val split). Out-of-domain: " << ood.description << ".\n\n";
+  tbl << "| samples |";
+  for (const std::string& input : inputs) tbl << " " << inputLabel(input) << " L1 (m) |";
+  tbl << " mean image L1 | per-row L1 | ridge probe L1 |";
+  for (const std::string& input : inputs) tbl << " " << inputLabel(input) << " RMSE | " << inputLabel(input) << " d1 |";
+  for (const std::string& input : inputs) tbl << " " << inputLabel(input) << " OOD L1 |";
+  tbl << " mean image OOD L1 | probe OOD L1 |\n|---|";
+  for (std::size_t k = 0; k < 4 * inputs.size() + 5; ++k) tbl << "---|";
+  tbl << "\n";
   out.json["first_beats_baselines"] = Json::object();
   struct Best {
     std::string input;
     double l1 = 0;
     Metrics probe, mean;
   };
-  std::optional<Best> best;  // the calibrated defaults' best network at the largest size
-  for (const DataSpec& d : {calibrated, physical}) {
-    tbl << "## " << d.description << "\n\n"
-           << "| samples | GCC-PHAT L1 (m) | waveform L1 (m) | mean image L1 | per-row L1 | ridge probe L1 | GCC-PHAT RMSE | waveform RMSE | GCC-PHAT d1 | waveform d1 | GCC-PHAT OOD L1 | waveform OOD L1 | mean image OOD L1 | probe OOD L1 |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-    const bool withOod = d.key == calibrated.key;
-    std::vector<std::vector<double>> rows;
-    std::map<std::string, std::string> firstBeat;
-    std::map<std::string, bool> pendingFor;
-    for (const std::string input : {"gcc", "waveform"}) firstBeat[input] = "", pendingFor[input] = false;
-    for (std::size_t n : sc.sizes) {
-      const ProbeSpec ps = lcProbe(d, n, 0);
-      const bool ready = computeMissing && engine.dataReady(d) && (!withOod || engine.dataReady(ood));
-      Metrics probeOod;
-      const Metrics probe = engine.probe(ps, d, ready, withOod ? &ood : nullptr, withOod ? &probeOod : nullptr);
-      const auto& g = evalOf(lcRunId(d, "gcc", n, 0), d.key);
-      const auto& w = evalOf(lcRunId(d, "waveform", n, 0), d.key);
-      const Metrics none;
-      const Metrics& gm = g ? g->model : none;
-      const Metrics& wm = w ? w->model : none;
-      const Metrics& mean = g ? g->meanImage : w ? w->meanImage : none;
-      const Metrics& perRow = g ? g->perRow : w ? w->perRow : none;
-      const auto& go = withOod ? evalOf(lcRunId(d, "gcc", n, 0), ood.key) : std::optional<Evaluation>{};
-      const auto& wo = withOod ? evalOf(lcRunId(d, "waveform", n, 0), ood.key) : std::optional<Evaluation>{};
-      const Metrics& meanOod = go ? go->meanImage : wo ? wo->meanImage : none;
-      const std::size_t size = engine.trainSize(d);
-      const std::size_t actual = size ? std::min(n, size) : n;
-      tbl << "| " << actual << " | " << cellText(gm, "l1", true) << " | " << cellText(wm, "l1", true) << " | "
-             << cellText(mean, "l1", true) << " | " << cellText(perRow, "l1", true) << " | " << cellText(probe, "l1", true)
-             << " | " << cellText(gm, "rmse", true) << " | " << cellText(wm, "rmse", true) << " | "
-             << cellText(gm, "d1", false) << " | " << cellText(wm, "d1", false);
-      if (withOod)
-        tbl << " | " << cellText(go ? go->model : none, "l1", true) << " | " << cellText(wo ? wo->model : none, "l1", true)
-            << " | " << cellText(meanOod, "l1", true) << " | " << cellText(probeOod, "l1", true) << " |\n";
-      else
-        tbl << " | - | - | - | - |\n";
-      const double x = static_cast<double>(actual);
-      out.cell({{"group", d.key}, {"row", "gcc"}, {"x", x}, {"seed", 0}}, gm);
-      out.cell({{"group", d.key}, {"row", "waveform"}, {"x", x}, {"seed", 0}}, wm);
-      out.cell({{"group", d.key}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, mean);
-      out.cell({{"group", d.key}, {"row", "per_row"}, {"x", x}, {"seed", 0}}, perRow);
-      out.cell({{"group", d.key}, {"row", "ridge_probe"}, {"x", x}, {"seed", 0}}, probe);
-      if (withOod) {
-        out.cell({{"group", d.key + "_ood"}, {"row", "gcc"}, {"x", x}, {"seed", 0}}, go ? go->model : none);
-        out.cell({{"group", d.key + "_ood"}, {"row", "waveform"}, {"x", x}, {"seed", 0}}, wo ? wo->model : none);
-        out.cell({{"group", d.key + "_ood"}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, meanOod);
-        out.cell({{"group", d.key + "_ood"}, {"row", "ridge_probe"}, {"x", x}, {"seed", 0}}, probeOod);
-      }
-      auto l1 = [](const Metrics& m) { return m.done ? m.metres.at("l1") : std::nan(""); };
-      if (withOod && n == largest)
-        for (const auto& [input, model] : {std::pair<std::string, const Metrics*>{"gcc", &gm}, {"waveform", &wm}})
-          if (model->done && (!best || l1(*model) < best->l1)) best = Best{input, l1(*model), probe, mean};
-      rows.push_back({x, l1(gm), l1(wm), l1(mean), l1(perRow), l1(probe)});
-      for (const auto& [input, model] : {std::pair<std::string, const Metrics*>{"gcc", &gm}, {"waveform", &wm}}) {
-        if (!model->done || !mean.done || !perRow.done || !probe.done) pendingFor[input] = true;
-        if (!firstBeat[input].empty() || !model->done || !mean.done || !perRow.done || !probe.done) continue;
-        const double bestBaseline = std::min({l1(mean), l1(perRow), l1(probe)});
-        if (l1(*model) < bestBaseline) firstBeat[input] = std::to_string(actual);
-      }
+  std::optional<Best> best;  // the best network at the largest size
+  std::vector<std::vector<double>> rows;
+  std::map<std::string, std::string> firstBeat;
+  std::map<std::string, bool> pendingFor;
+  const Metrics none;
+  auto l1 = [](const Metrics& m) { return m.done ? m.metres.at("l1") : std::nan(""); };
+  for (std::size_t n : sc.sizes) {
+    const ProbeSpec ps = lcProbe(curve, n, 0);
+    const bool ready = computeMissing && engine.dataReady(curve) && engine.dataReady(ood);
+    Metrics probeOod;
+    const Metrics probe = engine.probe(ps, curve, ready, &ood, &probeOod);
+    std::vector<const Metrics*> in, outOf;
+    const Metrics *mean = &none, *perRow = &none, *meanOod = &none;
+    for (const std::string& input : inputs) {
+      const auto& e = evalOf(lcRunId(curve, input, n, 0, kCurveFactor), curve.key);
+      const auto& o = evalOf(lcRunId(curve, input, n, 0, kCurveFactor), ood.key);
+      in.push_back(e ? &e->model : &none);
+      outOf.push_back(o ? &o->model : &none);
+      if (e && !mean->done) mean = &e->meanImage, perRow = &e->perRow;
+      if (o && !meanOod->done) meanOod = &o->meanImage;
     }
-    tbl << "\n";
-    for (const std::string input : {"gcc", "waveform"}) {
-      const std::string text = !firstBeat[input].empty() ? firstBeat[input] + " samples"
-                               : pendingFor[input]     ? "not at the sizes done so far (others pending)"
-                                                       : "no tested size (up to " + sizeLabel(largest) + ")";
-      tbl << "- " << inputLabel(input) << " first beats every baseline (L1 in metres) at: **" << text << "**\n";
-      out.json["first_beats_baselines"][d.key][input] = firstBeat[input].empty() ? Json(nullptr) : Json(std::stoul(firstBeat[input]));
+    const std::size_t size = engine.trainSize(curve);
+    const std::size_t actual = size ? std::min(n, size) : n;
+    tbl << "| " << actual << " |";
+    for (const Metrics* m : in) tbl << " " << cellText(*m, "l1", true) << " |";
+    tbl << " " << cellText(*mean, "l1", true) << " | " << cellText(*perRow, "l1", true) << " | " << cellText(probe, "l1", true) << " |";
+    for (const Metrics* m : in) tbl << " " << cellText(*m, "rmse", true) << " | " << cellText(*m, "d1", false) << " |";
+    for (const Metrics* m : outOf) tbl << " " << cellText(*m, "l1", true) << " |";
+    tbl << " " << cellText(*meanOod, "l1", true) << " | " << cellText(probeOod, "l1", true) << " |\n";
+    const double x = static_cast<double>(actual);
+    std::vector<double> row{x};
+    for (std::size_t k = 0; k < inputs.size(); ++k) {
+      out.cell({{"group", curve.key}, {"row", inputs[k]}, {"x", x}, {"seed", 0}}, *in[k]);
+      out.cell({{"group", curve.key + "_ood"}, {"row", inputs[k]}, {"x", x}, {"seed", 0}}, *outOf[k]);
+      row.push_back(l1(*in[k]));
+      if (n == largest && in[k]->done && (!best || l1(*in[k]) < best->l1)) best = Best{inputs[k], l1(*in[k]), probe, *mean};
+      const bool complete = in[k]->done && mean->done && perRow->done && probe.done;
+      if (!complete) pendingFor[inputs[k]] = true;
+      if (complete && firstBeat[inputs[k]].empty() && l1(*in[k]) < std::min({l1(*mean), l1(*perRow), l1(probe)}))
+        firstBeat[inputs[k]] = std::to_string(actual);
     }
-    tbl << "\n";
-    const std::string block = "lc" + std::to_string(panel);
-    plotData += plot::dataBlock(block, rows);
-    if (!anyFinite(rows)) {
-      plotCmd += "set title " + plot::quoted(d.key) + "\n" + kPendingPanel;
-      ++panel;
-      continue;
-    }
-    plotCmd += "set title " + plot::quoted(d.key == "lc_calibrated" ? "calibrated defaults" : "physical defaults") +
-               "\nplot $" + block + " using 1:2 with linespoints lw 2 pt 7 lc rgb '#1f5fa8' title 'GCC-PHAT', $" + block +
-               " using 1:3 with linespoints lw 2 pt 5 lc rgb '#c03020' title 'waveform', $" + block +
-               " using 1:4 with lines dt 2 lw 2 lc rgb '#555555' title 'mean image', $" + block +
-               " using 1:5 with lines dt 3 lw 2 lc rgb '#888888' title 'per-row mean', $" + block +
-               " using 1:6 with linespoints dt 4 lw 2 pt 9 lc rgb '#2a9d3a' title 'ridge probe'\n";
-    ++panel;
+    out.cell({{"group", curve.key}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, *mean);
+    out.cell({{"group", curve.key}, {"row", "per_row"}, {"x", x}, {"seed", 0}}, *perRow);
+    out.cell({{"group", curve.key}, {"row", "ridge_probe"}, {"x", x}, {"seed", 0}}, probe);
+    out.cell({{"group", curve.key + "_ood"}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, *meanOod);
+    out.cell({{"group", curve.key + "_ood"}, {"row", "ridge_probe"}, {"x", x}, {"seed", 0}}, probeOod);
+    for (double v : {l1(*mean), l1(*perRow), l1(probe)}) row.push_back(v);
+    rows.push_back(row);
   }
-  Spread b;
-  if (best) b.n = 1, b.mean = b.lo = b.hi = best->l1;
-  out.md << headline(out, best ? best->input : "", best ? "RRDB + " + std::string(inputLabel(best->input)) + " on " + sizeLabel(largest) + " samples" : "",
-                     b, best ? best->probe : Metrics{}, best ? best->mean : Metrics{})
+  tbl << "\n";
+  for (const std::string& input : inputs) {
+    const std::string text = !firstBeat[input].empty() ? firstBeat[input] + " samples"
+                             : pendingFor[input]     ? "not at the sizes done so far (others pending)"
+                                                     : "no tested size (up to " + sizeLabel(largest) + ")";
+    tbl << "- " << inputLabel(input) << " first beats every baseline (L1 in metres) at: **" << text << "**\n";
+    out.json["first_beats_baselines"][input] = firstBeat[input].empty() ? Json(nullptr) : Json(std::stoul(firstBeat[input]));
+  }
+  tbl << "\n";
+  std::string plotCmd;
+  if (!anyFinite(rows)) {
+    plotCmd = kPendingPanel;
+  } else {
+    static const char* const colours[] = {"#c03020", "#1f5fa8", "#8a4fb0", "#d08a10"};
+    static const int points[] = {5, 7, 11, 13};
+    plotCmd = "plot ";
+    for (std::size_t k = 0; k < inputs.size(); ++k)
+      plotCmd += "$lc using 1:" + std::to_string(k + 2) + " with linespoints lw 2 pt " + std::to_string(points[k % 4]) +
+                 " lc rgb '" + colours[k % 4] + "' title " + plot::quoted(inputLabel(inputs[k])) + ", ";
+    const std::size_t b = inputs.size() + 2;
+    plotCmd += "$lc using 1:" + std::to_string(b) + " with lines dt 2 lw 2 lc rgb '#555555' title 'mean image', $lc using 1:" +
+               std::to_string(b + 1) + " with lines dt 3 lw 2 lc rgb '#888888' title 'per-row mean', $lc using 1:" +
+               std::to_string(b + 2) + " with linespoints dt 4 lw 2 pt 9 lc rgb '#2a9d3a' title 'ridge probe'\n";
+  }
+  Spread spread;
+  if (best) spread.n = 1, spread.mean = spread.lo = spread.hi = best->l1;
+  out.md << headline(out, best ? best->input : "",
+                     best ? "RRDB + " + std::string(inputLabel(best->input)) + " on " + sizeLabel(largest) + " samples" : "",
+                     spread, best ? best->probe : Metrics{}, best ? best->mean : Metrics{})
          << "\n\n" << tbl.str();
   std::string ticks;
   for (std::size_t n : sc.sizes) ticks += (ticks.empty() ? "" : ", ") + plot::quoted(sizeLabel(n)) + " " + std::to_string(n);
   writePicture(figDir, "learning_curve",
-               plotData + "set multiplot layout 1,2\nset logscale x 2\nset grid\nset xlabel 'training samples'\n"
-                          "set xtics (" + ticks + ")\nset offsets graph 0.05, graph 0.05, 0, 0\n"
-                          "set ylabel 'test depth L1 (m)'\nset key below\n" + plotCmd + "unset multiplot\n",
-               1200, 560);
+               plot::dataBlock("lc", rows) + "set logscale x 2\nset grid\nset xlabel 'training samples'\n"
+                   "set xtics (" + ticks + ")\nset offsets graph 0.05, graph 0.05, 0, 0\n"
+                   "set ylabel 'test depth L1 (m)'\nset key below\nset title " + plot::quoted(curve.key) + "\n" + plotCmd,
+               800, 560);
   out.pictures.push_back("learning_curve");
-  tbl << "![learning curve](learning_curve.png)\n";
+  out.md << "![learning curve](learning_curve.png)\n";
 }
 
 }  // namespace
@@ -1531,7 +1561,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
   const bool compute = !request.planOnly;
   const auto started = std::chrono::steady_clock::now();
 
-  const DataSpec physical = sourceData(sc, false), calibrated = sourceData(sc, true);
+  const DataSpec calibrated = sourceData(sc), curve = curveData(sc);
   DataSpec target;
   if (request.kind == ExperimentKind::Transfer) {
     if (request.targetDir.empty()) {
@@ -1542,34 +1572,32 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
       target.description = "the dataset given with --target";
     }
   }
-  std::map<std::string, DataSpec> data{{physical.key, physical}, {calibrated.key, calibrated}};
+  std::map<std::string, DataSpec> data{{calibrated.key, calibrated}, {curve.key, curve}};
   if (!target.key.empty()) data[target.key] = target;
   const DataSpec abData = ablationData(sc), ood = outOfDomainData(sc);
   data[ood.key] = ood;  // every experiment's out-of-domain column
   if (request.kind == ExperimentKind::Ablation) data[abData.key] = abData;
 
   std::vector<DataSpec> needed;
-  if (request.kind == ExperimentKind::LearningCurve) needed = {calibrated, physical, ood};
+  if (request.kind == ExperimentKind::LearningCurve) needed = {curve, ood};
   if (request.kind == ExperimentKind::Transfer) needed = {calibrated, target, ood};
   if (request.kind == ExperimentKind::SeedTable) needed = {calibrated, ood};
   if (request.kind == ExperimentKind::Ablation) needed = {abData, ood};
-  // The learning curve makes each dataset when its first run needs it (the calibrated one's
-  // results come first); the others need theirs before planning.
+  // The learning curve makes its dataset when its first run needs it; the others need theirs
+  // before planning.
   if (compute && request.kind != ExperimentKind::LearningCurve)
     for (const DataSpec& d : needed) engine.ensureData(d);
-  const std::size_t largest = sc.sizes.back();
+  const std::size_t largest = sc.sourceSamples;
 
   // The plan: every run and evaluation, in the order they run (the probes go with the tables).
   std::vector<RunSpec> runs;
   std::vector<std::pair<std::string, std::string>> evals;  // (run id, data key)
   if (request.kind == ExperimentKind::LearningCurve) {
-    for (const DataSpec& d : {calibrated, physical})
+    for (const std::string& input : curveInputs())
       for (std::size_t n : sc.sizes) {
-        for (const std::string input : {"gcc", "waveform"}) {
-          runs.push_back(lcRun(sc, d, input, n, 0));
-          evals.emplace_back(runs.back().id, d.key);
-          if (d.key == calibrated.key) evals.emplace_back(runs.back().id, ood.key);
-        }
+        runs.push_back(lcRun(sc, curve, input, n, 0, "rrdb", false, kCurveFactor));
+        evals.emplace_back(runs.back().id, curve.key);
+        evals.emplace_back(runs.back().id, ood.key);
       }
   } else if (request.kind == ExperimentKind::Transfer) {
     const std::size_t targetTrain = engine.trainSize(target);
@@ -1687,7 +1715,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
     makeDirectories(figDir);
 
     if (request.kind == ExperimentKind::LearningCurve) {
-      learningCurveTable(engine, out, sc, calibrated, physical, ood, evalOf, computeMissing, figDir);
+      learningCurveTable(engine, out, sc, curve, ood, evalOf, computeMissing, figDir);
     } else if (request.kind == ExperimentKind::Transfer) {
       transferTable(engine, out, sc, calibrated, target, ood, evalOf, computeMissing, figDir);
     } else if (request.kind == ExperimentKind::Ablation) {

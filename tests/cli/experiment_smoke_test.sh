@@ -23,7 +23,7 @@ for e in learning-curve transfer seed-table ablation; do
   done
 done
 # Re-evaluate one run of each experiment.
-"$exe" -q evaluate --ckpt "$d/x/runs/lc_physical_waveform_n8_s0/best.ckpt" --data "$d/x/data/lc_physical" --out "$d/e1" > /dev/null
+"$exe" -q evaluate --ckpt "$d/x/runs/lc_curve_spectrogram_n8_x3_s0/best.ckpt" --data "$d/x/data/lc_curve" --out "$d/e1" > /dev/null
 "$exe" -q evaluate --ckpt "$d/x/runs/tr_reallike_finetune_f30_s0/best.ckpt" --data "$d/x/data/reallike" --out "$d/e2" > /dev/null
 "$exe" -q evaluate --ckpt "$d/x/runs/st_lc_calibrated_direct_spectrogram_gan_n8_s0/best.ckpt" --data "$d/x/data/lc_calibrated" --out "$d/e3" > /dev/null
 "$exe" -q evaluate --ckpt "$d/x/runs/ab_echoes_s0/best.ckpt" --data "$d/x/data/ood_open_plan" --out "$d/e4" > /dev/null
@@ -36,13 +36,12 @@ done
 import json, math, sys
 d = sys.argv[1]
 metrics = ["abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3", "l1"]
-# learning curve: 2 sizes x 2 domains x (2 inputs + 3 baselines), and the calibrated domain's
-#   out-of-domain column (2 inputs + 2 baselines);
+# learning curve: 2 sizes x (2 inputs + 3 baselines, and out of domain 2 inputs + 2 baselines);
 # transfer: 3 fractions x (4 methods, 3 of them out-of-domain too, and the probe in and out of domain);
 # seed table: 3 inputs in and out of domain at the steps and at 3 x the steps, 2 out-of-domain
 #   baselines, the GCC-PHAT probe in and out of domain, and Table 1's 10 rows + 3 baselines;
 # ablation: 22 rows at seed 0 and the 3 finalists at seed 1, in- and out-of-domain, and 2 baselines each
-expected_cells = {"learning-curve": 2 * 2 * 5 + 2 * 4, "transfer": 3 * (4 + 3 + 2), "seed-table": 2 * 3 * 2 + 2 + 2 + 10 + 3,
+expected_cells = {"learning-curve": 2 * (5 + 4), "transfer": 3 * (4 + 3 + 2), "seed-table": 2 * 3 * 2 + 2 + 2 + 10 + 3,
                   "ablation": 2 * (22 + 3) + 4}
 for e, n in expected_cells.items():
     t = json.load(open(f"{d}/x/{e}/table.json"))
@@ -68,7 +67,7 @@ def cell(e, group, row, x=None):
         if c["group"] == group and c["row"] == row and (x is None or c["x"] == x):
             return c["metrics"]
     raise SystemExit(f"no cell {e} {group} {row} {x}")
-checks = [("e1", cell("learning-curve", "lc_physical", "waveform", 8)),
+checks = [("e1", cell("learning-curve", "lc_curve", "spectrogram", 8)),
           ("e4", cell("ablation", "out_of_domain", "echoes")),
           ("e2", cell("transfer", "fraction_30", "pretrain_finetune")),
           ("e3", cell("seed-table", "seed_table", "direct_spectrogram_gan"))]
