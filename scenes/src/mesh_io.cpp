@@ -1,5 +1,6 @@
 #include "bv/scenes/mesh_io.h"
 
+#include <assimp/BaseImporter.h>
 #include <assimp/Exporter.hpp>
 #include <assimp/DefaultIOSystem.h>
 #include <assimp/IOStream.hpp>
@@ -22,6 +23,7 @@
 #include <limits>
 #include <array>
 #include <numeric>
+#include <set>
 
 #include "bv/core/config.h"
 #include "bv/core/error.h"
@@ -621,6 +623,27 @@ class NoFilesIOSystem : public Assimp::IOSystem {
   mutable std::string refused_;
 };
 
+// Only the readers of the mesh's own format: assimp otherwise falls back to every reader whose
+// signature test passes, so that a broken .gltf could come back read as an OBJ (and cost the OBJ
+// reader's two 16 MiB buffers to find out). An extension no reader claims keeps them all.
+void keepReadersOf(Assimp::Importer& importer, const std::string& dotExtension) {
+  const std::string ext = dotExtension.empty() ? "" : dotExtension.substr(1);
+  std::vector<Assimp::BaseImporter*> others;
+  bool claimed = false;
+  for (std::size_t i = 0; i < importer.GetImporterCount(); ++i) {
+    Assimp::BaseImporter* reader = importer.GetImporter(i);
+    std::set<std::string> extensions;
+    reader->GetExtensionList(extensions);
+    if (extensions.count(ext)) claimed = true;
+    else others.push_back(reader);
+  }
+  if (!claimed) return;
+  for (Assimp::BaseImporter* reader : others) {
+    importer.UnregisterLoader(reader);
+    delete reader;  // an unregistered reader is no longer the importer's to delete
+  }
+}
+
 // The shipped name-pattern rules over the shipped library, read once (the fuzzers import thousands
 // of meshes a second); a copy is taken because an import may set its default material.
 const MaterialMapping& shippedMapping() {
@@ -781,6 +804,7 @@ Scene importMesh(const std::string& path, const ImportOptions& options, ImportRe
   checkGltfNodeHierarchy(path);
   Assimp::Importer importer;
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
+  keepReadersOf(importer, lowerExtension(path));
   auto* io = new ConfinedIOSystem(std::filesystem::path(path).parent_path());
   importer.SetIOHandler(io);  // the importer owns it
   const aiScene* ai = importer.ReadFile(path, kImportSteps);
@@ -821,6 +845,7 @@ Scene importMeshBytes(const std::string& bytes, const std::string& name, const I
     }
   Assimp::Importer importer;
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, 0);
+  keepReadersOf(importer, ext);
   auto* io = new NoFilesIOSystem;
   importer.SetIOHandler(io);  // the importer owns it
   const aiScene* ai = importer.ReadFileFromMemory(bytes.data(), bytes.size(), kImportSteps, ext.c_str() + 1);

@@ -1,5 +1,5 @@
 # The fuzz targets for the readers of user files: npy, CSV, WAV, simulation config, floor plan, and
-# meshes: a file through importMesh (mesh), and each format from memory through importMeshBytes
+# meshes: a glTF file through importMesh (mesh), and each format from memory through importMeshBytes
 # (obj, gltf, glb: no file system in the loop, hundreds of times faster). Each target is one
 # LLVMFuzzerTestOneInput.
 #  - BV_FUZZ=ON (clang; scripts/fuzz.sh): fuzz_<target>, coverage-guided by libFuzzer, every library
@@ -29,7 +29,7 @@ if(NOT BV_FUZZ)
   set(BV_FUZZ_SEEDS_wav ${seeds}/stereo16.wav)
   set(BV_FUZZ_SEEDS_config ${PROJECT_SOURCE_DIR}/scripts/configs/demo_real_like.json ${PROJECT_SOURCE_DIR}/scripts/configs/bv2_sample_calibrated.json)
   set(BV_FUZZ_SEEDS_plan ${scenes_dir}/shoebox.plan.json ${scenes_dir}/l_office.plan.json)
-  set(BV_FUZZ_SEEDS_mesh ${scenes_dir}/plate.obj)
+  set(BV_FUZZ_SEEDS_mesh ${seeds}/triangle.gltf)
   set(BV_FUZZ_SEEDS_obj ${seeds}/triangle.obj ${scenes_dir}/plate.obj)
   set(BV_FUZZ_SEEDS_gltf ${seeds}/triangle.gltf)
   set(BV_FUZZ_SEEDS_glb ${seeds}/triangle.glb)

@@ -406,6 +406,29 @@ TEST(MeshIo, BytesImportAsTheirFileAndReferToNoOtherFile) {
   fs::remove_all(dir);
 }
 
+// A mesh is read by its extension's reader only: an OBJ's text named .gltf or .glb is refused, in
+// a file and from memory, where assimp would otherwise fall back to the reader whose signature test
+// passes and return the OBJ's triangle.
+TEST(MeshIo, AMeshIsReadByItsExtensionsReaderOnly) {
+  const std::string dir = tempDir("ext");
+  const std::string obj = "o wall\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  ImportOptions o;
+  o.useSidecar = false;
+  o.defaultMaterial = "painted_plasterboard";
+  o.minExtentM = 0.01;
+  write(dir + "/wall.obj", obj);
+  EXPECT_EQ(importMesh(dir + "/wall.obj", o).triangleCount(), 1u);
+  EXPECT_EQ(importMeshBytes(obj, "wall.obj", o).triangleCount(), 1u);
+  for (const char* ext : {".gltf", ".glb"}) {
+    SCOPED_TRACE(ext);
+    write(dir + "/wall" + ext, obj);
+    const std::string message = errorOf(dir + "/wall" + ext, o);
+    EXPECT_NE(message.find("wall" + std::string(ext)), std::string::npos) << message;
+    EXPECT_THROW((void)importMeshBytes(obj, std::string("wall") + ext, o), InputError);
+  }
+  fs::remove_all(dir);
+}
+
 // A material library whose first statement is not newmtl crashed assimp 5.2.4 (a null material):
 // refused naming the library and the line; one that starts with comments and newmtl reads.
 TEST(MeshIo, AMaterialLibraryThatDoesNotStartWithNewmtlIsRefused) {
