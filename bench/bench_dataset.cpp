@@ -23,7 +23,7 @@ using namespace bv::dataset;
 constexpr int kSamples = 4;
 
 std::vector<float> benchChirp() {
-  // 3 ms linear sweep 20 Hz - 20 kHz at 44.1 kHz (DESIGN.md's default source).
+  // 3 ms linear sweep 20 Hz - 20 kHz at 44.1 kHz (docs/design.md's default source).
   std::vector<float> s(133);
   for (std::size_t i = 0; i < s.size(); ++i) {
     const double t = i / 44100.0, T = 0.003;

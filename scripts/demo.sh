@@ -8,7 +8,7 @@
 #   5. pretrain:     a tiny GCC-PHAT + RRDB network with the SN-PatchGAN on the source domain
 #   6. finetune:     that checkpoint on the real-like domain (and a target-only run to compare)
 #   7. evaluate:     both on the real-like test split, with the mean-depth baselines
-#   8. predict:      the real BatVision V2 recording in ../shared/realdata, when present
+#   8. predict:      the real BatVision V2 recording shipped in tests/data/bv2-sample
 #   9. report:       the source domain against that real recording (report.html, .md, .json)
 #  10. experiment:   the learning curve, transfer study and seed table at the smoke scale
 # Outputs go to OUT_DIR (default: out/demo). SAMPLES (default 240) and TARGET_SAMPLES (default 120)
@@ -61,7 +61,7 @@ echo "== evaluate on the real-like test split"
 "$bv" evaluate --ckpt "$out/pretrain/best.ckpt" "$out/finetune/best.ckpt" "$out/target_only/best.ckpt" \
   --data "$out/target" --split test --out "$out/eval"
 
-real="$root/../shared/realdata/batvision-v2-sample/audio_47.wav"
+real="$root/tests/data/bv2-sample/audio_47.wav"
 if [ -f "$real" ]; then
   echo "== predict: the real BatVision V2 recording $real"
   "$bv" predict --ckpt "$out/finetune/best.ckpt" --audio "$real" --out "$out/predict/real_bv2_depth.png"

@@ -7,7 +7,7 @@ set -euo pipefail
 PACKAGES=(
   # toolchain
   build-essential cmake pkg-config ccache git
-  # libraries (see docs/DESIGN.md, "Dependencies")
+  # libraries (see docs/design.md, "Dependencies")
   libembree-dev libeigen3-dev libfftw3-dev libsndfile1-dev libopenexr-dev libtorch-dev
   # (libmysofa-dev depends on libmysofa1, which ships the default HRTF file
   #  /usr/share/libmysofa/MIT_KEMAR_normal_pinna.sofa)

@@ -8,7 +8,7 @@ function(bv_add_test)
   target_link_libraries(${T_NAME} PRIVATE bv::warnings ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${T_NAME} PRIVATE
     BV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    BV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    BV_REAL_SAMPLE_DIR="${PROJECT_SOURCE_DIR}/tests/data/bv2-sample")
   gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 

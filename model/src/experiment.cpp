@@ -84,6 +84,7 @@ struct Scale {
   std::size_t sourceSamples = 0;   // the training subset of every source run
   std::vector<std::string> curveScenes;  // the learning curve's own dataset, large enough for its
   std::uint64_t curveSamples = 0;        // largest training subset
+  int curveValEvery = 0;                 // its runs' validation interval (0: the scale's training keys')
   std::vector<std::size_t> sizes;  // learning-curve training subsets
   std::int64_t steps = 0;          // step budget of a source run (learning curve, pretrain, seed table)
   std::int64_t transferSteps = 0;  // step budget of a finetune or target-only run
@@ -160,6 +161,7 @@ Scale scaleFor(ExperimentScale s) {
       // (0.8 of 72 scenes: about 16 600 training samples).
       c.curveScenes = sceneList({{"office", 48}, {"hallway", 12}, {"conference", 12}}, 701);
       c.curveSamples = 20800;
+      c.curveValEvery = 200;  // its val split is 2 080 samples: 37 s a validation on 2 cores
       c.sizes = {1000, 2000, 4000, 8000, 16000};
       c.steps = 800;          // 12 800 samples seen: about 8 minutes a run on 2 cores
       c.transferSteps = 400;  // about 4 minutes
@@ -1436,7 +1438,9 @@ void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const Data
   tbl << "Depth L1 and RMSE in metres on the held-out test scenes of " << curve.description
       << " (whole scenes never seen in training, stratified by preset). Networks: RRDB generator, no GAN, "
       << (sc.steps > 0 ? std::to_string(kCurveFactor * sc.steps) + " steps" : std::string("the epoch schedule"))
-      << " per run at every size, best checkpoint on the val split; the `echoes` recipe, training keys `" << sc.train.dump()
+      << " per run at every size, best checkpoint on the val split"
+      << (sc.curveValEvery > 0 ? " (validated every " + std::to_string(sc.curveValEvery) + " steps)" : std::string())
+      << "; the `echoes` recipe, training keys `" << sc.train.dump()
       << "`. Baselines, fitted on the same training subset: the mean depth image, the per-row mean, and a ridge probe on"
          " the log echo envelope (its strength chosen on the val split). Out-of-domain: " << ood.description << ".\n\n";
   tbl << "| samples |";
@@ -1596,6 +1600,7 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
     for (const std::string& input : curveInputs())
       for (std::size_t n : sc.sizes) {
         runs.push_back(lcRun(sc, curve, input, n, 0, "rrdb", false, kCurveFactor));
+        if (sc.curveValEvery > 0) runs.back().config["val_every_steps"] = sc.curveValEvery;
         evals.emplace_back(runs.back().id, curve.key);
         evals.emplace_back(runs.back().id, ood.key);
       }

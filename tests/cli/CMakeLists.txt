@@ -1,5 +1,6 @@
 # The command line as a user meets it: exit codes and what is printed.
 set(BV_EXE $<TARGET_FILE:batvision>)
+set(BV_REAL_SAMPLE ${PROJECT_SOURCE_DIR}/tests/data/bv2-sample)  # the real BatVision V2 recording the repo ships
 add_test(NAME cli.help COMMAND ${BV_EXE} --help)
 set_tests_properties(cli.help PROPERTIES PASS_REGULAR_EXPRESSION "Usage:.*batvision.*make-scene.*simulate.*make-dataset.*merge-dataset")
 add_test(NAME cli.version COMMAND ${BV_EXE} --version)
@@ -100,7 +101,7 @@ endif()
 add_test(NAME cli.report_html_opens_in_chromium
   COMMAND sh -c "set -e; d=$(mktemp -d); echo \"${BV_FAST_CONFIG}\" > $d/c.json; \
     '${BV_EXE}' -q make-dataset --scenes 'preset:office?seed=1' 'preset:hallway?seed=2' --samples 6 --config $d/c.json --out $d/sim; \
-    '${BV_EXE}' -q report --sim $d/sim --real '${PROJECT_SOURCE_DIR}/../shared/realdata/batvision-v2-sample' --out $d/r; \
+    '${BV_EXE}' -q report --sim $d/sim --real '${BV_REAL_SAMPLE}' --out $d/r; \
     chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --enable-logging=stderr --window-size=1200,4000 \
       --screenshot=$d/shot.png file://$d/r/report.html 2> $d/console.log; \
     chromium --headless --no-sandbox --disable-gpu --dump-dom file://$d/r/report.html > $d/dom.html 2>/dev/null; \
@@ -115,10 +116,10 @@ add_test(NAME cli.report_html_opens_in_chromium
 # sim-vs-real acceptance distances against the real sample, on scenes the calibration did not see.
 add_test(NAME cli.calibrated_defaults_match_the_real_sample
   COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/calibrated_defaults_test.sh" "${BV_EXE}"
-    "${PROJECT_SOURCE_DIR}/../shared/realdata/batvision-v2-sample")
+    "${BV_REAL_SAMPLE}")
 # calibrate: an unknown parameter group is one clear error and writes nothing.
 add_test(NAME cli.calibrate_unknown_group
-  COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' calibrate --real '${PROJECT_SOURCE_DIR}/../shared/realdata/batvision-v2-sample' --fit speed --out $d/c.json 2>&1; echo rc=$?; test ! -e $d/c.json && rm -r $d")
+  COMMAND sh -c "d=$(mktemp -d); '${BV_EXE}' calibrate --real '${BV_REAL_SAMPLE}' --fit speed --out $d/c.json 2>&1; echo rc=$?; test ! -e $d/c.json && rm -r $d")
 set_tests_properties(cli.calibrate_unknown_group PROPERTIES PASS_REGULAR_EXPRESSION "unknown parameter group 'speed'.*rc=1")
 
 # Lean start-up: batvision does not load libtorch; the training commands run in batvision-train,

@@ -81,7 +81,7 @@ TEST(Calibrate, RecoversGainMicrophoneEdgeAndNoiseLevel) {
 TEST(Calibrate, BadRequestsAreOneClearError) {
   TempDir tmp;
   CalibrationRequest r;
-  r.realDir = std::string(BV_SHARED_DIR) + "/realdata/batvision-v2-sample";
+  r.realDir = std::string(BV_REAL_SAMPLE_DIR);
   r.outPath = tmp.file("c.json");
   r.fit = {"gain", "speed"};
   try {
@@ -93,7 +93,7 @@ TEST(Calibrate, BadRequestsAreOneClearError) {
   r.fit = {};
   r.realDir = tmp.file("nosuch");
   EXPECT_THROW(calibrate(r), InputError);
-  r.realDir = std::string(BV_SHARED_DIR) + "/realdata/batvision-v2-sample";
+  r.realDir = std::string(BV_REAL_SAMPLE_DIR);
   r.configText = R"({"rayz": 3})";
   EXPECT_THROW(calibrate(r), ConfigError);
   EXPECT_FALSE(fileExists(tmp.file("c.json")));

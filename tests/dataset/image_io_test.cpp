@@ -82,7 +82,7 @@ TEST(ImageIo, JpegRoundTripIsCloseAndTruncationIsDetected) {
 }
 
 TEST(ImageIo, ReadsTheRealBatVisionV2Camera) {
-  const std::string path = std::string(BV_SHARED_DIR) + "/realdata/batvision-v2-sample/camera_47.jpeg";
+  const std::string path = std::string(BV_REAL_SAMPLE_DIR) + "/camera_47.jpeg";
   if (!fileExists(path)) GTEST_SKIP() << "real BatVision V2 sample absent: " << path;
   const Image8 im = readImage(path);
   EXPECT_EQ(im.width, 1280);

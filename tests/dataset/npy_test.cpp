@@ -227,7 +227,7 @@ TEST(Npy, WriterProducesAlignedVersion1FilesThatReadBack) {
 }
 
 TEST(Npy, ReadsTheRealBatVisionV2DepthHeader) {
-  const std::string path = std::string(BV_SHARED_DIR) + "/realdata/batvision-v2-sample/depth_47.npy";
+  const std::string path = std::string(BV_REAL_SAMPLE_DIR) + "/depth_47.npy";
   std::ifstream probe(path);
   if (!probe) GTEST_SKIP() << "real BatVision V2 sample absent: " << path;
   const NpyArray a = readNpy(path);

@@ -22,7 +22,7 @@ namespace {
 
 namespace stdfs = std::filesystem;
 
-const std::string kRealSample = std::string(BV_SHARED_DIR) + "/realdata/batvision-v2-sample";
+const std::string kRealSample = std::string(BV_REAL_SAMPLE_DIR);
 
 template <typename F>
 std::string errorOf(F&& f) {

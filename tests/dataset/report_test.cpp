@@ -26,7 +26,7 @@ TEST(Report, SmallSyntheticSetAgainstTheRealSample) {
   mergeDataset(tmp.file("sim"));
   ReportRequest r;
   r.simDir = tmp.file("sim");
-  r.realDir = std::string(BV_SHARED_DIR) + "/realdata/batvision-v2-sample";
+  r.realDir = std::string(BV_REAL_SAMPLE_DIR);
   r.outDir = tmp.file("report");
   const ReportDistances d = writeReport(r);
   for (double v : {d.earlyBandMaxDb, d.directToEchoDb, d.envelopeRmsDb, d.noiseFloorDb, d.noiseShapeMaxDb,

@@ -1,5 +1,5 @@
 #pragma once
-// The audio window fed to the network and its three encodings (DESIGN.md, "Datasets"):
+// The audio window fed to the network and its three encodings (docs/design.md, "Datasets"):
 //  - waveform: the raw window, 2 channels (left, right) x N samples;
 //  - spectrogram: magnitude STFT per ear, n_fft 512, Hann window 64, hop 16, no dB;
 //  - GCC-PHAT: the seed paper's equation 1 per ear against the source chirp.

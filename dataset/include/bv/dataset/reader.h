@@ -1,7 +1,7 @@
 #pragma once
 // Readers of the BatVision V1, BatVision V2 and synthetic datasets behind one interface.
 //
-// Layouts (DESIGN.md, "Datasets"):
+// Layouts (docs/design.md, "Datasets"):
 //  - BatVision V1: `train.csv`, `val.csv`, `test.csv` at the root with the columns
 //    `audio path left`, `audio path right`, `depth path`, `camera path left` (paths relative to
 //    the root); per-ear float .npy audio (1-D); depth .npy float millimetres, NaN / +-inf (and 0)

@@ -4,7 +4,7 @@
 //
 // Inputs: any dataset openDataset() reads (all splits pooled), or a loose folder of real samples
 // named as the BatVision V2 files are (audio_<k>.wav, depth_<k>.npy, camera_<k>.jpeg), such as
-// ../shared/realdata/batvision-v2-sample/. At most `maxSamples` samples of each (the first ones).
+// tests/data/bv2-sample/. At most `maxSamples` samples of each (the first ones).
 //
 // Outputs in `outDir`, written atomically:
 //   report.json   every number: per dataset the median and interquartile range of each statistic

@@ -51,7 +51,7 @@ struct CameraConfig {
 };
 
 // Presets of the real cameras. Throws bv::InputError for an unknown name.
-//   bv2: BatVision V2 camera, 1280x720, 87 x 58 degrees (DESIGN.md).
+//   bv2: BatVision V2 camera, 1280x720, 87 x 58 degrees (docs/design.md).
 //   bv1: BatVision V1's ZED stereo camera in its 720p mode, 1280x720, about 85 x 54 degrees.
 CameraConfig cameraPreset(const std::string& name);
 

@@ -2,7 +2,7 @@
 // The rig's own direct path: the speaker a few centimetres from the ears, past the head.
 //
 // Far-field HRIRs describe a source metres away; the rig's speaker sits about 13 cm from the head
-// centre, so the direct sound is modelled as what it is (DESIGN.md, "The rig"):
+// centre, so the direct sound is modelled as what it is (docs/design.md, "The rig"):
 //   - per ear, the shortest path from the speaker to the ear around the head sphere (the ears sit
 //     on the sphere at +-90 degrees azimuth): straight where the ear is visible from the speaker,
 //     else the tangent from the speaker to the sphere plus the great-circle arc to the ear;

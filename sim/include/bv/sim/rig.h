@@ -1,7 +1,7 @@
 #pragma once
 // The BatVision car's rig: where the speaker, the ears (head centre) and the camera sit relative
 // to each other. Every offset is in the rig frame (x forward, y left, z up; origin at the head
-// centre) in metres. Defaults from DESIGN.md ("The rig").
+// centre) in metres. Defaults from docs/design.md ("The rig").
 #include <array>
 
 #include "bv/core/config.h"
