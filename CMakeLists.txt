@@ -41,5 +41,16 @@ if(BV_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 
+# `cmake --install build --prefix P`: the commands in P/bin, the materials, mapping rules and
+# shipped scenes in P/share/batvision/scenes (found relative to the executable: scenes/materials.cpp),
+# the shipped configs in P/share/batvision/configs. The calibrated defaults are compiled in.
+include(GNUInstallDirs)
+install(TARGETS batvision RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET batvision-train)
+  install(TARGETS batvision-train RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+install(DIRECTORY scenes/data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/batvision/scenes)
+install(DIRECTORY scripts/configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/batvision/configs)
+
 message(STATUS "batvision ${PROJECT_VERSION}: build type ${CMAKE_BUILD_TYPE}, tests ${BV_BUILD_TESTS}, "
                "torch ${BV_WITH_TORCH}, sanitize ${BV_SANITIZE}, fuzz ${BV_FUZZ}")

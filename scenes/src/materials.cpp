@@ -4,7 +4,9 @@
 #include <cstdlib>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <mutex>
+#include <system_error>
 
 #include "bv/core/config.h"
 #include "bv/core/error.h"
@@ -41,9 +43,18 @@ std::string lower(std::string s) {
 }  // namespace
 
 std::string dataDirectory() {
-  // An installed or relocated copy of scenes/data is found through the environment.
+  // The environment first (a relocated copy), then the tree this executable is installed in
+  // (`cmake --install`: <prefix>/bin/batvision and <prefix>/share/batvision/scenes), then the
+  // source tree it was built from.
   if (const char* dir = std::getenv("BATVISION_SCENES_DATA"); dir && *dir) return dir;
-  return BV_SCENES_DATA_DIR;
+  static const std::string installed = [] {
+    std::error_code ec;
+    const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (ec) return std::string();
+    const std::filesystem::path dir = (self.parent_path() / BV_SCENES_INSTALLED_RELATIVE).lexically_normal();
+    return std::filesystem::is_regular_file(dir / "materials.json", ec) ? dir.string() : std::string();
+  }();
+  return installed.empty() ? std::string(BV_SCENES_DATA_DIR) : installed;
 }
 std::string defaultMaterialLibraryPath() { return dataDirectory() + "/materials.json"; }
 std::string defaultMappingPath() { return dataDirectory() + "/material_mapping.json"; }

@@ -213,3 +213,10 @@ set_tests_properties(cli.refuses_exhausting_samples_1e14 PROPERTIES
 add_test(NAME cli.refuses_a_dataset_larger_than_the_disk
   COMMAND sh -c "d=$(mktemp -d) && '${BV_EXE}' make-dataset --samples 1000000000 --out $d/o/ds 2>&1; echo rc=$?; test ! -e $d/o; rm -r $d")
 set_tests_properties(cli.refuses_a_dataset_larger_than_the_disk PROPERTIES PASS_REGULAR_EXPRESSION "--samples: 1000000000 samples would take about .* GB .* free.*rc=1")
+
+# An installed tree runs with the source and build folders hidden (a private mount namespace);
+# skipped (77) where none can be made.
+add_test(NAME cli.installed_tree_runs_without_the_source
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh" "${CMAKE_BINARY_DIR}" "${PROJECT_SOURCE_DIR}"
+    "$<BOOL:${BV_WITH_TORCH}>")
+set_tests_properties(cli.installed_tree_runs_without_the_source PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
