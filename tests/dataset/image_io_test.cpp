@@ -83,7 +83,7 @@ TEST(ImageIo, JpegRoundTripIsCloseAndTruncationIsDetected) {
 
 TEST(ImageIo, ReadsTheRealBatVisionV2Camera) {
   const std::string path = std::string(BV_REAL_SAMPLE_DIR) + "/camera_47.jpeg";
-  if (!fileExists(path)) GTEST_SKIP() << "real BatVision V2 sample absent: " << path;
+  if (!fileExists(path)) FAIL() << "the real BatVision V2 sample the repo ships is missing: " << path;
   const Image8 im = readImage(path);
   EXPECT_EQ(im.width, 1280);
   EXPECT_EQ(im.height, 720);

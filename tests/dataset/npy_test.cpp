@@ -229,7 +229,7 @@ TEST(Npy, WriterProducesAlignedVersion1FilesThatReadBack) {
 TEST(Npy, ReadsTheRealBatVisionV2DepthHeader) {
   const std::string path = std::string(BV_REAL_SAMPLE_DIR) + "/depth_47.npy";
   std::ifstream probe(path);
-  if (!probe) GTEST_SKIP() << "real BatVision V2 sample absent: " << path;
+  if (!probe) FAIL() << "the real BatVision V2 sample the repo ships is missing: " << path;
   const NpyArray a = readNpy(path);
   EXPECT_EQ(a.dtype, NpyDtype::UInt16);
   EXPECT_EQ(a.shape, (std::vector<std::size_t>{720, 1280}));

@@ -49,7 +49,7 @@ std::string wrapRealSample(const testing::TempDir& dir) {
 }
 
 TEST(BatVisionV2Reader, ReadsTheRealSampleWithTheReadmesValues) {
-  if (!fileExists(kRealSample + "/audio_47.wav")) GTEST_SKIP() << "real BatVision V2 sample absent: " << kRealSample;
+  if (!fileExists(kRealSample + "/audio_47.wav")) FAIL() << "the real BatVision V2 sample the repo ships is missing: " << kRealSample;
   testing::TempDir dir;
   wrapRealSample(dir);
   // The dataset root holds location folders; the format is told by the files.
@@ -105,7 +105,7 @@ TEST(BatVisionV2Reader, ReadsTheRealSampleWithTheReadmesValues) {
 }
 
 TEST(BatVisionV2Reader, ALocationFolderIsADatasetToo) {
-  if (!fileExists(kRealSample + "/audio_47.wav")) GTEST_SKIP() << "real BatVision V2 sample absent: " << kRealSample;
+  if (!fileExists(kRealSample + "/audio_47.wav")) FAIL() << "the real BatVision V2 sample the repo ships is missing: " << kRealSample;
   testing::TempDir dir;
   const std::string loc = wrapRealSample(dir);
   const auto reader = openDataset(loc, Split::Train);
@@ -272,9 +272,14 @@ TEST(BatVisionV2Reader, GeneratedV2FilesReadBackWithinTheirQuantisation) {
       ASSERT_NEAR(raw.audio.channels[c][i], w.audio.channels[c][i], 1e-7);  // 32-bit PCM, float rounding
   EXPECT_EQ(raw.depth.valid, w.depth.valid);
   for (std::size_t i = 0; i < raw.depth.size(); ++i) ASSERT_NEAR(raw.depth.metres[i], w.depth.metres[i], 0.0005 + 1e-6);
-  double err = 0;
-  for (std::size_t i = 0; i < w.camera.pixels.size(); ++i) err += std::abs(int(raw.camera.pixels[i]) - int(w.camera.pixels[i]));
-  EXPECT_LT(err / w.camera.pixels.size(), 40.0);  // JPEG of a high-frequency test pattern: loosely equal
+  // The camera is a JPEG (lossy) of a high-frequency test pattern: the image read back is the one
+  // written to within a fifth of what the flat mean-grey image misses it by.
+  const std::size_t n = w.camera.pixels.size();
+  double err = 0, mean = 0, flat = 0;
+  for (std::size_t i = 0; i < n; ++i) err += std::abs(int(raw.camera.pixels[i]) - int(w.camera.pixels[i]));
+  for (std::size_t i = 0; i < n; ++i) mean += double(w.camera.pixels[i]) / double(n);
+  for (std::size_t i = 0; i < n; ++i) flat += std::abs(double(w.camera.pixels[i]) - mean);
+  EXPECT_LT(err, 0.2 * flat) << "mean error " << err / double(n) << " grey levels, the flat image's " << flat / double(n);
 }
 
 TEST(Readers, BadRowsGiveOneErrorNamingTheCsvRowAndFile) {

@@ -219,6 +219,19 @@ TEST(MeshIo, ImportsStlAndPlyWithUpAxisAndScale) {
   EXPECT_FLOAT_EQ(b.lo.y(), -1.0f);
   EXPECT_FLOAT_EQ(b.hi.x(), 1.0f);
   EXPECT_FLOAT_EQ(b.hi.z(), 0.0f);
+  // The same triangle as an ASCII PLY, in millimetres, z up: 1 m along world x and z.
+  write(dir + "/tri.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1000 0 0\n0 0 1000\n3 0 1 2\n");
+  o.unitScale = 0.001;
+  o.upAxis = UpAxis::Z;
+  const Scene p = importMesh(dir + "/tri.ply", o);
+  ASSERT_EQ(p.triangleCount(), 1u);
+  const Bounds3 pb = p.bounds();
+  EXPECT_FLOAT_EQ(pb.hi.x(), 1.0f);
+  EXPECT_FLOAT_EQ(pb.hi.z(), 1.0f);
+  EXPECT_FLOAT_EQ(pb.lo.y(), 0.0f);
+  EXPECT_FLOAT_EQ(pb.hi.y(), 0.0f);
   fs::remove_all(dir);
 }
 

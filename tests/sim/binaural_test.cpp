@@ -323,24 +323,37 @@ TEST(Binaural, LatePartIsTheOmniNoiseThroughEachBinsHrir) {
 // times the HRIR's (a statistical check: 400 arrivals, tolerance 4 standard errors).
 TEST(Binaural, ClusteredEnergyIsConsistent) {
   RawSofa raw;
-  Propagation p;
-  Rng rng = Rng::keyed(5, 5);
-  double total = 0.0;
-  for (int i = 0; i < 400; ++i) {
-    Arrival a = arrivalFrom(0, 0, 0.002 + 0.05 * rng.uniform(), ArrivalKind::Diffuse);
-    a.sign = rng.uniform() < 0.5 ? -1.0f : 1.0f;
-    a.energy.fill(0.01);
-    total += 0.01;
-    p.arrivals.push_back(a);
-  }
   const BinauralRenderer r(kemar(), SynthesisConfig{}, BinauralConfig{});
-  const AudioBuffer out = r.render(p, RigPose{}, 4096, 1);
   const std::vector<float> h = raw.ir(0, 0, 0);
-  double eh = 0.0, eo = 0.0;
+  double eh = 0.0;
   for (float v : h) eh += double(v) * v;
-  for (float v : out.channels[0]) eo += double(v) * v;
-  // Cross terms of overlapping HRIRs average out; their spread for 400 arrivals is below 15 %.
-  EXPECT_NEAR(eo / (total * eh), 1.0, 0.3);
+  // 24 independent sets of 400 arrivals with random delays and signs: the rendered energy over the
+  // expected one. Cross terms of overlapping HRIRs average out, so the mean ratio is 1 within 4
+  // standard errors of the sets, and one set's spread is below 15 %.
+  constexpr int kSets = 24;
+  std::vector<double> ratios;
+  for (int set = 0; set < kSets; ++set) {
+    Propagation p;
+    Rng rng = Rng::keyed(5, static_cast<std::uint64_t>(set));
+    double total = 0.0;
+    for (int i = 0; i < 400; ++i) {
+      Arrival a = arrivalFrom(0, 0, 0.002 + 0.05 * rng.uniform(), ArrivalKind::Diffuse);
+      a.sign = rng.uniform() < 0.5 ? -1.0f : 1.0f;
+      a.energy.fill(0.01);
+      total += 0.01;
+      p.arrivals.push_back(a);
+    }
+    const AudioBuffer out = r.render(p, RigPose{}, 4096, 1);
+    double eo = 0.0;
+    for (float v : out.channels[0]) eo += double(v) * v;
+    ratios.push_back(eo / (total * eh));
+  }
+  double mean = 0.0, var = 0.0;
+  for (double x : ratios) mean += x / kSets;
+  for (double x : ratios) var += (x - mean) * (x - mean) / (kSets - 1);
+  const double sd = std::sqrt(var);
+  EXPECT_LT(sd, 0.15);
+  EXPECT_NEAR(mean, 1.0, 4.0 * sd / std::sqrt(double(kSets))) << "sd of one set " << sd;
 }
 
 // The defaults reproduce the real BV2 sample's timing: the direct sound's onset (5 % of peak)
