@@ -23,6 +23,7 @@ include(BvCompilerSettings)
 include(BvDependencies)
 
 add_subdirectory(core)
+add_subdirectory(io)
 add_subdirectory(scenes)
 add_subdirectory(hrtf)
 add_subdirectory(sim)

@@ -16,7 +16,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
-#include "bv/dataset/image_io.h"
+#include "bv/io/image_io.h"
 #include "bv/dataset/pictures.h"
 #include "bv/scenes/load.h"
 #include "bv/scenes/poses.h"
@@ -136,17 +136,17 @@ Command addSimulateCommand(CLI::App& app) {
     sim::writeWav(out + "/binaural_ir.wav", s.binauralIr, sim::SampleFormat::Float32);
     sim::writeWav(out + "/ir.wav", omni, sim::SampleFormat::Float32);
     if (options->arrivals) sim::writeArrivalsCsv(out + "/arrivals.csv", s.propagation, rate);
-    dataset::ImageF depth;
+    io::ImageF depth;
     depth.width = s.camera.width;
     depth.height = s.camera.height;
     depth.pixels = s.camera.depthM;
-    dataset::writeExrDepth(out + "/depth.exr", depth);
-    dataset::Image8 gray;
+    io::writeExrDepth(out + "/depth.exr", depth);
+    io::Image8 gray;
     gray.width = s.camera.width;
     gray.height = s.camera.height;
     gray.channels = 1;
     gray.pixels = s.camera.gray;
-    dataset::writePng(out + "/camera.png", gray);
+    io::writePng(out + "/camera.png", gray);
     const double filesSeconds = since(t2);
     for (auto& r : rendering) r.get();
     const double picturesSeconds = since(t2);

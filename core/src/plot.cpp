@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -39,7 +40,32 @@ std::string replaceAll(std::string s, const std::string& from, const std::string
   return s;
 }
 
+// matplotlib's viridis at 0, 1/8, ..., 1 (dark purple to yellow).
+constexpr double kViridis[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},  {44, 113, 142}, {33, 144, 141},
+                                   {39, 173, 129}, {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
+
 }  // namespace
+
+std::array<std::uint8_t, 3> depthColour(double t) {
+  // Near (t = 0) is viridis's bright end; linear between its anchors.
+  const double v = (1.0 - std::clamp(std::isfinite(t) ? t : 0.0, 0.0, 1.0)) * 8.0;
+  const int i = std::min(7, static_cast<int>(v));
+  const double f = v - i;
+  std::array<std::uint8_t, 3> c{};
+  for (int k = 0; k < 3; ++k) c[k] = static_cast<std::uint8_t>(std::lround(kViridis[i][k] * (1 - f) + kViridis[i + 1][k] * f));
+  return c;
+}
+
+std::string depthPalette() {
+  std::string s = "set palette defined (";
+  char entry[32];
+  for (int k = 0; k <= 8; ++k) {
+    const auto c = depthColour(k / 8.0);
+    std::snprintf(entry, sizeof entry, "%s%d '#%02x%02x%02x'", k ? ", " : "", k, c[0], c[1], c[2]);
+    s += entry;
+  }
+  return s + ")\n";
+}
 
 Figure::Figure(int widthPixels, int heightPixels) : width_(widthPixels), height_(heightPixels) {}
 

@@ -124,10 +124,10 @@ std::vector<float> normalisedDepth(const DepthMap& depth, double maxDepthM) {
   return out;
 }
 
-ImageF lumaFromImage(const Image8& image) {
+io::ImageF lumaFromImage(const io::Image8& image) {
   BV_CHECK(image.channels >= 1 && image.channels <= 4);
   BV_CHECK_EQ(image.pixels.size(), static_cast<std::size_t>(image.width) * image.height * image.channels);
-  ImageF out;
+  io::ImageF out;
   out.width = image.width;
   out.height = image.height;
   out.pixels.resize(static_cast<std::size_t>(image.width) * image.height);
@@ -139,11 +139,11 @@ ImageF lumaFromImage(const Image8& image) {
   return out;
 }
 
-ImageF resizeArea(const ImageF& source, int width, int height) {
+io::ImageF resizeArea(const io::ImageF& source, int width, int height) {
   BV_CHECK_EQ(source.pixels.size(), static_cast<std::size_t>(source.width) * source.height);
   const Footprint fx = footprint(source.width, width);
   const Footprint fy = footprint(source.height, height);
-  ImageF out;
+  io::ImageF out;
   out.width = width;
   out.height = height;
   out.pixels.assign(static_cast<std::size_t>(width) * height, 0.0f);
@@ -164,8 +164,8 @@ ImageF resizeArea(const ImageF& source, int width, int height) {
   return out;
 }
 
-ImageF grayscaleTarget(const Image8& camera, int width, int height) {
-  ImageF gray = resizeArea(lumaFromImage(camera), width, height);
+io::ImageF grayscaleTarget(const io::Image8& camera, int width, int height) {
+  io::ImageF gray = resizeArea(lumaFromImage(camera), width, height);
   for (float& v : gray.pixels) v /= 255.0f;
   return gray;
 }

@@ -402,6 +402,9 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(std::max(1, threads)));
 
+  // SIGTERM or SIGINT, from here on (a signal during the set-up too): the samples in flight finish,
+  // no new one starts, and the job ends with what is done on disk (a rerun continues from there).
+  installStopHandlers();
   StageClock clock;
   auto t0 = std::chrono::steady_clock::now();
   const sim::SimulationResources resources = sim::SimulationResources::load(config);
@@ -422,9 +425,6 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
   Progress progress("make-dataset" + (shard.count > 1 ? " shard " + std::to_string(shard.index) + "/" + std::to_string(shard.count) : std::string()),
                     mine.size());
   const std::uint64_t k = contexts.size();
-  // SIGTERM or SIGINT: the samples in flight finish, no new one starts, and the job ends with what
-  // is done on disk (a rerun continues from there).
-  installStopHandlers();
   std::atomic<std::uint64_t> skipped{0};
   tbb::parallel_for(std::size_t{0}, mine.size(), [&](std::size_t j) {
     if (stopRequested()) {

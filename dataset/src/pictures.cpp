@@ -58,7 +58,7 @@ void addDepthPanel(plot::Figure& f, int width, int height, const std::vector<flo
   const int scale = width / w;
   imageAxes(f, w, h, scale, title);
   const std::string img = f.floatArray(small, w, h);
-  f << plot::kDepthPalette << "set colorbox\nset cbrange [0:" + plot::number(top) + "]\nset cblabel 'depth (m); blank: no depth'\n"
+  f << plot::depthPalette() << "set colorbox\nset cbrange [0:" + plot::number(top) + "]\nset cblabel 'depth (m); blank: no depth'\n"
     << "plot " + imageSource(img, scale) + " with image notitle\n";
 }
 

@@ -9,8 +9,8 @@
 #include "bv/core/check.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "bv/dataset/csv.h"
-#include "bv/dataset/npy.h"
+#include "bv/io/csv.h"
+#include "bv/io/npy.h"
 
 namespace bv::dataset {
 namespace {
@@ -47,9 +47,9 @@ std::string joinPath(const std::string& base, const std::string& a, const std::s
 std::string csvOf(const std::string& folder, Split split) { return joinPath(folder, std::string(splitName(split)) + ".csv"); }
 
 // The column set of a CSV file (empty when it does not exist).
-std::optional<CsvTable> tryReadCsv(const std::string& path) {
+std::optional<io::CsvTable> tryReadCsv(const std::string& path) {
   if (!fileExists(path)) return std::nullopt;
-  return CsvTable::read(path);
+  return io::CsvTable::read(path);
 }
 
 struct Location {
@@ -97,7 +97,7 @@ auto withRowContext(const SampleInfo& info, const char* column, F&& load) {
 }
 
 // Rows (width, height) of a 2-D depth array; (H, W, 1) is accepted too.
-std::pair<int, int> depthShape(const NpyArray& a, const std::string& path) {
+std::pair<int, int> depthShape(const io::NpyArray& a, const std::string& path) {
   const auto& s = a.shape;
   if (s.size() == 2 || (s.size() == 3 && s[2] == 1)) {
     if (s[0] > 0 && s[1] > 0 && s[0] < (1u << 20) && s[1] < (1u << 20))
@@ -109,20 +109,20 @@ std::pair<int, int> depthShape(const NpyArray& a, const std::string& path) {
 }
 
 DepthMap depthFromMillimetreNpy(const std::string& path) {
-  const NpyArray a = readNpy(path);
-  if (a.dtype == NpyDtype::Bool) throw InputError("depth array holds booleans", {path, "dtype", "a numeric dtype"});
+  const io::NpyArray a = io::readNpy(path);
+  if (a.dtype == io::NpyDtype::Bool) throw InputError("depth array holds booleans", {path, "dtype", "a numeric dtype"});
   const auto [w, h] = depthShape(a, path);
   return depthFromRaw(w, h, a.toDouble(), 1e-3);
 }
 
 std::vector<float> earFromNpy(const std::string& path) {
-  const NpyArray a = readNpy(path);
+  const io::NpyArray a = io::readNpy(path);
   const auto& s = a.shape;
   const bool oneD = s.size() == 1 || (s.size() == 2 && (s[0] == 1 || s[1] == 1));
-  if (!oneD || a.elementCount() == 0 || a.dtype == NpyDtype::Bool) {
+  if (!oneD || a.elementCount() == 0 || a.dtype == io::NpyDtype::Bool) {
     std::string shape;
     for (std::size_t d : s) shape += (shape.empty() ? "" : ", ") + std::to_string(d);
-    throw InputError("audio array has shape (" + shape + ") of " + npyDtypeName(a.dtype),
+    throw InputError("audio array has shape (" + shape + ") of " + io::npyDtypeName(a.dtype),
                      {path, "shape", "a non-empty 1-D array of samples (one ear)"});
   }
   return a.toFloat();
@@ -173,12 +173,12 @@ class SyntheticReader final : public DatasetReader {
     return sim::readWav(info.audioPath, sampleRate(), 2);
   }
   DepthMap loadDepth(const SampleInfo& info) const override {
-    const ImageF z = readExrDepth(info.depthPath);
+    const io::ImageF z = io::readExrDepth(info.depthPath);
     return depthFromRaw(z.width, z.height, z.pixels, 1.0);
   }
 };
 
-std::string requireField(const CsvTable& table, std::size_t row, std::size_t column, bool mayBeEmpty = false) {
+std::string requireField(const io::CsvTable& table, std::size_t row, std::size_t column, bool mayBeEmpty = false) {
   const std::string& v = table.row(row)[column];
   if (v.empty() && !mayBeEmpty)
     throw InputError("empty field", {table.source(), table.columns()[column], "a file path", table.line(row)});
@@ -204,7 +204,7 @@ void checkConfined(const std::vector<SampleInfo>& infos, const std::string& root
 
 std::vector<SampleInfo> indexV1(const std::string& root, Split split) {
   const std::string csv = csvOf(root, split);
-  const CsvTable table = CsvTable::read(csv);
+  const io::CsvTable table = io::CsvTable::read(csv);
   const std::size_t left = table.requireColumn(kV1AudioLeft);
   const std::size_t right = table.requireColumn(kV1AudioRight);
   const std::size_t depth = table.requireColumn(kV1Depth);
@@ -236,7 +236,7 @@ std::vector<SampleInfo> indexLocations(const std::string& root, Split split, Dat
   std::vector<SampleInfo> infos;
   for (const Location& location : locations) {
     const std::string csv = csvOf(location.folder, split);
-    const CsvTable table = CsvTable::read(csv);
+    const io::CsvTable table = io::CsvTable::read(csv);
     const std::size_t cols[6] = {table.requireColumn(kAudioPath),  table.requireColumn(kAudioFile),
                                  table.requireColumn(kDepthPath),  table.requireColumn(kDepthFile),
                                  table.requireColumn(kCameraPath), table.requireColumn(kCameraFile)};
@@ -373,7 +373,7 @@ RawSample DatasetReader::readRaw(std::size_t index) const {
   RawSample raw;
   raw.audio = withRowContext(meta, v1 ? kV1AudioLeft : kAudioFile, [&] { return loadAudio(meta); });
   raw.depth = withRowContext(meta, v1 ? kV1Depth : kDepthFile, [&] { return loadDepth(meta); });
-  raw.camera = withRowContext(meta, v1 ? kV1Camera : kCameraFile, [&] { return readImage(meta.cameraPath); });
+  raw.camera = withRowContext(meta, v1 ? kV1Camera : kCameraFile, [&] { return io::readImage(meta.cameraPath); });
   return raw;
 }
 
@@ -397,7 +397,7 @@ DatasetFormat detectDatasetFormat(const std::string& root) {
   for (Split split : kSplits) {
     for (const Location& location : locationsFor(root, split)) {
       anyCsv = true;
-      const CsvTable table = CsvTable::read(csvOf(location.folder, split));
+      const io::CsvTable table = io::CsvTable::read(csvOf(location.folder, split));
       const auto depthFile = table.findColumn(kDepthFile);
       if (!depthFile) table.requireColumn(kDepthFile);
       for (std::size_t r = 0; r < table.rowCount(); ++r) {

@@ -17,7 +17,7 @@
 #include "bv/core/plot.h"
 #include "bv/dataset/depth.h"
 #include "bv/dataset/encoding.h"
-#include "bv/dataset/npy.h"
+#include "bv/io/npy.h"
 #include "bv/dataset/pictures.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"

@@ -7,8 +7,8 @@
 #include <regex>
 
 #include "bv/core/error.h"
-#include "bv/dataset/image_io.h"
-#include "bv/dataset/npy.h"
+#include "bv/io/image_io.h"
+#include "bv/io/npy.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"
 
@@ -112,7 +112,7 @@ LoadedSamples loadSamples(const std::string& dir, const std::string& name, int m
       const std::string npy = dir + "/depth_" + k + ".npy";
       if (!fs::exists(npy)) throw InputError("no depth file beside the recording (expected " + npy + ")", {wav});
       const sim::AudioBuffer audio = sim::readWav(wav, 44100, 2);
-      const NpyArray a = readNpy(npy);
+      const io::NpyArray a = io::readNpy(npy);
       if (a.shape.size() != 2) throw InputError("the depth array is not 2-D", {npy});
       const DepthMap d = depthFromRaw(static_cast<int>(a.shape[1]), static_cast<int>(a.shape[0]), a.toDouble(), 0.001);
       out.samples.push_back(analyseSample(audio, d, gcc));
@@ -121,7 +121,7 @@ LoadedSamples loadSamples(const std::string& dir, const std::string& name, int m
         raw.audio = audio;
         raw.depth = d;
         const std::string jpeg = dir + "/camera_" + k + ".jpeg";
-        if (fs::exists(jpeg)) raw.camera = readImage(jpeg);
+        if (fs::exists(jpeg)) raw.camera = io::readImage(jpeg);
         out.examples.push_back(std::move(raw));
       }
     }

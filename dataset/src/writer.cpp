@@ -6,8 +6,8 @@
 
 #include "bv/core/check.h"
 #include "bv/core/fs.h"
-#include "bv/dataset/csv.h"
-#include "bv/dataset/npy.h"
+#include "bv/io/csv.h"
+#include "bv/io/npy.h"
 
 namespace bv::dataset {
 
@@ -40,19 +40,19 @@ std::vector<std::string> writeLocationSample(DatasetFormat format, const std::st
   sim::writeWav((dir / "audio" / audioFile).string(), sample.audio,
                 bv2 ? sim::SampleFormat::Pcm32 : sim::SampleFormat::Float32);
   if (bv2) {
-    writeNpy((dir / "depth" / depthFile).string(),
+    io::writeNpy((dir / "depth" / depthFile).string(),
              {static_cast<std::size_t>(sample.depth.height), static_cast<std::size_t>(sample.depth.width)},
              depthToMillimetres(sample.depth));
-    writeJpeg((dir / "camera" / cameraFile).string(), sample.camera);
+    io::writeJpeg((dir / "camera" / cameraFile).string(), sample.camera);
   } else {
-    ImageF z;
+    io::ImageF z;
     z.width = sample.depth.width;
     z.height = sample.depth.height;
     z.pixels = sample.depth.metres;
     for (std::size_t i = 0; i < z.pixels.size(); ++i)
       if (!sample.depth.valid[i]) z.pixels[i] = 0.0f;
-    writeExrDepth((dir / "depth" / depthFile).string(), z);
-    writePng((dir / "camera" / cameraFile).string(), sample.camera);
+    io::writeExrDepth((dir / "depth" / depthFile).string(), z);
+    io::writePng((dir / "camera" / cameraFile).string(), sample.camera);
   }
   return {"audio", audioFile, "depth", depthFile, "camera", cameraFile};
 }
@@ -64,7 +64,7 @@ std::string locationCsvPath(const std::string& locationDir, Split split) {
 std::string locationCsvText(const std::vector<std::string>& extraColumns, const std::vector<std::vector<std::string>>& rows) {
   std::vector<std::string> columns = locationColumns();
   columns.insert(columns.end(), extraColumns.begin(), extraColumns.end());
-  return formatCsv(columns, rows);
+  return io::formatCsv(columns, rows);
 }
 
 void writeLocationCsv(const std::string& locationDir, Split split, const std::vector<std::string>& extraColumns,

@@ -11,8 +11,8 @@
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
 #include "bv/dataset/depth.h"
-#include "bv/dataset/image_io.h"
-#include "bv/dataset/npy.h"
+#include "bv/io/image_io.h"
+#include "bv/io/npy.h"
 #include "bv/model/metrics.h"
 #include "bv/model/torch/checkpoint.h"
 #include "bv/model/training.h"
@@ -254,11 +254,11 @@ PredictResult predict(const PredictRequest& request) {
   if (p.extension() != ".png") throw InputError("the output must be a .png file", {png, "--out"});
   if (p.has_parent_path()) makeDirectories(p.parent_path().string());
   const std::string stem = (p.parent_path() / p.stem()).string();
-  dataset::ImageF exr;
+  io::ImageF exr;
   exr.width = size;
   exr.height = size;
   exr.pixels = metres;
-  dataset::writeExrDepth(stem + ".exr", exr);
+  io::writeExrDepth(stem + ".exr", exr);
   PredictResult result;
   float deepest = *std::max_element(metres.begin(), metres.end());
   dataset::DepthMap truth;
@@ -267,11 +267,11 @@ PredictResult predict(const PredictRequest& request) {
     if (!fileExists(path)) throw InputError("no such depth file", {path, "--depth"});
     dataset::DepthMap full;
     if (fs::path(path).extension() == ".npy") {
-      const dataset::NpyArray a = dataset::readNpy(path);
+      const io::NpyArray a = io::readNpy(path);
       if (a.shape.size() != 2) throw InputError("the depth array is not 2-D", {path, "--depth"});
       full = dataset::depthFromRaw(static_cast<int>(a.shape[1]), static_cast<int>(a.shape[0]), a.toDouble(), 0.001);
     } else if (fs::path(path).extension() == ".exr") {
-      const dataset::ImageF e = dataset::readExrDepth(path);
+      const io::ImageF e = io::readExrDepth(path);
       full = dataset::depthFromRaw(e.width, e.height, e.pixels, 1.0);
     } else {
       throw InputError("the depth must be a BatVision V2 .npy (millimetres) or an .exr (metres)", {path, "--depth"});

@@ -1541,7 +1541,7 @@ void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const Data
   writePicture(figDir, "learning_curve",
                plot::dataBlock("lc", rows) + "set logscale x 2\nset grid\nset xlabel 'training samples'\n"
                    "set xtics (" + ticks + ")\nset offsets graph 0.05, graph 0.05, 0, 0\n"
-                   "set ylabel 'test depth L1 (m)'\nset key below\nset title " + plot::quoted(curve.key) + "\n" + plotCmd,
+                   "set ylabel 'test depth L1 (m)'\nset key below\nset title " + plot::quoted(curve.key) + " noenhanced\n" + plotCmd,
                800, 560);
   out.pictures.push_back("learning_curve");
   out.md << "![learning curve](learning_curve.png)\n";

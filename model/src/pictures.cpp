@@ -8,20 +8,9 @@
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
+#include "bv/core/plot.h"
 
 namespace bv::model {
-
-std::array<std::uint8_t, 3> depthColour(double t) {
-  // Anchors of matplotlib's viridis at t = 0, 1/8, ..., 1, interpolated linearly.
-  static const double kAnchors[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},   {44, 113, 142}, {33, 144, 141},
-                                        {39, 173, 129}, {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
-  t = std::clamp(std::isfinite(t) ? t : 0.0, 0.0, 1.0) * 8.0;
-  const int i = std::min(7, static_cast<int>(t));
-  const double f = t - i;
-  std::array<std::uint8_t, 3> c{};
-  for (int k = 0; k < 3; ++k) c[k] = static_cast<std::uint8_t>(std::lround(kAnchors[i][k] * (1 - f) + kAnchors[i + 1][k] * f));
-  return c;
-}
 
 namespace {
 
@@ -81,7 +70,7 @@ void colourBar(Surface& s, int x, int y, int height, double maxDepthM) {
   const int barWidth = 16;
   drawImage(s, x, y, height, barWidth, 1, [&](std::size_t i) {
     const double t = static_cast<double>(i / barWidth) / std::max(1, height - 1);
-    return depthColour(t);
+    return plot::depthColour(t);
   });
   const double step = maxDepthM <= 2 ? 0.5 : maxDepthM <= 6 ? 1 : maxDepthM <= 15 ? 2 : maxDepthM <= 40 ? 5 : 10;
   for (double v = 0; v <= maxDepthM + 1e-9; v += step) {
@@ -101,7 +90,7 @@ std::array<std::uint8_t, 3> grayPixel(float v) {
 
 std::array<std::uint8_t, 3> depthPixel(float metres, double maxDepthM) {
   if (!(metres > 0)) return {0, 0, 0};
-  return depthColour(metres / maxDepthM);
+  return plot::depthColour(metres / maxDepthM);
 }
 
 int scaleFor(int size) { return std::max(1, 128 / std::max(1, size)); }

@@ -1,15 +1,12 @@
 #pragma once
-// Pictures of predictions for people to look at (cairo): depth in colour with a labelled colour bar
-// in metres, grayscale images, and the per-epoch validation grid. Written atomically as PNG.
+// Pictures of predictions for people to look at (cairo): depth in colour (core/plot.h's depth
+// palette, near yellow) with a labelled colour bar in metres, grayscale images, and the per-epoch validation grid. Written atomically as PNG.
 #include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 namespace bv::model {
-
-// A perceptual colour map (viridis-like, dark blue near, yellow far); t in [0, 1].
-std::array<std::uint8_t, 3> depthColour(double t);
 
 struct PictureRow {
   std::string label;                 // e.g. the sample's file name

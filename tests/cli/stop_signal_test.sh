@@ -19,7 +19,10 @@ scenes=(shoebox l-office "preset:office?seed=3&rooms=2")
 "$exe" -q make-dataset --scenes "${scenes[@]}" --samples 160 --config "$d/sim.json" --out "$d/part_big" --threads 2 \
   > /dev/null 2> "$d/err" &
 pid=$!
-sleep 1
+# Once its scenes are loaded (generation.json written, the stop handlers in place long before),
+# and a moment later, mid-way through the samples.
+for i in $(seq 1 300); do [ -f "$d/part_big/generation.json" ] && break; sleep 0.1; done
+sleep 0.5
 kill -TERM $pid
 start=$(date +%s)
 rc=0; wait $pid || rc=$?

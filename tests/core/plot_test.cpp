@@ -70,5 +70,24 @@ TEST(Plot, NumbersAndQuotes) {
   EXPECT_EQ(plot::dataBlock("x", {{1, 2}}), "$x << EOD\n1 2\nEOD\n");
 }
 
+// One depth palette: near is viridis's yellow end, far its purple end, clamped outside [0, 1], and
+// gnuplot's palette lines carry the same nine colours in the same order.
+TEST(Plot, OneDepthPaletteNearYellowFarPurple) {
+  using C = std::array<std::uint8_t, 3>;
+  EXPECT_EQ(plot::depthColour(0.0), (C{253, 231, 37}));
+  EXPECT_EQ(plot::depthColour(1.0), (C{68, 1, 84}));
+  EXPECT_EQ(plot::depthColour(-3.0), plot::depthColour(0.0));
+  EXPECT_EQ(plot::depthColour(7.0), plot::depthColour(1.0));
+  EXPECT_EQ(plot::depthColour(NAN), plot::depthColour(0.0));
+  EXPECT_EQ(plot::depthColour(0.5), (C{33, 144, 141}));
+  // Darker with depth: the luma falls monotonically.
+  auto luma = [](const C& c) { return 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]; };
+  for (int k = 1; k <= 64; ++k) EXPECT_LT(luma(plot::depthColour(k / 64.0)), luma(plot::depthColour((k - 1) / 64.0))) << k;
+  const std::string p = plot::depthPalette();
+  EXPECT_EQ(p.rfind("set palette defined (0 '#fde725', 1 ", 0), 0u) << p;
+  EXPECT_NE(p.find(", 4 '#21908d', "), std::string::npos) << p;
+  EXPECT_NE(p.find(", 8 '#440154')\n"), std::string::npos) << p;
+}
+
 }  // namespace
 }  // namespace bv

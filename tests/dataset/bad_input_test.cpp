@@ -11,7 +11,7 @@
 #include "bv/dataset/generator.h"
 #include "bv/dataset/reader.h"
 #include "fast_config.h"
-#include "temp_dir.h"
+#include "../temp_dir.h"
 
 namespace bv::dataset {
 namespace {

@@ -12,7 +12,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
-#include "temp_dir.h"
+#include "../temp_dir.h"
 
 namespace bv::dataset {
 namespace {

@@ -130,18 +130,18 @@ TEST(NormalisedDepth, ClipsToUnitRangeAndKeepsHoles) {
 }
 
 TEST(Grayscale, Bt601LumaAreaResizedAndScaled) {
-  Image8 rgb;
+  io::Image8 rgb;
   rgb.width = 4;
   rgb.height = 2;
   rgb.channels = 3;
   rgb.pixels = {255, 0, 0, 255, 0, 0, 0, 255, 0, 0, 255, 0,  //
                 0, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255, 255};
-  const ImageF luma = lumaFromImage(rgb);
+  const io::ImageF luma = lumaFromImage(rgb);
   EXPECT_NEAR(luma.at(0, 0), 0.299 * 255, 1e-3);
   EXPECT_NEAR(luma.at(2, 0), 0.587 * 255, 1e-3);
   EXPECT_NEAR(luma.at(0, 1), 0.114 * 255, 1e-3);
   EXPECT_NEAR(luma.at(3, 1), 255, 1e-3);
-  const ImageF g = grayscaleTarget(rgb, 2, 1);
+  const io::ImageF g = grayscaleTarget(rgb, 2, 1);
   EXPECT_NEAR(g.at(0, 0), (0.299 * 2 + 0.114 * 2) / 4, 1e-5);
   EXPECT_NEAR(g.at(1, 0), (0.587 * 2 + 2) / 4, 1e-5);
 }

@@ -1,6 +1,6 @@
 #pragma once
 // A simulation config small enough for tests yet running every stage of generation.
-namespace bv::dataset::testing {
+namespace bv::testing {
 
 constexpr const char* kFastConfig = R"({
   "rays": 1500, "duration_s": 0.08, "specular_order": 2,
@@ -10,4 +10,4 @@ constexpr const char* kFastConfig = R"({
   "recording": {"sensor": {"frames": 6000}}
 })";
 
-}  // namespace bv::dataset::testing
+}  // namespace bv::testing

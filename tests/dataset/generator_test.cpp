@@ -24,7 +24,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "fast_config.h"
-#include "temp_dir.h"
+#include "../temp_dir.h"
 
 namespace bv::dataset {
 namespace {
@@ -342,7 +342,7 @@ TEST(Generator, Bv2FilesHoldTheSameSampleAsSyntheticFiles) {
     ASSERT_EQ(a.depth.valid[i], b.depth.valid[i]);
     ASSERT_NEAR(a.depth.metres[i], b.depth.metres[i], 0.0005 + 1e-6);  // millimetre rounding
   }
-  const ImageF grayA = lumaFromImage(a.camera), grayB = lumaFromImage(b.camera);
+  const io::ImageF grayA = lumaFromImage(a.camera), grayB = lumaFromImage(b.camera);
   ASSERT_EQ(grayA.pixels.size(), grayB.pixels.size());
   double err = 0;
   for (std::size_t i = 0; i < grayA.pixels.size(); ++i) err += std::abs(grayA.pixels[i] - grayB.pixels[i]);

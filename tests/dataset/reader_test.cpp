@@ -10,12 +10,12 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/rng.h"
-#include "bv/dataset/csv.h"
+#include "bv/io/csv.h"
 #include "bv/dataset/encoding.h"
-#include "bv/dataset/npy.h"
+#include "bv/io/npy.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/writer.h"
-#include "temp_dir.h"
+#include "../temp_dir.h"
 
 namespace bv::dataset {
 namespace {
@@ -42,7 +42,7 @@ std::string wrapRealSample(const testing::TempDir& dir) {
   stdfs::copy_file(kRealSample + "/audio_47.wav", loc + "/audio/audio_47.wav");
   stdfs::copy_file(kRealSample + "/depth_47.npy", loc + "/depth/depth_47.npy");
   stdfs::copy_file(kRealSample + "/camera_47.jpeg", loc + "/camera/camera_47.jpeg");
-  writeCsv(loc + "/train.csv",
+  io::writeCsv(loc + "/train.csv",
            {"", "depth path", "depth file name", "camera path", "camera file name", "audio path", "audio file name"},
            {{"0", "depth", "depth_47.npy", "camera", "camera_47.jpeg", "audio", "audio_47.wav"}});
   return loc;
@@ -62,8 +62,8 @@ TEST(BatVisionV2Reader, ReadsTheRealSampleWithTheReadmesValues) {
   ASSERT_EQ(reader->info(0).extra.size(), 1u);
   EXPECT_EQ(reader->info(0).extra[0], (std::pair<std::string, std::string>{"", "0"}));
 
-  const NpyArray npy = readNpy(reader->info(0).depthPath);
-  EXPECT_EQ(npy.dtype, NpyDtype::UInt16);
+  const io::NpyArray npy = io::readNpy(reader->info(0).depthPath);
+  EXPECT_EQ(npy.dtype, io::NpyDtype::UInt16);
   EXPECT_EQ(npy.shape, (std::vector<std::size_t>{720, 1280}));
 
   const RawSample raw = reader->readRaw(0);
@@ -116,7 +116,7 @@ TEST(BatVisionV2Reader, ALocationFolderIsADatasetToo) {
 // Per-ear float .npy audio and float millimetre depth with NaN / +-inf holes, written by the test.
 struct V1Fixture {
   std::vector<std::vector<float>> left, right, depthMm;
-  std::vector<Image8> cameras;
+  std::vector<io::Image8> cameras;
   int w = 40, h = 30;
 };
 
@@ -134,7 +134,7 @@ V1Fixture writeV1(const std::string& root) {
       const double u = rng.uniform();
       d[i] = u < 0.1 ? nan : u < 0.15 ? inf : u < 0.2 ? -inf : u < 0.25 ? 0.0f : static_cast<float>(300 + 11000 * rng.uniform());
     }
-    Image8 cam;
+    io::Image8 cam;
     cam.width = 24;
     cam.height = 16;
     cam.channels = 3;
@@ -144,10 +144,10 @@ V1Fixture writeV1(const std::string& root) {
     makeDirectories(root + "/audio/right");
     makeDirectories(root + "/depth");
     makeDirectories(root + "/camera");
-    writeNpy(root + "/audio/left/" + stem + ".npy", {l.size()}, l);
-    writeNpy(root + "/audio/right/" + stem + ".npy", {r.size()}, r);
-    writeNpy(root + "/depth/" + stem + ".npy", {static_cast<std::size_t>(f.h), static_cast<std::size_t>(f.w)}, d);
-    writePng(root + "/camera/" + stem + ".png", cam);
+    io::writeNpy(root + "/audio/left/" + stem + ".npy", {l.size()}, l);
+    io::writeNpy(root + "/audio/right/" + stem + ".npy", {r.size()}, r);
+    io::writeNpy(root + "/depth/" + stem + ".npy", {static_cast<std::size_t>(f.h), static_cast<std::size_t>(f.w)}, d);
+    io::writePng(root + "/camera/" + stem + ".png", cam);
     rows.push_back({"audio/right/" + stem + ".npy", "depth/" + stem + ".npy", "camera/" + stem + ".png",
                     "audio/left/" + stem + ".npy", "note " + std::to_string(s)});
     f.left.push_back(l);
@@ -156,9 +156,9 @@ V1Fixture writeV1(const std::string& root) {
     f.cameras.push_back(cam);
   }
   const std::vector<std::string> columns = {"audio path right", "depth path", "camera path left", "audio path left", "note"};
-  writeCsv(root + "/train.csv", columns, rows);
-  writeCsv(root + "/val.csv", columns, {rows[2]});
-  writeCsv(root + "/test.csv", columns, {});
+  io::writeCsv(root + "/train.csv", columns, rows);
+  io::writeCsv(root + "/val.csv", columns, {rows[2]});
+  io::writeCsv(root + "/test.csv", columns, {});
   return f;
 }
 
@@ -322,7 +322,7 @@ TEST(Readers, BadRowsGiveOneErrorNamingTheCsvRowAndFile) {
   EXPECT_NE(e.find(csv + ":2: depth file name: " + loc + "/depth/a.exr"), std::string::npos) << e;
 
   // A missing column names the CSV and the column.
-  writeCsv(csv, {"audio path", "audio file name", "depth path", "depth file name", "camera path"},
+  io::writeCsv(csv, {"audio path", "audio file name", "depth path", "depth file name", "camera path"},
            {{"audio", "a.wav", "depth", "a.exr", "camera"}});
   e = errorOf([&] { openDataset(dir.path(), Split::Train, config); });
   EXPECT_NE(e.find(csv), std::string::npos) << e;

@@ -9,7 +9,7 @@
 #include "bv/dataset/generator.h"
 #include "bv/dataset/report.h"
 #include "fast_config.h"
-#include "temp_dir.h"
+#include "../temp_dir.h"
 
 namespace bv::dataset {
 namespace {

@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "../dataset/fast_config.h"
-#include "../dataset/temp_dir.h"
+#include "../temp_dir.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
 #include "bv/model/torch/checkpoint.h"
@@ -18,7 +18,7 @@
 namespace bv::model {
 namespace {
 
-using dataset::testing::TempDir;
+using bv::testing::TempDir;
 
 std::vector<torch::Tensor> weights(const std::string& checkpoint, bool withDisc) {
   const LoadedCheckpoint c = readCheckpoint(checkpoint);
@@ -45,7 +45,7 @@ TEST(DataParallel, TwoGlooRanksEqualOneProcessOnTheUnionOfTheirBatches) {
   o.scenes = {"preset:office?seed=1", "preset:office?seed=2"};
   o.samples = 16;
   o.splits = {0.5, 0.5, 0.0};
-  o.configText = dataset::testing::kFastConfig;
+  o.configText = bv::testing::kFastConfig;
   dataset::generateShard(o, tmp.file("ds"), {});
   dataset::mergeDataset(tmp.file("ds"));
   // One step of the GAN with a frozen encoder (no BatchNorm in training mode: per-rank batch

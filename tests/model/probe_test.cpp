@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <unistd.h>
 
-#include "../dataset/temp_dir.h"
+#include "../temp_dir.h"
 #include "tiny_dataset.h"
 #include "bv/core/error.h"
 #include "bv/dataset/reader.h"
@@ -18,7 +18,7 @@
 namespace bv::model {
 namespace {
 
-using dataset::testing::TempDir;
+using bv::testing::TempDir;
 
 constexpr int kSize = 16;
 

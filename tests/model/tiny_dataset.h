@@ -14,7 +14,7 @@ inline void makeTinyOffices(const std::string& dir) {
   o.samples = 24;
   o.splits = {0.34, 0.33, 0.33};
   o.threads = 2;
-  o.configText = dataset::testing::kFastConfig;
+  o.configText = bv::testing::kFastConfig;
   dataset::generateShard(o, dir, {});
   dataset::mergeDataset(dir);
 }

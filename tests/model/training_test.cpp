@@ -12,7 +12,7 @@
 #include <sstream>
 
 #include "../dataset/fast_config.h"
-#include "../dataset/temp_dir.h"
+#include "../temp_dir.h"
 #include "tiny_dataset.h"
 #include "bv/core/config.h"
 #include "bv/core/error.h"
@@ -28,7 +28,7 @@
 namespace bv::model {
 namespace {
 
-using dataset::testing::TempDir;
+using bv::testing::TempDir;
 
 constexpr const char* kTinyModel = R"({
   "model": {"output_size": 32, "latent_dim": 64,
@@ -455,7 +455,7 @@ TEST(TrainingBadInput, NoTrainingSamplesIsOneClearError) {
   o.scenes = {"preset:office?seed=1", "preset:office?seed=2", "preset:office?seed=3"};
   o.samples = 3;
   o.splits = {0.34, 0.33, 0.33};
-  o.configText = dataset::testing::kFastConfig;
+  o.configText = bv::testing::kFastConfig;
   dataset::generateShard(o, tmp.file("ds"), {});
   dataset::mergeDataset(tmp.file("ds"));
   for (const auto& entry : std::filesystem::directory_iterator(tmp.file("ds"))) {

@@ -9,6 +9,7 @@
 //
 // The script and its data files live in a private folder beside the output (nothing is written
 // elsewhere), removed when gnuplot is done. Failures are IoErrors carrying gnuplot's message.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -51,11 +52,13 @@ std::string dataBlock(const std::string& name, const std::vector<std::vector<dou
 std::string number(double v);
 // Text quoted for a gnuplot single-quoted string.
 std::string quoted(const std::string& text);
-// The palette lines of a perceptually ordered dark-to-bright map (magma-like) and of a depth map
-// (near warm, far cool).
+// The palette lines of a perceptually ordered dark-to-bright map (magma-like).
 inline constexpr const char* kMagmaPalette =
     "set palette defined (0 '#000004', 1 '#50127b', 2 '#b73779', 3 '#fc8961', 4 '#fcfdbf')\n";
-inline constexpr const char* kDepthPalette =
-    "set palette defined (0 '#fde725', 1 '#5ec962', 2 '#21918c', 3 '#3b528b', 4 '#440154')\n";
+// The one depth palette of every picture (gnuplot's and the drawn ones): matplotlib's viridis
+// reversed, near yellow, far purple. depthColour takes depth / range in [0, 1] (clamped; not
+// finite: near); depthPalette is the same map as gnuplot's palette lines, over cbrange.
+std::array<std::uint8_t, 3> depthColour(double t);
+std::string depthPalette();
 
 }  // namespace bv::plot

@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "bv/dataset/image_io.h"
+#include "bv/io/image_io.h"
 
 namespace bv::dataset {
 
@@ -56,12 +56,12 @@ std::vector<float> normalisedDepth(const DepthMap& depth, double maxDepthM);
 // Luma of an 8-bit image in 0..255 (float, not rounded): gray images are copied, RGB(A) uses the
 // ITU-R BT.601 weights 0.299 R + 0.587 G + 0.114 B (what PIL's convert('L') and OpenCV use), alpha
 // is ignored.
-ImageF lumaFromImage(const Image8& image);
+io::ImageF lumaFromImage(const io::Image8& image);
 
 // Area (box) resampling of a float image, every pixel valid (same geometry as resizeDepth).
-ImageF resizeArea(const ImageF& source, int width, int height);
+io::ImageF resizeArea(const io::ImageF& source, int width, int height);
 
 // The network's grayscale target: luma, area-resized to width x height, divided by 255 (0..1).
-ImageF grayscaleTarget(const Image8& camera, int width = kTargetSize, int height = kTargetSize);
+io::ImageF grayscaleTarget(const io::Image8& camera, int width = kTargetSize, int height = kTargetSize);
 
 }  // namespace bv::dataset

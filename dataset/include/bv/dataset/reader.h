@@ -32,7 +32,7 @@
 
 #include "bv/core/config.h"
 #include "bv/dataset/depth.h"
-#include "bv/dataset/image_io.h"
+#include "bv/io/image_io.h"
 #include "bv/sim/audio.h"
 
 namespace bv::dataset {
@@ -82,7 +82,7 @@ struct SampleInfo {
 struct RawSample {
   sim::AudioBuffer audio;  // 2 channels (left, right) at ReaderConfig::sampleRate, [-1, 1) full scale
   DepthMap depth;          // file resolution, metres, with the format's invalid rule applied
-  Image8 camera;           // as decoded
+  io::Image8 camera;           // as decoded
 };
 
 // A sample in the network's terms.
@@ -90,7 +90,7 @@ struct Sample {
   sim::AudioBuffer audio;               // the whole 2-channel recording (windowing: see encoding.h)
   DepthMap depth;                       // target size (128x128), metres, NOT clipped, with mask
   std::vector<float> depthNormalised;   // target size: depth / max_depth clipped to [0, 1], 0 invalid
-  ImageF grayscale;                     // target size, luma / 255 in [0, 1]
+  io::ImageF grayscale;                     // target size, luma / 255 in [0, 1]
   double maxDepthM = 0;
   SampleInfo info;
 };

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "bv/dataset/depth.h"
-#include "bv/dataset/image_io.h"
+#include "bv/io/image_io.h"
 #include "bv/dataset/reader.h"
 #include "bv/sim/audio.h"
 
@@ -23,7 +23,7 @@ namespace bv::dataset {
 struct SampleFiles {
   sim::AudioBuffer audio;  // 2 channels (left, right)
   DepthMap depth;          // metres with mask (invalid pixels are written as 0)
-  Image8 camera;           // 1 or 3 channels for BatVisionV2 (JPEG); 1, 3 or 4 for synthetic (PNG)
+  io::Image8 camera;           // 1 or 3 channels for BatVisionV2 (JPEG); 1, 3 or 4 for synthetic (PNG)
 };
 
 // The six location-layout columns in the order the writer emits them: `audio path`,

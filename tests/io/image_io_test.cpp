@@ -1,4 +1,4 @@
-#include "bv/dataset/image_io.h"
+#include "bv/io/image_io.h"
 
 #include <gtest/gtest.h>
 
@@ -9,9 +9,9 @@
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "temp_dir.h"
+#include "../temp_dir.h"
 
-namespace bv::dataset {
+namespace bv::io {
 namespace {
 
 Image8 gradient(int w, int h, int channels) {
@@ -133,4 +133,4 @@ TEST(ImageIo, BadExrFilesNameTheFile) {
 }
 
 }  // namespace
-}  // namespace bv::dataset
+}  // namespace bv::io

@@ -1,10 +1,10 @@
-#include "bv/dataset/csv.h"
+#include "bv/io/csv.h"
 
 #include "bv/core/check.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 
-namespace bv::dataset {
+namespace bv::io {
 namespace {
 
 bool needsQuotes(const std::string& field) {
@@ -152,4 +152,4 @@ void writeCsv(const std::string& path, const std::vector<std::string>& columns,
   writeFileAtomic(path, formatCsv(columns, rows));
 }
 
-}  // namespace bv::dataset
+}  // namespace bv::io

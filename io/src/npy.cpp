@@ -1,4 +1,4 @@
-#include "bv/dataset/npy.h"
+#include "bv/io/npy.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +10,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 
-namespace bv::dataset {
+namespace bv::io {
 namespace {
 
 constexpr char kMagic[] = "\x93NUMPY";
@@ -475,4 +475,4 @@ std::string encodeNpy(const NpyArray& array) {
 
 void writeNpy(const std::string& path, const NpyArray& array) { writeFileAtomic(path, encodeNpy(array)); }
 
-}  // namespace bv::dataset
+}  // namespace bv::io

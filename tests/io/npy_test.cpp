@@ -1,4 +1,4 @@
-#include "bv/dataset/npy.h"
+#include "bv/io/npy.h"
 
 #include <gtest/gtest.h>
 
@@ -9,9 +9,9 @@
 #include <limits>
 
 #include "bv/core/error.h"
-#include "temp_dir.h"
+#include "../temp_dir.h"
 
-namespace bv::dataset {
+namespace bv::io {
 namespace {
 
 // A .npy file built byte by byte from the format specification (independent of encodeNpy).
@@ -236,4 +236,4 @@ TEST(Npy, ReadsTheRealBatVisionV2DepthHeader) {
 }
 
 }  // namespace
-}  // namespace bv::dataset
+}  // namespace bv::io

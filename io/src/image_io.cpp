@@ -1,4 +1,4 @@
-#include "bv/dataset/image_io.h"
+#include "bv/io/image_io.h"
 
 // libstb (Debian's libstb.so) carries the stb_image and stb_image_write implementations; only
 // the declarations are included here, so no *_IMPLEMENTATION macro may be defined.
@@ -20,7 +20,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 
-namespace bv::dataset {
+namespace bv::io {
 namespace {
 
 struct StbFree {
@@ -174,4 +174,4 @@ void writeExrDepth(const std::string& path, const ImageF& depth) {
   target.commit();
 }
 
-}  // namespace bv::dataset
+}  // namespace bv::io

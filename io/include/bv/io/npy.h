@@ -19,7 +19,7 @@
 #include <type_traits>
 #include <vector>
 
-namespace bv::dataset {
+namespace bv::io {
 
 enum class NpyDtype { Bool, Int8, Int16, Int32, Int64, UInt8, UInt16, UInt32, UInt64, Float16, Float32, Float64 };
 
@@ -94,4 +94,4 @@ void writeNpy(const std::string& path, const std::vector<std::size_t>& shape, co
   writeNpy(path, detail::makeNpyArray(npyDtypeOf<T>(), shape, data.data(), data.size()));
 }
 
-}  // namespace bv::dataset
+}  // namespace bv::io

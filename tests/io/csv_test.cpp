@@ -1,11 +1,11 @@
-#include "bv/dataset/csv.h"
+#include "bv/io/csv.h"
 
 #include <gtest/gtest.h>
 
 #include "bv/core/error.h"
-#include "temp_dir.h"
+#include "../temp_dir.h"
 
-namespace bv::dataset {
+namespace bv::io {
 namespace {
 
 TEST(Csv, ParsesQuotesCrlfEmbeddedLineBreaksAndBom) {
@@ -79,4 +79,4 @@ TEST(Csv, WrittenFilesReadBackEqual) {
 }
 
 }  // namespace
-}  // namespace bv::dataset
+}  // namespace bv::io

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-namespace bv::dataset {
+namespace bv::io {
 
 // An 8-bit image, rows top to bottom, channels interleaved.
 struct Image8 {
@@ -46,4 +46,4 @@ ImageF readExrDepth(const std::string& path);
 // Writes a one-channel float32 EXR (channel "Z", ZIP compression, lossless; deterministic bytes).
 void writeExrDepth(const std::string& path, const ImageF& depth);
 
-}  // namespace bv::dataset
+}  // namespace bv::io

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace bv::dataset {
+namespace bv::io {
 
 class CsvTable {
  public:
@@ -43,4 +43,4 @@ std::string formatCsv(const std::vector<std::string>& columns, const std::vector
 void writeCsv(const std::string& path, const std::vector<std::string>& columns,
               const std::vector<std::vector<std::string>>& rows);
 
-}  // namespace bv::dataset
+}  // namespace bv::io

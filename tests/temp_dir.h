@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <string>
 
-namespace bv::dataset::testing {
+namespace bv::testing {
 
 class TempDir {
  public:
@@ -33,4 +33,4 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-}  // namespace bv::dataset::testing
+}  // namespace bv::testing
