@@ -2,8 +2,11 @@
 // generator by (samples per hour at a quality they trust). For the default office and the
 // pyroomacoustics shoebox, in one run:
 //  - a reference made with 700 000 rays (50 x the defaults when they were 14 000; a fixed count, so a
-//    change of the defaults does not weaken it), a -80 dB ray cut-off and the default sphere;
-//  - for each setting (rays x receiver sphere x Russian roulette x late-field smoothing), the time of
+//    change of the defaults does not weaken it), a -80 dB ray cut-off and the receiver sphere of
+//    0.3 m, unsmoothed (the unbiased late estimator);
+//  - the seed-to-seed spread of the defaults (five seeds) per octave band and window, for each
+//    late estimator, beside its level error against the reference (seed_spread.png);
+//  - for each setting (rays x late estimator x Russian roulette x late-field smoothing), the time of
 //    propagate() on one thread and the error of its energy response against the reference, per octave band, in the
 //    early window (0-20 ms) and in the tail (20 ms to the end);
 //  - the time at which each setting family reaches the error of today's defaults (log-log
@@ -21,7 +24,9 @@
 // It is the Monte Carlo estimator's own error, before the diffuse arrivals get their random signs
 // (two renderings of the same energies differ in phase noise that no ray count removes). The
 // reference's own error is about 1/sqrt(100) = 10 % of the defaults' (7 000 rays).
-// Usage: bv_bench_time_to_error [out_dir] [seed] (writes time_to_error.csv and time_to_error.png
+// Usage: bv_bench_time_to_error [--spread] [out_dir] [seed] (--spread: the references and the seed
+//        spread alone, a few minutes)
+//        bv_bench_time_to_error [out_dir] [seed] (writes time_to_error.csv and time_to_error.png
 //        there; seed: of every run but the reference's, to see the errors' own Monte Carlo spread)
 //        bv_bench_time_to_error --shoebox (the pyroomacoustics shoebox figures alone, seconds, to
 //        rerun beside pyroomacoustics)
@@ -192,12 +197,14 @@ struct Family {
   double sphereMetres;  // receiver sphere radius asked for
   double rouletteDb;
   double smoothing;  // late-field smoothing (0: off)
+  bool sphere = false;  // the receiver sphere for the late specular remainder (else secondary sources)
   bool operator==(const Family& o) const {
     return thresholdDb == o.thresholdDb && sphereMetres == o.sphereMetres && rouletteDb == o.rouletteDb &&
-           smoothing == o.smoothing;
+           smoothing == o.smoothing && sphere == o.sphere;
   }
   std::string label() const {
-    std::string s = "cut-off " + std::to_string(static_cast<int>(thresholdDb)) + " dB, sphere " + plot::number(sphereMetres) + " m";
+    std::string s = "cut-off " + std::to_string(static_cast<int>(thresholdDb)) + " dB, " +
+                    (sphere ? "sphere " + plot::number(sphereMetres) + " m" : std::string("secondary sources"));
     if (rouletteDb < 0) s += ", roulette " + std::to_string(static_cast<int>(rouletteDb)) + " dB";
     s += smoothing > 0 ? ", smoothing " + plot::number(smoothing) : ", no smoothing";
     return s;
@@ -216,6 +223,171 @@ struct Measured {
 };
 
 double Measured::headline() const { return rms(tailLevel); }
+
+// The seed-to-seed spread: the level of one 10 ms bin of the omnidirectional energy response,
+// per octave band, across five seeds of today's defaults, per window of the response, beside each
+// window's level error against the reference; for each late estimator. The bins are those within
+// 60 dB of the reference's loudest 10 ms bin after 20 ms (an empty bin counts as 60 dB low).
+// It is the estimator's spread, measured on energies: a rendered waveform adds the random-phase
+// spread of noise, about 4.34 / sqrt(B T) dB for bandwidth B and bin T (2 B T degrees of freedom; two
+// renderings of the same energies differ by it; no ray count removes it).
+struct Window {
+  double from, to;
+};
+const std::vector<Window> kWindows = {{0.0, 0.02}, {0.02, 0.08}, {0.08, 0.2}, {0.2, 0.4}};
+constexpr int kSpreadSeeds = 5;
+
+struct Spread {
+  std::string caseName, estimator;
+  double seconds = 0;  // mean propagate() time per pose, one thread
+  // [band][window]: RMS over bins of the across-seed sd (dB), its largest bin, and the RMS level
+  // error against the reference over seeds and bins (dB).
+  std::vector<std::vector<double>> sd, sdMax, error, bias;
+  double tailError = 0;  // the headline tail level error (tailDb from 20 ms, RMS over bands), mean over seeds
+};
+
+// 10 ms envelope per band, summed over directions.
+std::vector<std::vector<double>> envelope10ms(const std::vector<double>& e, double duration) {
+  const int bins = static_cast<int>(std::ceil(duration / kBin));
+  constexpr int kCoarse = 10;
+  std::vector<std::vector<double>> out(kBands, std::vector<double>(bins / kCoarse, 0.0));
+  for (int b = 0; b < kBands; ++b)
+    for (int d = 0; d < sim::LateField::kDirectionBins; ++d)
+      for (int i = 0; i < bins / kCoarse * kCoarse; ++i)
+        out[b][i / kCoarse] += e[(static_cast<std::size_t>(b) * sim::LateField::kDirectionBins + d) * bins + i];
+  return out;
+}
+
+// The reference: 700 000 rays, a -80 dB cut-off, the raw (unsmoothed) late field of the receiver
+// sphere (the unbiased estimator: the secondary sources are judged against it), all threads.
+std::vector<double> reference(const sim::AcousticScene& acoustic, const Case& c) {
+  sim::PropagationConfig refConfig = c.config;
+  refConfig.rays = kReferenceRays;
+  refConfig.energyThresholdDb = -80;
+  refConfig.threads = 0;
+  refConfig.seed = 977;
+  refConfig.lateSmoothing = 0.0;  // the raw estimate: smoothing is judged against it
+  refConfig.lateEstimator = sim::PropagationConfig::LateEstimator::ReceiverSphere;
+  refConfig.weightWindow = false;  // the plain method, independent of the ones it judges
+  const double t0 = now();
+  std::vector<double> ref = energyResponse(sim::propagate(acoustic, c.source, c.receiver, refConfig), c.config.durationSeconds);
+  std::printf("%s: %zu triangles; reference %llu rays, -80 dB, receiver sphere, in %.1f s (all threads)\n", c.name.c_str(),
+              c.scene.triangleCount(), static_cast<unsigned long long>(refConfig.rays), now() - t0);
+  return ref;
+}
+
+// A late estimator's setting: the estimator and the weight window.
+struct LateSetting {
+  std::string label;
+  sim::PropagationConfig::LateEstimator estimator;
+  bool weightWindow;
+};
+const std::vector<LateSetting> kLateSettings = {
+    {"secondary sources + weight window (default)", sim::PropagationConfig::LateEstimator::SecondarySources, true},
+    {"secondary sources", sim::PropagationConfig::LateEstimator::SecondarySources, false},
+    {"receiver sphere (before)", sim::PropagationConfig::LateEstimator::ReceiverSphere, false}};
+
+Spread measureSpread(const sim::AcousticScene& acoustic, const Case& c, const LateSetting& setting, const std::vector<double>& ref) {
+  Spread s;
+  s.caseName = c.name;
+  s.estimator = setting.label;
+  const double duration = c.config.durationSeconds;
+  std::vector<std::vector<std::vector<double>>> env;  // [seed][band][bin]
+  for (int k = 0; k < kSpreadSeeds; ++k) {
+    sim::PropagationConfig cfg = c.config;
+    cfg.threads = 1;
+    cfg.seed = static_cast<std::uint64_t>(k + 1);
+    cfg.lateEstimator = setting.estimator;
+    cfg.weightWindow = setting.weightWindow;
+    const double t0 = now();
+    const sim::Propagation p = sim::propagate(acoustic, c.source, c.receiver, cfg);
+    s.seconds += (now() - t0) / kSpreadSeeds;
+    const std::vector<double> e = energyResponse(p, duration);
+    s.tailError += rms(tailDb(e, ref, duration, kEarlyEnd)) / kSpreadSeeds;
+    env.push_back(envelope10ms(e, duration));
+  }
+  const std::vector<std::vector<double>> r = envelope10ms(ref, duration);
+  s.sd.assign(kBands, std::vector<double>(kWindows.size(), 0.0));
+  s.sdMax = s.error = s.bias = s.sd;
+  for (int b = 0; b < kBands; ++b) {
+    double loudest = 0;
+    for (std::size_t i = 2; i < r[b].size(); ++i) loudest = std::max(loudest, r[b][i]);
+    for (std::size_t w = 0; w < kWindows.size(); ++w) {
+      double sdSum = 0, errSum = 0, biasSum = 0;
+      int n = 0;
+      for (std::size_t i = 0; i < r[b].size(); ++i) {
+        const double t = (static_cast<double>(i) + 0.5) * 0.01;
+        if (t < kWindows[w].from || t >= kWindows[w].to || !(r[b][i] > 1e-6 * loudest)) continue;
+        double mean = 0, sq = 0;
+        std::vector<double> levels;
+        for (int k = 0; k < kSpreadSeeds; ++k) {
+          const double e = std::max(env[k][b][i], 1e-6 * r[b][i]);
+          levels.push_back(10.0 * std::log10(e / r[b][i]));
+          mean += levels.back() / kSpreadSeeds;
+          errSum += levels.back() * levels.back() / kSpreadSeeds;
+        }
+        biasSum += mean;
+        for (double l : levels) sq += (l - mean) * (l - mean);
+        const double sd = std::sqrt(sq / (kSpreadSeeds - 1));
+        sdSum += sd * sd;
+        s.sdMax[b][w] = std::max(s.sdMax[b][w], sd);
+        ++n;
+      }
+      s.sd[b][w] = n ? std::sqrt(sdSum / n) : 0.0;
+      s.error[b][w] = n ? std::sqrt(errSum / n) : 0.0;
+      s.bias[b][w] = n ? biasSum / n : 0.0;
+    }
+  }
+  return s;
+}
+
+// The spread table and its picture (seed_spread.png): the sd per window, per band, per estimator.
+void reportSpread(const std::vector<Spread>& spreads, const std::string& outDir) {
+  std::printf("\nseed-to-seed spread of the 10 ms-bin level, %d seeds of the defaults, per octave band and window:\n"
+              "sd = RMS over the window's bins of the across-seed sd (dB), (max: its largest bin); err = RMS level\n"
+              "error against the reference over seeds and bins (dB); bias = its mean, signed (dB)\n", kSpreadSeeds);
+  for (const Spread& s : spreads) {
+    std::printf("%s, %s: %.3f s a pose on one thread, tail level error %.2f dB (mean of the seeds)\n", s.caseName.c_str(),
+                s.estimator.c_str(), s.seconds, s.tailError);
+    std::printf("  %7s", "band Hz");
+    for (const Window& w : kWindows) std::printf("  %3.0f-%3.0f ms: sd (max)  err  bias", w.from * 1e3, w.to * 1e3);
+    std::printf("\n");
+    double worst = 0;
+    for (int b = 0; b < kBands; ++b) {
+      std::printf("  %7.0f", scenes::kBandCentresHz[b]);
+      for (std::size_t w = 0; w < kWindows.size(); ++w) {
+        std::printf("  %12.2f (%5.2f) %5.2f %5.2f", s.sd[b][w], s.sdMax[b][w], s.error[b][w], s.bias[b][w]);
+        if (b >= 1 && b <= 6 && w >= 1) worst = std::max(worst, s.sd[b][w]);
+      }
+      std::printf("\n");
+    }
+    std::printf("  largest sd, 250 Hz-8 kHz, 20-400 ms: %.2f dB (target: at most 1 dB)\n", worst);
+  }
+  plot::Figure fig(1000, 620);
+  fig << "set termoption noenhanced\nset logscale y\nset grid\nset key outside right\nset xlabel 'window centre (ms)'\n"
+         "set ylabel 'seed-to-seed sd of the 10 ms-bin level (dB)'\n"
+         "set title 'seed spread per octave band (250 Hz-8 kHz), per late estimator, 5 seeds of the defaults'\n";
+  std::string plotCmd = "plot ";
+  int block = 0;
+  for (const Spread& s : spreads)
+    for (int b = 1; b <= 6; ++b) {
+      if (s.caseName == "shoebox" && b != 3) continue;  // one material, the same in every band
+      std::vector<std::vector<double>> pts;
+      for (std::size_t w = 0; w < kWindows.size(); ++w)
+        pts.push_back({0.5e3 * (kWindows[w].from + kWindows[w].to), std::max(1e-3, s.sd[b][w])});
+      const std::string id = "$s" + std::to_string(block++);
+      fig << plot::dataBlock(id.substr(1), pts);
+      const bool shoebox = s.caseName == "shoebox";
+      const std::size_t setting = static_cast<std::size_t>(&s - &spreads.front()) % kLateSettings.size();
+      if (setting == 1) continue;  // the picture: the default against the sphere
+      plotCmd += std::string(block > 1 ? ", " : "") + id + " with linespoints lw 2 lc " + std::to_string(shoebox ? 8 : b) +
+                 " dt " + (setting == 0 ? "1" : "2") + " title " +
+                 plot::quoted(s.caseName + ", " + s.estimator + ", " +
+                              (shoebox ? std::string("every band") : plot::number(scenes::kBandCentresHz[b]) + " Hz"));
+    }
+  fig << plotCmd << ", 1 with lines lw 1 lc 'black' title 'the target, 1 dB'\n";
+  fig.writePng(outDir + "/seed_spread.png");
+}
 
 }  // namespace
 
@@ -253,6 +425,11 @@ int main(int argc, char** argv) {
     printShoeboxFigures(sim::EmbreeDevice());
     return 0;
   }
+  const bool spreadOnly = argc > 1 && std::string(argv[1]) == "--spread";  // the seed spread alone
+  if (spreadOnly) {
+    --argc;
+    ++argv;
+  }
   const std::string outDir = argc > 1 ? argv[1] : ".";
   std::uint64_t seed = sim::PropagationConfig{}.seed;
   if (argc > 2) {
@@ -266,23 +443,17 @@ int main(int argc, char** argv) {
   makeDirectories(outDir);
   const sim::EmbreeDevice device;
   std::vector<Measured> rows;
-  std::vector<std::pair<std::string, double>> reached;  // "case threshold" -> time ratio at the defaults' error
+  std::vector<std::pair<std::string, double>> reached;
+  std::vector<Spread> spreads;  // "case threshold" -> time ratio at the defaults' error
 
   for (Case c : {officeCase(), shoeboxCase()}) {
     const sim::AcousticScene acoustic(device, c.scene);
     sim::PropagationConfig base = c.config;
     base.threads = 1;
     base.seed = seed;
-    sim::PropagationConfig refConfig = base;
-    refConfig.rays = kReferenceRays;
-    refConfig.energyThresholdDb = -80;
-    refConfig.threads = 0;
-    refConfig.seed = 977;
-    refConfig.lateSmoothing = 0.0;  // the raw estimate: smoothing is judged against it
-    const double t0 = now();
-    const std::vector<double> ref = energyResponse(sim::propagate(acoustic, c.source, c.receiver, refConfig), base.durationSeconds);
-    std::printf("%s: %zu triangles; reference %llu rays, -80 dB, in %.1f s (all threads)\n", c.name.c_str(),
-                c.scene.triangleCount(), static_cast<unsigned long long>(refConfig.rays), now() - t0);
+    const std::vector<double> ref = reference(acoustic, c);
+    for (const LateSetting& setting : kLateSettings) spreads.push_back(measureSpread(acoustic, c, setting, ref));
+    if (spreadOnly) continue;
 
     const std::uint64_t d = c.config.rays;
     // The families: today's defaults; the late field unsmoothed (the method before smoothing),
@@ -294,7 +465,8 @@ int main(int argc, char** argv) {
     const std::vector<Family> families = {{cut, radius, roulette, smooth},  {cut, radius, roulette, 0.0},
                                           {cut, radius, roulette, smooth / 2}, {cut, radius, roulette, smooth * 2},
                                           {cut, radius, -20, smooth},          {cut, radius, -30, smooth},
-                                          {cut, kSphereBefore, 0, 0.0}};
+                                          {cut, radius, roulette, smooth, true},
+                                          {cut, kSphereBefore, 0, 0.0, true}};
     double defaultError = 0, defaultSeconds = 0;
     std::vector<std::vector<std::pair<double, double>>> curves;  // per family: (seconds, error)
     for (const Family& family : families) {
@@ -307,6 +479,9 @@ int main(int argc, char** argv) {
         cfg.receiverRadiusMetres = family.sphereMetres;
         cfg.rouletteDb = family.rouletteDb;
         cfg.lateSmoothing = family.smoothing;
+        cfg.lateEstimator = family.sphere ? sim::PropagationConfig::LateEstimator::ReceiverSphere
+                                          : sim::PropagationConfig::LateEstimator::SecondarySources;
+        cfg.weightWindow = !family.sphere;  // the sphere families: the method before, as it was
         double best = 1e30;
         std::vector<double> e;
         for (int rep = 0; rep < 2; ++rep) {  // the faster of two: the machine is shared
@@ -351,6 +526,7 @@ int main(int argc, char** argv) {
                   std::isnan(ratio) ? "more than 2x" : plot::number(ratio).c_str());
     };
     beforeAfter(1, "the late field unsmoothed");
+    beforeAfter(families.size() - 2, "the receiver sphere, smoothed");
     beforeAfter(families.size() - 1, "the 0.15 m sphere and 20 000 rays");
     // Every column, not just the headline: today's defaults against the defaults before the sphere
     // grew, each at its own default rays.
@@ -375,12 +551,14 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(d), families.front().label().c_str(), defaultSeconds, defaultError);
   }
 
+  reportSpread(spreads, outDir);
+  if (spreadOnly) return 0;
   std::printf("\n%-8s %7s %7s %9s %9s %7s %8s %8s %9s %9s %9s\n", "case", "cut dB", "sphere", "roulette", "smoothing", "rays",
               "time s", "tail dB", "early L2", "tail L2", "late L2");
   std::printf("(L2: relative L2 of the 1 ms energy response, RMS over bands; early 0-20 ms, tail 20 ms to the end, late\n"
               " from the split time, the late field alone; per band in time_to_error.csv)\n");
   std::ofstream csv(outDir + "/time_to_error.csv.tmp");
-  csv << "case,threshold_db,sphere_m,roulette_db,smoothing,rays,seconds";
+  csv << "case,estimator,threshold_db,sphere_m,roulette_db,smoothing,rays,seconds";
   for (const char* w : {"early", "tail", "tail_db", "late"})
     for (int b = 0; b < kBands; ++b) csv << "," << w << "_band" << b;
   csv << "\n";
@@ -388,7 +566,7 @@ int main(int argc, char** argv) {
     std::printf("%-8s %7.0f %7.2f %9.0f %9.2f %7llu %8.3f %8.3f %9.4f %9.4f %9.4f\n", m.caseName.c_str(), m.family.thresholdDb,
                 m.family.sphereMetres, m.family.rouletteDb, m.family.smoothing, static_cast<unsigned long long>(m.rays), m.seconds,
                 m.headline(), rms(m.early), rms(m.tail), rms(m.late));
-    csv << m.caseName << "," << m.family.thresholdDb << "," << m.family.sphereMetres << "," << m.family.rouletteDb << ","
+    csv << m.caseName << "," << (m.family.sphere ? "receiver_sphere" : "secondary_sources") << "," << m.family.thresholdDb << "," << m.family.sphereMetres << "," << m.family.rouletteDb << ","
         << m.family.smoothing << "," << m.rays << "," << m.seconds;
     for (const std::vector<double>* v : {&m.early, &m.tail, &m.tailLevel, &m.late})
       for (double x : *v) csv << "," << x;

@@ -20,6 +20,9 @@
 #include "bv/core/error.h"
 #include "bv/core/rng.h"
 
+#include "secondary_calibration.h"
+#include "weight_window.h"
+
 namespace bv::sim {
 namespace {
 
@@ -29,6 +32,7 @@ using Bands = std::array<double, kBands>;
 // Stream ids of the keyed RNG (the first id after the seed).
 constexpr std::uint64_t kRayStream = 0x7261790000000001ull;
 constexpr std::uint64_t kEarlyCellStream = 0x6561726c79000001ull;  // the signs of merged early cells
+constexpr std::uint64_t kSplitStream = 0x73706c6974000001ull;      // the copies of split rays
 
 // Offsets of ray origins from surfaces and of segment ends in occlusion tests, metres: far above
 // float rounding at room scale (1e-6 m at 10 m), far below any geometric feature.
@@ -145,6 +149,7 @@ void uniqueBySequence(std::vector<SpecularPath>& paths) {
 // the scene's float tables).
 struct MaterialTerms {
   Bands rain{};          // (1 - a) s: the diffuse rain's share of the incident energy
+  Bands reflected{};     // 1 - a: a secondary source's share (PropagationConfig::LateEstimator)
   Bands diffuseKeep{};   // (1 - a) s / sBar: energy factor of a diffuse continuation
   Bands specularKeep{};  // (1 - a) (1 - s) / (1 - sBar): of a specular one
   double sBar = 0.0;     // band-averaged scattering, the probability of a diffuse continuation
@@ -154,6 +159,8 @@ struct BatchResult {
   Arrivals early;
   std::vector<SpecularPath> specular;
   std::vector<double> late;  // LateField::energy layout
+  std::vector<double> tallies;  // detail::SecondaryCalibration's, with secondary sources
+  std::vector<double> pilot;    // detail::WeightWindow's, in the pilot batches
   PropagationStats stats;
 };
 
@@ -315,6 +322,9 @@ struct Context {
   int completeOrder = 0;  // image-source sequences up to this order are enumerated, not proposed by rays
   bool convexInside = false;  // a convex room with source and receiver inside: nothing is ever occluded
   bool noAir = true;          // air absorption off: every attenuation is exp(-0) = 1, skipped
+  bool secondarySources = true;  // PropagationConfig::LateEstimator::SecondarySources (else the sphere)
+  const detail::SecondaryCalibration* calibration = nullptr;  // set with secondary sources
+  const detail::WeightWindow* window = nullptr;  // set with the weight window (its pilot, then its means)
   const AirTable* airTable = nullptr;  // set when !noAir
 };
 
@@ -468,6 +478,10 @@ void sphereDeposit(const Context& ctx, const RayState& ray, double tEnd, BatchRe
   const double f = chord / ctx.receiverVolume;
   for (int b = 0; b < kBands; ++b) e[b] = ray.energy[b] * f;
   applyAir(ctx, ray.length + tMid, e);
+  if (ctx.calibration) {  // the secondary sources' reference level, not an arrival
+    ctx.calibration->add(out.tallies, detail::SecondaryCalibration::kSphere, (ray.length + tMid) / ctx.c, e);
+    return;
+  }
   Rng signRng = Rng(ray.rng.key() ^ 0x5bd1e995ull, static_cast<std::uint64_t>(ray.order));
   const float sign = (signRng.nextU32() & 1u) ? 1.0f : -1.0f;
   deposit(ctx, out, (ray.length + tMid) / ctx.c, e, -ray.direction, sign, ray.order);
@@ -489,6 +503,7 @@ bool belowFloor(const Context& ctx, double maxEnergy, const RayState& ray) {
 struct Shadow {
   Vec3 direction;   // from the receiver towards the reflection point (unit)
   Bands energy;     // ray energy x (1 - a) x s x cos / (pi rho^2), before air absorption
+  Bands remainder;  // per band, the share of `energy` that a secondary source radiates for the specular part
   float sign;
   int order;
   double length;  // total path length, metres
@@ -497,7 +512,25 @@ struct Shadow {
 // An unblocked rain contribution into the batch's arrivals or late field.
 void depositRain(const Context& ctx, BatchResult& out, Shadow& s) {
   applyAir(ctx, s.length, s.energy);
+  if (ctx.calibration) {
+    Bands rain, secondary;
+    for (int b = 0; b < kBands; ++b) {
+      secondary[b] = s.energy[b] * s.remainder[b];
+      rain[b] = s.energy[b] - secondary[b];
+    }
+    const double delay = s.length / ctx.c;
+    ctx.calibration->add(out.tallies, detail::SecondaryCalibration::kRain, delay, rain);
+    ctx.calibration->add(out.tallies, detail::SecondaryCalibration::kSecondary, delay, secondary);
+  }
   deposit(ctx, out, s.length / ctx.c, s.energy, s.direction, s.sign, s.order);
+}
+
+// A ray's weight times f: its energy and the levels it is judged by (the cut-off and the roulette
+// level are relative to the ray's own start).
+void scaleRay(RayState& r, double f) {
+  for (double& e : r.energy) e *= f;
+  r.energyFloor *= f;
+  r.rouletteLevel *= f;
 }
 
 // Per-thread buffers of traceBatch, reused across batches so the loop does not allocate once they
@@ -510,6 +543,7 @@ struct Scratch {
   std::vector<Shadow> shadows;
   std::vector<TraceRay> shadowRays;
   std::vector<std::uint8_t> blocked;
+  std::vector<RayState> born;  // the copies of this bounce's split rays
   std::unordered_set<PlaneSequence, PlaneSequenceHash> seen;
   std::size_t earlyHint = 0;  // early arrivals of the last batch
 };
@@ -545,12 +579,46 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
   std::vector<Shadow>& shadows = scratch.shadows;
   std::vector<TraceRay>& shadowRays = scratch.shadowRays;
   std::vector<std::uint8_t>& blocked = scratch.blocked;
+  std::vector<RayState>& born = scratch.born;
+  // With the weight window, the rays in flight stay at most the batch's own (the work per bounce is
+  // bounded by the rays asked for), and a batch holds at most 16 x its rays, live or ended.
+  const std::size_t populationCap = rays.size(), rayCap = 16 * rays.size();
+  const bool pilot = !out.pilot.empty();
   std::unordered_set<PlaneSequence, PlaneSequenceHash>& seen = scratch.seen;
   seen.clear();
   // Capacity only (the previous batch's count on this thread), so the vector rarely regrows.
   out.early.reserve(scratch.earlyHint);
 
+  // A ray's continuation from its hit at x (normal n facing it, material m): diffuse with the
+  // band-averaged scattering probability, weights per band; false when the ray ends there.
+  auto continueRay = [&](RayState& r, const MaterialTerms& m, const Vec3& n, const Vec3& x) {
+    const bool diffuse = m.sBar >= 1.0 || (m.sBar > 0.0 && uniform32(r.rng) < m.sBar);
+    const Bands& keep = diffuse ? m.diffuseKeep : m.specularKeep;
+    double maxEnergy = 0;
+    for (int b = 0; b < kBands; ++b) {
+      r.energy[b] *= keep[b];
+      maxEnergy = std::max(maxEnergy, r.energy[b]);
+    }
+    if (diffuse) {
+      r.direction = cosineHemisphere(n, r.rng);
+    } else {
+      r.direction = (r.direction - 2.0 * r.direction.dot(n) * n).normalized();
+    }
+    r.pureSpecular = r.pureSpecular && !diffuse;
+    // (With secondary sources the sphere only calibrates their level.)
+    r.sphereSegment = !diffuse && (!r.pureSpecular || r.order > cfg.specularOrder);
+    r.origin = x + kSurfaceEps * n;
+    if (maxEnergy < r.rouletteLevel) {  // survives with q = energy / level, then carries the level
+      const double q = maxEnergy / r.rouletteLevel;
+      if (!(uniform32(r.rng) < q)) return false;
+      for (int b = 0; b < kBands; ++b) r.energy[b] /= q;
+      maxEnergy /= q;
+    }
+    return !((cfg.maxOrder > 0 && r.order >= cfg.maxOrder) || r.length >= maxLength || belowFloor(ctx, maxEnergy, r));
+  };
+
   while (!active.empty()) {
+    born.clear();
     traceRays.resize(active.size());
     hits.resize(active.size());
     auto traceRayOf = [&](const RayState& r, TraceRay& t) {
@@ -605,6 +673,12 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
       }
 
       // Diffuse rain towards the receiver: energy x (1 - absorption) x scattering x cos / (pi rho^2).
+      // With secondary sources, a reflection whose specular part no image source carries (the ray
+      // was scattered before, or its order is past specularOrder) radiates its whole reflected
+      // energy, (1 - absorption) in place of (1 - absorption) x scattering.
+      const bool imageSourceCarries = r.pureSpecular && r.order <= cfg.specularOrder;
+      const bool secondary = ctx.secondarySources && !imageSourceCarries;
+      const Bands& radiated = secondary ? m.reflected : m.rain;
       const Vec3 toReceiver = ctx.receiver - x;
       const double rho2 = toReceiver.squaredNorm();
       const double rho = std::sqrt(rho2);
@@ -614,7 +688,8 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
         Shadow s;
         double largest = 0;
         for (int b = 0; b < kBands; ++b) {
-          s.energy[b] = r.energy[b] * m.rain[b] * lambert;
+          s.energy[b] = r.energy[b] * radiated[b] * lambert;
+          s.remainder[b] = secondary && m.reflected[b] > 0.0 ? (m.reflected[b] - m.rain[b]) / m.reflected[b] : 0.0;
           largest = std::max(largest, s.energy[b]);
         }
         s.sign = (r.rng.nextU32() & 1u) ? 1.0f : -1.0f;
@@ -637,32 +712,43 @@ void traceBatch(const Context& ctx, std::uint64_t begin, std::uint64_t end, Scra
         }
       }
 
-      // Continuation: diffuse with the band-averaged scattering probability, weights per band.
-      const bool diffuse = m.sBar >= 1.0 || (m.sBar > 0.0 && uniform32(r.rng) < m.sBar);
-      const Bands& keep = diffuse ? m.diffuseKeep : m.specularKeep;
-      double maxEnergy = 0;
-      for (int b = 0; b < kBands; ++b) {
-        r.energy[b] *= keep[b];
-        maxEnergy = std::max(maxEnergy, r.energy[b]);
+      // The weight window (weight_window.h), for rays no image source carries: the pilot's means,
+      // then splitting into copies that continue independently, or roulette.
+      int copies = 1;
+      if (ctx.window && !imageSourceCarries) {
+        const double seconds = r.length / ctx.c;
+        if (pilot) {
+          ctx.window->addPilot(out.pilot, seconds, r.energy);
+        } else if (const double ratio = ctx.window->ratio(seconds, r.energy); ratio > 0.0) {
+          using W = detail::WeightWindow;
+          if (ratio > W::kSplitAbove && m.sBar > 0.0 && active.size() + born.size() < populationCap &&
+              rays.size() + born.size() < rayCap) {
+            const auto room = static_cast<int>(populationCap - active.size() - born.size());
+            copies = std::min({W::kMaxCopies, static_cast<int>(std::ceil(ratio / W::kSplitShare)), room + 1});
+          } else if (ratio < W::kRouletteBelow) {  // survives with q = ratio, then carries the mean
+            if (!(uniform32(r.rng) < ratio)) continue;
+            scaleRay(r, 1.0 / ratio);
+          }
+        }
       }
-      if (diffuse) {
-        r.direction = cosineHemisphere(n, r.rng);
-      } else {
-        r.direction = (r.direction - 2.0 * r.direction.dot(n) * n).normalized();
+      if (copies > 1) {
+        scaleRay(r, 1.0 / copies);
+        const std::uint64_t splitKey = r.rng.nextU64();
+        out.stats.splitRays += static_cast<std::uint64_t>(copies - 1);
+        for (int j = 1; j < copies; ++j) {
+          RayState copy = r;
+          copy.rng = Rng::keyed(cfg.seed, kSplitStream, splitKey, j);
+          if (continueRay(copy, m, n, x)) born.push_back(copy);
+        }
       }
-      r.pureSpecular = r.pureSpecular && !diffuse;
-      r.sphereSegment = !diffuse && (!r.pureSpecular || r.order > cfg.specularOrder);
-      r.origin = x + kSurfaceEps * n;
-      if (maxEnergy < r.rouletteLevel) {  // survives with q = energy / level, then carries the level
-        const double q = maxEnergy / r.rouletteLevel;
-        if (!(uniform32(r.rng) < q)) continue;
-        for (int b = 0; b < kBands; ++b) r.energy[b] /= q;
-        maxEnergy /= q;
-      }
-      if ((cfg.maxOrder > 0 && r.order >= cfg.maxOrder) || r.length >= maxLength || belowFloor(ctx, maxEnergy, r)) continue;
+      if (!continueRay(r, m, n, x)) continue;
       active[kept++] = active[k];
     }
     active.resize(kept);
+    for (const RayState& copy : born) {
+      active.push_back(static_cast<std::uint32_t>(rays.size()));
+      rays.push_back(copy);
+    }
 
     if (shadows.empty()) continue;
     blocked.assign(shadows.size(), 0);
@@ -1099,6 +1185,17 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   ctx.receiver = receiverWorld;
   ctx.config = &config;
   ctx.c = result.speedOfSound;
+  ctx.secondarySources = config.lateEstimator == PropagationConfig::LateEstimator::SecondarySources;
+  std::optional<detail::WeightWindow> window;
+  if (config.weightWindow) {
+    window.emplace(config.durationSeconds);
+    ctx.window = &*window;
+  }
+  std::optional<detail::SecondaryCalibration> calibration;
+  if (ctx.secondarySources) {
+    calibration.emplace(config.durationSeconds);
+    ctx.calibration = &*calibration;
+  }
   ctx.convexInside = scene.insideConvex(source.positionWorld, kSurfaceEps) && scene.insideConvex(receiverWorld, kSurfaceEps);
   if (config.airAbsorption) {
     const scenes::BandArray m = airAbsorptionPerMetre(config.air);
@@ -1141,6 +1238,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     for (int b = 0; b < kBands; ++b) {
       const double reflected = 1.0 - m.absorption[b];
       mt.rain[b] = reflected * m.scattering[b];
+      mt.reflected[b] = reflected;
       // Each only where that continuation can happen (sBar > 0, resp. sBar < 1).
       if (mt.sBar > 0.0) mt.diffuseKeep[b] = reflected * (m.scattering[b] / mt.sBar);
       if (mt.sBar < 1.0) mt.specularKeep[b] = reflected * ((1.0 - m.scattering[b]) / (1.0 - mt.sBar));
@@ -1174,17 +1272,17 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   // reused without fresh pages. The sums run in batch order, as one pass over all batches would:
   // the bytes do not depend on the thread count. No thread waits at a barrier between groups of
   // batches, and the in-order work overlaps the tracing.
-  auto traceAll = [&] {
+  auto traceRange = [&](std::size_t first, std::size_t last, bool pilotPhase) {
     const std::size_t live = std::min<std::size_t>(
-        batchCount, 4 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency())));
+        last - first, 4 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency())));
     if (live == 0) return;
-    std::vector<std::vector<double>> lateBuffers(live);
-    std::size_t next = 0;
+    std::vector<std::vector<double>> lateBuffers(live), tallyBuffers(live);
+    std::size_t next = first;
     tbb::parallel_pipeline(
         live,
         tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
                                             [&](tbb::flow_control& control) -> std::size_t {
-                                              if (next == batchCount) {
+                                              if (next == last) {
                                                 control.stop();
                                                 return 0;
                                               }
@@ -1196,6 +1294,11 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
                   BatchResult& out = batches[i];
                   out.late.swap(lateBuffers[i % live]);
                   out.late.assign(late.energy.size(), 0.0);
+                  if (calibration) {
+                    out.tallies.swap(tallyBuffers[i % live]);
+                    out.tallies.assign(calibration->emptyTallies().size(), 0.0);
+                  }
+                  if (pilotPhase) out.pilot = window->emptyTallies();
                   traceBatch(ctx, i * batchSize, std::min<std::uint64_t>(config.rays, (i + 1) * batchSize), scratch.local(), out);
                   // Sorted here, in parallel, so that the reduction only merges.
                   if (!grid)
@@ -1217,11 +1320,26 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
               }
               for (std::size_t k = 0; k < late.energy.size(); ++k) late.energy[k] += out.late[k];
               out.late.swap(lateBuffers[i % live]);
+              if (calibration) {
+                calibration->reduce(out.tallies);
+                out.tallies.swap(tallyBuffers[i % live]);
+              }
+              if (pilotPhase) {
+                window->reduce(out.pilot);
+                std::vector<double>().swap(out.pilot);
+              }
             }));
   };
   std::vector<SpecularPath> specular;
   inArena([&] {
-    traceAll();
+    if (window) {  // the pilot batches first, then the rest with the window's means
+      const std::size_t pilotBatches = std::min(batchCount, std::max<std::size_t>(1, batchCount / 8));
+      traceRange(0, pilotBatches, true);
+      window->finish();
+      traceRange(pilotBatches, batchCount, false);
+    } else {
+      traceRange(0, batchCount, false);
+    }
     specular = enumerateSpecular(ctx, result.stats);
   });
 
@@ -1234,6 +1352,7 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     s.shadowRays += b.stats.shadowRays;
     s.validationRays += b.stats.validationRays;
     s.candidatesTested += b.stats.candidatesTested;
+    s.splitRays += b.stats.splitRays;
   }
   // Each plane sequence once (canonical order), then each image once: sequences through an edge
   // or a corner ((x, y) and (y, x)) give the same image and the same physical path.
@@ -1272,12 +1391,29 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   std::vector<const Arrivals*> runs;
   runs.push_back(&result.arrivals);  // the direct path (sorted: at most one)
   Arrivals merged;
+  // The secondary sources' level, per band and time, calibrated to the sphere's.
+  auto calibrate = [&](Arrivals& arrivals) {
+    for (Arrival& a : arrivals)
+      for (int b = 0; b < kBands; ++b) a.energy[b] = static_cast<float>(a.energy[b] * calibration->factor(b, a.delaySeconds));
+  };
+  if (calibration) {
+    calibration->finish();
+    for (int i = 0; i < late.binCount; ++i) {
+      const double t = late.startSeconds + (i + 0.5) * late.binSeconds;
+      for (int d = 0; d < LateField::kDirectionBins; ++d)
+        for (int b = 0; b < kBands; ++b) late.at(i, d, b) *= calibration->factor(b, t);
+    }
+  }
   if (grid) {
     merged = grid->arrivals(config.seed);
     grid.reset();
+    if (calibration) calibrate(merged);
     runs.push_back(&merged);
   } else {
-    for (const BatchResult& b : batches) runs.push_back(&b.early);
+    for (BatchResult& b : batches) {
+      if (calibration) calibrate(b.early);
+      runs.push_back(&b.early);
+    }
   }
   runs.push_back(&specularArrivals);
   std::size_t total = 0;

@@ -32,9 +32,15 @@ namespace bv::sim {
 //   late_smoothing       fraction  0.1     the late field's Monte Carlo noise smoothed in time over
 //                                          +- this fraction of each bin's time, exact on
 //                                          exponential decays (propagation.h); 0: off
-//   receiver_radius_m    metres    0.3     receiver sphere for paths ending specularly after a diffuse
-//                                          reflection or beyond specular_order; shrinks to the
-//                                          distance of the nearest surface
+//   late_estimator       string    "secondary_sources"  how paths ending specularly after a diffuse
+//                                          reflection or beyond specular_order reach the receiver:
+//                                          secondary_sources (every such reflection radiates to it
+//                                          by Lambert's law) | receiver_sphere (propagation.h)
+//   weight_window        bool      true    split rays far above the mean energy at their time into
+//                                          independent copies, roulette those far below (unbiased;
+//                                          propagation.h)
+//   receiver_radius_m    metres    0.3     receiver sphere of late_estimator receiver_sphere; shrinks
+//                                          to the distance of the nearest surface
 //   direct               bool      true    include the direct sound
 //   air.temperature_c    Celsius   20      speed of sound and air absorption
 //   air.humidity_percent percent   50      relative humidity (air absorption)
@@ -69,6 +75,14 @@ SimConfig readKeys(const ConfigNode& node) {
   p.earlyDirectionCells = node.get("early_direction_cells", p.earlyDirectionCells);
   p.lateSmoothing = node.get("late_smoothing", p.lateSmoothing);
   p.receiverRadiusMetres = node.get("receiver_radius_m", p.receiverRadiusMetres);
+  p.weightWindow = node.get("weight_window", p.weightWindow);
+  const std::string estimator = node.get("late_estimator", std::string("secondary_sources"));
+  if (estimator == "secondary_sources")
+    p.lateEstimator = PropagationConfig::LateEstimator::SecondarySources;
+  else if (estimator == "receiver_sphere")
+    p.lateEstimator = PropagationConfig::LateEstimator::ReceiverSphere;
+  else
+    node.fail("late_estimator", "unknown estimator '" + estimator + "'", "secondary_sources or receiver_sphere");
   p.direct = node.get("direct", p.direct);
 
   const ConfigNode air = node.child("air");

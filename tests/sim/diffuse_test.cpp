@@ -485,6 +485,149 @@ TEST(Determinism, SeedsAgreeStatistically) {
   for (std::size_t n : specular) EXPECT_NEAR(static_cast<double>(n), static_cast<double>(specular[0]), 3.0);
 }
 
+// The late estimators against each other in a room whose field is not diffuse (a hard-walled room
+// with an absorbing floor and ceiling, and a desk: long-lived horizontal paths), 6 seeds each at
+// the same rays: the secondary sources, calibrated to the sphere (secondary_calibration.h), keep
+// the sphere's level (the energy from 20 ms to the end, per band, within the two estimators' Monte
+// Carlo error) with less seed-to-seed spread of the 10 ms-bin level. Without the calibration their
+// level in this room is low by 1-2 dB (bench/bench_time_to_error.cpp measures both in the office).
+// Measured: totals 0.7763 and 0.7759 (sd over seeds 0.045 and 0.040), spread 0.56 against 1.41 dB.
+scenes::Scene anisotropicRoom() {
+  scenes::Scene room = scenes::makeShoebox(Vec3(5, 4, 3), material("walls", 0.05, 0.1));
+  const std::uint16_t soft = room.addMaterial(material("soft", 0.6, 0.1));
+  for (std::size_t t = 0; t < room.triangleCount(); ++t) {  // floor and ceiling: the horizontal faces
+    const Vec3 a = room.vertex(room.triangles[t][0]), b = room.vertex(room.triangles[t][1]), c = room.vertex(room.triangles[t][2]);
+    if (std::abs((b - a).cross(c - a).normalized().z()) > 0.99) room.triangleMaterial[t] = soft;
+  }
+  const std::uint16_t wood = room.addMaterial(material("wood", 0.1, 0.6));
+  scenes::addBox(room, Vec3(1, 1, 0), Vec3(2.2, 1.8, 0.75), wood, scenes::Label::Desk, false, 1);
+  return room;
+}
+
+TEST(Reverberation, SecondarySourcesKeepTheSpheresLevelWithLessSpread) {
+  const scenes::Scene room = anisotropicRoom();
+  const EmbreeDevice device;
+  const AcousticScene scene(device, room);
+  constexpr int kSeeds = 6, kBins = 23;  // 10 ms bins from 20 ms
+  struct Result {
+    std::vector<double> total;                 // per seed, band 3, 20 ms to the end
+    std::vector<std::vector<double>> levels;   // per seed, per bin, dB
+  };
+  auto run = [&](PropagationConfig::LateEstimator estimator) {
+    Result r;
+    for (int k = 0; k < kSeeds; ++k) {
+      PropagationConfig cfg;
+      cfg.rays = 3000;
+      cfg.durationSeconds = 0.25;
+      cfg.seed = static_cast<std::uint64_t>(k + 1);
+      cfg.lateEstimator = estimator;
+      cfg.weightWindow = false;  // the estimators alone
+      Source source;
+      source.positionWorld = Vec3(3.4, 2.9, 0.3);
+      const Propagation p = propagate(scene, source, Vec3(3.2, 2.5, 0.3), cfg);
+      const Envelope e = envelope(p, cfg.durationSeconds, 0.01);
+      double total = 0;
+      std::vector<double>& lv = r.levels.emplace_back();
+      for (int i = 2; i < 2 + kBins; ++i) {
+        total += e.energy[i][3];
+        lv.push_back(10 * std::log10(e.energy[i][3]));
+      }
+      r.total.push_back(total);
+    }
+    return r;
+  };
+  const Result secondary = run(PropagationConfig::LateEstimator::SecondarySources);
+  const Result sphere = run(PropagationConfig::LateEstimator::ReceiverSphere);
+  auto meanSd = [](const std::vector<double>& v) {
+    double m = 0, s = 0;
+    for (double x : v) m += x / v.size();
+    for (double x : v) s += (x - m) * (x - m) / (v.size() - 1);
+    return std::pair{m, std::sqrt(s)};
+  };
+  const auto [mq, sq] = meanSd(secondary.total);
+  const auto [ms, ss] = meanSd(sphere.total);
+  // The difference of the means within 4 standard errors (the two share their rays' paths, so
+  // this is conservative).
+  EXPECT_NEAR(mq, ms, 4 * std::sqrt((sq * sq + ss * ss) / kSeeds)) << "secondary " << mq << ", sphere " << ms;
+  EXPECT_NEAR(mq, ms, 0.1 * ms);  // and within 0.4 dB
+  auto spread = [&](const Result& r) {
+    double sum = 0;
+    for (int i = 0; i < kBins; ++i) {
+      std::vector<double> v;
+      for (int k = 0; k < kSeeds; ++k) v.push_back(r.levels[k][i]);
+      sum += std::pow(meanSd(v).second, 2) / kBins;
+    }
+    return std::sqrt(sum);
+  };
+  const double spreadSecondary = spread(secondary), spreadSphere = spread(sphere);
+  EXPECT_LT(spreadSecondary, 0.8 * spreadSphere) << "seed spread " << spreadSecondary << " dB against the sphere's " << spreadSphere;
+}
+
+// The weight window (sim/src/weight_window.h) is unbiased and puts rays where the late tail is:
+// in the same room, 8 seeds with and without it, the energy per band from 80 ms to the end agrees
+// within 4 standard errors of the difference (Welch) in every band, the window split rays, and
+// the seed-to-seed spread of the 10 ms-bin level over 100-300 ms at 4 kHz is lower with it.
+// Measured: |z| at most 0.46 over the bands; spread 1.12 against 1.51 dB.
+TEST(Reverberation, WeightWindowIsUnbiasedAndCutsTheTailsSpread) {
+  const scenes::Scene room = anisotropicRoom();
+  const EmbreeDevice device;
+  const AcousticScene scene(device, room);
+  constexpr int kSeeds = 8;
+  struct Result {
+    std::vector<std::array<double, kBands>> total;  // per seed, 80 ms to the end
+    std::vector<std::vector<double>> levels;        // per seed, 10 ms bins over 100-300 ms, 4 kHz, dB
+    std::uint64_t split = 0;
+  };
+  auto run = [&](bool window) {
+    Result r;
+    for (int k = 0; k < kSeeds; ++k) {
+      PropagationConfig cfg;
+      cfg.rays = 2000;
+      cfg.durationSeconds = 0.3;
+      cfg.seed = static_cast<std::uint64_t>(k + 11);
+      cfg.weightWindow = window;
+      Source source;
+      source.positionWorld = Vec3(3.4, 2.9, 0.3);
+      const Propagation p = propagate(scene, source, Vec3(3.2, 2.5, 0.3), cfg);
+      r.split += p.stats.splitRays;
+      const Envelope e = envelope(p, cfg.durationSeconds, 0.01);
+      std::array<double, kBands>& t = r.total.emplace_back();
+      t.fill(0.0);
+      for (std::size_t i = 8; i < e.energy.size(); ++i)
+        for (int b = 0; b < kBands; ++b) t[b] += e.energy[i][b];
+      std::vector<double>& lv = r.levels.emplace_back();
+      for (std::size_t i = 10; i < 30; ++i) lv.push_back(10 * std::log10(e.energy[i][5]));
+    }
+    return r;
+  };
+  const Result with = run(true), without = run(false);
+  EXPECT_GT(with.split, 100u);
+  EXPECT_EQ(without.split, 0u);
+  auto meanVar = [](const std::vector<double>& v) {
+    double m = 0, s = 0;
+    for (double x : v) m += x / v.size();
+    for (double x : v) s += (x - m) * (x - m) / (v.size() - 1);
+    return std::pair{m, s};
+  };
+  for (int b = 0; b < kBands; ++b) {
+    std::vector<double> a, c;
+    for (int k = 0; k < kSeeds; ++k) a.push_back(with.total[k][b]), c.push_back(without.total[k][b]);
+    const auto [ma, va] = meanVar(a);
+    const auto [mc, vc] = meanVar(c);
+    EXPECT_NEAR(ma, mc, 4 * std::sqrt((va + vc) / kSeeds)) << "band " << b << ": with " << ma << ", without " << mc;
+  }
+  auto spread = [&](const Result& r) {
+    double sum = 0;
+    for (std::size_t i = 0; i < r.levels[0].size(); ++i) {
+      std::vector<double> v;
+      for (int k = 0; k < kSeeds; ++k) v.push_back(r.levels[k][i]);
+      sum += meanVar(v).second / r.levels[0].size();
+    }
+    return std::sqrt(sum);
+  };
+  EXPECT_LT(spread(with), spread(without)) << "4 kHz, 100-300 ms: " << spread(with) << " dB with, " << spread(without) << " without";
+}
+
 // Russian roulette ends rays without bias: in an absorbing room (0.5 s, the plain estimate falling
 // 47 dB over it, no energy cut-off in play) the late envelope with roulette from -30 dB equals the
 // plain one per 50 ms bin within the Monte Carlo error of the two (measured over seeds: sd of the

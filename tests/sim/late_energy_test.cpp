@@ -189,8 +189,12 @@ class BandAnalysis {
 // render 32 propagation seeds, each synthesised once with split 0.03 s and once all exact (the
 // same rays: the ray noise cancels in the paired difference), analyse both with the synthesis
 // filter bank, and require the mean difference per band and 10 ms window, and over the whole late
-// span 0.03-0.23 s, within 4 standard errors of the paired differences (estimated from their
-// spread over seeds; a false alarm per check has probability ~6e-5 for Gaussian means). The
+// span 0.03-0.23 s, within a few standard errors of the paired differences (estimated from their
+// spread over seeds, so each ratio is Student's t with 31 degrees of freedom): 5.4 for the 160
+// windows and 4.4 for the 8 whole spans, each family's false alarm 1e-3 (Bonferroni; t quantiles
+// by the Cornish-Fisher expansion). 4 for every check, as before, was a 6 % false alarm per run
+// (it fired once at -4.18 when the weight window changed the random streams; z over the 160
+// windows then: mean -0.09, sd 1.09; with other seeds max 3.6). The
 // standard error over the whole span is 5.5 % of the energy at 125 Hz (few degrees of freedom:
 // k ~ 2 B T), 3.6 % at 1 kHz, 1.3 % at 16 kHz.
 // History: this failed at 16 kHz while the late noise was white: late / exact over the whole span
@@ -234,10 +238,10 @@ TEST(LateEnergy, SynthesisedLatePartMatchesExactArrivalsPerBandAndWindow) {
   for (int b = 0; b < kBands; ++b) {
     for (int w = 0; w < kWindows; ++w) {
       const Paired p = paired(b, w, w + 1);
-      EXPECT_LT(std::abs(p.difference), 4 * p.error) << "band " << b << ", window " << w;
+      EXPECT_LT(std::abs(p.difference), 5.4 * p.error) << "band " << b << ", window " << w;
     }
     const Paired p = paired(b, 0, kWindows);
-    EXPECT_LT(std::abs(p.difference), 4 * p.error) << "band " << b << ", whole late span";
+    EXPECT_LT(std::abs(p.difference), 4.4 * p.error) << "band " << b << ", whole late span";
   }
 }
 

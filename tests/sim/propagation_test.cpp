@@ -517,6 +517,8 @@ TEST(ConvexRoom, PropagationAgreesWithEmbreesInEveryStatistic) {
 // diffuse arrival's energy ratio is exp(-air_b c t) of its own delay, to float rounding. In a
 // convex room (rain deposited straight away) and in the same room made non-convex (rain after the
 // occlusion test). Arrivals as traced (early_bin_s 0): merged cells weigh their delay by energy.
+// The receiver sphere's estimator: the secondary sources' calibration scales each band by a ratio
+// over a window, which air absorption moves a little (it weighs the window's arrivals anew).
 TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
   const EmbreeDevice device;
   const scenes::Scene box = pyroomShoebox();
@@ -529,6 +531,7 @@ TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
     cfg.energyThresholdDb = -300;
     cfg.earlyBinSeconds = 0.0;
     cfg.air.relativeHumidity = 20;  // more absorption at 16 kHz than the default air
+    cfg.lateEstimator = PropagationConfig::LateEstimator::ReceiverSphere;
     const Source source = pyroomSource();
     const Vec3 rcv = pyroomReceiver();
     PropagationConfig dry = cfg;

@@ -16,12 +16,17 @@
 //  - paths whose last reflection is diffuse: "diffuse rain", a shadow ray from every hit to the
 //    receiver with Lambert's law (energy x (1 - absorption) x scattering x cos / (pi r^2));
 //  - the rest (paths ending with specular reflections after a diffuse one, or purely specular
-//    beyond `specularOrder`): a receiver sphere counting ray length inside it (fluence estimator).
+//    beyond `specularOrder`), by `lateEstimator`: by default secondary sources (every reflection
+//    whose specular part no image source carries radiates its whole reflected energy to the
+//    receiver by Lambert's law, as the diffuse rain does: the late-field method of ODEON, Naylor,
+//    "ODEON - another hybrid room acoustical model", Applied Acoustics 38, 1993), a deposit at
+//    every hit instead of the rare crossings of a sphere; or a receiver sphere counting ray length
+//    inside it (the fluence estimator: unbiased, but its variance rests on rare hits).
 // Rays continue specularly or diffusely with probability by the band-averaged scattering, the
 // per-band weights keeping every band's expected energy exact.
 // Statistical arrivals before `splitTimeSeconds` are merged per cell of 20 us and 11 degrees
 // (`earlyBinSeconds`, `earlyDirectionCells`), keeping their energy-weighted delay and direction;
-// later statistical (rain and sphere) energy goes into a LateField histogram, smoothed in time
+// later statistical (rain, secondary-source or sphere) energy goes into a LateField histogram, smoothed in time
 // (`lateSmoothing`). Image-source arrivals are always exact.
 //
 // Determinism: rays are processed in fixed batches, each with its own accumulators, random numbers
@@ -94,7 +99,19 @@ struct PropagationConfig {
   // exact on any exponential decay. In the office's tail it cuts the level error at 14 000 rays
   // from 7.25 to 5.08 dB and in the shoebox's from 0.33 to 0.17 dB (bench/bench_time_to_error.cpp).
   double lateSmoothing = 0.1;
-  // Receiver sphere for the late specular remainder, at most this radius: it shrinks to the
+  // How the paths that end specularly after a diffuse reflection, or purely specularly past
+  // specularOrder, reach the receiver (the header's comment). Secondary sources assume the field
+  // they radiate into is diffuse where those paths matter (after the first scattering, or past
+  // the image sources' order); the sphere assumes nothing and is the reference the bench judges
+  // them against (bench/bench_time_to_error.cpp).
+  enum class LateEstimator { SecondarySources, ReceiverSphere };
+  LateEstimator lateEstimator = LateEstimator::SecondarySources;
+  // A weight window in time for the rays no image source carries (sim/src/weight_window.h): a ray
+  // far above the mean energy of the rays at its time is split into independent copies, one far
+  // below plays Russian roulette, against means from a pilot (the first eighth of the batches).
+  // Unbiased; more rays on the long-lived paths that carry the late tail.
+  bool weightWindow = true;
+  // Receiver sphere of LateEstimator::ReceiverSphere, at most this radius: it shrinks to the
   // distance of the nearest surface, so it never reaches behind one (stats.receiverRadiusMetres).
   // 0.3 m, the rig's clearance: in the office's tail about 3x less squared error than 0.15 m at the
   // same rays (bench/bench_time_to_error.cpp).
@@ -133,6 +150,7 @@ struct PropagationStats {
   std::uint64_t shadowRays = 0;       // diffuse-rain occlusion rays
   std::uint64_t validationRays = 0;   // image-source validation queries
   std::uint64_t candidatesTested = 0; // plane sequences validated
+  std::uint64_t splitRays = 0;        // copies made by the weight window
   std::uint64_t specularPaths = 0;    // distinct valid image-source paths
   int specularCompleteOrder = 0;      // image-source paths up to this order were enumerated exhaustively
   double receiverRadiusMetres = 0.0;  // the receiver sphere used: the config's, or the distance to the nearest surface if less
