@@ -3,6 +3,8 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <string>
+#include <unordered_map>
 
 #include "bv/core/error.h"
 #include "propagation_detail.h"
@@ -35,19 +37,20 @@ bool closedMesh(const scenes::Scene& scene) {
   return std::all_of(edges.begin(), edges.end(), [](const auto& e) { return e.second == 2; });
 }
 
-}  // namespace
-
-AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& scene) : tracer_(device, scene) {
-  // Sound through partitions is not modelled: a material that would pass some is refused, never
-  // rendered as if opaque (the sidecar and material readers refuse it first, naming their file).
+// Sound through partitions is not modelled: a material that would pass some is refused, never
+// rendered as if opaque (the sidecar and material readers refuse it first, naming their file).
+void refuseTransmission(const scenes::Scene& scene) {
   for (const scenes::Material& m : scene.materials)
     for (int b = 0; b < scenes::kNumBands; ++b)
       if (m.transmission[b] != 0.0f)
         throw InputError("material '" + m.name + "' transmits " + std::to_string(m.transmission[b]) + " of the energy in band " +
                              std::to_string(b) + ": the renderer does not model transmission through surfaces",
                          {scene.name, "materials." + m.name + ".transmission", "0 in every band (an opaque surface)"});
-  // Coplanar triangles share one plane: quantised (normal, offset) cells, matched with a tolerance
-  // across neighbouring cells so rounding at a cell border cannot split a wall.
+}
+
+// Coplanar triangles share one plane: quantised (normal, offset) cells, matched with a tolerance
+// across neighbouring cells so rounding at a cell border cannot split a wall.
+void groupIntoPlanes(const scenes::Scene& scene, std::vector<AcousticScene::Plane>& planes, std::vector<std::uint32_t>& planeOf) {
   constexpr double kNormalTol = 1e-5, kOffsetTol = 1e-5;  // unit normal components; metres
   constexpr double kCell = 1e-3;
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells;
@@ -56,7 +59,7 @@ AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& sc
     for (long long v : q) h = (h ^ static_cast<std::uint64_t>(v)) * 0x100000001b3ull;
     return h;
   };
-  planeOfTriangle_.resize(scene.triangleCount());
+  planeOf.resize(scene.triangleCount());
   for (std::size_t t = 0; t < scene.triangleCount(); ++t) {
     const Vec3 n = canonicalSign(scene.normal(t));
     const double d = n.dot(scene.vertex(scene.triangles[t][0]));
@@ -70,7 +73,7 @@ AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& sc
       auto it = cells.find(cellKey(nq));
       if (it == cells.end()) continue;
       for (std::uint32_t p : it->second) {
-        const Plane& pl = planes_[p];
+        const AcousticScene::Plane& pl = planes[p];
         if ((pl.normal - n).cwiseAbs().maxCoeff() < kNormalTol && std::abs(pl.offset - d) < kOffsetTol) {
           found = p;
           break;
@@ -78,29 +81,41 @@ AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& sc
       }
     }
     if (found == 0xffffffffu) {
-      found = static_cast<std::uint32_t>(planes_.size());
-      planes_.push_back({n, d, {}});
+      found = static_cast<std::uint32_t>(planes.size());
+      planes.push_back({n, d, {}});
       cells[cellKey(q)].push_back(found);
     }
-    planes_[found].triangles.push_back(static_cast<std::uint32_t>(t));
-    planeOfTriangle_[t] = found;
+    planes[found].triangles.push_back(static_cast<std::uint32_t>(t));
+    planeOf[t] = found;
   }
+}
 
-  // Convex: every vertex on one side of every plane (stops at the first plane that is not).
+// Convex: every vertex on one side of every plane (stops at the first plane that is not); the
+// side the room lies on per plane, +1 / -1.
+bool convexSides(const scenes::Scene& scene, const std::vector<AcousticScene::Plane>& planes, std::vector<double>& innerSign) {
   constexpr double kConvexTol = 1e-6;  // metres
-  convex_ = !planes_.empty() && planes_.size() <= 64;  // the fast path scans every plane per ray
-  innerSign_.assign(planes_.size(), 0.0);
-  for (std::size_t p = 0; convex_ && p < planes_.size(); ++p) {
+  bool convex = !planes.empty() && planes.size() <= 64;  // the fast path scans every plane per ray
+  innerSign.assign(planes.size(), 0.0);
+  for (std::size_t p = 0; convex && p < planes.size(); ++p) {
     double lo = 0, hi = 0;
     for (const scenes::Vertex& v : scene.vertices) {
-      const double d = planes_[p].normal.dot(Vec3(v.x, v.y, v.z)) - planes_[p].offset;
+      const double d = planes[p].normal.dot(Vec3(v.x, v.y, v.z)) - planes[p].offset;
       lo = std::min(lo, d);
       hi = std::max(hi, d);
     }
-    if (lo < -kConvexTol && hi > kConvexTol) convex_ = false;
-    innerSign_[p] = hi > kConvexTol ? 1.0 : -1.0;
-    if (hi <= kConvexTol && lo >= -kConvexTol) convex_ = false;  // a flat scene: no inside
+    if (lo < -kConvexTol && hi > kConvexTol) convex = false;
+    innerSign[p] = hi > kConvexTol ? 1.0 : -1.0;
+    if (hi <= kConvexTol && lo >= -kConvexTol) convex = false;  // a flat scene: no inside
   }
+  return convex;
+}
+
+}  // namespace
+
+AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& scene) : tracer_(device, scene) {
+  refuseTransmission(scene);
+  groupIntoPlanes(scene, planes_, planeOfTriangle_);
+  convex_ = convexSides(scene, planes_, innerSign_);
   if (convex_) {
     for (std::size_t p = 0; p < planes_.size(); ++p)
       inward_.push_back({innerSign_[p] * planes_[p].normal, innerSign_[p] * planes_[p].offset});
