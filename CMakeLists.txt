@@ -28,6 +28,7 @@ add_subdirectory(scenes)
 add_subdirectory(hrtf)
 add_subdirectory(sim)
 add_subdirectory(dataset)
+add_subdirectory(simreal)
 add_subdirectory(model)
 add_subdirectory(apps)
 

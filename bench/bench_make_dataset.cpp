@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "bv/dataset/calibrate.h"
+#include "bv/sim/defaults.h"
 #include "bv/dataset/generator.h"
 
 namespace {
@@ -42,7 +42,7 @@ std::string withKeys(const std::string& config, const nlohmann::json& keys) {
 int main(int argc, char** argv) {
   const std::uint64_t samples = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 12;
   const int rounds = argc > 2 ? std::atoi(argv[2]) : 3;
-  const std::string today = dataset::shippedCalibratedConfig();
+  const std::string today = sim::shippedCalibratedConfig();
   struct Kind {
     const char* name;
     std::string config;

@@ -20,6 +20,6 @@ bv_add_module(NAME model
     src/version.cpp src/encoder.cpp src/generator.cpp src/discriminator.cpp
     src/checkpoint.cpp src/session.cpp src/trainer.cpp src/evaluate.cpp src/distributed.cpp
   PUBLIC_DEPS bv::dataset
-  PRIVATE_DEPS bv_torch_warnings nlohmann_json::nlohmann_json PkgConfig::CAIRO)
+  PRIVATE_DEPS bv::simreal bv_torch_warnings nlohmann_json::nlohmann_json PkgConfig::CAIRO)
 # The tests include the torch headers, so libtorch's include paths and libraries are public.
 target_link_libraries(bv_model PUBLIC torch)

@@ -18,7 +18,7 @@ bv_add_test(NAME core_tests
   LIBS bv::core)
 
 # Each module's tests live in tests/<module>/ and are globbed, one executable per module.
-foreach(module io scenes hrtf sim dataset model)
+foreach(module io scenes hrtf sim dataset simreal model)
   file(GLOB _bv_test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp")
   if(_bv_test_sources AND TARGET bv::${module})
     bv_add_test(NAME ${module}_tests SOURCES ${_bv_test_sources} LIBS bv::${module})

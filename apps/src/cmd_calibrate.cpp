@@ -3,13 +3,13 @@
 #include <memory>
 
 #include "bv/core/fs.h"
-#include "bv/dataset/calibrate.h"
+#include "bv/simreal/calibrate.h"
 #include "commands.h"
 
 namespace bv::app {
 
 Command addCalibrateCommand(CLI::App& app) {
-  auto r = std::make_shared<dataset::CalibrationRequest>();
+  auto r = std::make_shared<simreal::CalibrationRequest>();
   auto configPath = std::make_shared<std::string>();
   CLI::App* cli = app.add_subcommand(
       "calibrate", "Fit the rig and recording parameters to real recordings; writes a simulation config (and <stem>.md)");
@@ -19,7 +19,7 @@ Command addCalibrateCommand(CLI::App& app) {
   cli->add_option("--poses", r->poses, "simulated poses, spread over the scenes")->check(CLI::Range(1, 100000))->capture_default_str();
   cli->add_option("--seed", r->seed, "keys the poses, the simulations and the noise")->check(nonNegativeInteger())->capture_default_str();
   std::string groups;
-  for (const std::string& g : dataset::calibrationGroups()) groups += (groups.empty() ? "" : ", ") + g;
+  for (const std::string& g : simreal::calibrationGroups()) groups += (groups.empty() ? "" : ", ") + g;
   cli->add_option("--fit", r->fit, "parameter groups to fit (" + groups + "); default: all but mic_low and mic_high");
   cli->add_option("--rounds", r->rounds, "rounds of updates per directivity value")->check(CLI::Range(1, 100))->capture_default_str();
   cli->add_option("--omni-fractions", r->omniFractions, "the speaker directivity grid (omni fraction, 1 = omnidirectional)")
@@ -29,7 +29,7 @@ Command addCalibrateCommand(CLI::App& app) {
             const ConfigText config = resolveConfig(*configPath);
             r->configText = config.text;
             r->configSource = config.source;
-            const dataset::CalibrationResult c = dataset::calibrate(*r);
+            const simreal::CalibrationResult c = simreal::calibrate(*r);
             std::printf("calibrate: wrote %s; objective %.2f -> %.2f; early bands max %.1f -> %.1f dB, direct-to-echo %.1f -> %.1f dB, "
                         "envelope rms %.1f -> %.1f dB, noise floor %.1f -> %.1f dB, noise shape %.1f -> %.1f dB, interaural corr "
                         "%.2f -> %.2f, valid pixels %.0f -> %.0f points\n",

@@ -2,13 +2,13 @@
 #include <cstdio>
 #include <memory>
 
-#include "bv/dataset/report.h"
+#include "bv/simreal/report.h"
 #include "commands.h"
 
 namespace bv::app {
 
 Command addReportCommand(CLI::App& app) {
-  auto r = std::make_shared<dataset::ReportRequest>();
+  auto r = std::make_shared<simreal::ReportRequest>();
   CLI::App* cli = app.add_subcommand("report", "Compare synthetic recordings with real ones: report.html, report.json, report.md");
   cli->add_option("--sim", r->simDir, "synthetic dataset folder")->required();
   cli->add_option("--real", r->realDir, "real dataset folder (BatVision V1 / V2, or a folder of BV2 sample files)")->required();
@@ -19,7 +19,7 @@ Command addReportCommand(CLI::App& app) {
   cli->add_option("--max-samples", r->maxSamples, "samples read from each dataset (the first ones)")
       ->check(CLI::Range(1, 100000000))->capture_default_str();
   return {cli, [r] {
-            const dataset::ReportDistances d = dataset::writeReport(*r);
+            const simreal::ReportDistances d = simreal::writeReport(*r);
             std::printf("report: %s/report.html; early bands max %.1f dB, direct-to-echo %.1f dB, envelope rms %.1f dB, "
                         "noise floor %.1f dB, interaural corr %.2f, valid pixels %.0f points apart\n",
                         r->outDir.c_str(), d.earlyBandMaxDb, d.directToEchoDb, d.envelopeRmsDb, d.noiseFloorDb,

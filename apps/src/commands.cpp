@@ -9,7 +9,7 @@
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "bv/dataset/calibrate.h"
+#include "bv/sim/defaults.h"
 
 #include "bv/core/version.h"
 #include "bv/hrtf/version.h"
@@ -55,7 +55,7 @@ scenes::ImportOptions importOptions(const ImportFlags& f) {
 
 ConfigText resolveConfig(const std::string& option) {
   if (option.empty() || option == "builtin:calibrated")
-    return {dataset::shippedCalibratedConfig(), dataset::kShippedCalibratedConfigName, false};
+    return {sim::shippedCalibratedConfig(), sim::kShippedCalibratedConfigName, false};
   if (option == "builtin:physical") return {"{}", "<built-in physical defaults>", false};
   return {readConfigText(option), option, true};
 }

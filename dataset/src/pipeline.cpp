@@ -7,7 +7,7 @@
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "bv/dataset/calibrate.h"
+#include "bv/sim/defaults.h"
 #include "bv/sim/signal.h"
 #include "bv/sim/simulator.h"
 
@@ -18,7 +18,7 @@ namespace {
 // Real data carry no chirp: the shipped calibration's is the best estimate of the real rig's.
 std::vector<float> realChirp(int sampleRate) {
   const sim::SimulationConfig shipped =
-      sim::SimulationConfig::fromConfig(ConfigNode::parseString(shippedCalibratedConfig(), kShippedCalibratedConfigName));
+      sim::SimulationConfig::fromConfig(ConfigNode::parseString(sim::shippedCalibratedConfig(), sim::kShippedCalibratedConfigName));
   return sim::makeSourceSignal(shipped.recording.source, sampleRate);
 }
 

@@ -23,10 +23,11 @@
 #include "bv/core/log.h"
 #include "bv/core/plot.h"
 #include "bv/core/stop.h"
-#include "bv/dataset/calibrate.h"
+#include "bv/sim/defaults.h"
+#include "bv/simreal/calibrate.h"
 #include "bv/dataset/generator.h"
 #include "bv/dataset/reader.h"
-#include "bv/dataset/report.h"
+#include "bv/simreal/report.h"
 #include "bv/model/metrics.h"
 #include "bv/model/probe.h"
 #include "bv/model/training.h"
@@ -490,7 +491,7 @@ DataSpec sourceData(const Scale& s) {
   d.options.samples = s.samples;
   d.options.seed = 11;
   d.options.splits = {0.8, 0.1, 0.1};
-  d.options.configText = mergedConfig(dataset::shippedCalibratedConfig(), s.simOverlay);
+  d.options.configText = mergedConfig(sim::shippedCalibratedConfig(), s.simOverlay);
   d.options.configSource = "experiment: the calibrated defaults";
   d.description = "the calibrated defaults (bv2_sample_calibrated.json)";
   return d;
@@ -516,7 +517,7 @@ DataSpec realLikeTarget(const Scale& s) {
   d.options.samples = s.targetSamples;
   d.options.seed = 21;
   d.options.splits = {0.6, 0.2, 0.2};
-  Json config = Json::parse(dataset::shippedCalibratedConfig());
+  Json config = Json::parse(sim::shippedCalibratedConfig());
   Json& sensor = config["recording"]["sensor"];
   // Another speaker: the calibrated equaliser tilted by -4 .. +4 dB over the octaves.
   Json& eq = sensor["speaker"]["eq_db"];
@@ -567,7 +568,7 @@ DataSpec ablationData(const Scale& s) {
   DataSpec d = calibratedData("ab_calibrated", s.abScenes, s.abSamples, 31, {0.8, 0.1, 0.1},
                               "the calibrated defaults (bv2_sample_calibrated.json), offices, hallways, conference rooms "
                               "and mixed floors, val and test scenes stratified by preset");
-  d.options.configText = mergedConfig(dataset::shippedCalibratedConfig(), s.simOverlay);
+  d.options.configText = mergedConfig(sim::shippedCalibratedConfig(), s.simOverlay);
   return d;
 }
 
@@ -575,7 +576,7 @@ DataSpec ablationData(const Scale& s) {
 DataSpec outOfDomainData(const Scale& s) {
   DataSpec d = calibratedData("ood_open_plan", s.oodScenes, s.oodSamples, 32, {0.0, 0.0, 1.0},
                               "open-plan floors (a preset no run trains on), the calibrated defaults, every scene test");
-  d.options.configText = mergedConfig(dataset::shippedCalibratedConfig(), s.simOverlay);
+  d.options.configText = mergedConfig(sim::shippedCalibratedConfig(), s.simOverlay);
   return d;
 }
 
@@ -1787,14 +1788,14 @@ ExperimentSummary runExperiment(const ExperimentRequest& request) {
   // The transfer study's domains side by side (the sim-vs-real report, the target as "real"), with
   // every experiment table of this root.
   if (compute && out.pending == 0 && request.kind == ExperimentKind::Transfer) {
-    dataset::ReportRequest rr;
+    simreal::ReportRequest rr;
     rr.simDir = engine.dataDir(calibrated);
     rr.realDir = engine.dataDir(target);
     for (const char* e : {"learning-curve", "transfer", "seed-table"})
       if (fileExists(request.outDir + "/" + e + "/table.md")) rr.experiments.push_back(request.outDir + "/" + e);
     rr.runs.push_back(engine.runDir(runs.front().id));
     rr.outDir = expDir + "/report";
-    dataset::writeReport(rr);
+    simreal::writeReport(rr);
   }
   log::info("experiment {}: {} of {} runs done ({} trained now) in {:.0f} s; tables in {}/table.md", name,
             summary.runsDone, summary.runs, summary.runsTrainedNow,

@@ -1,5 +1,5 @@
 // Calibration of the simulator to real recordings (calibrate.h).
-#include "bv/dataset/calibrate.h"
+#include "bv/simreal/calibrate.h"
 
 #include <algorithm>
 #include <chrono>
@@ -17,14 +17,15 @@
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
 #include "bv/core/rng.h"
-#include "bv/dataset/sim_real.h"
+#include "bv/simreal/sim_real.h"
 #include "bv/scenes/load.h"
 #include "bv/scenes/poses.h"
 #include "bv/scenes/query.h"
 #include "bv/sim/simulator.h"
-#include "shipped_config.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
+
+using namespace dataset;  // the readers, depth and encodings this module works on
 
 using Json = nlohmann::json;
 
@@ -368,11 +369,6 @@ std::pair<double, double> edgeBands(const Section& real) {
 
 const std::vector<std::string>& calibrationGroups() { return kGroups; }
 
-const std::string& shippedCalibratedConfig() {
-  static const std::string text = detail::kShippedConfigJson;
-  return text;
-}
-
 CalibrationResult calibrate(const CalibrationRequest& r) {
   if (r.outPath.empty()) throw InputError("no output file given", {"", "--out", "a .json path"});
   if (r.scenes.empty()) throw InputError("no scenes given", {"", "--scenes", "scene files or presets"});
@@ -517,4 +513,4 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   return result;
 }
 
-}  // namespace bv::dataset
+}  // namespace bv::simreal

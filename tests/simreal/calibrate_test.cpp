@@ -1,6 +1,6 @@
 // Calibration (calibrate.h): recovering known parameters from synthetic "real" data made with
 // other settings, and the request's errors.
-#include "bv/dataset/calibrate.h"
+#include "bv/simreal/calibrate.h"
 
 #include <gtest/gtest.h>
 
@@ -14,8 +14,10 @@
 #include "bv/dataset/generator.h"
 #include "../temp_dir.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
 namespace {
+
+using namespace bv::dataset;
 
 using Json = nlohmann::json;
 using testing::TempDir;
@@ -100,4 +102,4 @@ TEST(Calibrate, BadRequestsAreOneClearError) {
 }
 
 }  // namespace
-}  // namespace bv::dataset
+}  // namespace bv::simreal

@@ -1,5 +1,5 @@
 // The statistics shared by the sim-vs-real report and the calibration (sim_real.h).
-#include "bv/dataset/sim_real.h"
+#include "bv/simreal/sim_real.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +12,9 @@
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
+
+using namespace dataset;  // the readers, depth and encodings this module works on
 
 namespace fs = std::filesystem;
 
@@ -245,4 +247,4 @@ ReportDistances distancesBetween(const Section& s, const Section& q) {
   return d;
 }
 
-}  // namespace bv::dataset
+}  // namespace bv::simreal

@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-namespace bv::dataset {
+namespace bv::simreal {
 
 struct ReportRequest {
   std::string simDir;
@@ -44,4 +44,4 @@ struct ReportDistances {
 // Writes the three files; returns the distances.
 ReportDistances writeReport(const ReportRequest& request);
 
-}  // namespace bv::dataset
+}  // namespace bv::simreal

@@ -7,12 +7,14 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
-#include "bv/dataset/report.h"
-#include "fast_config.h"
+#include "bv/simreal/report.h"
+#include "../dataset/fast_config.h"
 #include "../temp_dir.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
 namespace {
+
+using namespace bv::dataset;
 
 using testing::TempDir;
 
@@ -68,4 +70,4 @@ TEST(Report, SmallSyntheticSetAgainstTheRealSample) {
 }
 
 }  // namespace
-}  // namespace bv::dataset
+}  // namespace bv::simreal

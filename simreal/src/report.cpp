@@ -1,5 +1,5 @@
 // The sim-vs-real report (report.h).
-#include "bv/dataset/report.h"
+#include "bv/simreal/report.h"
 
 #include <algorithm>
 #include <cmath>
@@ -21,10 +21,12 @@
 #include "bv/dataset/pictures.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"
-#include "bv/dataset/recording_stats.h"
-#include "bv/dataset/sim_real.h"
+#include "bv/simreal/recording_stats.h"
+#include "bv/simreal/sim_real.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
+
+using namespace dataset;  // the readers, depth and encodings this module works on
 
 using Json = nlohmann::json;
 namespace fs = std::filesystem;
@@ -427,4 +429,4 @@ ReportDistances writeReport(const ReportRequest& r) {
   return d;
 }
 
-}  // namespace bv::dataset
+}  // namespace bv::simreal

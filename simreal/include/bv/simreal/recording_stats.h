@@ -25,7 +25,7 @@
 #include "bv/scenes/scene.h"
 #include "bv/sim/audio.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
 
 struct RecordingAnalysisConfig {
   double onsetThreshold = 0.05;
@@ -58,4 +58,4 @@ RecordingStats analyseRecording(const sim::AudioBuffer& recording, const Recordi
 // The `count` largest local maxima of |x| at least `minSeparation` samples apart, largest first.
 std::vector<int> strongestPeaks(const std::vector<float>& x, int count, int minSeparation);
 
-}  // namespace bv::dataset
+}  // namespace bv::simreal

@@ -10,11 +10,11 @@
 #include "bv/dataset/depth.h"
 #include "bv/dataset/encoding.h"
 #include "bv/dataset/reader.h"
-#include "bv/dataset/recording_stats.h"
-#include "bv/dataset/report.h"
+#include "bv/simreal/recording_stats.h"
+#include "bv/simreal/report.h"
 #include "bv/sim/audio.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
 
 inline constexpr int kFewSamples = 10;                 // a statistic on fewer samples is flagged
 inline constexpr double kHistogramBinM = 0.5, kHistogramMaxM = 15.0;
@@ -33,15 +33,15 @@ struct SampleStats {
 
 // The statistics of one sample; `gcc` correlates with the chirp the speaker played. The two halves
 // fill the recording's and the depth image's fields of `out`.
-SampleStats analyseSample(const sim::AudioBuffer& audio, const DepthMap& depth, const GccPhat& gcc);
-void analyseAudio(const sim::AudioBuffer& audio, const GccPhat& gcc, SampleStats& out);
-void analyseDepth(const DepthMap& depth, SampleStats& out);
+SampleStats analyseSample(const sim::AudioBuffer& audio, const dataset::DepthMap& depth, const dataset::GccPhat& gcc);
+void analyseAudio(const sim::AudioBuffer& audio, const dataset::GccPhat& gcc, SampleStats& out);
+void analyseDepth(const dataset::DepthMap& depth, SampleStats& out);
 
 struct LoadedSamples {
   std::string name;
   std::vector<SampleStats> samples;
   std::string note;               // what was read ("bv2 dataset DIR", "BatVision V2 files of DIR")
-  std::vector<RawSample> examples;  // the first keepExamples samples as read (audio, depth, camera)
+  std::vector<dataset::RawSample> examples;  // the first keepExamples samples as read (audio, depth, camera)
   std::vector<float> chirp;       // the signal the speaker played (datasetChirp)
 };
 
@@ -70,4 +70,4 @@ Section summariseAll(const std::vector<SampleStats>& samples);
 // The distances of report.h between the medians of two sections.
 ReportDistances distancesBetween(const Section& sim, const Section& real);
 
-}  // namespace bv::dataset
+}  // namespace bv::simreal

@@ -5,11 +5,13 @@
 
 #include "bv/core/rng.h"
 #include "bv/dataset/encoding.h"
-#include "bv/dataset/recording_stats.h"
+#include "bv/simreal/recording_stats.h"
 #include "bv/sim/signal.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
 namespace {
+
+using namespace bv::dataset;
 
 sim::AudioBuffer silence(int frames) {
   sim::AudioBuffer a;
@@ -102,4 +104,4 @@ TEST(RecordingStats, KnownGccPeak) {
 }
 
 }  // namespace
-}  // namespace bv::dataset
+}  // namespace bv::simreal

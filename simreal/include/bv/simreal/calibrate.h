@@ -41,9 +41,9 @@
 #include <string>
 #include <vector>
 
-#include "bv/dataset/report.h"
+#include "bv/simreal/report.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
 
 struct CalibrationRequest {
   std::string realDir;  // a dataset or a folder of BatVision V2 files (as the report reads)
@@ -65,15 +65,10 @@ struct CalibrationResult {
   std::string configJson;         // what was written to outPath
 };
 
-// The shipped calibration (scripts/configs/bv2_sample_calibrated.json, compiled in): the default
-// simulation config of the commands, and the best estimate of the real rig's chirp.
-const std::string& shippedCalibratedConfig();
-inline constexpr const char* kShippedCalibratedConfigName = "<built-in: scripts/configs/bv2_sample_calibrated.json>";
-
 // Every group name `fit` accepts, in the order of the table above.
 const std::vector<std::string>& calibrationGroups();
 
 // Throws InputError for an unknown group, a bad request, or unreadable real data.
 CalibrationResult calibrate(const CalibrationRequest& request);
 
-}  // namespace bv::dataset
+}  // namespace bv::simreal

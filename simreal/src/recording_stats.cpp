@@ -1,4 +1,4 @@
-#include "bv/dataset/recording_stats.h"
+#include "bv/simreal/recording_stats.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,9 @@
 #include "bv/dataset/encoding.h"
 #include "bv/sim/fft.h"
 
-namespace bv::dataset {
+namespace bv::simreal {
+
+using namespace dataset;  // the readers, depth and encodings this module works on
 
 namespace {
 
@@ -151,4 +153,4 @@ std::vector<int> strongestPeaks(const std::vector<float>& x, int count, int minS
   return out;
 }
 
-}  // namespace bv::dataset
+}  // namespace bv::simreal
