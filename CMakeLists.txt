@@ -30,6 +30,7 @@ add_subdirectory(sim)
 add_subdirectory(dataset)
 add_subdirectory(simreal)
 add_subdirectory(model)
+add_subdirectory(experiments)
 add_subdirectory(apps)
 
 if(BV_BUILD_TESTS)

@@ -7,7 +7,7 @@ add_executable(batvision src/main.cpp ${BV_APP_SOURCES})
 target_link_libraries(batvision PRIVATE bv::warnings bv::core bv::scenes bv::hrtf bv::sim bv::dataset bv::simreal CLI11::CLI11)
 if(BV_WITH_TORCH)
   add_executable(batvision-train src/main.cpp src/commands.cpp src/cmd_train.cpp src/cmd_experiment.cpp)
-  target_link_libraries(batvision-train PRIVATE bv::warnings bv::core bv::scenes bv::hrtf bv::sim bv::dataset bv::simreal bv::model
+  target_link_libraries(batvision-train PRIVATE bv::warnings bv::core bv::scenes bv::hrtf bv::sim bv::dataset bv::simreal bv::model bv::experiments
     CLI11::CLI11)
   target_compile_definitions(batvision-train PRIVATE BV_WITH_TORCH=1 BV_TRAIN_EXECUTABLE=1)
   target_compile_definitions(batvision PRIVATE BV_FORWARD_TRAINING=1 BV_TORCH_VERSION="${Torch_VERSION}")

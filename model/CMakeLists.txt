@@ -15,11 +15,10 @@ bv_add_module(NAME model
   SOURCES
     # libtorch-free
     src/spec.cpp src/metrics.cpp src/loader.cpp src/train_config.cpp src/pictures.cpp src/probe.cpp
-    src/experiment.cpp
     # libtorch: one translation unit per network part, then the loop, the file format, evaluation
     src/version.cpp src/encoder.cpp src/generator.cpp src/discriminator.cpp
     src/checkpoint.cpp src/session.cpp src/trainer.cpp src/evaluate.cpp src/distributed.cpp
   PUBLIC_DEPS bv::dataset
-  PRIVATE_DEPS bv::simreal bv_torch_warnings nlohmann_json::nlohmann_json PkgConfig::CAIRO)
+  PRIVATE_DEPS bv_torch_warnings nlohmann_json::nlohmann_json PkgConfig::CAIRO)
 # The tests include the torch headers, so libtorch's include paths and libraries are public.
 target_link_libraries(bv_model PUBLIC torch)

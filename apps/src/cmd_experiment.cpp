@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "bv/model/experiment.h"
+#include "bv/experiments/experiment.h"
 #include "commands.h"
 
 namespace bv::app {
@@ -34,15 +34,15 @@ Command addExperimentCommand(CLI::App& app) {
                   "train only the planned runs whose id contains this text (repeatable; plan.md lists the ids); the "
                   "other cells stay pending");
   return {cli, [o] {
-            model::ExperimentRequest r;
-            r.kind = model::parseExperimentKind(o->kind, "kind");
-            r.scale = model::parseExperimentScale(o->scale, "--scale");
+            experiments::ExperimentRequest r;
+            r.kind = experiments::parseExperimentKind(o->kind, "kind");
+            r.scale = experiments::parseExperimentScale(o->scale, "--scale");
             r.outDir = o->out;
             r.targetDir = o->target;
             r.threads = o->threads;
             r.planOnly = o->plan;
             r.only = o->only;
-            const model::ExperimentSummary s = model::runExperiment(r);
+            const experiments::ExperimentSummary s = experiments::runExperiment(r);
             std::fputs(s.markdown.c_str(), stdout);
             std::printf("\n%s: %d of %d runs done (%d trained now); tables in %s/%s/\n", o->kind.c_str(), s.runsDone, s.runs,
                         s.runsTrainedNow, o->out.c_str(), o->kind.c_str());

@@ -65,7 +65,7 @@ namespace {
 const char* const kTrainingCommands[] = {"pretrain", "finetune", "evaluate", "predict", "experiment"};
 
 // The training command the command line names (its first word that is not a global flag), or "".
-std::string trainingCommandIn(int argc, char** argv) {
+[[maybe_unused]] std::string trainingCommandIn(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-q" || a == "--quiet" || a == "-v" || a == "--verbose") continue;

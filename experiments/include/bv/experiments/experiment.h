@@ -50,7 +50,7 @@
 #include <string>
 #include <vector>
 
-namespace bv::model {
+namespace bv::experiments {
 
 enum class ExperimentKind { LearningCurve, Transfer, SeedTable, Ablation };
 enum class ExperimentScale { Smoke, Small, Paper };
@@ -80,4 +80,4 @@ struct ExperimentSummary {
 
 ExperimentSummary runExperiment(const ExperimentRequest& request);
 
-}  // namespace bv::model
+}  // namespace bv::experiments
