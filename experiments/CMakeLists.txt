@@ -8,4 +8,6 @@ file(GLOB BV_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/
 bv_add_module(NAME experiments
   SOURCES ${BV_EXPERIMENTS_SOURCES}
   PUBLIC_DEPS bv::model bv::simreal
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  # bv_torch_warnings (model/): GCC 12's -Wnull-dereference reports inside the inlined header code of
+  # nlohmann::json here as in libtorch's, at -O2; not in our code.
+  PRIVATE_DEPS bv_torch_warnings nlohmann_json::nlohmann_json)

@@ -3,6 +3,23 @@
 
 namespace bv::experiments::detail {
 
+// The screen (one seed each), then the finalists' other seeds.
+void planAblation(Plan& plan, const Scale& sc) {
+  auto add = [&](const AblationRow& row, std::uint64_t seed) {
+    plan.add(ablationRun(sc, plan.abData, row, seed), {&plan.abData, &plan.ood});
+  };
+  const std::vector<AblationRow> rows = ablationRows();
+  for (const AblationRow& row : rows) {
+    add(row, sc.abSeeds.front());
+    for (const AblationRow& early : rows)
+      if (early.finalist && early.seedsAfter == row.id)
+        for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) add(early, sc.abSeeds[k]);
+  }
+  for (const AblationRow& row : rows)
+    if (row.finalist && row.seedsAfter.empty())
+      for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) add(row, sc.abSeeds[k]);
+}
+
 void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& abData, const DataSpec& ood,
                    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
                    bool computeMissing, const std::string& figDir) {

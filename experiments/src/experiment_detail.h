@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <initializer_list>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -107,6 +108,12 @@ struct AblationRow {
   Json overrides;  // merged into the row's training config, last (a row may change the step budget)
   bool finalist = false;  // run with every seed of the scale
   std::string seedsAfter;  // a finalist whose other seeds run right after this row (not at the end)
+
+  AblationRow() = default;
+  AblationRow(std::string id_, std::string label_, std::string input_, Json overrides_, bool finalist_ = false,
+              std::string seedsAfter_ = "")
+      : id(std::move(id_)), label(std::move(label_)), input(std::move(input_)), overrides(std::move(overrides_)),
+        finalist(finalist_), seedsAfter(std::move(seedsAfter_)) {}
 };
 
 struct Spread {
@@ -407,5 +414,28 @@ class Engine {
   double secondsTrained_ = 0;
   std::map<std::string, std::size_t> trainSizes_;
 };
+
+// A plan: its datasets and every run and evaluation, in the order they run (the probes go with
+// the tables).
+struct Plan {
+  DataSpec calibrated, curve, target, abData, ood;
+  std::map<std::string, DataSpec> data;  // by key
+  std::vector<DataSpec> needed;          // this experiment's, in the plan's order
+  std::vector<RunSpec> runs;
+  std::vector<std::pair<std::string, std::string>> evals;  // (run id, data key)
+  std::map<std::string, RunSpec> runById;
+
+  // A run, evaluated on the data of these keys.
+  void add(RunSpec run, std::initializer_list<const DataSpec*> evaluatedOn) {
+    for (const DataSpec* d : evaluatedOn) evals.emplace_back(run.id, d->key);
+    runs.push_back(std::move(run));
+  }
+};
+
+// Each kind's runs (in its own file beside its table).
+void planLearningCurve(Plan& plan, const Scale& sc);
+void planTransfer(Plan& plan, Engine& engine, const Scale& sc);
+void planAblation(Plan& plan, const Scale& sc);
+void planSeedTable(Plan& plan, const Scale& sc);
 
 }  // namespace bv::experiments::detail

@@ -3,6 +3,16 @@
 
 namespace bv::experiments::detail {
 
+// Each input at every size, 3 x the step budget, validated at the scale's interval.
+void planLearningCurve(Plan& plan, const Scale& sc) {
+  for (const std::string& input : curveInputs())
+    for (std::size_t n : sc.sizes) {
+      RunSpec r = lcRun(sc, plan.curve, input, n, 0, "rrdb", false, kCurveFactor);
+      if (sc.curveValEvery > 0) r.config["val_every_steps"] = sc.curveValEvery;
+      plan.add(std::move(r), {&plan.curve, &plan.ood});
+    }
+}
+
 void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& curve, const DataSpec& ood,
                         const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
                         bool computeMissing, const std::string& figDir) {

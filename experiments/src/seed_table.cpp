@@ -3,6 +3,25 @@
 
 namespace bv::experiments::detail {
 
+// The three inputs on the RRDB generator with every seed, seed by seed (a plan cut short has a
+// full ranking first); then the same with 3 x the steps, every seed of the best input first; then
+// the rest of the seed paper's Table 1 (the BatVision network, the GAN) at the first seed.
+void planSeedTable(Plan& plan, const Scale& sc) {
+  const DataSpec& calibrated = plan.calibrated;
+  const std::size_t largest = sc.sourceSamples;
+  for (std::uint64_t seed : sc.seeds)
+    for (const std::string& input : seedTableInputs())
+      plan.add(lcRun(sc, calibrated, input, largest, seed), {&calibrated, &plan.ood});
+  for (const std::string& input : seedTableLongInputs())
+    for (std::uint64_t seed : sc.seeds)
+      plan.add(lcRun(sc, calibrated, input, largest, seed, "rrdb", false, kSeedTableLongFactor), {&calibrated, &plan.ood});
+  for (const auto& [arch, input] : tableOneRows())
+    for (bool gan : {false, true}) {
+      if (arch == "rrdb" && !gan) continue;  // above
+      plan.add(lcRun(sc, calibrated, input, largest, sc.seeds.front(), arch, gan), {&calibrated});
+    }
+}
+
 // The seed table: the three inputs ranked with every seed (in- and out-of-domain, against the
 // probe and the mean image), then the seed paper's Table 1 rows at the first seed.
 void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& ood,

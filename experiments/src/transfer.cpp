@@ -3,6 +3,42 @@
 
 namespace bv::experiments::detail {
 
+// The source networks first (the seed table's best runs, in a shared root), then each fraction
+// with every seed, the smallest first: a plan cut short has its hardest case complete.
+void planTransfer(Plan& plan, Engine& engine, const Scale& sc) {
+  const DataSpec &calibrated = plan.calibrated, &target = plan.target;
+  const std::size_t largest = sc.sourceSamples;
+  const std::size_t targetTrain = engine.trainSize(target);
+  const double sourceDepth = engine.dataReady(calibrated) ? engine.maxDepth(calibrated) : 0;
+  for (std::uint64_t seed : sc.seeds)
+    plan.add(lcRun(sc, calibrated, kTransferInput, largest, seed, "rrdb", false, kTransferSourceFactor), {&target, &plan.ood});
+  for (double f : sc.fractions)
+    for (std::uint64_t seed : sc.seeds) {
+      const std::string pretrain = lcRunId(calibrated, kTransferInput, largest, seed, kTransferSourceFactor);
+      RunSpec ft;
+      ft.id = "tr_" + target.key + "_finetune_f" + percent(f) + "_s" + std::to_string(seed);
+      ft.data = target.key;
+      ft.from = pretrain;
+      ft.config = sc.train;
+      ft.config["fraction"] = f;
+      ft.config["seed"] = seed;
+      ft.config["max_steps"] = sc.transferSteps;
+      ft.description = "finetune " + pretrain + " on " + percent(f) + " % of the target (" +
+                       std::to_string(static_cast<std::size_t>(std::llround(f * targetTrain))) + " samples)";
+      plan.add(std::move(ft), {&target, &plan.ood});
+      RunSpec scratch;
+      scratch.id = "tr_" + target.key + "_scratch_f" + percent(f) + "_s" + std::to_string(seed);
+      scratch.data = target.key;
+      scratch.config = modelConfig(sc, kTransferInput, "rrdb", false);
+      scratch.config["fraction"] = f;
+      scratch.config["seed"] = seed;
+      scratch.config["max_steps"] = sc.transferSteps;
+      scratch.config["max_depth_m"] = sourceDepth;  // the source's depth scale, as the finetune has
+      scratch.description = "target-only from scratch on " + percent(f) + " % of the target";
+      plan.add(std::move(scratch), {&target, &plan.ood});
+    }
+}
+
 void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& target,
                    const DataSpec& ood,
                    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
