@@ -92,6 +92,8 @@ struct BinauralRenderer::Impl {
   mutable std::map<int, std::unique_ptr<RealFft>> ffts;
   mutable std::map<int, std::shared_ptr<const BandSpectra>> bandSpectra;
 
+  struct Render;  // one render() call (below)
+
   Impl(const hrtf::HrirSet& h, const SynthesisConfig& s, const BinauralConfig& c)
       : hrirs(&h), synthesis(s), config(c), bank(BandFilterBank::shared(s.sampleRate, s.filterLength)), delay(FractionalDelay::shared(s.sincHalfWidth)) {}
 
@@ -265,56 +267,53 @@ int BinauralRenderer::clusterMeasurement(const Vec3& rigDirection) const {
   return impl_->clusters[impl_->clusterOf(rigDirection.normalized())];
 }
 
-AudioBuffer BinauralRenderer::render(const Propagation& propagation, const RigPose& pose, std::size_t frames,
-                                     std::uint64_t seed, BinauralStats* stats) const {
-  const auto start = std::chrono::steady_clock::now();
-  const Impl& im = *impl_;
-  const hrtf::HrirSet& hrirs = *im.hrirs;
-  const double fs = im.synthesis.sampleRate;
-  const int W = im.delay.halfWidth();
-  const int L = hrirs.length();
-  const int latency = im.bank.latency();
-  // Z buffers: index i holds time i - lead (samples after emission).
-  const std::size_t lead = static_cast<std::size_t>(latency + W + hrtf::HrirSet::kAlignedOnset + 2);
-  const std::size_t zLength = lead + frames + static_cast<std::size_t>(latency + W + 1);
-  // [ear * kBands + band]
-  std::vector<std::vector<float>> z(kEars * kBands, std::vector<float>(zLength, 0.0f));
+// One render() call. The arrivals go into Z buffers, per ear and band: the exact ones with their
+// own interpolated HRIRs, the clustered ones as impulse trains convolved with their cluster's HRIR
+// pair in the frequency domain. Then one FFT pass per ear applies the band filters and adds the
+// late part, its noise through each direction bin's HRIR pair.
+struct BinauralRenderer::Impl::Render {
+  Render(const Impl& impl, const Propagation& propagation, const RigPose& rigPose, std::size_t frameCount)
+      : im(impl), hrirs(*impl.hrirs), arrivals(propagation.arrivals), late(propagation.late), pose(rigPose),
+        frames(frameCount), fs(impl.synthesis.sampleRate), W(impl.delay.halfWidth()), L(hrirs.length()),
+        latency(impl.bank.latency()),
+        // Z buffers: index i holds time i - lead (samples after emission).
+        lead(static_cast<std::size_t>(latency + W + hrtf::HrirSet::kAlignedOnset + 2)),
+        zLength(lead + frames + static_cast<std::size_t>(latency + W + 1)),
+        z(kEars * kBands, std::vector<float>(zLength, 0.0f)) {}
 
   // Directions in the head frame and clusters (parallel, each arrival writes its own slot), then
   // the partition in arrival order.
-  const Arrivals& arrivals = propagation.arrivals;
-  const std::size_t N = arrivals.size();
-  std::vector<Vec3> rigDirections(N);
-  std::vector<int> clusterIndex(N, -1);
-  const Eigen::Matrix3d rigFromWorld = worldFromRig(pose).linear().transpose();  // as worldDirectionToRig
-  inArena(im.config.threads, [&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, N, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t i = r.begin(); i != r.end(); ++i) {
-        const Arrival& a = arrivals[i];
-        rigDirections[i] = (rigFromWorld * a.directionWorld).normalized();
-        if (a.kind == ArrivalKind::Diffuse && !(a.delaySeconds < im.config.exactDiffuseUntilSeconds))
-          clusterIndex[i] = im.clusterOf(rigDirections[i]);
-      }
+  void partition() {
+    const std::size_t N = arrivals.size();
+    rigDirections.resize(N);
+    std::vector<int> clusterIndex(N, -1);
+    const Eigen::Matrix3d rigFromWorld = worldFromRig(pose).linear().transpose();  // as worldDirectionToRig
+    inArena(im.config.threads, [&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, N, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const Arrival& a = arrivals[i];
+          rigDirections[i] = (rigFromWorld * a.directionWorld).normalized();
+          if (a.kind == ArrivalKind::Diffuse && !(a.delaySeconds < im.config.exactDiffuseUntilSeconds))
+            clusterIndex[i] = im.clusterOf(rigDirections[i]);
+        }
+      });
     });
-  });
-  std::vector<std::size_t> exact;
-  std::vector<std::vector<std::size_t>> groups(im.clusters.size());
-  for (std::size_t i = 0; i < N; ++i) {
-    if (clusterIndex[i] < 0) {
-      exact.push_back(i);
-    } else {
-      groups[clusterIndex[i]].push_back(i);
+    groups.assign(im.clusters.size(), {});
+    for (std::size_t i = 0; i < N; ++i) {
+      if (clusterIndex[i] < 0) {
+        exact.push_back(i);
+      } else {
+        groups[clusterIndex[i]].push_back(i);
+      }
     }
+    for (int g = 0; g < static_cast<int>(groups.size()); ++g)
+      if (!groups[g].empty()) usedGroups.push_back(g);
   }
-  std::vector<int> usedGroups;
-  for (int g = 0; g < static_cast<int>(groups.size()); ++g)
-    if (!groups[g].empty()) usedGroups.push_back(g);
 
   // Clustered arrivals share one segment [segLo, segLo + segLength) of Z (covering the taps of all
   // of them) and one FFT size, so that per band the groups' HRIR products add up in the frequency
   // domain and one inverse FFT per ear and band returns them to Z.
-  std::size_t segLo = 0, segLength = 0;
-  {
+  void placeSegment() {
     double lo = 1e300, hi = -1e300;
     for (int g : usedGroups)
       for (std::size_t i : groups[g]) {
@@ -327,136 +326,143 @@ AudioBuffer BinauralRenderer::render(const Propagation& propagation, const RigPo
       const std::size_t end = std::min(zLength, static_cast<std::size_t>(std::max(0.0, std::floor(hi) + W + 1)));
       segLength = end > segLo ? end - segLo : 0;
     }
+    segFft = segLength > 0 ? &im.fft(fastFftSize(static_cast<int>(segLength) + L - 1)) : nullptr;
+    // The late part is convolved with its HRIRs in the band filters' FFT, so that size holds both.
+    renderSize = fastFftSize(static_cast<int>(zLength) + im.bank.length() - 1 + L - 1);
+    renderFft = &im.fft(renderSize);
+    bandSpectra = im.bandSpectraFor(renderSize);
+    // The used groups in kChunks contiguous chunks (fixed, whatever the thread count); chunk c sums
+    // its groups' spectra, per ear and band, in group order into chunkSums[c][ear * kBands + band];
+    // the chunks are then added in chunk order.
+    U = segFft ? usedGroups.size() : 0;
+    chunks = std::min(kChunks, U);
+    segBins = segFft ? static_cast<std::size_t>(segFft->bins()) : 0;
+    chunkSums.resize(chunks);
+    chunkHasBand.resize(chunks);
   }
-  const RealFft* segFft = segLength > 0 ? &im.fft(fastFftSize(static_cast<int>(segLength) + L - 1)) : nullptr;
-  // The late part is convolved with its HRIRs in the band filters' FFT, so that size holds both.
-  const int renderSize = fastFftSize(static_cast<int>(zLength) + im.bank.length() - 1 + L - 1);
-  const RealFft& renderFft = im.fft(renderSize);
-  const std::shared_ptr<const Impl::BandSpectra> bandSpectra = im.bandSpectraFor(renderSize);
 
-  // The used groups in kChunks contiguous chunks (fixed, whatever the thread count); chunk c sums
-  // its groups' spectra, per ear and band, in group order into chunkSums[c][ear * kBands + band];
-  // the chunks are then added in chunk order.
-  constexpr std::size_t kChunks = 8;
-  const std::size_t U = segFft ? usedGroups.size() : 0;
-  const std::size_t chunks = std::min(kChunks, U);
-  const std::size_t segBins = segFft ? static_cast<std::size_t>(segFft->bins()) : 0;
-  std::vector<std::vector<std::vector<std::complex<float>>>> chunkSums(chunks);
-  std::vector<std::array<bool, kBands>> chunkHasBand(chunks);
+  // Exact arrivals, one task per ear; clustered arrivals, one task per chunk of groups; then the
+  // chunks' sums back to Z.
+  void addArrivals() {
+    inArena(im.config.threads, [&] {
+      tbb::parallel_for(std::size_t{0}, kEars + chunks, [&](std::size_t task) {
+        if (task < static_cast<std::size_t>(kEars))
+          addExact(static_cast<int>(task));
+        else
+          addChunk(task - kEars);
+      });
+      tbb::parallel_for(0, segFft ? kEars * kBands : 0, [&](int eb) { chunksToZ(eb); });
+    });
+  }
 
-  inArena(im.config.threads, [&] {
-    // Exact arrivals, one task per ear: the ear's interpolated onset joins the arrival's delay.
-    // Clustered arrivals, one task per chunk of groups: per group the impulse trains of the 8
-    // bands (the fractional-delay taps computed once per arrival and shared by the bands), their
-    // spectra times the group's HRIR pair.
-    tbb::parallel_for(std::size_t{0}, kEars + chunks, [&](std::size_t task) {
-      if (task < static_cast<std::size_t>(kEars)) {
-        const int e = static_cast<int>(task);
-        std::array<std::vector<float>, kEars> aligned;
-        std::vector<float> kernel(static_cast<std::size_t>(2 * W + 2));
-        std::vector<float> shifted(static_cast<std::size_t>(L + 2 * W + 1));
-        for (std::size_t i : exact) {
-          const Arrival& a = arrivals[i];
-          const auto onset = hrirs.interpolatedAligned(rigDirections[i], aligned);
-          const double p = a.delaySeconds * fs + onset[e] - hrtf::HrirSet::kAlignedOnset + double(lead);
-          const double base = std::floor(p);
-          std::fill(kernel.begin(), kernel.end(), 0.0f);
-          im.delay.add(kernel.data(), kernel.size(), W + (p - base), 1.0f);
-          std::fill(shifted.begin(), shifted.end(), 0.0f);
-          const std::vector<float>& h = aligned[e];
-          for (std::size_t j = 0; j < kernel.size(); ++j) {
-            const float kj = kernel[j];
-            if (kj == 0.0f) continue;
-            for (int n = 0; n < L && j + n < shifted.size(); ++n) shifted[j + n] += kj * h[n];
-          }
-          const long origin = static_cast<long>(base) - W;
-          for (int b = 0; b < kBands; ++b) {
-            if (!(a.energy[b] > 0.0)) continue;
-            const float amp = a.sign * static_cast<float>(std::sqrt(a.energy[b]));
-            std::vector<float>& zb = z[e * kBands + b];
-            for (std::size_t m = 0; m < shifted.size(); ++m) {
-              const long idx = origin + static_cast<long>(m);
-              if (idx >= 0 && idx < static_cast<long>(zLength)) zb[idx] += amp * shifted[m];
-            }
-          }
-        }
-        return;
+  // Ear e's exact arrivals: the ear's interpolated onset joins the arrival's delay.
+  void addExact(int e) {
+    std::array<std::vector<float>, kEars> aligned;
+    std::vector<float> kernel(static_cast<std::size_t>(2 * W + 2));
+    std::vector<float> shifted(static_cast<std::size_t>(L + 2 * W + 1));
+    for (std::size_t i : exact) {
+      const Arrival& a = arrivals[i];
+      const auto onset = hrirs.interpolatedAligned(rigDirections[i], aligned);
+      const double p = a.delaySeconds * fs + onset[e] - hrtf::HrirSet::kAlignedOnset + double(lead);
+      const double base = std::floor(p);
+      std::fill(kernel.begin(), kernel.end(), 0.0f);
+      im.delay.add(kernel.data(), kernel.size(), W + (p - base), 1.0f);
+      std::fill(shifted.begin(), shifted.end(), 0.0f);
+      const std::vector<float>& h = aligned[e];
+      for (std::size_t j = 0; j < kernel.size(); ++j) {
+        const float kj = kernel[j];
+        if (kj == 0.0f) continue;
+        for (int n = 0; n < L && j + n < shifted.size(); ++n) shifted[j + n] += kj * h[n];
       }
-      const std::size_t c = task - kEars;
-      const std::size_t size = static_cast<std::size_t>(segFft->size());
-      const long T = im.delay.taps();
-      std::vector<double> k(static_cast<std::size_t>(T));
-      std::array<std::vector<float>, kBands> train;
-      for (auto& t : train) t.assign(size, 0.0f);
-      std::array<bool, kBands> any{};
-      std::vector<std::complex<float>> spectrum(segBins);
-      std::array<std::vector<std::complex<float>>, kEars> hrir;
-      auto& sums = chunkSums[c];
-      sums.assign(kEars * kBands, std::vector<std::complex<float>>(segBins, 0.0f));
-      chunkHasBand[c].fill(false);
-      for (std::size_t u = c * U / chunks; u < (c + 1) * U / chunks; ++u) {
-        any.fill(false);
-        for (std::size_t i : groups[usedGroups[u]]) {
-          const Arrival& a = arrivals[i];
-          const double p = a.delaySeconds * fs + double(lead) - double(segLo);
-          const double base = std::floor(p);
-          im.delay.kernel(p - base, k.data());
-          // Taps at [first, first + T), inside [0, segLength) but at a clipped end of Z.
-          const long first = static_cast<long>(base) - W;
-          const long j0 = std::max(0L, -first), j1 = std::min(T, static_cast<long>(segLength) - first);
-          std::array<float, kMaxTaps> t;
-          for (long j = j0; j < j1; ++j) t[j] = static_cast<float>(k[j]);
-          for (int b = 0; b < kBands; ++b) {
-            if (!(a.energy[b] > 0.0)) continue;
-            const float amp = a.sign * static_cast<float>(std::sqrt(a.energy[b]));
-            float* out = train[b].data() + (first + j0);
-            for (long j = j0; j < j1; ++j) out[j - j0] += amp * t[j];
-            any[b] = true;
-          }
+      const long origin = static_cast<long>(base) - W;
+      for (int b = 0; b < kBands; ++b) {
+        if (!(a.energy[b] > 0.0)) continue;
+        const float amp = a.sign * static_cast<float>(std::sqrt(a.energy[b]));
+        std::vector<float>& zb = z[e * kBands + b];
+        for (std::size_t m = 0; m < shifted.size(); ++m) {
+          const long idx = origin + static_cast<long>(m);
+          if (idx >= 0 && idx < static_cast<long>(zLength)) zb[idx] += amp * shifted[m];
         }
-        bool anyBand = false;
-        for (int b = 0; b < kBands; ++b) anyBand = anyBand || any[b];
-        if (!anyBand) continue;
-        // HRIR spectra of the group's cluster, scaled by the inverse FFT's 1 / n.
-        for (int e = 0; e < kEars; ++e)
-          hrir[e] = spectrumOf(*segFft, hrirs.hrir(im.clusters[usedGroups[u]], static_cast<hrtf::Ear>(e)), L,
-                               1.0f / static_cast<float>(size));
+      }
+    }
+  }
+
+  // Chunk c of the clustered groups: per group the impulse trains of the 8 bands (the
+  // fractional-delay taps computed once per arrival and shared by the bands), their spectra times
+  // the group's HRIR pair, summed per ear and band.
+  void addChunk(std::size_t c) {
+    const std::size_t size = static_cast<std::size_t>(segFft->size());
+    const long T = im.delay.taps();
+    std::vector<double> k(static_cast<std::size_t>(T));
+    std::array<std::vector<float>, kBands> train;
+    for (auto& t : train) t.assign(size, 0.0f);
+    std::array<bool, kBands> any{};
+    std::vector<std::complex<float>> spectrum(segBins);
+    std::array<std::vector<std::complex<float>>, kEars> hrir;
+    auto& sums = chunkSums[c];
+    sums.assign(kEars * kBands, std::vector<std::complex<float>>(segBins, 0.0f));
+    chunkHasBand[c].fill(false);
+    for (std::size_t u = c * U / chunks; u < (c + 1) * U / chunks; ++u) {
+      any.fill(false);
+      for (std::size_t i : groups[usedGroups[u]]) {
+        const Arrival& a = arrivals[i];
+        const double p = a.delaySeconds * fs + double(lead) - double(segLo);
+        const double base = std::floor(p);
+        im.delay.kernel(p - base, k.data());
+        // Taps at [first, first + T), inside [0, segLength) but at a clipped end of Z.
+        const long first = static_cast<long>(base) - W;
+        const long j0 = std::max(0L, -first), j1 = std::min(T, static_cast<long>(segLength) - first);
+        std::array<float, kMaxTaps> t;
+        for (long j = j0; j < j1; ++j) t[j] = static_cast<float>(k[j]);
         for (int b = 0; b < kBands; ++b) {
-          if (!any[b]) continue;
-          segFft->forward(train[b].data(), spectrum.data());
-          std::fill(train[b].begin(), train[b].begin() + static_cast<long>(segLength), 0.0f);
-          for (int e = 0; e < kEars; ++e) multiplyAdd(spectrum.data(), hrir[e].data(), sums[e * kBands + b].data(), segBins);
-          chunkHasBand[c][b] = true;
+          if (!(a.energy[b] > 0.0)) continue;
+          const float amp = a.sign * static_cast<float>(std::sqrt(a.energy[b]));
+          float* out = train[b].data() + (first + j0);
+          for (long j = j0; j < j1; ++j) out[j - j0] += amp * t[j];
+          any[b] = true;
         }
       }
-    });
-
-    // The chunks' sums, in chunk order, back to Z: one inverse FFT per ear and band.
-    tbb::parallel_for(0, segFft ? kEars * kBands : 0, [&](int eb) {
-      const int b = eb % kBands;
-      std::vector<std::complex<float>> sum;
-      for (std::size_t c = 0; c < chunks; ++c) {
-        if (!chunkHasBand[c][b]) continue;
-        if (sum.empty()) {
-          sum = chunkSums[c][eb];
-        } else {
-          const std::vector<std::complex<float>>& s = chunkSums[c][eb];
-          for (std::size_t q = 0; q < segBins; ++q) sum[q] += s[q];
-        }
+      bool anyBand = false;
+      for (int b = 0; b < kBands; ++b) anyBand = anyBand || any[b];
+      if (!anyBand) continue;
+      // HRIR spectra of the group's cluster, scaled by the inverse FFT's 1 / n.
+      for (int e = 0; e < kEars; ++e)
+        hrir[e] = spectrumOf(*segFft, hrirs.hrir(im.clusters[usedGroups[u]], static_cast<hrtf::Ear>(e)), L,
+                             1.0f / static_cast<float>(size));
+      for (int b = 0; b < kBands; ++b) {
+        if (!any[b]) continue;
+        segFft->forward(train[b].data(), spectrum.data());
+        std::fill(train[b].begin(), train[b].begin() + static_cast<long>(segLength), 0.0f);
+        for (int e = 0; e < kEars; ++e) multiplyAdd(spectrum.data(), hrir[e].data(), sums[e * kBands + b].data(), segBins);
+        chunkHasBand[c][b] = true;
       }
-      if (sum.empty()) return;
-      std::vector<float> buffer(static_cast<std::size_t>(segFft->size()));
-      segFft->inverse(sum.data(), buffer.data());
-      const std::size_t outLength = std::min(segLength + L - 1, zLength - segLo);
-      std::vector<float>& zb = z[eb];
-      for (std::size_t m = 0; m < outLength; ++m) zb[segLo + m] += buffer[m];
-    });
-  });
+    }
+  }
 
-  // Late part per direction bin.
-  const LateField& late = propagation.late;
-  std::vector<int> lateBins;
-  if (im.config.latePart && im.synthesis.latePart && late.binCount > 0) {
+  // The chunks' sums of ear and band eb, in chunk order, back to Z: one inverse FFT.
+  void chunksToZ(int eb) {
+    const int b = eb % kBands;
+    std::vector<std::complex<float>> sum;
+    for (std::size_t c = 0; c < chunks; ++c) {
+      if (!chunkHasBand[c][b]) continue;
+      if (sum.empty()) {
+        sum = chunkSums[c][eb];
+      } else {
+        const std::vector<std::complex<float>>& s = chunkSums[c][eb];
+        for (std::size_t q = 0; q < segBins; ++q) sum[q] += s[q];
+      }
+    }
+    if (sum.empty()) return;
+    std::vector<float> buffer(static_cast<std::size_t>(segFft->size()));
+    segFft->inverse(sum.data(), buffer.data());
+    const std::size_t outLength = std::min(segLength + L - 1, zLength - segLo);
+    std::vector<float>& zb = z[eb];
+    for (std::size_t m = 0; m < outLength; ++m) zb[segLo + m] += buffer[m];
+  }
+
+  // The late field's direction bins that carry energy (none when the late part is off).
+  void findLateBins() {
+    if (!(im.config.latePart && im.synthesis.latePart && late.binCount > 0)) return;
     for (int d = 0; d < LateField::kDirectionBins; ++d) {
       double energy = 0.0;
       for (int bin = 0; bin < late.binCount; ++bin)
@@ -467,72 +473,114 @@ AudioBuffer BinauralRenderer::render(const Propagation& propagation, const RigPo
 
   // Spectra, all at renderSize: task e < kEars: sum_b H_b Z_eb of ear e; task kEars + j: late bin
   // lateBins[j], sum_b H_b N_b times its HRIR pair (ears in slots [0, kEars)). Each task writes
-  // its own spectra; they are added in task order.
-  const std::size_t bins = static_cast<std::size_t>(renderFft.bins());
-  const std::size_t tasks = kEars + lateBins.size();
-  std::vector<std::array<std::vector<std::complex<float>>, kEars>> spectra(tasks);
-  AudioBuffer out;
-  out.sampleRate = im.synthesis.sampleRate;
-  out.channels.assign(kEars, std::vector<float>(frames, 0.0f));
-  const std::size_t offset = lead + static_cast<std::size_t>(latency);
-
-  inArena(im.config.threads, [&] {
-    tbb::parallel_for(std::size_t{0}, tasks, [&](std::size_t task) {
-      std::vector<float> buffer(static_cast<std::size_t>(renderSize), 0.0f);
-      std::vector<std::complex<float>> x(bins), sum(bins, 0.0f);
-      // sum += H_b * spectrum(train), the train placed at `at` in the zeroed buffer.
-      auto addBand = [&](int b, const std::vector<float>& train, std::size_t at) {
-        std::fill(buffer.begin(), buffer.end(), 0.0f);
-        std::copy(train.begin(), train.end(), buffer.begin() + static_cast<long>(at));
-        renderFft.forward(buffer.data(), x.data());
-        multiplyAdd(x.data(), (*bandSpectra)[b].data(), sum.data(), bins);
-      };
-      if (task < static_cast<std::size_t>(kEars)) {
-        for (int b = 0; b < kBands; ++b) {
-          const std::vector<float>& zb = z[task * kBands + b];
-          if (std::all_of(zb.begin(), zb.end(), [](float v) { return v == 0.0f; })) continue;
-          addBand(b, zb, 0);
+  // its own spectra; they are added in task order, per ear, and returned to time.
+  AudioBuffer mix(std::uint64_t seed) {
+    findLateBins();
+    const std::size_t bins = static_cast<std::size_t>(renderFft->bins());
+    const std::size_t tasks = kEars + lateBins.size();
+    std::vector<std::array<std::vector<std::complex<float>>, kEars>> spectra(tasks);
+    AudioBuffer out;
+    out.sampleRate = im.synthesis.sampleRate;
+    out.channels.assign(kEars, std::vector<float>(frames, 0.0f));
+    const std::size_t offset = lead + static_cast<std::size_t>(latency);
+    inArena(im.config.threads, [&] {
+      tbb::parallel_for(std::size_t{0}, tasks, [&](std::size_t task) { spectraOf(task, seed, spectra[task]); });
+      tbb::parallel_for(0, kEars, [&](int e) {
+        std::vector<std::complex<float>> sum = std::move(spectra[e][0]);
+        if (sum.empty()) sum.assign(bins, 0.0f);
+        for (std::size_t task = kEars; task < tasks; ++task) {  // fixed order
+          const std::vector<std::complex<float>>& s = spectra[task][e];
+          for (std::size_t k = 0; k < bins; ++k) sum[k] += s[k];
         }
-        spectra[task][0] = std::move(sum);
-        return;
-      }
-      // The late part: the omnidirectional noise trains (BandTrains::addLate), index i at time
-      // i - trains.lead(), moved to Z's time origin.
-      const int d = lateBins[task - kEars];
-      BandTrains trains(im.bank, im.delay, frames);
-      trains.addLate(late, d, seed);
-      BV_CHECK(trains.lead() <= lead && trains.train(0).size() - trains.lead() + lead <= static_cast<std::size_t>(renderSize));
-      for (int b = 0; b < kBands; ++b) {
-        const std::vector<float>& t = trains.train(b);
-        if (std::all_of(t.begin(), t.end(), [](float v) { return v == 0.0f; })) continue;
-        addBand(b, t, lead - trains.lead());
-      }
-      const hrtf::HrirPair pair = hrirs.interpolatedPair(worldDirectionToRig(pose, LateField::binDirection(d)));
-      for (int e = 0; e < kEars; ++e) {
-        const std::vector<std::complex<float>> h = spectrumOf(renderFft, pair.ears[e].data(), pair.ears[e].size());
-        std::vector<std::complex<float>>& s = spectra[task][e];
-        s.assign(bins, 0.0f);
-        multiplyAdd(sum.data(), h.data(), s.data(), bins);
-      }
+        std::vector<float> buffer(static_cast<std::size_t>(renderSize));
+        renderFft->inverse(sum.data(), buffer.data());
+        for (std::size_t n = 0; n < frames; ++n) out.channels[e][n] = buffer[n + offset];
+      });
     });
-    tbb::parallel_for(0, kEars, [&](int e) {
-      std::vector<std::complex<float>> sum = std::move(spectra[e][0]);
-      if (sum.empty()) sum.assign(bins, 0.0f);
-      for (std::size_t task = kEars; task < tasks; ++task) {  // fixed order
-        const std::vector<std::complex<float>>& s = spectra[task][e];
-        for (std::size_t k = 0; k < bins; ++k) sum[k] += s[k];
-      }
-      std::vector<float> buffer(static_cast<std::size_t>(renderSize));
-      renderFft.inverse(sum.data(), buffer.data());
-      for (std::size_t n = 0; n < frames; ++n) out.channels[e][n] = buffer[n + offset];
-    });
-  });
+    return out;
+  }
 
+  // One task of mix(): an ear's Z through the band filters, or a late bin's noise through them and
+  // its HRIR pair.
+  void spectraOf(std::size_t task, std::uint64_t seed, std::array<std::vector<std::complex<float>>, kEars>& result) const {
+    const std::size_t bins = static_cast<std::size_t>(renderFft->bins());
+    std::vector<float> buffer(static_cast<std::size_t>(renderSize), 0.0f);
+    std::vector<std::complex<float>> x(bins), sum(bins, 0.0f);
+    // sum += H_b * spectrum(train), the train placed at `at` in the zeroed buffer.
+    auto addBand = [&](int b, const std::vector<float>& train, std::size_t at) {
+      std::fill(buffer.begin(), buffer.end(), 0.0f);
+      std::copy(train.begin(), train.end(), buffer.begin() + static_cast<long>(at));
+      renderFft->forward(buffer.data(), x.data());
+      multiplyAdd(x.data(), (*bandSpectra)[b].data(), sum.data(), bins);
+    };
+    if (task < static_cast<std::size_t>(kEars)) {
+      for (int b = 0; b < kBands; ++b) {
+        const std::vector<float>& zb = z[task * kBands + b];
+        if (std::all_of(zb.begin(), zb.end(), [](float v) { return v == 0.0f; })) continue;
+        addBand(b, zb, 0);
+      }
+      result[0] = std::move(sum);
+      return;
+    }
+    // The late part: the omnidirectional noise trains (BandTrains::addLate), index i at time
+    // i - trains.lead(), moved to Z's time origin.
+    const int d = lateBins[task - kEars];
+    BandTrains trains(im.bank, im.delay, frames);
+    trains.addLate(late, d, seed);
+    BV_CHECK(trains.lead() <= lead && trains.train(0).size() - trains.lead() + lead <= static_cast<std::size_t>(renderSize));
+    for (int b = 0; b < kBands; ++b) {
+      const std::vector<float>& t = trains.train(b);
+      if (std::all_of(t.begin(), t.end(), [](float v) { return v == 0.0f; })) continue;
+      addBand(b, t, lead - trains.lead());
+    }
+    const hrtf::HrirPair pair = hrirs.interpolatedPair(worldDirectionToRig(pose, LateField::binDirection(d)));
+    for (int e = 0; e < kEars; ++e) {
+      const std::vector<std::complex<float>> h = spectrumOf(*renderFft, pair.ears[e].data(), pair.ears[e].size());
+      std::vector<std::complex<float>>& s = result[e];
+      s.assign(bins, 0.0f);
+      multiplyAdd(sum.data(), h.data(), s.data(), bins);
+    }
+  }
+
+  static constexpr std::size_t kChunks = 8;
+  const Impl& im;
+  const hrtf::HrirSet& hrirs;
+  const Arrivals& arrivals;
+  const LateField& late;
+  const RigPose& pose;
+  const std::size_t frames;
+  const double fs;
+  const int W, L, latency;
+  const std::size_t lead, zLength;
+  std::vector<std::vector<float>> z;  // [ear * kBands + band]
+  std::vector<Vec3> rigDirections;
+  std::vector<std::size_t> exact;
+  std::vector<std::vector<std::size_t>> groups;
+  std::vector<int> usedGroups;
+  std::size_t segLo = 0, segLength = 0;
+  const RealFft* segFft = nullptr;
+  int renderSize = 0;
+  const RealFft* renderFft = nullptr;
+  std::shared_ptr<const Impl::BandSpectra> bandSpectra;
+  std::size_t U = 0, chunks = 0, segBins = 0;
+  std::vector<std::vector<std::vector<std::complex<float>>>> chunkSums;
+  std::vector<std::array<bool, kBands>> chunkHasBand;
+  std::vector<int> lateBins;
+};
+
+AudioBuffer BinauralRenderer::render(const Propagation& propagation, const RigPose& pose, std::size_t frames,
+                                     std::uint64_t seed, BinauralStats* stats) const {
+  const auto start = std::chrono::steady_clock::now();
+  Impl::Render r(*impl_, propagation, pose, frames);
+  r.partition();
+  r.placeSegment();
+  r.addArrivals();
+  AudioBuffer out = r.mix(seed);
   if (stats) {
-    stats->exactArrivals = exact.size();
-    stats->clusteredArrivals = N - exact.size();
-    stats->clustersUsed = usedGroups.size();
-    stats->lateBins = static_cast<int>(lateBins.size());
+    stats->exactArrivals = r.exact.size();
+    stats->clusteredArrivals = propagation.arrivals.size() - r.exact.size();
+    stats->clustersUsed = r.usedGroups.size();
+    stats->lateBins = static_cast<int>(r.lateBins.size());
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   return out;
