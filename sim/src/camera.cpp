@@ -138,121 +138,152 @@ std::uint8_t encodeSrgb(double linear) {
 }
 
 
+namespace {
+
+// The camera's frame in the world: its centre and the directions of its axes.
+struct CameraFrame {
+  Vec3 origin, forward, right, up;
+  double tanH, tanV;
+};
+
+// Row `row`'s pixels: their sub-pixel rays traced as one batch, as coherent packets (2.7x faster
+// than incoherent rays on the default frame, same hits: bv_bench_sim); per pixel the depth (the
+// nearest surface, or the mean where the sub-pixels agree within 2 %), the head-light shade and
+// the nearest hit's incidence cosine.
+void traceRow(const CameraRequest& request, const CameraFrame& f, int row, CameraImages& out, std::vector<float>& cosIncidence) {
+  const CameraConfig& cam = request.camera;
+  const scenes::Scene& scene = request.tracer->scene();
+  const int w = cam.width, h = cam.height, s = cam.supersample;
+  std::vector<TraceRay> rays(static_cast<std::size_t>(w) * s * s);
+  std::vector<TraceHit> hits(rays.size());
+  for (int c = 0; c < w; ++c)
+    for (int sy = 0; sy < s; ++sy)
+      for (int sx = 0; sx < s; ++sx) {
+        const double px = 2.0 * (c + (sx + 0.5) / s) / w - 1.0;
+        const double py = 1.0 - 2.0 * (row + (sy + 0.5) / s) / h;
+        TraceRay& ray = rays[(static_cast<std::size_t>(c) * s + sy) * s + sx];
+        ray.origin = f.origin.cast<float>();
+        // The forward component is 1, so the hit distance t (in units of |direction|) is the z-depth.
+        ray.direction = (f.forward + px * f.tanH * f.right + py * f.tanV * f.up).cast<float>();
+        ray.tNear = 0.0f;
+        ray.tFar = static_cast<float>(cam.maxRangeM);
+      }
+  request.tracer->closestHits(rays.data(), hits.data(), rays.size(), /*coherent=*/true);
+  const int n = s * s;
+  for (int c = 0; c < w; ++c) {
+    const TraceHit* sub = &hits[static_cast<std::size_t>(c) * n];
+    const TraceRay* subRays = &rays[static_cast<std::size_t>(c) * n];
+    int valid = 0;
+    double sum = 0, nearest = std::numeric_limits<double>::infinity(), farthest = 0, shade = 0, cosNearest = 1;
+    for (int k = 0; k < n; ++k) {
+      if (!sub[k].hit()) continue;
+      const Vec3 d = subRays[k].direction.cast<double>();
+      Vec3 normal = sub[k].geometricNormal.cast<double>().normalized();
+      const double cosI = std::abs(normal.dot(d.normalized()));
+      const double albedo = scene.materials[scene.triangleMaterial[sub[k].triangle]].albedo;
+      // A head-light at the camera: Lambert's cosine law plus an ambient floor.
+      shade += albedo * (cam.ambient + (1.0 - cam.ambient) * cosI);
+      const double z = sub[k].t;
+      ++valid;
+      sum += z;
+      farthest = std::max(farthest, z);
+      if (z < nearest) nearest = z, cosNearest = cosI;
+    }
+    const std::size_t p = static_cast<std::size_t>(row) * w + c;
+    out.gray[p] = encodeSrgb(shade / n);
+    if (valid * 2 < n || valid == 0) continue;
+    const double mean = sum / valid;
+    const double depth = (farthest - nearest) <= 0.02 * mean ? mean : nearest;
+    out.depthM[p] = static_cast<float>(depth);
+    cosIncidence[p] = static_cast<float>(cosNearest);
+  }
+}
+
+// The depth sensor per pixel: grazing surfaces and (with a probability) depth edges read nothing,
+// the rest reads with noise growing as z^2.
+void sensePixels(const CameraRequest& request, const std::vector<float>& cosIncidence, CameraImages& out) {
+  const CameraConfig& cam = request.camera;
+  const DepthSensorModel& m = cam.sensor;
+  const int w = cam.width, h = cam.height;
+  const std::vector<float> clean = out.depthM;
+  tbb::parallel_for(0, h, [&](int row) {
+    for (int c = 0; c < w; ++c) {
+      const std::size_t p = static_cast<std::size_t>(row) * w + c;
+      const float z = clean[p];
+      if (z <= 0) continue;
+      Rng rng = Rng::keyed(request.seed, 0x63616d657261ull /* "camera" */, request.sample, p);
+      if (cosIncidence[p] < m.grazingCosine) {
+        out.depthM[p] = 0;
+        continue;
+      }
+      bool edge = false;
+      for (int dr = -1; dr <= 1 && !edge; ++dr)
+        for (int dc = -1; dc <= 1 && !edge; ++dc) {
+          const int rr = row + dr, cc = c + dc;
+          if (rr < 0 || rr >= h || cc < 0 || cc >= w) continue;
+          const float zn = clean[static_cast<std::size_t>(rr) * w + cc];
+          edge = zn <= 0 || std::abs(zn - z) > m.edgeRelativeJump * z;
+        }
+      const double u = rng.uniform();
+      if (edge && u < m.edgeDropProbability) {
+        out.depthM[p] = 0;
+        continue;
+      }
+      const double noisy = z + m.noiseCoefficientPerM * z * z * rng.normal();
+      out.depthM[p] = noisy > 0 && noisy <= cam.maxRangeM ? static_cast<float>(noisy) : 0.0f;
+    }
+  });
+}
+
+// The depth sensor's invalid side bands and its holes (discs placed at random over the frame, as
+// many as cover holeFraction of it on average).
+void senseBandsAndHoles(const CameraRequest& request, CameraImages& out) {
+  const CameraConfig& cam = request.camera;
+  const DepthSensorModel& m = cam.sensor;
+  const int w = cam.width, h = cam.height;
+  const int bandLeft = static_cast<int>(std::lround(m.invalidLeftFraction * w));
+  const int bandRight = static_cast<int>(std::lround(m.invalidRightFraction * w));
+  for (int row = 0; row < h; ++row)
+    for (int c = 0; c < w; ++c)
+      if (c < bandLeft || c >= w - bandRight) out.depthM[static_cast<std::size_t>(row) * w + c] = 0;
+  if (!(m.holeFraction > 0)) return;
+  const double radius = m.holeRadiusFraction * w;
+  const double area = (w + 2 * radius) * (h + 2 * radius);
+  Rng rng = Rng::keyed(request.seed, 0x686f6c6573ull /* "holes" */, request.sample);
+  const auto discs = static_cast<int>(std::lround(-std::log(1.0 - m.holeFraction) * area / (kPi * radius * radius)));
+  for (int i = 0; i < discs; ++i) {
+    const double cx = -radius + rng.uniform() * (w + 2 * radius), cy = -radius + rng.uniform() * (h + 2 * radius);
+    for (int row = std::max(0, int(std::floor(cy - radius))); row <= std::min(h - 1, int(std::ceil(cy + radius))); ++row)
+      for (int c = std::max(0, int(std::floor(cx - radius))); c <= std::min(w - 1, int(std::ceil(cx + radius))); ++c)
+        if ((c + 0.5 - cx) * (c + 0.5 - cx) + (row + 0.5 - cy) * (row + 0.5 - cy) <= radius * radius)
+          out.depthM[static_cast<std::size_t>(row) * w + c] = 0;
+  }
+}
+
+}  // namespace
+
 CameraImages renderCamera(const CameraRequest& request) {
   BV_CHECK(request.tracer != nullptr);
   const CameraConfig& cam = request.camera;
-  const scenes::Scene& scene = request.tracer->scene();
   const Transform worldFromRigT = worldFromRig(request.pose);
-  const Vec3 origin = request.rig.cameraWorld(request.pose);
-  const Vec3 forward = worldFromRigT.linear() * Vec3::UnitX();
-  const Vec3 right = worldFromRigT.linear() * -Vec3::UnitY();
-  const Vec3 up = worldFromRigT.linear() * Vec3::UnitZ();
-  const double tanH = std::tan(degToRad(cam.hfovDeg) / 2), tanV = std::tan(degToRad(cam.vfovDeg) / 2);
-  const int w = cam.width, h = cam.height, s = cam.supersample;
+  CameraFrame f;
+  f.origin = request.rig.cameraWorld(request.pose);
+  f.forward = worldFromRigT.linear() * Vec3::UnitX();
+  f.right = worldFromRigT.linear() * -Vec3::UnitY();
+  f.up = worldFromRigT.linear() * Vec3::UnitZ();
+  f.tanH = std::tan(degToRad(cam.hfovDeg) / 2);
+  f.tanV = std::tan(degToRad(cam.vfovDeg) / 2);
 
   CameraImages out;
-  out.width = w;
-  out.height = h;
-  out.depthM.assign(static_cast<std::size_t>(w) * h, 0.0f);
-  out.gray.assign(static_cast<std::size_t>(w) * h, 0);
-  std::vector<float> cosIncidence(static_cast<std::size_t>(w) * h, 1.0f);
-
-  // One row per task: rays of a row are traced as one batch, as coherent packets (2.7x faster than
-  // incoherent rays on the default frame, same hits: bv_bench_sim).
-  tbb::parallel_for(0, h, [&](int row) {
-    std::vector<TraceRay> rays(static_cast<std::size_t>(w) * s * s);
-    std::vector<TraceHit> hits(rays.size());
-    for (int c = 0; c < w; ++c)
-      for (int sy = 0; sy < s; ++sy)
-        for (int sx = 0; sx < s; ++sx) {
-          const double px = 2.0 * (c + (sx + 0.5) / s) / w - 1.0;
-          const double py = 1.0 - 2.0 * (row + (sy + 0.5) / s) / h;
-          TraceRay& ray = rays[(static_cast<std::size_t>(c) * s + sy) * s + sx];
-          ray.origin = origin.cast<float>();
-          // The forward component is 1, so the hit distance t (in units of |direction|) is the z-depth.
-          ray.direction = (forward + px * tanH * right + py * tanV * up).cast<float>();
-          ray.tNear = 0.0f;
-          ray.tFar = static_cast<float>(cam.maxRangeM);
-        }
-    request.tracer->closestHits(rays.data(), hits.data(), rays.size(), /*coherent=*/true);
-    const int n = s * s;
-    for (int c = 0; c < w; ++c) {
-      const TraceHit* sub = &hits[static_cast<std::size_t>(c) * n];
-      const TraceRay* subRays = &rays[static_cast<std::size_t>(c) * n];
-      int valid = 0;
-      double sum = 0, nearest = std::numeric_limits<double>::infinity(), farthest = 0, shade = 0, cosNearest = 1;
-      for (int k = 0; k < n; ++k) {
-        if (!sub[k].hit()) continue;
-        const Vec3 d = subRays[k].direction.cast<double>();
-        Vec3 normal = sub[k].geometricNormal.cast<double>().normalized();
-        const double cosI = std::abs(normal.dot(d.normalized()));
-        const double albedo = scene.materials[scene.triangleMaterial[sub[k].triangle]].albedo;
-        // A head-light at the camera: Lambert's cosine law plus an ambient floor.
-        shade += albedo * (cam.ambient + (1.0 - cam.ambient) * cosI);
-        const double z = sub[k].t;
-        ++valid;
-        sum += z;
-        farthest = std::max(farthest, z);
-        if (z < nearest) nearest = z, cosNearest = cosI;
-      }
-      const std::size_t p = static_cast<std::size_t>(row) * w + c;
-      out.gray[p] = encodeSrgb(shade / n);
-      if (valid * 2 < n || valid == 0) continue;
-      const double mean = sum / valid;
-      const double depth = (farthest - nearest) <= 0.02 * mean ? mean : nearest;
-      out.depthM[p] = static_cast<float>(depth);
-      cosIncidence[p] = static_cast<float>(cosNearest);
-    }
-  });
-
+  out.width = cam.width;
+  out.height = cam.height;
+  out.depthM.assign(static_cast<std::size_t>(cam.width) * cam.height, 0.0f);
+  out.gray.assign(static_cast<std::size_t>(cam.width) * cam.height, 0);
+  std::vector<float> cosIncidence(static_cast<std::size_t>(cam.width) * cam.height, 1.0f);
+  tbb::parallel_for(0, cam.height, [&](int row) { traceRow(request, f, row, out, cosIncidence); });
   if (cam.sensor.enabled) {
-    const DepthSensorModel& m = cam.sensor;
-    const std::vector<float> clean = out.depthM;
-    tbb::parallel_for(0, h, [&](int row) {
-      for (int c = 0; c < w; ++c) {
-        const std::size_t p = static_cast<std::size_t>(row) * w + c;
-        const float z = clean[p];
-        if (z <= 0) continue;
-        Rng rng = Rng::keyed(request.seed, 0x63616d657261ull /* "camera" */, request.sample, p);
-        if (cosIncidence[p] < m.grazingCosine) {
-          out.depthM[p] = 0;
-          continue;
-        }
-        bool edge = false;
-        for (int dr = -1; dr <= 1 && !edge; ++dr)
-          for (int dc = -1; dc <= 1 && !edge; ++dc) {
-            const int rr = row + dr, cc = c + dc;
-            if (rr < 0 || rr >= h || cc < 0 || cc >= w) continue;
-            const float zn = clean[static_cast<std::size_t>(rr) * w + cc];
-            edge = zn <= 0 || std::abs(zn - z) > m.edgeRelativeJump * z;
-          }
-        const double u = rng.uniform();
-        if (edge && u < m.edgeDropProbability) {
-          out.depthM[p] = 0;
-          continue;
-        }
-        const double noisy = z + m.noiseCoefficientPerM * z * z * rng.normal();
-        out.depthM[p] = noisy > 0 && noisy <= cam.maxRangeM ? static_cast<float>(noisy) : 0.0f;
-      }
-    });
-    const int bandLeft = static_cast<int>(std::lround(m.invalidLeftFraction * w));
-    const int bandRight = static_cast<int>(std::lround(m.invalidRightFraction * w));
-    for (int row = 0; row < h; ++row)
-      for (int c = 0; c < w; ++c)
-        if (c < bandLeft || c >= w - bandRight) out.depthM[static_cast<std::size_t>(row) * w + c] = 0;
-    if (m.holeFraction > 0) {
-      const double radius = m.holeRadiusFraction * w;
-      const double area = (w + 2 * radius) * (h + 2 * radius);
-      Rng rng = Rng::keyed(request.seed, 0x686f6c6573ull /* "holes" */, request.sample);
-      const auto discs = static_cast<int>(std::lround(-std::log(1.0 - m.holeFraction) * area / (kPi * radius * radius)));
-      for (int i = 0; i < discs; ++i) {
-        const double cx = -radius + rng.uniform() * (w + 2 * radius), cy = -radius + rng.uniform() * (h + 2 * radius);
-        for (int row = std::max(0, int(std::floor(cy - radius))); row <= std::min(h - 1, int(std::ceil(cy + radius))); ++row)
-          for (int c = std::max(0, int(std::floor(cx - radius))); c <= std::min(w - 1, int(std::ceil(cx + radius))); ++c)
-            if ((c + 0.5 - cx) * (c + 0.5 - cx) + (row + 0.5 - cy) * (row + 0.5 - cy) <= radius * radius)
-              out.depthM[static_cast<std::size_t>(row) * w + c] = 0;
-      }
-    }
+    sensePixels(request, cosIncidence, out);
+    senseBandsAndHoles(request, out);
   }
   return out;
 }
