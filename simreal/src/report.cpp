@@ -182,20 +182,30 @@ std::string html(const std::string& s) {
   return o;
 }
 
-}  // namespace
+// A summary as a table cell: median [q25, q75], with n when it rests on few samples.
+std::string summaryCell(const Summary& x) {
+  return plot::number(x.median) + " [" + plot::number(x.q25) + ", " + plot::number(x.q75) + "]" +
+         (x.n < kFewSamples ? " (n=" + std::to_string(x.n) + ")" : "");
+}
 
-ReportDistances writeReport(const ReportRequest& r) {
-  if (r.outDir.empty()) throw InputError("no output folder given", {"--out"});
-  makeDirectories(r.outDir);
-  DirectoryLock lock(r.outDir);
-  constexpr int kPairs = 3;  // sample pairs shown of each
-  const LoadedSamples sim = loadSamples(r.simDir, "synthetic", r.maxSamples, r.maxDepthM, kPairs);
-  const LoadedSamples real = loadSamples(r.realDir, "real", r.maxSamples, r.maxDepthM, kPairs);
-  log::info("report: {} synthetic and {} real samples", sim.samples.size(), real.samples.size());
-  const Section s = summariseAll(sim.samples), q = summariseAll(real.samples);
+// The two sets, their statistics and the distances between them.
+struct Comparison {
+  LoadedSamples sim, real;
+  Section s, q;
+  ReportDistances d;
+  std::vector<std::pair<std::string, std::pair<double, std::string>>> distances;  // name -> (value, definition)
+};
 
-  const ReportDistances d = distancesBetween(s, q);
-  const std::vector<std::pair<std::string, std::pair<double, std::string>>> distances = {
+constexpr int kPairs = 3;  // sample pairs shown of each set
+
+Comparison compare(const ReportRequest& r) {
+  Comparison c{loadSamples(r.simDir, "synthetic", r.maxSamples, r.maxDepthM, kPairs),
+               loadSamples(r.realDir, "real", r.maxSamples, r.maxDepthM, kPairs), {}, {}, {}, {}};
+  log::info("report: {} synthetic and {} real samples", c.sim.samples.size(), c.real.samples.size());
+  c.s = summariseAll(c.sim.samples);
+  c.q = summariseAll(c.real.samples);
+  const ReportDistances& d = c.d = distancesBetween(c.s, c.q);
+  c.distances = {
       {"early_band_max_db", {d.earlyBandMaxDb, "max over the 250 Hz - 16 kHz octaves of the absolute share difference of the first 20 ms (dB)"}},
       {"direct_to_echo_db", {d.directToEchoDb, "absolute difference of the direct (0-3 ms) to echo (3-20 ms) energy ratio (dB)"}},
       {"envelope_rms_db", {d.envelopeRmsDb, "rms over the 5 ms bins of 0-60 ms of the envelope difference (dB)"}},
@@ -203,11 +213,14 @@ ReportDistances writeReport(const ReportRequest& r) {
       {"noise_shape_max_db", {d.noiseShapeMaxDb, "max over the 250 Hz - 16 kHz octaves of the absolute noise share difference (dB)"}},
       {"interaural_corr", {d.interauralCorrelation, "absolute difference of the interaural correlation (max over +-1 ms)"}},
       {"valid_pixels_points", {d.validPixelsPoints, "absolute difference of the valid depth-pixel percentage (points)"}}};
+  return c;
+}
 
-  // report.json
+// report.json's sets and distances.
+Json comparisonJson(const Comparison& c) {
   Json j;
-  for (const auto& [name, loaded, section] : {std::tuple<std::string, const LoadedSamples*, const Section*>{"synthetic", &sim, &s},
-                                              std::tuple<std::string, const LoadedSamples*, const Section*>{"real", &real, &q}}) {
+  for (const auto& [name, loaded, section] : {std::tuple<std::string, const LoadedSamples*, const Section*>{"synthetic", &c.sim, &c.s},
+                                              std::tuple<std::string, const LoadedSamples*, const Section*>{"real", &c.real, &c.q}}) {
     Json js;
     js["source"] = loaded->note;
     js["samples"] = loaded->samples.size();
@@ -221,35 +234,48 @@ ReportDistances writeReport(const ReportRequest& r) {
     js["informativeness"] = informativeness(*loaded);
     j[name] = js;
   }
-  for (const auto& [k, v] : distances) j["distances"][k] = {{"value", std::isfinite(v.first) ? Json(v.first) : Json(nullptr)}, {"definition", v.second}};
+  for (const auto& [k, v] : c.distances) j["distances"][k] = {{"value", std::isfinite(v.first) ? Json(v.first) : Json(nullptr)}, {"definition", v.second}};
   j["bands_hz"] = std::vector<double>(scenes::kBandCentresHz.begin(), scenes::kBandCentresHz.end());
+  return j;
+}
 
-  // report.md
-  std::ostringstream md;
-  md << "# Sim vs real\n\nSynthetic: " << sim.note << " (" << sim.samples.size() << " samples). Real: " << real.note << " ("
-     << real.samples.size() << " samples)." << (real.samples.size() < kFewSamples || sim.samples.size() < kFewSamples
-                                                    ? " **Few samples: medians and ranges rest on fewer than 10 recordings.**"
-                                                    : "")
+// report.md's sets, distances, statistics and octave-band shares.
+void comparisonMarkdown(const Comparison& c, std::ostringstream& md) {
+  md << "# Sim vs real\n\nSynthetic: " << c.sim.note << " (" << c.sim.samples.size() << " samples). Real: " << c.real.note << " ("
+     << c.real.samples.size() << " samples)." << (c.real.samples.size() < kFewSamples || c.sim.samples.size() < kFewSamples
+                                                      ? " **Few samples: medians and ranges rest on fewer than 10 recordings.**"
+                                                      : "")
      << "\n\n## Distances\n\n| distance | value | definition |\n|---|---|---|\n";
-  for (const auto& [k, v] : distances) md << "| " << k << " | " << plot::number(v.first) << " | " << v.second << " |\n";
+  for (const auto& [k, v] : c.distances) md << "| " << k << " | " << plot::number(v.first) << " | " << v.second << " |\n";
   md << "\n## Statistics (median [q25, q75])\n\n| statistic | synthetic | real |\n|---|---|---|\n";
-  auto cell = [](const Summary& x) { return plot::number(x.median) + " [" + plot::number(x.q25) + ", " + plot::number(x.q75) + "]" + (x.n < kFewSamples ? " (n=" + std::to_string(x.n) + ")" : ""); };
-  for (const auto& [k, v] : s.scalars) md << "| " << k << " | " << cell(v) << " | " << cell(q.scalars.at(k)) << " |\n";
+  for (const auto& [k, v] : c.s.scalars) md << "| " << k << " | " << summaryCell(v) << " | " << summaryCell(c.q.scalars.at(k)) << " |\n";
   md << "\n## Octave-band shares (dB re the segment's total, median)\n\n| part | data |";
   for (double f : scenes::kBandCentresHz) md << " " << plot::number(f) << " Hz |";
   md << "\n|---|---|";
   for (int b = 0; b < scenes::kNumBands; ++b) md << "---|";
   md << "\n";
   for (const char* key : {"early_band_db", "tail_band_db", "noise_band_db"})
-    for (const auto& [name, sec] : {std::pair<std::string, const Section*>{"synthetic", &s}, {"real", &q}}) {
+    for (const auto& [name, sec] : {std::pair<std::string, const Section*>{"synthetic", &c.s}, {"real", &c.q}}) {
       md << "| " << key << " | " << name << " |";
       for (const auto& x : sec->vectors.at(key)) md << " " << plot::number(x.median) << " |";
       md << "\n";
     }
+}
 
-  // Runs: learning curves and evaluation tables.
-  std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> curves;
+// What the report embeds beside the comparison: training runs (their learning curves and eval
+// tables) and experiments (their tables and pictures).
+struct Attachments {
+  std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> curves;  // run name -> (epoch, val L1)
   std::string runsMd;
+  struct Experiment {
+    std::string dir, table;
+    std::vector<std::string> svgs;
+  };
+  std::vector<Experiment> experiments;
+};
+
+Attachments readAttachments(const ReportRequest& r, Json& j, std::ostringstream& md) {
+  Attachments a;
   for (const std::string& run : r.runs) {
     const std::string log = run + "/metrics.jsonl";
     if (!fileExists(log)) throw InputError("not a training run folder (no metrics.jsonl)", {run});
@@ -260,18 +286,11 @@ ReportDistances writeReport(const ReportRequest& r) {
       const Json row = Json::parse(line);
       c.push_back({row.at("epoch").get<double>(), row.contains("val_l1") && row["val_l1"].is_number() ? row["val_l1"].get<double>() : NAN});
     }
-    curves.push_back({fs::path(run).filename().string(), c});
-    if (fileExists(run + "/eval.md")) runsMd += "\n### " + run + "\n\n" + readFile(run + "/eval.md") + "\n";
+    a.curves.push_back({fs::path(run).filename().string(), c});
+    if (fileExists(run + "/eval.md")) a.runsMd += "\n### " + run + "\n\n" + readFile(run + "/eval.md") + "\n";
     j["runs"].push_back({{"run", run}, {"val_l1_by_epoch", c}});
   }
-  if (!r.runs.empty()) md << "\n## Runs\n" << runsMd;
-
-  // Experiments (batvision experiment): their tables, and their pictures in the page.
-  struct Experiment {
-    std::string dir, table;
-    std::vector<std::string> svgs;
-  };
-  std::vector<Experiment> experiments;
+  if (!r.runs.empty()) md << "\n## Runs\n" << a.runsMd;
   for (const std::string& dir : r.experiments) {
     const std::string tablePath = dir + "/table.md", jsonPath = dir + "/table.json";
     if (!fileExists(tablePath) || !fileExists(jsonPath))
@@ -282,7 +301,7 @@ ReportDistances writeReport(const ReportRequest& r) {
     } catch (const Json::exception& e) {
       throw InputError(std::string("not valid JSON: ") + e.what(), {jsonPath});
     }
-    Experiment e{dir, readFile(tablePath), {}};
+    Attachments::Experiment e{dir, readFile(tablePath), {}};
     // The markdown's picture lines point beside table.md; the page embeds the SVGs instead.
     std::string kept;
     std::istringstream lines(e.table);
@@ -296,69 +315,77 @@ ReportDistances writeReport(const ReportRequest& r) {
       }
     md << "\n## Experiment: " << dir << "\n\n" << e.table << "\n(pictures: " << dir << "/*.png)\n";
     j["experiments"].push_back({{"dir", dir}, {"table", t}});
-    experiments.push_back(std::move(e));
+    a.experiments.push_back(std::move(e));
   }
+  return a;
+}
 
-  // The GCC-PHAT reference: where each set's direct sound lands against the signal it is
-  // correlated with today (its datasetChirp) and against the synthetic recordings' own direct
-  // sound (directSoundTemplate; lag preroll - lead by construction for synthetic data).
-  constexpr int kDirectSearch = 300;  // the direct sound's peak is looked for in the first lags
+// The GCC-PHAT reference: where each set's direct sound lands against the signal it is correlated
+// with today (its datasetChirp) and against the synthetic recordings' own direct sound
+// (directSoundTemplate; lag preroll - lead by construction for synthetic data).
+struct GccReference {
+  static constexpr int kDirectSearch = 300;  // the direct sound's peak is looked for in the first lags
+  std::string table;                          // HTML rows
+  Json json = Json::array();
+  std::vector<std::vector<double>> curves;    // lag, |GCC| synthetic, |GCC| real (first samples, left ear)
+  int expectedLag = 0;
+};
+
+GccReference gccReference(const Comparison& c, const ReportRequest& r) {
+  GccReference g;
   std::vector<const sim::AudioBuffer*> simAudio;
-  for (const RawSample& e : sim.examples) simAudio.push_back(&e.audio);
+  for (const RawSample& e : c.sim.examples) simAudio.push_back(&e.audio);
   const WindowConfig window;
-  const std::vector<float> simDirect =
-      directSoundTemplate(simAudio, window, kDirectSoundSamples, kDirectSoundLead, r.simDir);
+  g.expectedLag = window.prerollSamples - kDirectSoundLead;
+  const std::vector<float> simDirect = directSoundTemplate(simAudio, window, kDirectSoundSamples, kDirectSoundLead, r.simDir);
   const GccPhat againstDirect(3200, simDirect, GccPhat::kDefaultRelativeEpsilon, true);
   auto directLag = [&](const GccPhat& gcc, const std::vector<float>& x) {
-    const std::vector<float> g = gcc.compute(x);
-    return static_cast<int>(std::max_element(g.begin(), g.begin() + kDirectSearch) - g.begin());
+    const std::vector<float> v = gcc.compute(x);
+    return static_cast<int>(std::max_element(v.begin(), v.begin() + GccReference::kDirectSearch) - v.begin());
   };
-  std::ostringstream gccTable;
-  Json gccJson = Json::array();
-  std::vector<std::vector<double>> gccCurves(kDirectSearch + 100, std::vector<double>(3, 0.0));
-  for (const LoadedSamples* l : {&sim, &real}) {
+  std::ostringstream table;
+  g.curves.assign(GccReference::kDirectSearch + 100, std::vector<double>(3, 0.0));
+  for (const LoadedSamples* l : {&c.sim, &c.real}) {
     const GccPhat own(3200, l->chirp);
     for (std::size_t i = 0; i < l->examples.size(); ++i) {
       const AudioWindow w = cutWindow(l->examples[i].audio, 3200, window, AugmentationConfig{}, 0, 0);
       const int a = directLag(own, w.left), b = directLag(own, w.right);
-      const int c = directLag(againstDirect, w.left), e = directLag(againstDirect, w.right);
-      gccTable << "<tr><td class=\"text\">" << l->name << " " << i + 1 << "</td><td>" << a << " / " << b << "</td><td>" << c << " / "
-               << e << "</td></tr>\n";
-      gccJson.push_back({{"set", l->name}, {"sample", i + 1}, {"against_own_signal", {a, b}}, {"against_synthetic_direct_sound", {c, e}}});
+      const int cl = directLag(againstDirect, w.left), e = directLag(againstDirect, w.right);
+      table << "<tr><td class=\"text\">" << l->name << " " << i + 1 << "</td><td>" << a << " / " << b << "</td><td>" << cl << " / " << e
+            << "</td></tr>\n";
+      g.json.push_back({{"set", l->name}, {"sample", i + 1}, {"against_own_signal", {a, b}}, {"against_synthetic_direct_sound", {cl, e}}});
       if (i == 0) {
-        const std::vector<float> g = againstDirect.compute(w.left);
-        for (std::size_t k = 0; k < gccCurves.size(); ++k) {
-          gccCurves[k][0] = static_cast<double>(k);
-          gccCurves[k][l == &sim ? 1 : 2] = std::abs(g[k]);
+        const std::vector<float> v = againstDirect.compute(w.left);
+        for (std::size_t k = 0; k < g.curves.size(); ++k) {
+          g.curves[k][0] = static_cast<double>(k);
+          g.curves[k][l == &c.sim ? 1 : 2] = std::abs(v[k]);
         }
       }
     }
   }
-  j["gcc_reference"] = {{"expected_lag", window.prerollSamples - kDirectSoundLead}, {"samples", gccJson}};
-  md << "\n## GCC-PHAT reference\n\nThe direct sound's lag (left / right, the largest of the first " << kDirectSearch
-     << " lags): against each set's own signal, and against the synthetic recordings' direct sound (expected "
-     << window.prerollSamples - kDirectSoundLead << ").\n\n" << gccJson.dump() << "\n";
+  g.table = table.str();
+  return g;
+}
 
-  // report.html with the plots.
-  const std::string plots = r.outDir + "/.plots";
-  makeDirectories(plots);
+// report.html's head, distances, statistics and the plots of the two sets.
+void comparisonHtml(const Comparison& c, const std::string& plots, const Json& j, std::ostringstream& page) {
+  const Section &s = c.s, &q = c.q;
   std::vector<double> envX, lagX, histX;
   for (std::size_t k = 0; k < s.vectors.at("envelope_db").size(); ++k) envX.push_back(2.5 + 5.0 * k);
   for (int k = 0; k < kGccLags; ++k) lagX.push_back(k / 44.1);
   for (std::size_t k = 0; k < s.vectors.at("depth_histogram").size(); ++k) histX.push_back((k + 0.5) * kHistogramBinM);
-  std::ostringstream page;
   page << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>batvision: sim vs real</title>\n"
           "<style>body{font-family:'DejaVu Sans',sans-serif;max-width:1100px;margin:2em auto;color:#222}"
           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;text-align:right}"
           "th{background:#eee}td:first-child,td.text{text-align:left}.few{color:#a03000}</style></head><body>\n"
-       << "<h1>Sim vs real</h1>\n<p>Synthetic: " << html(sim.note) << " (" << sim.samples.size() << " samples). Real: "
-       << html(real.note) << " (" << real.samples.size() << " samples).</p>\n";
-  if (real.samples.size() < kFewSamples || sim.samples.size() < kFewSamples)
+       << "<h1>Sim vs real</h1>\n<p>Synthetic: " << html(c.sim.note) << " (" << c.sim.samples.size() << " samples). Real: "
+       << html(c.real.note) << " (" << c.real.samples.size() << " samples).</p>\n";
+  if (c.real.samples.size() < kFewSamples || c.sim.samples.size() < kFewSamples)
     page << "<p class=\"few\">Few samples: medians and ranges rest on fewer than " << kFewSamples << " recordings.</p>\n";
   page << "<h2>Summary distances</h2>\n<table><tr><th>distance</th><th>value</th><th>definition</th></tr>\n";
-  for (const auto& [k, v] : distances) page << "<tr><td>" << k << "</td><td>" << plot::number(v.first) << "</td><td class=\"text\">" << html(v.second) << "</td></tr>\n";
+  for (const auto& [k, v] : c.distances) page << "<tr><td>" << k << "</td><td>" << plot::number(v.first) << "</td><td class=\"text\">" << html(v.second) << "</td></tr>\n";
   page << "</table>\n<h2>Onset, levels and interaural statistics</h2>\n<table><tr><th>statistic</th><th>synthetic</th><th>real</th></tr>\n";
-  for (const auto& [k, v] : s.scalars) page << "<tr><td>" << k << "</td><td>" << cell(v) << "</td><td>" << cell(q.scalars.at(k)) << "</td></tr>\n";
+  for (const auto& [k, v] : s.scalars) page << "<tr><td>" << k << "</td><td>" << summaryCell(v) << "</td><td>" << summaryCell(q.scalars.at(k)) << "</td></tr>\n";
   page << "</table>\n<h2>Energy envelope 0-60 ms</h2>\n"
        << curvePlot(plots, "energy envelope after the onset (5 ms bins)", "time after onset (ms)", "energy (dB re loudest bin)",
                     s.vectors.at("envelope_db"), q.vectors.at("envelope_db"), envX)
@@ -376,7 +403,7 @@ ReportDistances writeReport(const ReportRequest& r) {
           "synthetic samples and the correlation of that level with the depth image's mean and its near-field (&lt; 1 m) "
           "fraction. Small spreads and correlations mean the recordings vary little with the scene.</p>\n<table><tr><th>bin (ms)</th>"
           "<th>spread (dB)</th><th>corr. with mean depth</th><th>corr. with near fraction</th></tr>\n";
-  const Json inf = j.at("synthetic").at("informativeness");
+  const Json& inf = j.at("synthetic").at("informativeness");
   for (std::size_t k = 0; k < envX.size(); ++k) {
     auto v = [&](const char* key) {
       const Json& x = inf.at(key).at(k);
@@ -385,15 +412,20 @@ ReportDistances writeReport(const ReportRequest& r) {
     page << "<tr><td>" << plot::number(envX[k] - 2.5) << "-" << plot::number(envX[k] + 2.5) << "</td><td>" << v("envelope_spread_db") << "</td><td>"
          << v("corr_envelope_mean_depth") << "</td><td>" << v("corr_envelope_near_fraction") << "</td></tr>\n";
   }
-  page << "</table>\n<h2>GCC-PHAT reference</h2>\n<p>Where the direct sound lands in each set's GCC-PHAT (the lag of the "
-          "largest value among the first " << kDirectSearch << " lags, left / right ear), against the signal the set is "
+  page << "</table>\n";
+}
+
+// report.html's GCC-PHAT reference, sample pairs and attachments, and its end.
+void detailsHtml(const Comparison& c, const GccReference& g, const Attachments& a, const std::string& plots, std::ostringstream& page) {
+  page << "<h2>GCC-PHAT reference</h2>\n<p>Where the direct sound lands in each set's GCC-PHAT (the lag of the "
+          "largest value among the first " << GccReference::kDirectSearch << " lags, left / right ear), against the signal the set is "
           "correlated with today (the synthetic source; for real data the shipped calibration's sweep) and against the "
           "synthetic recordings' own direct sound (the mean of their first " << kDirectSoundSamples << " samples from "
-       << kDirectSoundLead << " before the onset; a linear GCC), which puts it at lag "
-       << window.prerollSamples - kDirectSoundLead << " (the window's pre-roll less the lead).</p>\n"
+       << kDirectSoundLead << " before the onset; a linear GCC), which puts it at lag " << g.expectedLag
+       << " (the window's pre-roll less the lead).</p>\n"
           "<table><tr><th>sample</th><th>against its own signal</th><th>against the synthetic direct sound</th></tr>\n"
-       << gccTable.str() << "</table>\n"
-       << svgFigure(plots, plot::dataBlock("g", gccCurves) +
+       << g.table << "</table>\n"
+       << svgFigure(plots, plot::dataBlock("g", g.curves) +
                                "set title 'GCC-PHAT against the synthetic direct sound (left ear, first sample)'\n"
                                "set xlabel 'lag (samples)'\nset ylabel '|GCC-PHAT|'\nset logscale y\nset grid\nset key top right\n"
                                "plot $g using 1:2 with lines lw 2 lc rgb '#1f5fa8' title 'synthetic', "
@@ -401,32 +433,57 @@ ReportDistances writeReport(const ReportRequest& r) {
        << "\n";
   page << "<h2>Sample pairs</h2>\n<p>The first samples of each set as the network sees them (its " << 3200
        << "-sample window from the onset), with the camera and the depth.</p>\n";
-  for (const LoadedSamples* l : {&sim, &real})
+  for (const LoadedSamples* l : {&c.sim, &c.real})
     for (std::size_t i = 0; i < l->examples.size(); ++i)
       page << samplePair(plots, l->examples[i], l->chirp, l->name + " sample " + std::to_string(i + 1)) << "\n";
-  if (!curves.empty()) {
+  if (!a.curves.empty()) {
     std::string script = "set title 'validation L1 by epoch'\nset xlabel 'epoch'\nset ylabel 'val L1 (normalised depth)'\nset grid\nplot ";
     std::string data;
-    for (std::size_t i = 0; i < curves.size(); ++i) {
+    for (std::size_t i = 0; i < a.curves.size(); ++i) {
       data += "$run" + std::to_string(i) + " << EOD\n";
-      for (const auto& [e, l] : curves[i].second) data += plot::number(e) + " " + plot::number(l) + "\n";
+      for (const auto& [e, l] : a.curves[i].second) data += plot::number(e) + " " + plot::number(l) + "\n";
       data += "EOD\n";
-      script += (i ? ", " : "") + std::string("$run") + std::to_string(i) + " using 1:2 with linespoints lw 2 title '" + curves[i].first + "'";
+      script += (i ? ", " : "") + std::string("$run") + std::to_string(i) + " using 1:2 with linespoints lw 2 title '" + a.curves[i].first + "'";
     }
-    page << "<h2>Runs</h2>\n" << svgFigure(plots, data + script + "\n") << "<pre>" << html(runsMd) << "</pre>\n";
+    page << "<h2>Runs</h2>\n" << svgFigure(plots, data + script + "\n") << "<pre>" << html(a.runsMd) << "</pre>\n";
   }
-  for (const Experiment& e : experiments) {
+  for (const Attachments::Experiment& e : a.experiments) {
     page << "<h2>Experiment: " << html(e.dir) << "</h2>\n";
     for (const std::string& svg : e.svgs) page << svg << "\n";
     page << "<pre>" << html(e.table) << "</pre>\n";
   }
   page << "</body></html>\n";
+}
+
+}  // namespace
+
+ReportDistances writeReport(const ReportRequest& r) {
+  if (r.outDir.empty()) throw InputError("no output folder given", {"--out"});
+  makeDirectories(r.outDir);
+  DirectoryLock lock(r.outDir);
+  const Comparison c = compare(r);
+  Json j = comparisonJson(c);
+  std::ostringstream md;
+  comparisonMarkdown(c, md);
+  const Attachments attachments = readAttachments(r, j, md);
+  const GccReference g = gccReference(c, r);
+  j["gcc_reference"] = {{"expected_lag", g.expectedLag}, {"samples", g.json}};
+  md << "\n## GCC-PHAT reference\n\nThe direct sound's lag (left / right, the largest of the first " << GccReference::kDirectSearch
+     << " lags): against each set's own signal, and against the synthetic recordings' direct sound (expected " << g.expectedLag
+     << ").\n\n" << g.json.dump() << "\n";
+
+  // report.html with the plots (rendered in a private folder, inlined, the folder removed).
+  const std::string plots = r.outDir + "/.plots";
+  makeDirectories(plots);
+  std::ostringstream page;
+  comparisonHtml(c, plots, j, page);
+  detailsHtml(c, g, attachments, plots, page);
   fs::remove_all(plots);
 
   writeFileAtomic(r.outDir + "/report.json", j.dump(2) + "\n");
   writeFileAtomic(r.outDir + "/report.md", md.str());
   writeFileAtomic(r.outDir + "/report.html", page.str());
-  return d;
+  return c.d;
 }
 
 }  // namespace bv::simreal
