@@ -24,36 +24,49 @@ void planSeedTable(Plan& plan, const Scale& sc) {
 
 // The seed table: the three inputs ranked with every seed (in- and out-of-domain, against the
 // probe and the mean image), then the seed paper's Table 1 rows at the first seed.
-void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& ood,
-               const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
-               bool computeMissing, const std::string& figDir) {
-  const std::size_t largest = sc.sourceSamples;
+namespace {
+
+using EvalOf = std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>;
+
+// One row of the table: an input at one step budget, over the seeds done.
+struct InputStats {
+  std::string input;
+  int factor = 1;  // the step budget's multiple
+  std::map<std::uint64_t, double> l1BySeed;
+  std::vector<double> l1, d1, rmse, oodL1, oodD1;
+  std::string row() const { return factor > 1 ? input + "_x" + std::to_string(factor) : input; }
+  std::string label() const { return inputLabel(input) + (factor > 1 ? ", " + std::to_string(factor) + " x the steps" : std::string()); }
+};
+
+// The baselines: the ridge probe on the echo envelope and on GCC-PHAT's lag energy (what a linear
+// map still reads after the phase transform), in- and out-of-domain; the mean images come with
+// the evaluations.
+struct Baselines {
+  Metrics probe, probeOod, gccProbe, gccProbeOod, meanIn, meanOod;
+};
+
+Baselines probes(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& ood, bool computeMissing) {
+  Baselines b;
   const bool ready = computeMissing && engine.dataReady(calibrated) && engine.dataReady(ood);
-  const ProbeSpec ps = lcProbe(calibrated, largest, 0);
+  const ProbeSpec ps = lcProbe(calibrated, sc.sourceSamples, 0);
   const bool haveProbeFile = fileExists(engine.root() + "/probes/" + ps.id + "/probe.json");
-  Metrics probeOod;
-  const Metrics probe = (ready || haveProbeFile) ? engine.probe(ps, calibrated, ready, &ood, &probeOod) : Metrics{};
-  // The same probe on GCC-PHAT's lag energy: what a linear map still reads after the phase transform.
+  b.probe = (ready || haveProbeFile) ? engine.probe(ps, calibrated, ready, &ood, &b.probeOod) : Metrics{};
   ProbeSpec gps = ps;
   gps.id += "_gcc";
   gps.input = dataset::AudioEncoding::GccPhat;
-  Metrics gccProbeOod;
-  const Metrics gccProbe = (ready || fileExists(engine.root() + "/probes/" + gps.id + "/probe.json"))
-                               ? engine.probe(gps, calibrated, ready, &ood, &gccProbeOod)
-                               : Metrics{};
-  out.cell({{"group", "in_domain"}, {"row", "ridge_probe_gcc"}, {"x", 0}, {"seed", 0}}, gccProbe);
-  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe_gcc"}, {"x", 0}, {"seed", 0}}, gccProbeOod);
+  b.gccProbe = (ready || fileExists(engine.root() + "/probes/" + gps.id + "/probe.json"))
+                   ? engine.probe(gps, calibrated, ready, &ood, &b.gccProbeOod)
+                   : Metrics{};
+  out.cell({{"group", "in_domain"}, {"row", "ridge_probe_gcc"}, {"x", 0}, {"seed", 0}}, b.gccProbe);
+  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe_gcc"}, {"x", 0}, {"seed", 0}}, b.gccProbeOod);
+  return b;
+}
+
+// Every input at both step budgets over the seeds, their cells; the mean images of the first
+// evaluations into b.
+std::vector<InputStats> inputStats(Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& ood, const EvalOf& evalOf,
+                                   Baselines& b) {
   const Metrics none;
-  struct InputStats {
-    std::string input;
-    int factor = 1;  // the step budget's multiple
-    std::map<std::uint64_t, double> l1BySeed;
-    std::vector<double> l1, d1, rmse, oodL1, oodD1;
-    std::string row() const { return factor > 1 ? input + "_x" + std::to_string(factor) : input; }
-    std::string label() const {
-      return inputLabel(input) + (factor > 1 ? ", " + std::to_string(factor) + " x the steps" : std::string());
-    }
-  };
   std::vector<InputStats> stats;
   std::optional<Evaluation> anyIn, anyOod;
   std::vector<std::pair<std::string, int>> rows;
@@ -64,7 +77,7 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
     st.input = input;
     st.factor = factor;
     for (std::uint64_t seed : sc.seeds) {
-      const std::string id = lcRunId(calibrated, input, largest, seed, factor);
+      const std::string id = lcRunId(calibrated, input, sc.sourceSamples, seed, factor);
       const auto& ei = evalOf(id, calibrated.key);
       const auto& eo = evalOf(id, ood.key);
       out.cell({{"group", "in_domain"}, {"row", st.row()}, {"x", 0}, {"seed", seed}}, ei ? ei->model : none);
@@ -81,29 +94,29 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
     }
     stats.push_back(std::move(st));
   }
-  const Metrics& meanIn = anyIn ? anyIn->meanImage : none;
-  const Metrics& meanOod = anyOod ? anyOod->meanImage : none;
-  out.cell({{"group", "out_of_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, meanOod);
-  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, probeOod);
+  b.meanIn = anyIn ? anyIn->meanImage : none;
+  b.meanOod = anyOod ? anyOod->meanImage : none;
+  out.cell({{"group", "out_of_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, b.meanOod);
+  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, b.probeOod);
+  return stats;
+}
 
-  // Ranked by the mean over the seeds done (an input with fewer seeds is ranked, and says so), among
-  // the rows of one step budget; the headline's best network is the best row of any budget.
-  auto rankedAt = [&](int factor) {
-    std::vector<const InputStats*> r;
-    for (const InputStats& st : stats)
-      if (!st.l1.empty() && st.factor == factor) r.push_back(&st);
-    std::sort(r.begin(), r.end(), [](const InputStats* a, const InputStats* b) { return spreadOf(a->l1).mean < spreadOf(b->l1).mean; });
-    return r;
-  };
-  const std::vector<const InputStats*> ranked = rankedAt(1), rankedLong = rankedAt(kSeedTableLongFactor);
-  const InputStats* best = nullptr;
-  for (const InputStats* st : {ranked.empty() ? nullptr : ranked.front(), rankedLong.empty() ? nullptr : rankedLong.front()})
-    if (st && (!best || spreadOf(st->l1).mean < spreadOf(best->l1).mean)) best = st;
-  out.md << headline(out, best ? best->row() : "", best ? "RRDB + " + best->label() : "", best ? spreadOf(best->l1) : Spread{},
-                     probe, meanIn)
-         << "\n\n";
+// Ranked by the mean over the seeds done (an input with fewer seeds is ranked, and says so),
+// among the rows of one step budget.
+std::vector<const InputStats*> rankedAt(const std::vector<InputStats>& stats, int factor) {
+  std::vector<const InputStats*> r;
+  for (const InputStats& st : stats)
+    if (!st.l1.empty() && st.factor == factor) r.push_back(&st);
+  std::sort(r.begin(), r.end(), [](const InputStats* a, const InputStats* b) { return spreadOf(a->l1).mean < spreadOf(b->l1).mean; });
+  return r;
+}
+
+// The inputs' table, its baseline rows, and the picture's bars (index, in-domain mean, sd,
+// out-of-domain mean, sd) and labels.
+void inputsTable(Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& ood, const std::vector<InputStats>& stats,
+                 const Baselines& b, std::vector<std::vector<double>>& bars, std::vector<std::string>& labels) {
   out.md << "## The three inputs, " << sc.seeds.size() << " seeds\n\nRRDB generator without the GAN, the `echoes` recipe, "
-         << sizeLabel(largest) << " training samples of " << calibrated.description << ", "
+         << sizeLabel(sc.sourceSamples) << " training samples of " << calibrated.description << ", "
          << (sc.steps > 0 ? std::to_string(sc.steps) + " steps a run (and " + std::to_string(kSeedTableLongFactor * sc.steps) +
                                 " in the rows with " + std::to_string(kSeedTableLongFactor) + " x the steps; the learning rate's"
                                 " cosine spans each run's budget)"
@@ -114,67 +127,60 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
          << ". L1 and RMSE in metres; d1 = share of pixels within 1.25x; mean ± sd (min-max) over seeds.\n\n"
          << "| input | seeds | in-domain L1 (m) | vs probe | vs mean image | d1 | RMSE (m) | out-of-domain L1 (m) | OOD d1 |\n"
             "|---|---|---|---|---|---|---|---|---|\n";
-  std::vector<std::vector<double>> bars;
-  std::vector<std::string> labels;
   for (const InputStats& st : stats) {
     const Spread l1 = spreadOf(st.l1), o = spreadOf(st.oodL1);
     out.md << "| " << st.label() << " | " << st.l1.size() << " | " << spreadText(l1) << " | "
-           << (l1.n ? relativeL1(l1.mean, probe) : "pending") << " | " << (l1.n ? relativeL1(l1.mean, meanIn) : "pending") << " | "
+           << (l1.n ? relativeL1(l1.mean, b.probe) : "pending") << " | " << (l1.n ? relativeL1(l1.mean, b.meanIn) : "pending") << " | "
            << spreadText(spreadOf(st.d1)) << " | " << spreadText(spreadOf(st.rmse)) << " | " << spreadText(o) << " | "
            << spreadText(spreadOf(st.oodD1)) << " |\n";
     labels.push_back(st.factor > 1 ? std::string(inputLabel(st.input)) + ", " + std::to_string(st.factor) + "x" : inputLabel(st.input));
     bars.push_back({static_cast<double>(bars.size()), l1.n ? l1.mean : std::nan(""), l1.sd, o.n ? o.mean : std::nan(""), o.sd});
   }
   for (const auto& [label, in, oo] : std::vector<std::tuple<std::string, const Metrics*, const Metrics*>>{
-           {"baseline: mean depth image of the training split", &meanIn, &meanOod},
-           {"baseline: ridge probe on the log echo envelope", &probe, &probeOod},
-           {"baseline: ridge probe on GCC-PHAT's lag energy", &gccProbe, &gccProbeOod}})
+           {"baseline: mean depth image of the training split", &b.meanIn, &b.meanOod},
+           {"baseline: ridge probe on the log echo envelope", &b.probe, &b.probeOod},
+           {"baseline: ridge probe on GCC-PHAT's lag energy", &b.gccProbe, &b.gccProbeOod}})
     out.md << "| " << label << " | - | " << cellText(*in, "l1", true) << " | | | " << cellText(*in, "d1", false) << " | "
            << cellText(*in, "rmse", true) << " | " << cellText(*oo, "l1", true) << " | " << cellText(*oo, "d1", false) << " |\n";
-  // The ranking, each neighbour pair compared seed by seed.
-  if (probe.done && gccProbe.done && meanIn.done)
+  if (b.probe.done && b.gccProbe.done && b.meanIn.done)
     out.md << "\nWhat a linear map reads from each representation (in-domain L1): the echo envelope "
-           << fmt(probe.metres.at("l1")) << " m, GCC-PHAT's lag energy " << fmt(gccProbe.metres.at("l1"))
-           << " m, the mean image " << fmt(meanIn.metres.at("l1")) << " m (the same " << sizeLabel(largest)
+           << fmt(b.probe.metres.at("l1")) << " m, GCC-PHAT's lag energy " << fmt(b.gccProbe.metres.at("l1"))
+           << " m, the mean image " << fmt(b.meanIn.metres.at("l1")) << " m (the same " << sizeLabel(sc.sourceSamples)
            << " samples, bins and ridge grid; features probe.h).\n";
-  auto rankingText = [&](const std::vector<const InputStats*>& r, const std::string& budget) {
-    out.md << "\nRanking by mean in-domain L1, " << budget << ": ";
-    if (r.empty()) out.md << "pending";
-    for (std::size_t i = 0; i < r.size(); ++i)
-      out.md << (i ? " < " : "") << inputLabel(r[i]->input) << " (" << fmt(spreadOf(r[i]->l1).mean) << " m)";
-    out.md << ".\n";
-    for (std::size_t i = 0; i + 1 < r.size(); ++i) {
-      std::vector<double> diff;
-      for (const auto& [seed, l] : r[i]->l1BySeed)
-        if (r[i + 1]->l1BySeed.count(seed)) diff.push_back(r[i + 1]->l1BySeed.at(seed) - l);
-      const Spread d = spreadOf(diff);
-      out.md << "- " << inputLabel(r[i]->input) << " against " << inputLabel(r[i + 1]->input) << ": ";
-      if (d.n == 0) {
-        out.md << "no seed done by both\n";
-        continue;
-      }
-      out.md << fmt(d.mean) << " m better in L1 paired by seed";
-      if (d.n > 1)
-        out.md << " (per seed " << fmt(d.lo) << " to " << fmt(d.hi) << " m; "
-               << (d.lo > 0 ? "better for every seed" : "the order changes between seeds") << ")";
-      else
-        out.md << " (one seed)";
-      out.md << "\n";
+}
+
+// The ranking at one step budget, each neighbour pair compared seed by seed.
+void rankingText(Output& out, const std::vector<const InputStats*>& r, const std::string& budget) {
+  out.md << "\nRanking by mean in-domain L1, " << budget << ": ";
+  if (r.empty()) out.md << "pending";
+  for (std::size_t i = 0; i < r.size(); ++i) out.md << (i ? " < " : "") << inputLabel(r[i]->input) << " (" << fmt(spreadOf(r[i]->l1).mean) << " m)";
+  out.md << ".\n";
+  for (std::size_t i = 0; i + 1 < r.size(); ++i) {
+    std::vector<double> diff;
+    for (const auto& [seed, l] : r[i]->l1BySeed)
+      if (r[i + 1]->l1BySeed.count(seed)) diff.push_back(r[i + 1]->l1BySeed.at(seed) - l);
+    const Spread d = spreadOf(diff);
+    out.md << "- " << inputLabel(r[i]->input) << " against " << inputLabel(r[i + 1]->input) << ": ";
+    if (d.n == 0) {
+      out.md << "no seed done by both\n";
+      continue;
     }
-  };
-  rankingText(ranked, std::to_string(sc.steps) + " steps");
-  rankingText(rankedLong, std::to_string(kSeedTableLongFactor * sc.steps) + " steps");
-  for (const auto& [key, r] : {std::pair{"ranking", &ranked}, std::pair{"ranking_long", &rankedLong}}) {
-    Json ranking = Json::array();
-    for (const InputStats* st : *r) ranking.push_back(st->input);
-    out.json[key] = ranking;
+    out.md << fmt(d.mean) << " m better in L1 paired by seed";
+    if (d.n > 1)
+      out.md << " (per seed " << fmt(d.lo) << " to " << fmt(d.hi) << " m; " << (d.lo > 0 ? "better for every seed" : "the order changes between seeds") << ")";
+    else
+      out.md << " (one seed)";
+    out.md << "\n";
   }
-  out.md << "\n";
+}
+
+void inputsPicture(Output& out, const Baselines& b, const std::vector<std::vector<double>>& bars, const std::vector<std::string>& labels,
+                   const std::string& figDir) {
   std::string xt;
   for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
   std::string lines;
-  if (probe.done) lines += ", " + plot::number(probe.metres.at("l1")) + " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
-  if (meanIn.done) lines += ", " + plot::number(meanIn.metres.at("l1")) + " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
+  if (b.probe.done) lines += ", " + plot::number(b.probe.metres.at("l1")) + " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
+  if (b.meanIn.done) lines += ", " + plot::number(b.meanIn.metres.at("l1")) + " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
   writePicture(figDir, "seed_inputs",
                plot::dataBlock("b", bars) + "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\n"
                "set ylabel 'test depth L1 (m), mean and sd over seeds'\nset xtics (" + xt + ")\nset xrange [-0.6:" +
@@ -186,8 +192,36 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
                900, 560, anyFinite(bars));
   out.pictures.push_back("seed_inputs");
   out.md << "![the three inputs](seed_inputs.png)\n\n";
+}
 
-  tableOneSection(out, sc, calibrated, probe, evalOf, figDir);
+}  // namespace
+
+void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& ood,
+               const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+               bool computeMissing, const std::string& figDir) {
+  Baselines b = probes(engine, out, sc, calibrated, ood, computeMissing);
+  const std::vector<InputStats> stats = inputStats(out, sc, calibrated, ood, evalOf, b);
+  const std::vector<const InputStats*> ranked = rankedAt(stats, 1), rankedLong = rankedAt(stats, kSeedTableLongFactor);
+  // The headline's best network is the best row of any budget.
+  const InputStats* best = nullptr;
+  for (const InputStats* st : {ranked.empty() ? nullptr : ranked.front(), rankedLong.empty() ? nullptr : rankedLong.front()})
+    if (st && (!best || spreadOf(st->l1).mean < spreadOf(best->l1).mean)) best = st;
+  out.md << headline(out, best ? best->row() : "", best ? "RRDB + " + best->label() : "", best ? spreadOf(best->l1) : Spread{}, b.probe,
+                     b.meanIn)
+         << "\n\n";
+  std::vector<std::vector<double>> bars;
+  std::vector<std::string> labels;
+  inputsTable(out, sc, calibrated, ood, stats, b, bars, labels);
+  rankingText(out, ranked, std::to_string(sc.steps) + " steps");
+  rankingText(out, rankedLong, std::to_string(kSeedTableLongFactor * sc.steps) + " steps");
+  for (const auto& [key, r] : {std::pair{"ranking", &ranked}, std::pair{"ranking_long", &rankedLong}}) {
+    Json ranking = Json::array();
+    for (const InputStats* st : *r) ranking.push_back(st->input);
+    out.json[key] = ranking;
+  }
+  out.md << "\n";
+  inputsPicture(out, b, bars, labels, figDir);
+  tableOneSection(out, sc, calibrated, b.probe, evalOf, figDir);
 }
 
 // The seed paper's Table 1 rows at the first seed (the RRDB generator's rows are the inputs' runs).
