@@ -20,23 +20,38 @@ void planAblation(Plan& plan, const Scale& sc) {
       for (std::size_t k = 1; k < sc.abSeeds.size(); ++k) add(row, sc.abSeeds[k]);
 }
 
-void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& abData, const DataSpec& ood,
-                   const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
-                   bool computeMissing, const std::string& figDir) {
+namespace {
+
+using EvalOf = std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>;
+
+// One row of the table over its seeds.
+struct RowStats {
+  AblationRow row;
+  std::vector<double> l1, d1, rmse, oodL1, oodD1;
+  std::vector<std::uint64_t> seeds;
+};
+
+// The baselines: the ridge probe on the whole training split, in- and out-of-domain, and the mean
+// images of the first evaluations.
+struct Baselines {
+  Metrics probe, probeOod, meanIn, meanOod;
+};
+
+Metrics ablationProbe(Engine& engine, const DataSpec& abData, const DataSpec& ood, bool computeMissing, Metrics& probeOod) {
   const bool ready = computeMissing && engine.dataReady(abData) && engine.dataReady(ood);
-  Metrics probeOod;
   const bool haveProbeFile = fileExists(engine.root() + "/probes/ab_calibrated_probe/probe.json");
   ProbeSpec ps;
   ps.id = "ab_calibrated_probe";
   ps.data = abData.key;
   ps.samples = std::numeric_limits<std::size_t>::max();  // the whole training split, as every run
-  const Metrics probe = (ready || haveProbeFile) ? engine.probe(ps, abData, ready, &ood, &probeOod) : Metrics{};
+  return (ready || haveProbeFile) ? engine.probe(ps, abData, ready, &ood, &probeOod) : Metrics{};
+}
+
+// Every row over its seeds (a finalist's every seed, the others' first), their cells; the mean
+// images into b.
+std::vector<RowStats> rowStats(Output& out, const Scale& sc, const DataSpec& abData, const DataSpec& ood, const EvalOf& evalOf,
+                               Baselines& b) {
   std::optional<Evaluation> anyIn, anyOod;
-  struct RowStats {
-    AblationRow row;
-    std::vector<double> l1, d1, rmse, oodL1, oodD1;
-    std::vector<std::uint64_t> seeds;
-  };
   std::vector<RowStats> stats;
   for (const AblationRow& row : ablationRows()) {
     RowStats st;
@@ -62,20 +77,16 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
     stats.push_back(std::move(st));
   }
   const Metrics none;
-  const Metrics& meanIn = anyIn ? anyIn->meanImage : none;
-  const Metrics& meanOod = anyOod ? anyOod->meanImage : none;
-  out.cell({{"group", "in_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, meanIn);
-  out.cell({{"group", "out_of_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, meanOod);
-  out.cell({{"group", "in_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, probe);
-  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, probeOod);
+  b.meanIn = anyIn ? anyIn->meanImage : none;
+  b.meanOod = anyOod ? anyOod->meanImage : none;
+  return stats;
+}
 
-  // The headline: the best row (by its mean in-domain L1) against the probe and the mean image.
-  const RowStats* best = nullptr;
-  for (const RowStats& st : stats)
-    if (!st.l1.empty() && (!best || spreadOf(st.l1).mean < spreadOf(best->l1).mean)) best = &st;
-  out.md << headline(out, best ? best->row.id : "", best ? best->row.label + " (" + inputLabel(best->row.input) + ")" : "",
-                    best ? spreadOf(best->l1) : Spread{}, probe, meanIn)
-         << "\n\n";
+// The table's introduction and its rows; the picture's bars (index, in-domain mean, out-of-domain
+// mean) and tick labels.
+void rowsTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& abData, const DataSpec& ood, const std::vector<RowStats>& stats,
+               const Baselines& b, std::vector<std::vector<double>>& bars, std::vector<std::string>& labels) {
+  const Metrics &probe = b.probe, &probeOod = b.probeOod, &meanIn = b.meanIn, &meanOod = b.meanOod;
   out.md << "RRDB generator without the GAN, " << (sc.abSteps > 0 ? std::to_string(sc.abSteps) + " steps" : "the epoch schedule")
          << " a run, validated on every val scene " << (sc.abValEvery > 0 ? "every " + std::to_string(sc.abValEvery) + " steps" : "at epoch ends")
          << " (the best checkpoint by val L1; never chosen on test); the training keys `" << [&] {
@@ -87,8 +98,6 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
          << ". L1 and RMSE in metres; d1 = share of pixels within 1.25x. Rows with several seeds: mean ± sd (min-max).\n\n"
          << "| row | input | seeds | in-domain L1 (m) | vs probe | vs mean image | d1 | RMSE (m) | out-of-domain L1 (m) | OOD d1 |\n"
             "|---|---|---|---|---|---|---|---|---|---|\n";
-  std::vector<std::vector<double>> bars;
-  std::vector<std::string> labels;
   for (const RowStats& st : stats) {
     const Spread l1 = spreadOf(st.l1);
     out.md << "| " << st.row.label << " | " << inputLabel(st.row.input) << " | " << st.l1.size() << " | " << spreadText(l1)
@@ -106,9 +115,11 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
            {"baseline: ridge probe on the log echo envelope", &probe, &probeOod}})
     out.md << "| " << label << " | - | - | " << cellText(*in, "l1", true) << " | | | " << cellText(*in, "d1", false) << " | "
            << cellText(*in, "rmse", true) << " | " << cellText(*oo, "l1", true) << " | " << cellText(*oo, "d1", false) << " |\n";
-  out.md << "\n";
-  // What moved the numbers: each factor's effect on the echoes recipe (taken out) and on the
-  // paper's (put in), seed 0 against seed 0.
+}
+
+// What moved the numbers: each factor's effect on the echoes recipe (taken out) and on the
+// paper's (put in), and the additions to the echoes recipe, seed 0 against seed 0.
+void factorTables(Output& out, const Scale& sc, const std::vector<RowStats>& stats) {
   auto seed0 = [&](const std::string& id) {
     for (const RowStats& st : stats)
       if (st.row.id == id && !st.seeds.empty() && st.seeds.front() == sc.abSeeds.front()) return st.l1.front();
@@ -150,6 +161,11 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
            << " |\n";
   }
   out.md << "\n";
+}
+
+void ablationPicture(Output& out, const Baselines& b, const std::vector<std::vector<double>>& bars, const std::vector<std::string>& labels,
+                     const std::string& figDir) {
+  const Metrics &probe = b.probe, &meanIn = b.meanIn;
   std::string xt;
   for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
   std::string lines;
@@ -164,6 +180,33 @@ void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
                1300, 620, anyFinite(bars));
   out.pictures.push_back("ablation");
   out.md << "![ablation](ablation.png)\n";
+}
+
+}  // namespace
+
+void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& abData, const DataSpec& ood,
+                   const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+                   bool computeMissing, const std::string& figDir) {
+  Baselines b;
+  b.probe = ablationProbe(engine, abData, ood, computeMissing, b.probeOod);
+  const std::vector<RowStats> stats = rowStats(out, sc, abData, ood, evalOf, b);
+  out.cell({{"group", "in_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, b.meanIn);
+  out.cell({{"group", "out_of_domain"}, {"row", "mean_image"}, {"x", 0}, {"seed", 0}}, b.meanOod);
+  out.cell({{"group", "in_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, b.probe);
+  out.cell({{"group", "out_of_domain"}, {"row", "ridge_probe"}, {"x", 0}, {"seed", 0}}, b.probeOod);
+  // The headline: the best row (by its mean in-domain L1) against the probe and the mean image.
+  const RowStats* best = nullptr;
+  for (const RowStats& st : stats)
+    if (!st.l1.empty() && (!best || spreadOf(st.l1).mean < spreadOf(best->l1).mean)) best = &st;
+  out.md << headline(out, best ? best->row.id : "", best ? best->row.label + " (" + inputLabel(best->row.input) + ")" : "",
+                     best ? spreadOf(best->l1) : Spread{}, b.probe, b.meanIn)
+         << "\n\n";
+  std::vector<std::vector<double>> bars;
+  std::vector<std::string> labels;
+  rowsTable(engine, out, sc, abData, ood, stats, b, bars, labels);
+  out.md << "\n";
+  factorTables(out, sc, stats);
+  ablationPicture(out, b, bars, labels, figDir);
 }
 
 }  // namespace bv::experiments::detail
