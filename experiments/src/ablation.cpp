@@ -22,8 +22,6 @@ void planAblation(Plan& plan, const Scale& sc) {
 
 namespace {
 
-using EvalOf = std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>;
-
 // One row of the table over its seeds.
 struct RowStats {
   AblationRow row;
@@ -168,9 +166,7 @@ void ablationPicture(Output& out, const Baselines& b, const std::vector<std::vec
   const Metrics &probe = b.probe, &meanIn = b.meanIn;
   std::string xt;
   for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
-  std::string lines;
-  if (probe.done) lines += ", " + plot::number(probe.metres.at("l1")) + " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
-  if (meanIn.done) lines += ", " + plot::number(meanIn.metres.at("l1")) + " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
+  const std::string lines = baselineLines(probe, meanIn);
   writePicture(figDir, "ablation",
                plot::dataBlock("b", bars) + "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\n"
                "set ylabel 'test depth L1 (m)'\nset xtics (" + xt + ") rotate by -35 font ',9'\nset xrange [-0.6:" +

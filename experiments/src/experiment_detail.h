@@ -137,6 +137,10 @@ inline constexpr int kCurveFactor = kSeedTableLongFactor;
 
 class Engine;
 struct Output;
+// A run's evaluation on a dataset (by run id and data key), when it exists.
+using EvalOf = std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>;
+// The in-domain baselines as horizontal lines of a bar picture's plot command (", ..." each).
+std::string baselineLines(const Metrics& probe, const Metrics& meanIn);
 
 std::vector<std::string> sceneList(const std::vector<std::pair<std::string, int>>& presets, int firstSeed,
                                    const std::string& extra = "");

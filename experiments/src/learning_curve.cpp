@@ -15,8 +15,6 @@ void planLearningCurve(Plan& plan, const Scale& sc) {
 
 namespace {
 
-using EvalOf = std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>;
-
 double l1Of(const Metrics& m) { return m.done ? m.metres.at("l1") : std::nan(""); }
 
 // What the table says it holds, and its header.

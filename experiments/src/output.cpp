@@ -104,4 +104,11 @@ std::string headline(Output& out, const std::string& id, const std::string& labe
   return head.str();
 }
 
+std::string baselineLines(const Metrics& probe, const Metrics& meanIn) {
+  std::string lines;
+  if (probe.done) lines += ", " + plot::number(probe.metres.at("l1")) + " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
+  if (meanIn.done) lines += ", " + plot::number(meanIn.metres.at("l1")) + " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
+  return lines;
+}
+
 }  // namespace bv::experiments::detail

@@ -26,8 +26,6 @@ void planSeedTable(Plan& plan, const Scale& sc) {
 // probe and the mean image), then the seed paper's Table 1 rows at the first seed.
 namespace {
 
-using EvalOf = std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>;
-
 // One row of the table: an input at one step budget, over the seeds done.
 struct InputStats {
   std::string input;
@@ -178,9 +176,7 @@ void inputsPicture(Output& out, const Baselines& b, const std::vector<std::vecto
                    const std::string& figDir) {
   std::string xt;
   for (std::size_t i = 0; i < labels.size(); ++i) xt += (i ? ", " : "") + plot::quoted(labels[i]) + " " + std::to_string(i);
-  std::string lines;
-  if (b.probe.done) lines += ", " + plot::number(b.probe.metres.at("l1")) + " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
-  if (b.meanIn.done) lines += ", " + plot::number(b.meanIn.metres.at("l1")) + " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
+  const std::string lines = baselineLines(b.probe, b.meanIn);
   writePicture(figDir, "seed_inputs",
                plot::dataBlock("b", bars) + "set style fill solid 0.8 border -1\nset boxwidth 0.35\nset grid ytics\n"
                "set ylabel 'test depth L1 (m), mean and sd over seeds'\nset xtics (" + xt + ")\nset xrange [-0.6:" +

@@ -41,8 +41,6 @@ void planTransfer(Plan& plan, Engine& engine, const Scale& sc) {
 
 namespace {
 
-using EvalOf = std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>;
-
 // The best network at the smallest fraction, for the headline.
 struct AtFraction {
   std::string method, label;
