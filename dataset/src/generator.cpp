@@ -237,6 +237,15 @@ struct StageClock {
   static void add(std::atomic<std::int64_t>& a, double seconds) {
     a.fetch_add(static_cast<std::int64_t>(seconds * 1e9), std::memory_order_relaxed);
   }
+  // The stage totals, in seconds, into t.
+  void into(GeneratorTimings& t) const {
+    t.sceneSeconds = scene * 1e-9;
+    t.propagationSeconds = propagation * 1e-9;
+    t.synthesisSeconds = synthesis * 1e-9;
+    t.recordingSeconds = recording * 1e-9;
+    t.cameraSeconds = camera * 1e-9;
+    t.ioSeconds = io * 1e-9;
+  }
 };
 
 void checkOptions(const GeneratorOptions& o) {
@@ -369,6 +378,69 @@ GeneratorOptions readGenerationOptions(const std::string& outDir) {
   }
 }
 
+namespace {
+
+// The disk: refuse up front what cannot fit, before anything is written. The estimate: the
+// recording's bytes exactly, and 1 byte per camera pixel for the compressed depth and camera
+// images together (measured: about 0.55).
+void refuseWhatCannotFit(const GeneratorOptions& options, const sim::SimulationConfig& config, const std::string& outDir, Shard shard) {
+  // This shard's samples (index, index + count, ...), counted without a loop over them.
+  const std::uint64_t toMake =
+      options.samples > shard.index ? (options.samples - shard.index - 1) / shard.count + 1 : 0;
+  const double pixels = static_cast<double>(config.camera.width) * config.camera.height;
+  const double perSample = 2.0 * 4.0 * config.recording.sensor.frames + pixels + 2048.0;
+  std::error_code ec;
+  fs::path existing = fs::absolute(outDir);
+  while (!fs::exists(existing) && existing.has_parent_path() && existing != existing.parent_path())
+    existing = existing.parent_path();
+  const fs::space_info space = fs::space(existing, ec);
+  const double needed = perSample * static_cast<double>(toMake);
+  if (!ec && needed > static_cast<double>(space.available)) {
+    char text[160];
+    std::snprintf(text, sizeof text, "%llu samples would take about %.1f GB (%.0f kB each) and the disk has %.1f GB free",
+                  static_cast<unsigned long long>(toMake), needed / 1e9, perSample / 1e3, space.available / 1e9);
+    throw InputError(std::string(text) + "; a resumed run keeps what is done, so free space and run it again",
+                     {outDir, "--samples", "a dataset that fits on its disk"});
+  }
+}
+
+// Sample `sample` of scene context c on disk: its audio, depth and camera files in the dataset's
+// format, and its meta record (the CSV row and the files' checksums), written last.
+void writeSample(const GeneratorOptions& options, const std::string& outDir, const SceneContext& c, std::uint64_t sample,
+                 const RigPose& pose, const sim::SimulatedSample& simulated, SampleRecord& record) {
+  SampleFiles files;
+  files.audio = simulated.recording.audio;
+  files.depth = depthFromRaw(simulated.camera.width, simulated.camera.height, simulated.camera.depthM, 1.0);
+  files.camera.width = simulated.camera.width;
+  files.camera.height = simulated.camera.height;
+  files.camera.channels = 1;
+  files.camera.pixels = simulated.camera.gray;
+  const std::string locationDir = outDir + "/" + c.folder;
+  record.row = writeLocationSample(options.format, locationDir, stemOf(sample), files);
+  char buf[64];
+  auto fmt = [&](double v) {
+    std::snprintf(buf, sizeof buf, "%.6f", v);
+    return std::string(buf);
+  };
+  record.row.insert(record.row.end(), {std::to_string(sample), c.folder, std::to_string(options.seed),
+                                       fmt(pose.headWorld.x()), fmt(pose.headWorld.y()), fmt(pose.headWorld.z()),
+                                       fmt(radToDeg(pose.yawRadians))});
+  // Columns 0/1, 2/3, 4/5 are (path, file name) of audio, depth and camera.
+  record.files.clear();
+  for (int f = 0; f < 3; ++f) {
+    const std::string rel = c.folder + "/" + record.row[2 * f] + "/" + record.row[2 * f + 1];
+    record.files.emplace_back(rel, fileChecksum(outDir + "/" + rel));
+  }
+  Json meta;
+  meta["sample"] = sample;
+  meta["row"] = record.row;
+  meta["files"] = Json::array();
+  for (const auto& [rel, checksum] : record.files) meta["files"].push_back({rel, checksum});
+  writeFileAtomic(metaPath(outDir, c.folder, sample), meta.dump() + "\n");
+}
+
+}  // namespace
+
 GeneratorTimings generateShard(const GeneratorOptions& options, const std::string& outDir, Shard shard) {
   checkOptions(options);
   BV_CHECK_LT(shard.index, shard.count);
@@ -376,29 +448,7 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
   const sim::SimulationConfig config = parseSimulationConfig(options);
   checkGenerationRecord(options, outDir);
 
-  // The disk: refuse up front what cannot fit, before anything is written. The estimate: the
-  // recording's bytes exactly, and 1 byte per camera pixel for the compressed depth and camera
-  // images together (measured: about 0.55).
-  {
-    // This shard's samples (index, index + count, ...), counted without a loop over them.
-    const std::uint64_t toMake =
-        options.samples > shard.index ? (options.samples - shard.index - 1) / shard.count + 1 : 0;
-    const double pixels = static_cast<double>(config.camera.width) * config.camera.height;
-    const double perSample = 2.0 * 4.0 * config.recording.sensor.frames + pixels + 2048.0;
-    std::error_code ec;
-    fs::path existing = fs::absolute(outDir);
-    while (!fs::exists(existing) && existing.has_parent_path() && existing != existing.parent_path())
-      existing = existing.parent_path();
-    const fs::space_info space = fs::space(existing, ec);
-    const double needed = perSample * static_cast<double>(toMake);
-    if (!ec && needed > static_cast<double>(space.available)) {
-      char text[160];
-      std::snprintf(text, sizeof text, "%llu samples would take about %.1f GB (%.0f kB each) and the disk has %.1f GB free",
-                    static_cast<unsigned long long>(toMake), needed / 1e9, perSample / 1e3, space.available / 1e9);
-      throw InputError(std::string(text) + "; a resumed run keeps what is done, so free space and run it again",
-                       {outDir, "--samples", "a dataset that fits on its disk"});
-    }
-  }
+  refuseWhatCannotFit(options, config, outDir, shard);
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(std::max(1, threads)));
 
@@ -453,35 +503,7 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
     StageClock::add(clock.camera, simulated.timings.cameraSeconds);
 
     const auto io0 = std::chrono::steady_clock::now();
-    SampleFiles files;
-    files.audio = simulated.recording.audio;
-    files.depth = depthFromRaw(simulated.camera.width, simulated.camera.height, simulated.camera.depthM, 1.0);
-    files.camera.width = simulated.camera.width;
-    files.camera.height = simulated.camera.height;
-    files.camera.channels = 1;
-    files.camera.pixels = simulated.camera.gray;
-    const std::string locationDir = outDir + "/" + c.folder;
-    record.row = writeLocationSample(options.format, locationDir, stemOf(sample), files);
-    char buf[64];
-    auto fmt = [&](double v) {
-      std::snprintf(buf, sizeof buf, "%.6f", v);
-      return std::string(buf);
-    };
-    record.row.insert(record.row.end(), {std::to_string(sample), c.folder, std::to_string(options.seed),
-                                         fmt(pose.headWorld.x()), fmt(pose.headWorld.y()), fmt(pose.headWorld.z()),
-                                         fmt(radToDeg(pose.yawRadians))});
-    // Columns 0/1, 2/3, 4/5 are (path, file name) of audio, depth and camera.
-    record.files.clear();
-    for (int f = 0; f < 3; ++f) {
-      const std::string rel = c.folder + "/" + record.row[2 * f] + "/" + record.row[2 * f + 1];
-      record.files.emplace_back(rel, fileChecksum(outDir + "/" + rel));
-    }
-    Json meta;
-    meta["sample"] = sample;
-    meta["row"] = record.row;
-    meta["files"] = Json::array();
-    for (const auto& [rel, checksum] : record.files) meta["files"].push_back({rel, checksum});
-    writeFileAtomic(metaPath(outDir, c.folder, sample), meta.dump() + "\n");
+    writeSample(options, outDir, c, sample, pose, simulated, record);
     StageClock::add(clock.io, secondsSince(io0));
     generated.fetch_add(1);
     progress.advance();
@@ -492,12 +514,7 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
                       " (" + outDir + ")");
   progress.finish();
 
-  timings.sceneSeconds = clock.scene * 1e-9;
-  timings.propagationSeconds = clock.propagation * 1e-9;
-  timings.synthesisSeconds = clock.synthesis * 1e-9;
-  timings.recordingSeconds = clock.recording * 1e-9;
-  timings.cameraSeconds = clock.camera * 1e-9;
-  timings.ioSeconds = clock.io * 1e-9;
+  clock.into(timings);
   timings.generated = generated;
   timings.kept = kept;
   timings.redone = redone;
