@@ -17,22 +17,31 @@ t0=$(date +%s%N)
 "$exe" -q pretrain --data "$d/data" --out "$d/whole" --config "$d/train.json" --threads 1 > /dev/null
 whole_ms=$(( ($(date +%s%N) - t0) / 1000000 ))
 
-# Kill the run at random moments, resume, until it finishes. The delays are drawn from 20-33 % of
-# the uninterrupted run's wall time, measured above, so that on any machine, fast or slow, at
-# least three kills land inside a run (each kill leaves more than two thirds of the work, start-up
-# included, to the next run) and the run still finishes within the six tries. The first
-# checkpoint comes at about 15 % of the run, so most kills land after some steps were saved.
+# Kill the run at random moments, resume, until it finishes. Each try is killed once it has saved
+# a new checkpoint (so every kill lands after progress), after a further random delay of up to
+# 15 % of the uninterrupted run's wall time, measured above. The first three tries then cover at
+# most about half the run on any machine, fast or slow, and under any load that changes between
+# the measurement and the tries (a fixed delay from the measurement alone let a run measured under
+# load finish before its third kill). The checkpoint comes every step, so the kill may land in the
+# middle of one being written.
 delays=${KILL_DELAYS:-$(for i in 1 2 3 4 5 6; do
-  ms=$(( whole_ms * (200 + RANDOM % 131) / 1000 )); printf '%d.%03d ' $((ms / 1000)) $((ms % 1000)); done)}
-echo "uninterrupted run: $whole_ms ms; kill delays (s): $delays"
+  ms=$(( whole_ms * (RANDOM % 151) / 1000 )); printf '%d.%03d ' $((ms / 1000)) $((ms % 1000)); done)}
+echo "uninterrupted run: $whole_ms ms; kill delays after a new checkpoint (s): $delays"
 kills=0
 advanced=0
 for delay in $delays; do
   resume=""
   [ -f "$d/part/last.ckpt" ] && resume="--resume"
+  before=$( { cksum < "$d/part/last.ckpt"; } 2>/dev/null || true)
   "$exe" -q pretrain --data "$d/data" --out "$d/part" --config "$d/train.json" --threads 1 $resume > "$d/log" 2>&1 &
   pid=$!
-  before=$( { cksum < "$d/part/last.ckpt"; } 2>/dev/null || true)
+  # Until this try has saved a new checkpoint, or ended (at most 120 s).
+  for _ in $(seq 1 2400); do
+    now=$( { cksum < "$d/part/last.ckpt"; } 2>/dev/null || true)
+    [ -n "$now" ] && [ "$now" != "$before" ] && break
+    kill -0 $pid 2>/dev/null || break
+    sleep 0.05
+  done
   sleep "$delay"
   if kill -9 $pid 2>/dev/null; then
     kills=$((kills + 1))
