@@ -317,6 +317,115 @@ Scene buildScene(const FloorPlan& plan) {
   return scene;
 }
 
+namespace {
+
+// Reads a plan file's arrays into plan, its materials collected as the entries name them.
+class PlanReader {
+ public:
+  PlanReader(FloorPlan& plan, const MaterialLibrary& library) : plan_(plan), library_(library) {}
+
+  void rooms(const ConfigNode& root) {
+    for (const ConfigNode& r : root.childArray("rooms")) {
+      Room room;
+      const std::string kind = r.require<std::string>("kind");
+      bool found = false;
+      for (RoomKind k : {RoomKind::Office, RoomKind::Corridor, RoomKind::Conference, RoomKind::OpenPlan, RoomKind::Lounge})
+        if (kind == roomKindName(k)) room.kind = k, found = true;
+      if (!found) r.fail("kind", "unknown room kind '" + kind + "'", "office, corridor, conference, open-plan or lounge");
+      const auto lo = vec(r, "lo", 2), hi = vec(r, "hi", 2);
+      room.rect = {Vec2(lo[0], lo[1]), Vec2(hi[0], hi[1])};
+      room.ceilingHeightM = r.require<double>("ceiling_height_m");
+      room.wallMaterial = material(r, "wall");
+      room.floorMaterial = material(r, "floor");
+      room.ceilingMaterial = material(r, "ceiling");
+      plan_.rooms.push_back(room);
+    }
+  }
+
+  void openings(const ConfigNode& root) {
+    for (const ConfigNode& o : root.childArray("openings")) {
+      Opening op;
+      const auto rooms = o.require<std::vector<double>>("rooms");
+      if (rooms.size() != 2 || rooms[0] < 0 || rooms[1] < 0) o.fail("rooms", "needs two room indices");
+      op.roomA = static_cast<std::uint32_t>(rooms[0]);
+      op.roomB = static_cast<std::uint32_t>(rooms[1]);
+      const auto u = vec(o, "u", 2);
+      op.u0 = u[0];
+      op.u1 = u[1];
+      op.heightM = o.require<double>("height_m");
+      plan_.openings.push_back(op);
+    }
+  }
+
+  void panels(const ConfigNode& root) {
+    for (const ConfigNode& p : root.childArray("panels")) {
+      WallPanel panel;
+      panel.room = p.require<std::uint32_t>("room");
+      const std::string side = p.require<std::string>("side");
+      bool found = false;
+      for (Side s : {Side::South, Side::North, Side::West, Side::East})
+        if (side == sideName(s)) panel.side = s, found = true;
+      if (!found) p.fail("side", "unknown side '" + side + "'", "south, north, west or east");
+      const auto u = vec(p, "u", 2), z = vec(p, "z", 2);
+      panel.u0 = u[0];
+      panel.u1 = u[1];
+      panel.z0 = z[0];
+      panel.z1 = z[1];
+      panel.label = label(p, "label");
+      panel.material = material(p, "material");
+      plan_.panels.push_back(panel);
+    }
+  }
+
+  void items(const ConfigNode& root) {
+    for (const ConfigNode& i : root.childArray("items")) {
+      Item item;
+      item.room = i.require<std::uint32_t>("room");
+      item.label = label(i, "label");
+      for (const ConfigNode& p : i.childArray("parts")) {
+        Part part;
+        const auto lo = vec(p, "lo", 3), hi = vec(p, "hi", 3);
+        part.lo = Vec3(lo[0], lo[1], lo[2]);
+        part.hi = Vec3(hi[0], hi[1], hi[2]);
+        part.label = p.has("label") ? label(p, "label") : item.label;
+        part.material = material(p, "material");
+        item.parts.push_back(part);
+      }
+      plan_.items.push_back(std::move(item));
+    }
+  }
+
+ private:
+  // The plan's index of the library material `key` names (added on first use).
+  std::uint16_t material(const ConfigNode& node, const std::string& key) {
+    const auto name = node.require<std::string>(key);
+    if (!library_.contains(name)) node.fail(key, "unknown material '" + name + "'", "a material of " + library_.file());
+    for (std::size_t i = 0; i < plan_.materials.size(); ++i)
+      if (plan_.materials[i].name == name) return static_cast<std::uint16_t>(i);
+    plan_.materials.push_back(library_.get(name));
+    return static_cast<std::uint16_t>(plan_.materials.size() - 1);
+  }
+  static std::vector<double> vec(const ConfigNode& node, const std::string& key, std::size_t n) {
+    const auto v = node.require<std::vector<double>>(key);
+    if (v.size() != n) node.fail(key, "has " + std::to_string(v.size()) + " values", std::to_string(n) + " numbers");
+    return v;
+  }
+  static Label label(const ConfigNode& node, const std::string& key) {
+    try {
+      return labelFromName(node.require<std::string>(key));
+    } catch (const ConfigError&) {
+      throw;
+    } catch (const InputError& e) {
+      node.fail(key, e.message(), e.context().expected);
+    }
+  }
+
+  FloorPlan& plan_;
+  const MaterialLibrary& library_;
+};
+
+}  // namespace
+
 FloorPlan readPlanFile(const std::string& path, const MaterialLibrary& library) {
   const ConfigNode root = ConfigNode::parseFile(path);
   if (root.require<std::string>("format") != "batvision-plan")
@@ -325,87 +434,11 @@ FloorPlan readPlanFile(const std::string& path, const MaterialLibrary& library) 
   root.get("comment", "");
   FloorPlan plan;
   plan.name = root.require<std::string>("name");
-  auto material = [&](const ConfigNode& node, const std::string& key) -> std::uint16_t {
-    const auto name = node.require<std::string>(key);
-    if (!library.contains(name)) node.fail(key, "unknown material '" + name + "'", "a material of " + library.file());
-    for (std::size_t i = 0; i < plan.materials.size(); ++i)
-      if (plan.materials[i].name == name) return static_cast<std::uint16_t>(i);
-    plan.materials.push_back(library.get(name));
-    return static_cast<std::uint16_t>(plan.materials.size() - 1);
-  };
-  auto vec = [](const ConfigNode& node, const std::string& key, std::size_t n) {
-    const auto v = node.require<std::vector<double>>(key);
-    if (v.size() != n) node.fail(key, "has " + std::to_string(v.size()) + " values", std::to_string(n) + " numbers");
-    return v;
-  };
-  auto label = [](const ConfigNode& node, const std::string& key) {
-    try {
-      return labelFromName(node.require<std::string>(key));
-    } catch (const ConfigError&) {
-      throw;
-    } catch (const InputError& e) {
-      node.fail(key, e.message(), e.context().expected);
-    }
-  };
-  for (const ConfigNode& r : root.childArray("rooms")) {
-    Room room;
-    const std::string kind = r.require<std::string>("kind");
-    bool found = false;
-    for (RoomKind k : {RoomKind::Office, RoomKind::Corridor, RoomKind::Conference, RoomKind::OpenPlan, RoomKind::Lounge})
-      if (kind == roomKindName(k)) room.kind = k, found = true;
-    if (!found) r.fail("kind", "unknown room kind '" + kind + "'", "office, corridor, conference, open-plan or lounge");
-    const auto lo = vec(r, "lo", 2), hi = vec(r, "hi", 2);
-    room.rect = {Vec2(lo[0], lo[1]), Vec2(hi[0], hi[1])};
-    room.ceilingHeightM = r.require<double>("ceiling_height_m");
-    room.wallMaterial = material(r, "wall");
-    room.floorMaterial = material(r, "floor");
-    room.ceilingMaterial = material(r, "ceiling");
-    plan.rooms.push_back(room);
-  }
-  for (const ConfigNode& o : root.childArray("openings")) {
-    Opening op;
-    const auto rooms = o.require<std::vector<double>>("rooms");
-    if (rooms.size() != 2 || rooms[0] < 0 || rooms[1] < 0) o.fail("rooms", "needs two room indices");
-    op.roomA = static_cast<std::uint32_t>(rooms[0]);
-    op.roomB = static_cast<std::uint32_t>(rooms[1]);
-    const auto u = vec(o, "u", 2);
-    op.u0 = u[0];
-    op.u1 = u[1];
-    op.heightM = o.require<double>("height_m");
-    plan.openings.push_back(op);
-  }
-  for (const ConfigNode& p : root.childArray("panels")) {
-    WallPanel panel;
-    panel.room = p.require<std::uint32_t>("room");
-    const std::string side = p.require<std::string>("side");
-    bool found = false;
-    for (Side s : {Side::South, Side::North, Side::West, Side::East})
-      if (side == sideName(s)) panel.side = s, found = true;
-    if (!found) p.fail("side", "unknown side '" + side + "'", "south, north, west or east");
-    const auto u = vec(p, "u", 2), z = vec(p, "z", 2);
-    panel.u0 = u[0];
-    panel.u1 = u[1];
-    panel.z0 = z[0];
-    panel.z1 = z[1];
-    panel.label = label(p, "label");
-    panel.material = material(p, "material");
-    plan.panels.push_back(panel);
-  }
-  for (const ConfigNode& i : root.childArray("items")) {
-    Item item;
-    item.room = i.require<std::uint32_t>("room");
-    item.label = label(i, "label");
-    for (const ConfigNode& p : i.childArray("parts")) {
-      Part part;
-      const auto lo = vec(p, "lo", 3), hi = vec(p, "hi", 3);
-      part.lo = Vec3(lo[0], lo[1], lo[2]);
-      part.hi = Vec3(hi[0], hi[1], hi[2]);
-      part.label = p.has("label") ? label(p, "label") : item.label;
-      part.material = material(p, "material");
-      item.parts.push_back(part);
-    }
-    plan.items.push_back(std::move(item));
-  }
+  PlanReader reader(plan, library);
+  reader.rooms(root);
+  reader.openings(root);
+  reader.panels(root);
+  reader.items(root);
   root.finish();
   plan.validate(path);
   return plan;
