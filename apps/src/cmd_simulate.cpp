@@ -3,6 +3,7 @@
 // impulse responses, the two-ear recording, and the camera's depth and grayscale images, with
 // pictures of each for a person to check.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -52,6 +53,70 @@ RigPose parsePose(const std::string& text) {
   return pose;
 }
 
+// The pose: the one given (checked against the scene), or one sampled with the config's rules.
+RigPose choosePose(const std::string& given, const std::string& sceneName, const scenes::Scene& scene,
+                   const sim::SimulationConfig& config, std::uint64_t seed) {
+  scenes::PoseSamplerConfig poseConfig = config.poses;
+  poseConfig.count = 1;
+  const scenes::SceneQuery query(scene);
+  const scenes::PoseSampler sampler(query, poseConfig);
+  if (!given.empty()) {
+    const RigPose pose = parsePose(given);
+    const std::string why = sampler.whyInvalid(pose.headWorld);
+    if (!why.empty())
+      throw InputError("pose '" + given + "' in scene '" + sceneName + "': " + why, {"", "--pose", "a head position inside the scene"});
+    return pose;
+  }
+  const RigPose pose = sampler.sample(seed).at(0);
+  log::info("sampled pose {:.3f},{:.3f},{:.3f},{:.1f}", pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
+            radToDeg(pose.yawRadians));
+  return pose;
+}
+
+// The sample's files: the recording, the binaural and omnidirectional IRs (and the arrivals when
+// asked for), the depth EXR and the camera image.
+void writeSampleFiles(const std::string& out, const sim::SimulatedSample& s, const sim::SimulationConfig& config, std::uint64_t seed,
+                      bool arrivals) {
+  const sim::AudioBuffer omni =
+      sim::synthesizeImpulseResponse(s.propagation, config.acoustics.synthesis, s.binauralIr.frameCount(), seed);
+  const int rate = config.acoustics.synthesis.sampleRate;
+  sim::writeRecording(out + "/recording.wav", s.recording, config.recording.sensor);
+  sim::writeWav(out + "/binaural_ir.wav", s.binauralIr, sim::SampleFormat::Float32);
+  sim::writeWav(out + "/ir.wav", omni, sim::SampleFormat::Float32);
+  if (arrivals) sim::writeArrivalsCsv(out + "/arrivals.csv", s.propagation, rate);
+  io::ImageF depth;
+  depth.width = s.camera.width;
+  depth.height = s.camera.height;
+  depth.pixels = s.camera.depthM;
+  io::writeExrDepth(out + "/depth.exr", depth);
+  io::Image8 gray;
+  gray.width = s.camera.width;
+  gray.height = s.camera.height;
+  gray.channels = 1;
+  gray.pixels = s.camera.gray;
+  io::writePng(out + "/camera.png", gray);
+}
+
+// The run's one-paragraph summary: the scene, the pose, what the renderer did, the wall times
+// (set-up, the pose, the files, the files with the pictures) and the files written.
+void printSummary(const scenes::Scene& scene, const RigPose& pose, const sim::SimulatedSample& s, const std::string& out, bool arrivals,
+                  const std::array<double, 4>& wall) {
+  const sim::PropagationStats& st = s.propagation.stats;
+  std::printf(
+      "scene %s (%zu triangles), pose %.3f,%.3f,%.3f,%.1f: %zu arrivals (%llu specular paths, complete to order %d)\n"
+      "  propagation %.3f s (%.2f M Embree rays/s), binaural %.3f s, recording %.3f s, camera %.3f s; %zu clipped "
+      "samples\n"
+      "  wall: set-up %.2f s, the pose %.2f s, files %.2f s, and with the pictures beside them %.2f s\n"
+      "  wrote %s/{recording.wav,binaural_ir.wav,ir.wav,%sechogram.png,recording.png,binaural_ir.png,"
+      "depth.exr,depth.png,camera.png}\n",
+      scene.name.c_str(), scene.triangleCount(), pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
+      radToDeg(pose.yawRadians), s.propagation.arrivals.size(), static_cast<unsigned long long>(st.specularPaths),
+      st.specularCompleteOrder, s.timings.propagationSeconds, st.embreeQueries() / std::max(1e-9, st.seconds) / 1e6, s.timings.synthesisSeconds,
+      s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples, wall[0], wall[1],
+      wall[2], wall[3], out.c_str(),
+      arrivals ? "arrivals.csv," : "");
+}
+
 }  // namespace
 
 Command addSimulateCommand(CLI::App& app) {
@@ -85,22 +150,7 @@ Command addSimulateCommand(CLI::App& app) {
     const sim::SimulationConfig config = text.isFile ? sim::SimulationConfig::fromFile(options->config)
                                                      : sim::SimulationConfig::fromConfig(ConfigNode::parseString(text.text, text.source));
     const scenes::Scene scene = scenes::loadSceneDetailed(options->scene, importOptions(options->import)).scene;
-    RigPose pose;
-    scenes::PoseSamplerConfig poseConfig = config.poses;
-    poseConfig.count = 1;
-    const scenes::SceneQuery query(scene);
-    const scenes::PoseSampler sampler(query, poseConfig);
-    if (!options->pose.empty()) {
-      pose = parsePose(options->pose);
-      const std::string why = sampler.whyInvalid(pose.headWorld);
-      if (!why.empty())
-        throw InputError("pose '" + options->pose + "' in scene '" + options->scene + "': " + why,
-                         {"", "--pose", "a head position inside the scene"});
-    } else {
-      pose = sampler.sample(options->seed).at(0);
-      log::info("sampled pose {:.3f},{:.3f},{:.3f},{:.1f}", pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
-                radToDeg(pose.yawRadians));
-    }
+    const RigPose pose = choosePose(options->pose, options->scene, scene, config, options->seed);
     const sim::SimulationResources resources = sim::SimulationResources::load(config);
     const sim::Simulator simulator(scene, config, resources);
     const double setupSeconds = since(t0);
@@ -129,42 +179,12 @@ Command addSimulateCommand(CLI::App& app) {
     picture([&] { return dataset::depthFigure(s.camera.width, s.camera.height, s.camera.depthM, "Depth seen by the camera"); },
             out + "/depth.png");
 
-    const sim::AudioBuffer omni = sim::synthesizeImpulseResponse(s.propagation, config.acoustics.synthesis,
-                                                                 s.binauralIr.frameCount(), options->seed);
-    const int rate = config.acoustics.synthesis.sampleRate;
-    sim::writeRecording(out + "/recording.wav", s.recording, config.recording.sensor);
-    sim::writeWav(out + "/binaural_ir.wav", s.binauralIr, sim::SampleFormat::Float32);
-    sim::writeWav(out + "/ir.wav", omni, sim::SampleFormat::Float32);
-    if (options->arrivals) sim::writeArrivalsCsv(out + "/arrivals.csv", s.propagation, rate);
-    io::ImageF depth;
-    depth.width = s.camera.width;
-    depth.height = s.camera.height;
-    depth.pixels = s.camera.depthM;
-    io::writeExrDepth(out + "/depth.exr", depth);
-    io::Image8 gray;
-    gray.width = s.camera.width;
-    gray.height = s.camera.height;
-    gray.channels = 1;
-    gray.pixels = s.camera.gray;
-    io::writePng(out + "/camera.png", gray);
+    writeSampleFiles(out, s, config, options->seed, options->arrivals);
     const double filesSeconds = since(t2);
     for (auto& r : rendering) r.get();
     const double picturesSeconds = since(t2);
 
-    const sim::PropagationStats& st = s.propagation.stats;
-    std::printf(
-        "scene %s (%zu triangles), pose %.3f,%.3f,%.3f,%.1f: %zu arrivals (%llu specular paths, complete to order %d)\n"
-        "  propagation %.3f s (%.2f M Embree rays/s), binaural %.3f s, recording %.3f s, camera %.3f s; %zu clipped "
-        "samples\n"
-        "  wall: set-up %.2f s, the pose %.2f s, files %.2f s, and with the pictures beside them %.2f s\n"
-        "  wrote %s/{recording.wav,binaural_ir.wav,ir.wav,%sechogram.png,recording.png,binaural_ir.png,"
-        "depth.exr,depth.png,camera.png}\n",
-        scene.name.c_str(), scene.triangleCount(), pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
-        radToDeg(pose.yawRadians), s.propagation.arrivals.size(), static_cast<unsigned long long>(st.specularPaths),
-        st.specularCompleteOrder, s.timings.propagationSeconds, st.embreeQueries() / std::max(1e-9, st.seconds) / 1e6, s.timings.synthesisSeconds,
-        s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples, setupSeconds, poseSeconds,
-        filesSeconds, picturesSeconds, out.c_str(),
-        options->arrivals ? "arrivals.csv," : "");
+    printSummary(scene, pose, s, out, options->arrivals, {setupSeconds, poseSeconds, filesSeconds, picturesSeconds});
     return 0;
   };
   return {cli, run};
