@@ -34,3 +34,8 @@ endif()
 # sphere at 20 000 rays), interleaved in one process. Run: bv_bench_make_dataset [samples] [rounds]
 add_executable(bv_bench_make_dataset bench_make_dataset.cpp)
 target_link_libraries(bv_bench_make_dataset PRIVATE bv::warnings bv::dataset)
+
+# The cost of edge diffraction on the default office, against propagate() without it in the same
+# run. Run: bv_bench_diffraction [threads] [repetitions]
+add_executable(bv_bench_diffraction bench_diffraction.cpp)
+target_link_libraries(bv_bench_diffraction PRIVATE bv::warnings bv::sim bv::scenes)

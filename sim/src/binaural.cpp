@@ -293,7 +293,9 @@ struct BinauralRenderer::Impl::Render {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
           const Arrival& a = arrivals[i];
           rigDirections[i] = (rigFromWorld * a.directionWorld).normalized();
-          if (a.kind == ArrivalKind::Diffuse && !(a.delaySeconds < im.config.exactDiffuseUntilSeconds))
+          // Diffracted arrivals come a hundred or more per edge, each a short time bin: clustered.
+          if ((a.kind == ArrivalKind::Diffuse && !(a.delaySeconds < im.config.exactDiffuseUntilSeconds)) ||
+              a.kind == ArrivalKind::Diffracted)
             clusterIndex[i] = im.clusterOf(rigDirections[i]);
         }
       });

@@ -20,6 +20,7 @@ const char* kindName(ArrivalKind k) {
     case ArrivalKind::Direct: return "direct";
     case ArrivalKind::Specular: return "specular";
     case ArrivalKind::Diffuse: return "diffuse";
+    case ArrivalKind::Diffracted: return "diffracted";
   }
   return "?";
 }
@@ -87,7 +88,7 @@ plot::Figure echogramFigure(const Propagation& p, double durationSeconds, const 
     bins.push_back({1000 * (x + 0.5) * o.binSeconds, dbRe(e)});
   }
   for (const Arrival& a : p.arrivals) {
-    if (a.kind == ArrivalKind::Diffuse || a.delaySeconds >= durationSeconds) continue;
+    if (a.kind == ArrivalKind::Diffuse || a.kind == ArrivalKind::Diffracted || a.delaySeconds >= durationSeconds) continue;
     double e = 0;
     for (int b = 0; b < kBands; ++b) e += a.energy[b] / kBands;
     (a.kind == ArrivalKind::Direct ? direct : specular).push_back({1000 * a.delaySeconds, dbRe(e)});

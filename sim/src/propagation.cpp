@@ -76,6 +76,8 @@ void validate(const PropagationConfig& c) {
   within("air.temperature_c", c.air.temperatureC, -50.0, 60.0, "-50 ... 60 C");
   within("air.pressure_kpa", c.air.pressureKPa, 50.0, 120.0, "50 ... 120 kPa");
   if (c.threads < 0 || c.threads > 4096) fail("threads", "0 (all) ... 4096");
+  // From a tenth of a sample at 96 kHz to two samples at 44.1 kHz (coarser bins smooth the highest band).
+  within("diffraction_bin_s", c.diffractionBinSeconds, 1e-6, 5e-5, "1e-6 ... 5e-5 s");
 }
 
 namespace {
@@ -410,9 +412,11 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   RayBatches rays(ctx, result.late, grid ? &*grid : nullptr, call.calibration ? &*call.calibration : nullptr,
                   call.window ? &*call.window : nullptr);
   std::vector<SpecularPath> specular;
+  Arrivals diffracted;
   threads.run([&] {
     rays.traceAll();
     specular = enumerateSpecular(ctx, result.stats);
+    if (config.diffraction) diffracted = diffractedArrivals(ctx, result.stats);
   });
   rays.addStats(result.stats);
   std::vector<SpecularPath> proposed = rays.takeProposed();
@@ -435,10 +439,11 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
     calibrateLevels(*call.calibration, result.late, statistical);
   }
 
-  // All arrivals sorted by delay, stably over the order direct, statistical, image sources.
+  // All arrivals sorted by delay, stably over the order direct, statistical, image sources, diffracted.
   std::vector<const Arrivals*> runs{&result.arrivals};
   runs.insert(runs.end(), statistical.begin(), statistical.end());
   runs.push_back(&specularArrivals);
+  runs.push_back(&diffracted);
   result.arrivals = mergeByDelay(runs, threads);
   smoothLateField(result.late, config.lateSmoothing);
   result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

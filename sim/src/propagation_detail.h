@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "bv/sim/diffraction.h"
 #include "bv/sim/propagation.h"
 #include "secondary_calibration.h"
 #include "weight_window.h"
@@ -162,5 +163,23 @@ bool validateSpecular(const Context& ctx, const PlaneSequence& seq, SpecularPath
 int completeOrderFor(std::size_t planeCount, const PropagationConfig& cfg);
 // Every valid image-source path up to ctx.completeOrder, in a fixed order whatever the threads.
 std::vector<SpecularPath> enumerateSpecular(const Context& ctx, PropagationStats& stats);
+
+// The scene's diffracting edges (scene_edges.cpp): a mesh edge shared by two triangles of two
+// planes, turning by more than kMinEdgeTurnDegrees to a convex wedge (exterior angle above
+// 180 + that), at least kMinEdgeLength long, with no third surface along its middle (within
+// kEdgeContactMetres): a box's edge, a door frame, a pillar's corner; not where a box stands on
+// the floor or a desk against a wall (those corners are concave, the image sources' part), nor
+// the shallow turns of a tessellated curve.
+constexpr double kMinEdgeTurnDegrees = 20.0;
+constexpr double kMinEdgeLength = 1e-3;      // metres
+constexpr double kEdgeContactMetres = 1e-3;
+std::vector<Wedge> findWedges(const scenes::Scene& scene, const std::vector<AcousticScene::Plane>& planes,
+                              const std::vector<std::uint32_t>& planeOf);
+
+// An edge's response ends where its bins fall below this fraction of its largest (amplitude; -60 dB).
+constexpr double kDiffractionFloor = 1e-3;
+// The first-order diffracted arrivals of every wedge that the source and the receiver see
+// (diffraction_paths.cpp), sorted by delay; in a fixed order whatever the threads.
+Arrivals diffractedArrivals(const Context& ctx, PropagationStats& stats);
 
 }  // namespace bv::sim::detail

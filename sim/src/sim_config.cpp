@@ -42,6 +42,9 @@ namespace bv::sim {
 //   receiver_radius_m    metres    0.3     receiver sphere of late_estimator receiver_sphere; shrinks
 //                                          to the distance of the nearest surface
 //   direct               bool      true    include the direct sound
+//   diffraction          bool      true    first-order edge diffraction (BTM) of the scene's convex
+//                                          edges (propagation.h, diffraction.h)
+//   diffraction_bin_s    seconds   1e-5    time bins of the diffracted responses, 1e-6 ... 5e-5
 //   air.temperature_c    Celsius   20      speed of sound and air absorption
 //   air.humidity_percent percent   50      relative humidity (air absorption)
 //   air.pressure_kpa     kPa       101.325 ambient pressure (air absorption)
@@ -84,6 +87,8 @@ SimConfig readKeys(const ConfigNode& node) {
   else
     node.fail("late_estimator", "unknown estimator '" + estimator + "'", "secondary_sources or receiver_sphere");
   p.direct = node.get("direct", p.direct);
+  p.diffraction = node.get("diffraction", p.diffraction);
+  p.diffractionBinSeconds = node.get("diffraction_bin_s", p.diffractionBinSeconds);
 
   const ConfigNode air = node.child("air");
   p.air.temperatureC = air.get("temperature_c", p.air.temperatureC);

@@ -9,7 +9,8 @@
 
 namespace bv::sim {
 
-enum class ArrivalKind : std::uint8_t { Direct, Specular, Diffuse };
+// Diffracted: one time bin of an edge's first-order diffraction (PropagationConfig::diffraction).
+enum class ArrivalKind : std::uint8_t { Direct, Specular, Diffuse, Diffracted };
 
 struct Arrival {
   double delaySeconds = 0.0;  // propagation time from the speaker to the head centre

@@ -8,7 +8,8 @@
 // filter h_b (BandFilterBank). Binaurally, ear e receives
 //   y_e = sum_b h_b * Z_eb,   Z_eb = sum_arrivals sign sqrt(E_b) HRIR_e(direction)(t - delay)
 // so the band filters run once per ear and band, never per arrival or per direction.
-//  - Direct and specular arrivals (and diffuse ones before `exactDiffuseUntilSeconds`) get the
+//  - Direct and specular arrivals (and diffuse ones before `exactDiffuseUntilSeconds`; never the
+//    many short bins of diffracted ones, which are clustered) get the
 //    interpolated HRIR of their exact direction: the interpolated onset delay of each ear is
 //    added to the arrival's own fractional delay, and the delay-aligned interpolated shape is
 //    deposited into Z_eb.

@@ -40,6 +40,7 @@
 #include "bv/scenes/scene.h"
 #include "bv/sim/acoustics.h"
 #include "bv/sim/arrival.h"
+#include "bv/sim/diffraction.h"
 #include "bv/sim/raytracer.h"
 
 namespace bv::sim {
@@ -117,6 +118,13 @@ struct PropagationConfig {
   // same rays (bench/bench_time_to_error.cpp).
   double receiverRadiusMetres = 0.3;
   bool direct = true;                  // include the direct path
+  // First-order edge diffraction (bv/sim/diffraction.h): every convex edge of the scene
+  // (AcousticScene::wedges()) that the source and the receiver see adds its BTM response as
+  // Diffracted arrivals, integrated over bins of diffractionBinSeconds. The faces are taken as
+  // rigid; the sound diffracted by more than one edge, or reflected before or after, is left out.
+  // On the default office it costs 4-8 % of the propagation time (bench/bench_diffraction.cpp).
+  bool diffraction = true;
+  double diffractionBinSeconds = 1e-5;  // 10 us: the bins' smoothing costs < 0.15 dB at 11 kHz
   AirState air;
   bool airAbsorption = true;
   int threads = 0;                     // 0: all hardware threads
@@ -151,11 +159,13 @@ struct PropagationStats {
   std::uint64_t validationRays = 0;   // image-source validation queries
   std::uint64_t candidatesTested = 0; // plane sequences validated
   std::uint64_t splitRays = 0;        // copies made by the weight window
+  std::uint64_t diffractionRays = 0;  // edge visibility queries
+  std::uint64_t diffractingEdges = 0; // edges that contributed diffracted arrivals
   std::uint64_t specularPaths = 0;    // distinct valid image-source paths
   int specularCompleteOrder = 0;      // image-source paths up to this order were enumerated exhaustively
   double receiverRadiusMetres = 0.0;  // the receiver sphere used: the config's, or the distance to the nearest surface if less
   double seconds = 0.0;               // wall time of the propagation
-  std::uint64_t embreeQueries() const { return closestHitRays + shadowRays + validationRays; }
+  std::uint64_t embreeQueries() const { return closestHitRays + shadowRays + validationRays + diffractionRays; }
 };
 
 struct Propagation {
@@ -184,6 +194,8 @@ class AcousticScene {
   };
   const std::vector<Plane>& planes() const { return planes_; }
   std::uint32_t planeOf(std::uint32_t triangle) const { return planeOfTriangle_[triangle]; }
+  // The convex edges that diffract (PropagationConfig::diffraction), in a fixed order.
+  const std::vector<Wedge>& wedges() const { return wedges_; }
 
   // A convex room (every vertex on one side of every plane, within 1e-6 m; a shoebox), for which
   // propagate() finds a ray's next wall by intersecting the few planes (its point checked to lie
@@ -201,6 +213,7 @@ class AcousticScene {
   RayTracer tracer_;
   std::vector<Plane> planes_;
   std::vector<std::uint32_t> planeOfTriangle_;
+  std::vector<Wedge> wedges_;
   bool convex_ = false;
   std::vector<double> innerSign_;  // per plane: the side (+1 / -1) the room lies on
   struct InwardPlane {               // a convex room's plane, normal pointing into the room
