@@ -115,7 +115,7 @@ bool convexSides(const scenes::Scene& scene, const std::vector<AcousticScene::Pl
 AcousticScene::AcousticScene(const EmbreeDevice& device, const scenes::Scene& scene) : tracer_(device, scene) {
   refuseTransmission(scene);
   groupIntoPlanes(scene, planes_, planeOfTriangle_);
-  wedges_ = detail::findWedges(scene, planes_, planeOfTriangle_);
+  wedges_ = detail::findWedges(scene, tracer_, planeOfTriangle_);
   convex_ = convexSides(scene, planes_, innerSign_);
   if (convex_) {
     for (std::size_t p = 0; p < planes_.size(); ++p)

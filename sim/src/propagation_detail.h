@@ -166,15 +166,13 @@ std::vector<SpecularPath> enumerateSpecular(const Context& ctx, PropagationStats
 
 // The scene's diffracting edges (scene_edges.cpp): a mesh edge shared by two triangles of two
 // planes, turning by more than kMinEdgeTurnDegrees to a convex wedge (exterior angle above
-// 180 + that), at least kMinEdgeLength long, with no third surface along its middle (within
-// kEdgeContactMetres): a box's edge, a door frame, a pillar's corner; not where a box stands on
-// the floor or a desk against a wall (those corners are concave, the image sources' part), nor
-// the shallow turns of a tessellated curve.
+// 180 + that), at least kMinEdgeLength long, with no third surface along its middle (the air
+// 2 mm about it probed with two short segments): a box's edge, a door frame, a pillar's corner;
+// not where a box stands on the floor or a desk against a wall (those corners are concave, the
+// image sources' part), nor the shallow turns of a tessellated curve. O(T log T) for T triangles.
 constexpr double kMinEdgeTurnDegrees = 20.0;
 constexpr double kMinEdgeLength = 1e-3;      // metres
-constexpr double kEdgeContactMetres = 1e-3;
-std::vector<Wedge> findWedges(const scenes::Scene& scene, const std::vector<AcousticScene::Plane>& planes,
-                              const std::vector<std::uint32_t>& planeOf);
+std::vector<Wedge> findWedges(const scenes::Scene& scene, const RayTracer& tracer, const std::vector<std::uint32_t>& planeOf);
 
 // An edge's response ends where its bins fall below this fraction of its largest (amplitude; -60 dB).
 constexpr double kDiffractionFloor = 1e-3;

@@ -3,63 +3,62 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <map>
 
 #include "propagation_detail.h"
 
 namespace bv::sim::detail {
 namespace {
 
-// Whether `p` lies on a triangle of `plane` other than `t1` and `t2` (within `tol` metres of the
-// plane and inside the triangle by the same margin).
-bool onPlaneTriangles(const scenes::Scene& scene, const AcousticScene::Plane& plane, const Vec3& p, double tol,
-                      std::uint32_t t1, std::uint32_t t2) {
-  if (std::abs(plane.normal.dot(p) - plane.offset) > tol) return false;
-  for (std::uint32_t t : plane.triangles) {
-    if (t == t1 || t == t2) continue;
-    const auto& tri = scene.triangles[t];
-    const Vec3 a = scene.vertex(tri[0]), b = scene.vertex(tri[1]), c = scene.vertex(tri[2]);
-    bool inside = true;
-    for (int k = 0; k < 3 && inside; ++k) {
-      const Vec3& u = k == 0 ? a : k == 1 ? b : c;
-      const Vec3& v = k == 0 ? b : k == 1 ? c : a;
-      const Vec3 side = (v - u).cross(plane.normal);  // perpendicular to the side, in the plane
-      const double len = side.norm();
-      if (len == 0) {
-        inside = false;
-        break;
-      }
-      const Vec3& other = k == 0 ? c : k == 1 ? a : b;
-      const double sign = side.dot(other - u) >= 0 ? 1.0 : -1.0;  // the triangle's inner side
-      inside = sign * side.dot(p - u) / len >= -tol;
-    }
-    if (inside) return true;
-  }
-  return false;
+// How far off the edge the air around it is probed, and at what angle from each face.
+constexpr double kProbeMetres = 2e-3;
+constexpr double kProbeAngle = 0.25;  // radians: 0.5 mm off the face at 2 mm
+
+// Whether another surface runs along the edge's middle (a box on the floor, a desk against a wall,
+// coplanar with a face or not): it closes the wedge, and the corner it makes is concave, the image
+// sources' part. Two short segments in the air about the edge, from the bisector to just off each
+// face (each within the exterior angle, so they cross neither face), meet such a surface.
+bool closedByAnotherSurface(const RayTracer& tracer, const Wedge& w) {
+  const Vec3 mid = w.point(0.5 * w.length);
+  auto around = [&](double theta) { return Vec3(mid + kProbeMetres * (std::cos(theta) * w.face1 + std::sin(theta) * w.normal1)); };
+  const Vec3 bisector = around(0.5 * w.exteriorAngle);
+  return !tracer.segmentClear(bisector, around(kProbeAngle), 1e-5) ||
+         !tracer.segmentClear(bisector, around(w.exteriorAngle - kProbeAngle), 1e-5);
 }
 
 }  // namespace
 
-std::vector<Wedge> findWedges(const scenes::Scene& scene, const std::vector<AcousticScene::Plane>& planes,
-                              const std::vector<std::uint32_t>& planeOf) {
+std::vector<Wedge> findWedges(const scenes::Scene& scene, const RayTracer& tracer, const std::vector<std::uint32_t>& planeOf) {
+  // Every triangle side, keyed by its ends' positions (ordered), sorted: a shared edge's two uses
+  // are neighbours.
   using Point = std::array<float, 3>;
   struct Use {
+    Point lo, hi;
     std::uint32_t triangle;
-    int corner;  // the edge runs from corner to corner + 1 of the triangle
+    int corner;  // the side runs from corner to corner + 1 of the triangle
   };
-  std::map<std::pair<Point, Point>, std::vector<Use>> edges;
+  std::vector<Use> sides;
+  sides.reserve(3 * scene.triangleCount());
   for (std::uint32_t t = 0; t < scene.triangleCount(); ++t)
     for (int k = 0; k < 3; ++k) {
       const scenes::Vertex& a = scene.vertices[scene.triangles[t][k]];
       const scenes::Vertex& b = scene.vertices[scene.triangles[t][(k + 1) % 3]];
       Point pa{a.x, a.y, a.z}, pb{b.x, b.y, b.z};
       if (pb < pa) std::swap(pa, pb);
-      edges[{pa, pb}].push_back({t, k});
+      sides.push_back({pa, pb, t, k});
     }
+  auto sameEdge = [](const Use& x, const Use& y) { return x.lo == y.lo && x.hi == y.hi; };
+  std::sort(sides.begin(), sides.end(), [](const Use& x, const Use& y) {
+    return x.lo != y.lo ? x.lo < y.lo : x.hi != y.hi ? x.hi < y.hi : x.triangle < y.triangle;
+  });
   const double minTurn = kMinEdgeTurnDegrees * kPi / 180.0;
   std::vector<Wedge> wedges;
-  for (const auto& [key, uses] : edges) {
-    if (uses.size() != 2) continue;  // an open or a non-manifold edge
+  for (std::size_t i = 0; i < sides.size();) {
+    std::size_t j = i + 1;
+    while (j < sides.size() && sameEdge(sides[i], sides[j])) ++j;
+    const std::size_t count = j - i;
+    const Use* uses = &sides[i];
+    i = j;
+    if (count != 2) continue;  // an open or a non-manifold edge
     const std::uint32_t t1 = uses[0].triangle, t2 = uses[1].triangle;
     if (planeOf[t1] == planeOf[t2]) continue;  // inside one flat face
     const auto& tri1 = scene.triangles[t1];
@@ -86,13 +85,7 @@ std::vector<Wedge> findWedges(const scenes::Scene& scene, const std::vector<Acou
     if (angle < 0) angle += 2.0 * kPi;
     if (!(angle > kPi + minTurn)) continue;  // flat, nearly flat or concave: the image sources' part
     w.exteriorAngle = angle;
-    // Another surface along the edge (a box on the floor, a desk against a wall; coplanar with a
-    // face or not) closes the wedge: the corner it makes is concave and its sound the image sources'.
-    const Vec3 mid = a + 0.5 * w.length * w.direction;
-    bool touched = false;
-    for (std::size_t p = 0; p < planes.size() && !touched; ++p)
-      touched = onPlaneTriangles(scene, planes[p], mid, kEdgeContactMetres, t1, t2);
-    if (!touched) wedges.push_back(w);
+    if (!closedByAnotherSurface(tracer, w)) wedges.push_back(w);
   }
   return wedges;
 }
