@@ -234,14 +234,20 @@ std::array<double, kBands.size()> renderedLevels(const Propagation& p) {
   return levels;
 }
 
+// The source beside the box: it sees the vertical edge at (0.5, 0.5) and the face y = 0.5.
+Source besideTheBox() {
+  Source s;
+  s.positionWorld = Vec3(-1.5, 1.0, 1.0);
+  return s;
+}
+
 TEST(EdgeDiffraction, RenderedLevelHasNoStepBehindABox) {
-  // A 1 x 1 x 2 m box; the source sees its vertical edge at (0.5, 0.5) and receivers 1 m beyond
-  // it step across the edge's shadow boundary (at -14.04 degrees about it) half a degree apart.
+  // A 1 x 1 x 2 m box; receivers 1 m beyond its vertical edge at (0.5, 0.5) step across the edge's
+  // shadow boundary (at -14.04 degrees about it) half a degree apart.
   const EmbreeDevice device;
   const scenes::Scene box = boxScene(false);
   const AcousticScene scene(device, box);
-  Source source;
-  source.positionWorld = Vec3(-1.5, 1.0, 1.0);
+  const Source source = besideTheBox();
   PropagationConfig cfg;
   cfg.rays = 1;
   cfg.durationSeconds = 0.03;
@@ -271,16 +277,14 @@ TEST(EdgeDiffraction, DiffractedArrivalsAreTheSameForAnyThreadCount) {
   const EmbreeDevice device;
   const scenes::Scene box = boxScene(true);
   const AcousticScene scene(device, box);
-  Source source;
-  source.positionWorld = Vec3(-1.5, 1.0, 1.0);
   PropagationConfig cfg;
   cfg.rays = 300;
   cfg.durationSeconds = 0.05;
   cfg.diffraction = true;
   cfg.threads = 1;
-  const Propagation one = propagate(scene, source, Vec3(1.4, -0.6, 0.8), cfg);
+  const Propagation one = propagate(scene, besideTheBox(), Vec3(1.4, -0.6, 0.8), cfg);
   cfg.threads = 2;
-  const Propagation two = propagate(scene, source, Vec3(1.4, -0.6, 0.8), cfg);
+  const Propagation two = propagate(scene, besideTheBox(), Vec3(1.4, -0.6, 0.8), cfg);
   ASSERT_EQ(one.arrivals.size(), two.arrivals.size());
   std::size_t diffracted = 0;
   for (std::size_t i = 0; i < one.arrivals.size(); ++i) {

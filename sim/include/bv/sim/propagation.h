@@ -122,7 +122,7 @@ struct PropagationConfig {
   // (AcousticScene::wedges()) that the source and the receiver see adds its BTM response as
   // Diffracted arrivals, integrated over bins of diffractionBinSeconds. The faces are taken as
   // rigid; the sound diffracted by more than one edge, or reflected before or after, is left out.
-  // On the default office it costs 4-8 % of the propagation time (bench/bench_diffraction.cpp).
+  // On the default office it costs 4-13 % of the propagation time (bench/bench_diffraction.cpp).
   bool diffraction = true;
   double diffractionBinSeconds = 1e-5;  // 10 us: the bins' smoothing costs < 0.15 dB at 11 kHz
   AirState air;
