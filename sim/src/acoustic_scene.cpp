@@ -2,7 +2,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <map>
 #include <string>
 #include <unordered_map>
 
@@ -24,17 +23,13 @@ Vec3 canonicalSign(const Vec3& n) {
 // Whether every edge of the mesh, by its ends' positions, is shared by exactly two triangles: a
 // closed surface without holes, T-junctions or dangling faces.
 bool closedMesh(const scenes::Scene& scene) {
-  using Point = std::array<float, 3>;
-  std::map<std::pair<Point, Point>, int> edges;
-  for (const scenes::Triangle& t : scene.triangles)
-    for (int k = 0; k < 3; ++k) {
-      const scenes::Vertex& a = scene.vertices[t[k]];
-      const scenes::Vertex& b = scene.vertices[t[(k + 1) % 3]];
-      Point pa{a.x, a.y, a.z}, pb{b.x, b.y, b.z};
-      if (pb < pa) std::swap(pa, pb);
-      ++edges[{pa, pb}];
-    }
-  return std::all_of(edges.begin(), edges.end(), [](const auto& e) { return e.second == 2; });
+  const std::vector<detail::MeshSide> sides = detail::sortedSides(scene);
+  for (std::size_t i = 0; i < sides.size();) {
+    const std::size_t j = detail::sameEdgeRun(sides, i);
+    if (j - i != 2) return false;
+    i = j;
+  }
+  return true;
 }
 
 // Sound through partitions is not modelled: a material that would pass some is refused, never

@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "propagation_detail.h"
@@ -45,7 +46,7 @@ Arrivals wedgeArrivals(const Context& ctx, const Wedge& w, std::uint64_t& rays) 
   Arrivals out;
   for (const EdgeResponseBin& bin : edgeResponse(w, s, r, ctx.c, cfg)) {
     const int j = std::min(pieces - 1, static_cast<int>(bin.z / w.length * pieces));
-    if (!seen[std::max(0, j)] || bin.amplitude == 0.0) continue;
+    if (!seen[j] || bin.amplitude == 0.0) continue;  // bin.z lies on the edge, [0, length]
     const Vec3 p = w.point(bin.z);
     const Vec3 toEdge = p - s;
     const double m = toEdge.norm(), l = (r - p).norm();

@@ -164,6 +164,18 @@ int completeOrderFor(std::size_t planeCount, const PropagationConfig& cfg);
 // Every valid image-source path up to ctx.completeOrder, in a fixed order whatever the threads.
 std::vector<SpecularPath> enumerateSpecular(const Context& ctx, PropagationStats& stats);
 
+// Every triangle side keyed by its ends' positions (ordered), sorted by them (then by triangle):
+// the uses of one mesh edge are neighbours. sameEdgeRun(sides, i) is the end of the run of sides
+// that share side i's edge.
+struct MeshSide {
+  using Point = std::array<float, 3>;
+  Point lo, hi;
+  std::uint32_t triangle;
+  int corner;  // the side runs from corner to corner + 1 of the triangle
+};
+std::vector<MeshSide> sortedSides(const scenes::Scene& scene);
+std::size_t sameEdgeRun(const std::vector<MeshSide>& sides, std::size_t i);
+
 // The scene's diffracting edges (scene_edges.cpp): a mesh edge shared by two triangles of two
 // planes, turning by more than kMinEdgeTurnDegrees to a convex wedge (exterior angle above
 // 180 + that), at least kMinEdgeLength long, with no third surface along its middle (the air

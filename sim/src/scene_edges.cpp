@@ -27,36 +27,37 @@ bool closedByAnotherSurface(const RayTracer& tracer, const Wedge& w) {
 
 }  // namespace
 
-std::vector<Wedge> findWedges(const scenes::Scene& scene, const RayTracer& tracer, const std::vector<std::uint32_t>& planeOf) {
-  // Every triangle side, keyed by its ends' positions (ordered), sorted: a shared edge's two uses
-  // are neighbours.
-  using Point = std::array<float, 3>;
-  struct Use {
-    Point lo, hi;
-    std::uint32_t triangle;
-    int corner;  // the side runs from corner to corner + 1 of the triangle
-  };
-  std::vector<Use> sides;
+std::vector<MeshSide> sortedSides(const scenes::Scene& scene) {
+  std::vector<MeshSide> sides;
   sides.reserve(3 * scene.triangleCount());
   for (std::uint32_t t = 0; t < scene.triangleCount(); ++t)
     for (int k = 0; k < 3; ++k) {
       const scenes::Vertex& a = scene.vertices[scene.triangles[t][k]];
       const scenes::Vertex& b = scene.vertices[scene.triangles[t][(k + 1) % 3]];
-      Point pa{a.x, a.y, a.z}, pb{b.x, b.y, b.z};
+      MeshSide::Point pa{a.x, a.y, a.z}, pb{b.x, b.y, b.z};
       if (pb < pa) std::swap(pa, pb);
       sides.push_back({pa, pb, t, k});
     }
-  auto sameEdge = [](const Use& x, const Use& y) { return x.lo == y.lo && x.hi == y.hi; };
-  std::sort(sides.begin(), sides.end(), [](const Use& x, const Use& y) {
+  std::sort(sides.begin(), sides.end(), [](const MeshSide& x, const MeshSide& y) {
     return x.lo != y.lo ? x.lo < y.lo : x.hi != y.hi ? x.hi < y.hi : x.triangle < y.triangle;
   });
+  return sides;
+}
+
+std::size_t sameEdgeRun(const std::vector<MeshSide>& sides, std::size_t i) {
+  std::size_t j = i + 1;
+  while (j < sides.size() && sides[j].lo == sides[i].lo && sides[j].hi == sides[i].hi) ++j;
+  return j;
+}
+
+std::vector<Wedge> findWedges(const scenes::Scene& scene, const RayTracer& tracer, const std::vector<std::uint32_t>& planeOf) {
+  const std::vector<MeshSide> sides = sortedSides(scene);
   const double minTurn = kMinEdgeTurnDegrees * kPi / 180.0;
   std::vector<Wedge> wedges;
   for (std::size_t i = 0; i < sides.size();) {
-    std::size_t j = i + 1;
-    while (j < sides.size() && sameEdge(sides[i], sides[j])) ++j;
+    const std::size_t j = sameEdgeRun(sides, i);
     const std::size_t count = j - i;
-    const Use* uses = &sides[i];
+    const MeshSide* uses = &sides[i];
     i = j;
     if (count != 2) continue;  // an open or a non-manifold edge
     const std::uint32_t t1 = uses[0].triangle, t2 = uses[1].triangle;
