@@ -19,35 +19,54 @@ namespace bv::testing {
 
 using SchemaJson = nlohmann::ordered_json;
 
+// One step from the root: an object's key, then an element's index where the key holds an array
+// of objects.
+struct SchemaStep {
+  std::string key;
+  long index = -1;
+};
+
 struct SchemaKey {
-  std::vector<std::string> path;  // object keys from the root
-  SchemaJson value;               // the default
+  std::vector<SchemaStep> path;  // from the root
+  SchemaJson value;              // the default
+  // The key's path as the parsers name it: rooms[0].lo, triangles.material.
   std::string dotted() const {
     std::string s;
-    for (const auto& p : path) s += (s.empty() ? "" : ".") + p;
+    for (const auto& p : path) {
+      s += (s.empty() ? "" : ".") + p.key;
+      if (p.index >= 0) s += "[" + std::to_string(p.index) + "]";
+    }
     return s;
   }
 };
 
-// Every leaf of an effective config: a scalar, or an array of scalars (one key). Arrays of
-// objects are walked through their first element only where the default has one.
-inline void schemaLeaves(const SchemaJson& j, std::vector<std::string>& path, std::vector<SchemaKey>& out) {
+// Every leaf of an effective config: a scalar, or an array of scalars (one key). An array of
+// objects is walked through its first element (every element is read by the same code).
+inline void schemaLeaves(const SchemaJson& j, std::vector<SchemaStep>& path, std::vector<SchemaKey>& out) {
   for (auto it = j.begin(); it != j.end(); ++it) {
-    path.push_back(it.key());
-    if (it->is_object())
+    if (it->is_object()) {
+      path.push_back({it.key()});
       schemaLeaves(*it, path, out);
-    else if (!(it->is_array() && !it->empty() && it->front().is_object()))
+    } else if (it->is_array() && !it->empty() && it->front().is_object()) {
+      path.push_back({it.key(), 0});
+      schemaLeaves(it->front(), path, out);
+    } else {
+      path.push_back({it.key()});
       out.push_back({path, *it});
+    }
     path.pop_back();
   }
 }
 
-// The config with `key` set to `value` (every other key absent: its default).
-inline SchemaJson withKey(const SchemaKey& key, const SchemaJson& value) {
-  SchemaJson root = SchemaJson::object();
+// `base` with `key` set to `value` (every other key as base has it; absent: its default).
+inline SchemaJson withKey(const SchemaJson& base, const SchemaKey& key, const SchemaJson& value) {
+  SchemaJson root = base;
   SchemaJson* at = &root;
-  for (std::size_t i = 0; i + 1 < key.path.size(); ++i) at = &(*at)[key.path[i]];
-  (*at)[key.path.back()] = value;
+  for (std::size_t i = 0; i + 1 < key.path.size(); ++i) {
+    at = &(*at)[key.path[i].key];
+    if (key.path[i].index >= 0) at = &(*at)[static_cast<std::size_t>(key.path[i].index)];
+  }
+  (*at)[key.path.back().key] = value;
   return root;
 }
 
@@ -72,22 +91,24 @@ inline std::vector<std::pair<std::string, std::string>> badValues(const SchemaJs
   return bad;
 }
 
-// Walks every key `parse` reads from an empty config named `source`; `skip` lists keys whose
-// bad values another test covers (none should be needed).
+// Walks every key `parse` reads from `baseText` (a valid document of the type; "{}" where every key
+// has a default), the document named `source`; `skip` lists keys that hold no value to range (a
+// file's "format" tag checked by name, say) - each with its reason at the call.
 inline void walkSchema(const std::string& source, const std::function<void(const ConfigNode&)>& parse,
-                       const std::vector<std::string>& skip = {}) {
-  const ConfigNode empty = ConfigNode::parseString("{}", source);
-  parse(empty);
+                       const std::vector<std::string>& skip = {}, const std::string& baseText = "{}") {
+  const ConfigNode valid = ConfigNode::parseString(baseText, source);
+  parse(valid);
+  const SchemaJson base = SchemaJson::parse(baseText);
   std::vector<SchemaKey> keys;
-  std::vector<std::string> path;
-  schemaLeaves(SchemaJson::parse(empty.dumpEffective()), path, keys);
+  std::vector<SchemaStep> path;
+  schemaLeaves(SchemaJson::parse(valid.dumpEffective()), path, keys);
   ASSERT_GT(keys.size(), 3u) << source << ": the effective config lists too few keys to be its schema";
   int tried = 0;
   for (const SchemaKey& key : keys) {
     const std::string dotted = key.dotted();
     if (std::find(skip.begin(), skip.end(), dotted) != skip.end()) continue;
     for (const auto& [label, text] : badValues(key.value)) {
-      const SchemaJson config = withKey(key, SchemaJson::parse(text));
+      const SchemaJson config = withKey(base, key, SchemaJson::parse(text));
       std::string message = "(accepted)";
       try {
         parse(ConfigNode::parseString(config.dump(), source));
@@ -101,9 +122,10 @@ inline void walkSchema(const std::string& source, const std::function<void(const
           << dotted << " = " << label << " (" << text << "): " << message;
     }
     // A duplicate of the key is refused by the parser, naming it.
-    std::string twice = withKey(key, key.value).dump();
-    const std::string member = "\"" + key.path.back() + "\":" + key.value.dump();
-    twice.insert(twice.find(member) + member.size(), "," + member);
+    const std::string marker = "\"" + key.path.back().key + "\":\"@@bv-schema-duplicate@@\"";
+    std::string twice = withKey(base, key, "@@bv-schema-duplicate@@").dump();
+    const std::string member = "\"" + key.path.back().key + "\":" + key.value.dump();
+    twice.replace(twice.find(marker), marker.size(), member + "," + member);
     std::string message = "(accepted)";
     try {
       parse(ConfigNode::parseString(twice, source));

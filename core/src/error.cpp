@@ -1,5 +1,7 @@
 #include "bv/core/error.h"
 
+#include <cstdio>
+
 namespace bv {
 
 std::string formatError(const std::string& message, const ErrorContext& context) {
@@ -21,6 +23,16 @@ Error::Error(const std::string& message, ErrorContext context)
 }  // namespace bv
 
 #include "bv/core/check.h"
+
+namespace bv {
+
+std::string formatNumber(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+}  // namespace bv
 
 namespace bv::detail {
 

@@ -59,8 +59,9 @@ std::string dataDirectory() {
 std::string defaultMaterialLibraryPath() { return dataDirectory() + "/materials.json"; }
 std::string defaultMappingPath() { return dataDirectory() + "/material_mapping.json"; }
 
-MaterialLibrary MaterialLibrary::load(const std::string& path) {
-  const ConfigNode root = ConfigNode::parseFile(path);
+MaterialLibrary MaterialLibrary::load(const std::string& path) { return fromConfig(ConfigNode::parseFile(path)); }
+
+MaterialLibrary MaterialLibrary::fromConfig(const ConfigNode& root) {
   if (root.require<std::string>("format") != "batvision-materials")
     root.fail("format", "is not a batvision material library", "\"batvision-materials\"");
   if (root.require<int>("version") != 1) root.fail("version", "unsupported version", "1");
@@ -72,7 +73,7 @@ MaterialLibrary MaterialLibrary::load(const std::string& path) {
   for (const std::string& key : sources.keys()) sourceText[key] = sources.require<std::string>(key);
 
   MaterialLibrary lib;
-  lib.file_ = path;
+  lib.file_ = root.file();
   for (const auto& [name, m] : root.child("materials").members()) {
     Material mat;
     mat.name = name;
@@ -148,13 +149,16 @@ Material jitterMaterial(const Material& base, const MaterialJitter& jitter, Rng&
 }
 
 MaterialMapping MaterialMapping::load(const std::string& path, const MaterialLibrary& library) {
-  const ConfigNode root = ConfigNode::parseFile(path);
+  return fromConfig(ConfigNode::parseFile(path), library);
+}
+
+MaterialMapping MaterialMapping::fromConfig(const ConfigNode& root, const MaterialLibrary& library) {
   if (root.require<std::string>("format") != "batvision-material-mapping")
     root.fail("format", "is not a batvision material mapping", "\"batvision-material-mapping\"");
   if (root.require<int>("version") != 1) root.fail("version", "unsupported version", "1");
   root.get("comment", "");
   MaterialMapping mapping;
-  mapping.file_ = path;
+  mapping.file_ = root.file();
   for (const Material& m : library.materials()) mapping.libraryNames_.push_back(m.name);
   for (const ConfigNode& r : root.childArray("rules")) {
     Rule rule;

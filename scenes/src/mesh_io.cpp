@@ -214,9 +214,10 @@ std::string sidecarJson(const Scene& scene, const std::string& meshFile, bool yU
   return out + "\n}\n";
 }
 
-// Applies a sidecar to an imported scene; false when there is none.
-bool applySidecar(Scene& scene, const std::string& meshPath, const std::string& sidecar) {
-  const ConfigNode root = ConfigNode::parseFile(sidecar);
+}  // namespace
+
+void applySidecar(Scene& scene, const ConfigNode& root, const std::string& meshPath) {
+  const std::string& sidecar = root.file();
   if (root.require<std::string>("format") != "batvision-scene") root.fail("format", "not a batvision scene sidecar");
   if (root.require<int>("version") != 1) root.fail("version", "unsupported version", "1");
   root.get("mesh", "");
@@ -263,10 +264,7 @@ bool applySidecar(Scene& scene, const std::string& meshPath, const std::string& 
   scene.triangleObject = expandRuns<std::uint32_t>(tri, "object", n, 4294967295.0);
   for (std::size_t t = 0; t < n; ++t) scene.triangleLabel[t] = labelMap[labels[t]];
   root.finish();
-  return true;
 }
-
-}  // namespace
 
 std::string sidecarPath(const std::string& meshPath) { return meshPath + ".scene.json"; }
 
@@ -815,7 +813,10 @@ Scene importMesh(const std::string& path, const ImportOptions& options, ImportRe
   if (!io->badMaterial().empty()) throw InputError("its material library " + io->badMaterial(), {path});
   if (!ai || !ai->mRootNode) throw InputError(std::string("cannot read mesh: ") + importer.GetErrorString(), {path});
   Scene scene = sceneFromAssimp(ai, path, options, yUp, haveSidecar, rep);
-  if (haveSidecar) rep.usedSidecar = applySidecar(scene, path, sidecar);
+  if (haveSidecar) {
+    applySidecar(scene, ConfigNode::parseFile(sidecar), path);
+    rep.usedSidecar = true;
+  }
   scene.checkConsistent();
   return scene;
 }

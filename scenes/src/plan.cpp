@@ -212,7 +212,7 @@ void FloorPlan::validate(const std::string& file) const {
     const Room& r = rooms[i];
     const std::string f = "rooms[" + std::to_string(i) + "]";
     if (!(r.rect.width() >= 0.5 && r.rect.depth() >= 0.5)) fail(f, "room smaller than 0.5 m x 0.5 m");
-    if (!(r.ceilingHeightM >= 1.8 && r.ceilingHeightM <= 20.0)) fail(f, "ceiling height outside [1.8, 20] m");
+    if (!(r.ceilingHeightM >= 1.8 && r.ceilingHeightM <= 20.0)) fail(f + ".ceiling_height_m", "ceiling height outside [1.8, 20] m");
     checkMaterial(f + ".wall", r.wallMaterial);
     checkMaterial(f + ".floor", r.floorMaterial);
     checkMaterial(f + ".ceiling", r.ceilingMaterial);
@@ -334,7 +334,7 @@ class PlanReader {
       if (!found) r.fail("kind", "unknown room kind '" + kind + "'", "office, corridor, conference, open-plan or lounge");
       const auto lo = vec(r, "lo", 2), hi = vec(r, "hi", 2);
       room.rect = {Vec2(lo[0], lo[1]), Vec2(hi[0], hi[1])};
-      room.ceilingHeightM = r.require<double>("ceiling_height_m");
+      room.ceilingHeightM = ranged(r, "ceiling_height_m", 1.8, 20.0);
       room.wallMaterial = material(r, "wall");
       room.floorMaterial = material(r, "floor");
       room.ceilingMaterial = material(r, "ceiling");
@@ -346,13 +346,16 @@ class PlanReader {
     for (const ConfigNode& o : root.childArray("openings")) {
       Opening op;
       const auto rooms = o.require<std::vector<double>>("rooms");
-      if (rooms.size() != 2 || rooms[0] < 0 || rooms[1] < 0) o.fail("rooms", "needs two room indices");
+      if (rooms.size() != 2) o.fail("rooms", "needs two room indices");
+      for (double r : rooms)
+        if (!(r >= 0 && r < static_cast<double>(plan_.rooms.size()) && r == std::floor(r)))
+          o.fail("rooms", "room index " + formatNumber(r) + " is not one of the plan's rooms", roomIndices());
       op.roomA = static_cast<std::uint32_t>(rooms[0]);
       op.roomB = static_cast<std::uint32_t>(rooms[1]);
       const auto u = vec(o, "u", 2);
       op.u0 = u[0];
       op.u1 = u[1];
-      op.heightM = o.require<double>("height_m");
+      op.heightM = ranged(o, "height_m", 0.5, 20.0);
       plan_.openings.push_back(op);
     }
   }
@@ -360,7 +363,7 @@ class PlanReader {
   void panels(const ConfigNode& root) {
     for (const ConfigNode& p : root.childArray("panels")) {
       WallPanel panel;
-      panel.room = p.require<std::uint32_t>("room");
+      panel.room = room(p);
       const std::string side = p.require<std::string>("side");
       bool found = false;
       for (Side s : {Side::South, Side::North, Side::West, Side::East})
@@ -380,7 +383,7 @@ class PlanReader {
   void items(const ConfigNode& root) {
     for (const ConfigNode& i : root.childArray("items")) {
       Item item;
-      item.room = i.require<std::uint32_t>("room");
+      item.room = room(i);
       item.label = label(i, "label");
       for (const ConfigNode& p : i.childArray("parts")) {
         Part part;
@@ -405,11 +408,29 @@ class PlanReader {
     plan_.materials.push_back(library_.get(name));
     return static_cast<std::uint16_t>(plan_.materials.size() - 1);
   }
+  // n coordinates in metres, each within kMaxPlanCoordinateM of the origin.
   static std::vector<double> vec(const ConfigNode& node, const std::string& key, std::size_t n) {
     const auto v = node.require<std::vector<double>>(key);
     if (v.size() != n) node.fail(key, "has " + std::to_string(v.size()) + " values", std::to_string(n) + " numbers");
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(std::abs(v[i]) <= kMaxPlanCoordinateM))
+        node.fail(key, "element " + std::to_string(i) + " is " + formatNumber(v[i]),
+                  "coordinates in [-" + formatNumber(kMaxPlanCoordinateM) + ", " + formatNumber(kMaxPlanCoordinateM) + "] m");
     return v;
   }
+  static double ranged(const ConfigNode& node, const std::string& key, double lo, double hi) {
+    const double v = node.require<double>(key);
+    if (!(v >= lo && v <= hi))
+      node.fail(key, "is " + formatNumber(v) + " m", "a value in [" + formatNumber(lo) + ", " + formatNumber(hi) + "] m");
+    return v;
+  }
+  // The index of one of the rooms read so far (rooms come first in a plan).
+  std::uint32_t room(const ConfigNode& node) const {
+    const auto r = node.require<std::uint64_t>("room");
+    if (r >= plan_.rooms.size()) node.fail("room", "room index " + std::to_string(r) + " is not one of the plan's rooms", roomIndices());
+    return static_cast<std::uint32_t>(r);
+  }
+  std::string roomIndices() const { return "a room index in [0, " + std::to_string(plan_.rooms.size()) + ")"; }
   static Label label(const ConfigNode& node, const std::string& key) {
     try {
       return labelFromName(node.require<std::string>(key));
@@ -427,7 +448,10 @@ class PlanReader {
 }  // namespace
 
 FloorPlan readPlanFile(const std::string& path, const MaterialLibrary& library) {
-  const ConfigNode root = ConfigNode::parseFile(path);
+  return readPlan(ConfigNode::parseFile(path), library);
+}
+
+FloorPlan readPlan(const ConfigNode& root, const MaterialLibrary& library) {
   if (root.require<std::string>("format") != "batvision-plan")
     root.fail("format", "is not a batvision plan", "\"batvision-plan\"");
   if (root.require<int>("version") != 1) root.fail("version", "unsupported version", "1");
@@ -440,7 +464,7 @@ FloorPlan readPlanFile(const std::string& path, const MaterialLibrary& library) 
   reader.panels(root);
   reader.items(root);
   root.finish();
-  plan.validate(path);
+  plan.validate(root.file());
   return plan;
 }
 

@@ -1,23 +1,12 @@
 #include "bv/scenes/poses.h"
 
 #include <cmath>
-#include <sstream>
 
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/rng.h"
 
 namespace bv::scenes {
-namespace {
-
-std::string shortNumber(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
-}  // namespace
-
 PoseSamplerConfig PoseSamplerConfig::fromConfig(const ConfigNode& node) {
   PoseSamplerConfig c;
   const std::string mode = node.get("mode", "uniform");
@@ -104,7 +93,7 @@ std::string PoseSampler::whyInvalid(const Vec3& head) const {
   const double floorZ = head.z() - down->t;
   if (query_.cylinderBlocked(xy, floorZ + config_.floorClearanceM, floorZ + config_.rigTopM, config_.clearanceRadiusM))
     return "the rig does not fit: furniture or a wall within the clearance radius " +
-           shortNumber(config_.clearanceRadiusM) + " m of its axis, below " + shortNumber(config_.rigTopM) +
+           formatNumber(config_.clearanceRadiusM) + " m of its axis, below " + formatNumber(config_.rigTopM) +
            " m above the floor";
   return "";
 }

@@ -55,5 +55,7 @@ class IoError : public Error {
 
 // Formats context + message the way every batvision error reads.
 std::string formatError(const std::string& message, const ErrorContext& context);
+// A number as messages print it: "%.6g" (1e+300, 0.25, 2048).
+std::string formatNumber(double v);
 
 }  // namespace bv

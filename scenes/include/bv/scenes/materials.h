@@ -21,6 +21,7 @@
 #include "bv/scenes/scene.h"
 
 namespace bv {
+class ConfigNode;
 class Rng;
 }
 
@@ -37,6 +38,8 @@ class MaterialLibrary {
   // Throws IoError / ConfigError (file, key) for a missing file, an unknown key, a band list of
   // the wrong length, a coefficient outside [0, 1] or a value without its source.
   static MaterialLibrary load(const std::string& path);
+  // The same from a parsed document (root.file() names it).
+  static MaterialLibrary fromConfig(const ConfigNode& root);
   // The shipped library, loaded once per process (thread-safe).
   static const MaterialLibrary& shipped();
 
@@ -81,6 +84,7 @@ class MaterialMapping {
 
   // Checks that every rule's material exists in `library`; ConfigError naming the rule otherwise.
   static MaterialMapping load(const std::string& path, const MaterialLibrary& library);
+  static MaterialMapping fromConfig(const ConfigNode& root, const MaterialLibrary& library);
   static MaterialMapping shipped();
 
   // Tries the material name, then the object name, against the exact library names and then the

@@ -60,6 +60,9 @@ Scene importMeshBytes(const std::string& bytes, const std::string& name, const I
 void exportScene(const Scene& scene, const std::string& path);
 
 std::string sidecarPath(const std::string& meshPath);
+// Gives an imported scene the materials, labels and objects of a sidecar document (root.file()
+// names it in messages, `meshPath` the mesh it must match: triangle count and geometry checksum).
+void applySidecar(Scene& scene, const ConfigNode& root, const std::string& meshPath);
 // The checksum recorded in sidecars (FNV-1a over the float32 corners of every triangle in order).
 std::string geometryChecksum(const Scene& scene);
 

@@ -18,6 +18,10 @@
 
 #include "bv/scenes/scene.h"
 
+namespace bv {
+class ConfigNode;
+}  // namespace bv
+
 namespace bv::scenes {
 
 class MaterialLibrary;
@@ -102,6 +106,9 @@ struct FloorPlan {
   std::vector<std::uint32_t> reachableRooms() const;
 };
 
+// A plan's coordinates stay within a kilometre of its origin (a building's floor).
+constexpr double kMaxPlanCoordinateM = 1000.0;
+
 // The closed triangle mesh of a plan. Objects: 0 for the structure, i + 1 for items[i].
 Scene buildScene(const FloorPlan& plan);
 
@@ -110,8 +117,12 @@ Scene buildScene(const FloorPlan& plan);
 // "u": [u0, u1], "height_m"}], "panels": [{"room", "side", "u": [..], "z": [..], "label",
 // "material"}], "items": [{"room", "label", "parts": [{"lo": [x, y, z], "hi": [...], "label",
 // "material"}]}]}; materials are library names, sides are "south" (y = lo.y), "north", "west"
-// (x = lo.x), "east". Unknown keys are errors; the plan is validated.
+// (x = lo.x), "east". Unknown keys are errors; the plan is validated. Ranges, each refused naming
+// its key: coordinates (lo, hi, u, z) in [-kMaxPlanCoordinateM, kMaxPlanCoordinateM] m, ceiling
+// heights in [1.8, 20] m, opening heights in [0.5, 20] m, room indices those of the plan's rooms.
 FloorPlan readPlanFile(const std::string& path, const MaterialLibrary& library);
+// The same from a parsed document (root.file() names it in messages).
+FloorPlan readPlan(const ConfigNode& root, const MaterialLibrary& library);
 
 // Which walls an opening goes through: the side of room a, the side of room b, and the gap
 // between their faces (the wall thickness, metres). False when the rooms do not face each other
