@@ -14,10 +14,10 @@ target_compile_options(bv_torch_warnings INTERFACE -Wno-null-dereference)
 bv_add_module(NAME model
   SOURCES
     # libtorch-free
-    src/spec.cpp src/metrics.cpp src/loader.cpp src/train_config.cpp src/pictures.cpp src/probe.cpp
+    src/spec.cpp src/metrics.cpp src/loader.cpp src/train_config.cpp src/prediction_grid.cpp src/probe.cpp
     # libtorch: one translation unit per network part, then the loop, the file format, evaluation
-    src/version.cpp src/encoder.cpp src/generator.cpp src/discriminator.cpp
-    src/checkpoint.cpp src/session.cpp src/trainer.cpp src/evaluate.cpp src/distributed.cpp
+    src/version.cpp src/encoder.cpp src/depth_generator.cpp src/discriminator.cpp
+    src/checkpoint.cpp src/session.cpp src/train_setup.cpp src/trainer.cpp src/evaluate.cpp src/distributed.cpp
   PUBLIC_DEPS bv::dataset
   PRIVATE_DEPS bv_torch_warnings nlohmann_json::nlohmann_json PkgConfig::CAIRO)
 # The tests include the torch headers, so libtorch's include paths and libraries are public.

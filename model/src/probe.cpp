@@ -68,13 +68,65 @@ std::vector<std::size_t> everything(std::size_t n) {
   return v;
 }
 
-}  // namespace
+// The ridge regression of the training rows: their features standardised, the targets less their
+// per-pixel training mean over valid pixels (ybar; pixels never valid get the global mean).
+struct RidgeSystem {
+  Eigen::RowVectorXd mu, sd, ybar;
+  Eigen::MatrixXd xtx, xty;
+  Eigen::Index n = 0;
 
-ProbeResult ridgeProbe(const ProbeRequest& request) {
+  RidgeSystem(Rows& tr, std::size_t pixels) : n(static_cast<Eigen::Index>(tr.count)) {
+    const Eigen::Index d = tr.features.cols();
+    mu = tr.features.colwise().mean();
+    sd = ((tr.features.rowwise() - mu).array().square().colwise().sum() / static_cast<double>(n)).sqrt();
+    for (Eigen::Index j = 0; j < d; ++j) sd(j) = sd(j) > 1e-9 ? sd(j) : 1.0;
+    standardise(tr.features);
+    ybar = Eigen::RowVectorXd::Zero(static_cast<Eigen::Index>(pixels));
+    Eigen::RowVectorXd count = Eigen::RowVectorXd::Zero(static_cast<Eigen::Index>(pixels));
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (std::size_t p = 0; p < pixels; ++p)
+        if (tr.mask[i * pixels + p] > 0) ybar(p) += tr.depth[i * pixels + p], count(p) += 1;
+    const double globalSum = ybar.sum(), globalCount = count.sum();
+    const double global = globalCount > 0 ? globalSum / globalCount : 0.5;
+    for (std::size_t p = 0; p < pixels; ++p) ybar(p) = count(p) > 0 ? ybar(p) / count(p) : global;
+    Eigen::MatrixXd y(n, static_cast<Eigen::Index>(pixels));
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (std::size_t p = 0; p < pixels; ++p)
+        y(i, p) = (tr.mask[i * pixels + p] > 0 ? tr.depth[i * pixels + p] : ybar(p)) - ybar(p);
+    xtx = tr.features.transpose() * tr.features;
+    xty = tr.features.transpose() * y;
+  }
+  void standardise(Eigen::MatrixXd& x) const { x = ((x.rowwise() - mu).array().rowwise() / sd.array()).matrix(); }
+  Eigen::MatrixXd solve(double lambda) const {
+    Eigen::MatrixXd a = xtx;
+    a.diagonal().array() += lambda * static_cast<double>(n);
+    return Eigen::MatrixXd(a.ldlt().solve(xty));
+  }
+  // The metrics of weights w on rows whose features are standardised.
+  MetricsAccumulator score(const Rows& rows, const Eigen::MatrixXd& w, double maxDepthM) const {
+    const std::size_t pixels = static_cast<std::size_t>(ybar.size());
+    MetricsAccumulator acc(maxDepthM);
+    const Eigen::MatrixXd pred = (rows.features * w).rowwise() + ybar;
+    std::vector<float> image(pixels);
+    for (std::size_t i = 0; i < rows.count; ++i) {
+      for (std::size_t p = 0; p < pixels; ++p) image[p] = static_cast<float>(pred(static_cast<Eigen::Index>(i), p));
+      acc.add(image.data(), rows.depth.data() + i * pixels, rows.mask.data() + i * pixels, pixels);
+    }
+    return acc;
+  }
+};
+
+void checkRequest(const ProbeRequest& request) {
   if (request.envelopeBins < 1) throw InputError("the probe needs at least one envelope bin", {request.dataDir});
   if (request.lambdas.empty()) throw InputError("the probe needs at least one ridge strength", {request.dataDir});
   if (request.input != dataset::AudioEncoding::Waveform && request.input != dataset::AudioEncoding::GccPhat)
     throw InputError("the probe reads the echo envelope (waveform) or the GCC-PHAT lag energy only", {request.dataDir});
+}
+
+}  // namespace
+
+ProbeResult ridgeProbe(const ProbeRequest& request) {
+  checkRequest(request);
   dataset::ReaderConfig rc;
   rc.maxDepthM = request.maxDepthM;
   rc.depthResize.width = request.outputSize;
@@ -84,59 +136,19 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
   auto test = dataset::openDataset(request.dataDir, dataset::Split::Test, rc);
   if (train->size() < 2) throw InputError("the probe needs at least two training samples", {request.dataDir, "train.csv"});
   if (test->size() == 0) throw InputError("the test split is empty", {request.dataDir, "test.csv"});
-  const int bins = request.envelopeBins;
   const std::vector<std::size_t> subset = trainingSubset(train->size(), request.fraction, request.seed);
   const std::vector<float> chirp = request.input == dataset::AudioEncoding::GccPhat
                                        ? dataset::datasetChirp(request.dataDir, train->sampleRate())
                                        : std::vector<float>{};
+  // Every sample of a split (of the subset for training) as probe rows, standardised once the
+  // system is fitted.
   auto rowsOf = [&](const dataset::DatasetReader& reader, const std::vector<std::size_t>& samples) {
-    return readRows(reader, samples, bins, request.workers, request.input, chirp);
+    return readRows(reader, samples, request.envelopeBins, request.workers, request.input, chirp);
   };
   Rows tr = rowsOf(*train, subset);
-  const Eigen::Index n = static_cast<Eigen::Index>(tr.count), d = 2 * bins;
   const std::size_t pixels = static_cast<std::size_t>(request.outputSize) * request.outputSize;
-
-  // Standardise the features; the targets' per-pixel training mean (over valid pixels) is Ybar.
-  const Eigen::RowVectorXd mu = tr.features.colwise().mean();
-  Eigen::RowVectorXd sd = ((tr.features.rowwise() - mu).array().square().colwise().sum() / static_cast<double>(n)).sqrt();
-  for (Eigen::Index j = 0; j < d; ++j) sd(j) = sd(j) > 1e-9 ? sd(j) : 1.0;
-  auto standardise = [&](Eigen::MatrixXd& x) { x = ((x.rowwise() - mu).array().rowwise() / sd.array()).matrix(); };
-  standardise(tr.features);
-  Eigen::RowVectorXd ybar = Eigen::RowVectorXd::Zero(static_cast<Eigen::Index>(pixels));
-  double globalSum = 0, globalCount = 0;
-  {
-    Eigen::RowVectorXd count = Eigen::RowVectorXd::Zero(static_cast<Eigen::Index>(pixels));
-    for (Eigen::Index i = 0; i < n; ++i)
-      for (std::size_t p = 0; p < pixels; ++p)
-        if (tr.mask[i * pixels + p] > 0) ybar(p) += tr.depth[i * pixels + p], count(p) += 1;
-    globalSum = ybar.sum(), globalCount = count.sum();
-    const double global = globalCount > 0 ? globalSum / globalCount : 0.5;
-    for (std::size_t p = 0; p < pixels; ++p) ybar(p) = count(p) > 0 ? ybar(p) / count(p) : global;
-  }
-  Eigen::MatrixXd y(n, static_cast<Eigen::Index>(pixels));
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (std::size_t p = 0; p < pixels; ++p)
-      y(i, p) = (tr.mask[i * pixels + p] > 0 ? tr.depth[i * pixels + p] : ybar(p)) - ybar(p);
-  const Eigen::MatrixXd xtx = tr.features.transpose() * tr.features;
-  const Eigen::MatrixXd xty = tr.features.transpose() * y;
-  y.resize(0, 0);
-
+  const RidgeSystem system(tr, pixels);
   const double maxDepthM = train->maxDepthM();
-  auto solve = [&](double lambda) {
-    Eigen::MatrixXd a = xtx;
-    a.diagonal().array() += lambda * static_cast<double>(n);
-    return Eigen::MatrixXd(a.ldlt().solve(xty));
-  };
-  auto score = [&](const Rows& rows, const Eigen::MatrixXd& w) {
-    MetricsAccumulator acc(maxDepthM);
-    const Eigen::MatrixXd pred = (rows.features * w).rowwise() + ybar;
-    std::vector<float> image(pixels);
-    for (std::size_t i = 0; i < rows.count; ++i) {
-      for (std::size_t p = 0; p < pixels; ++p) image[p] = static_cast<float>(pred(static_cast<Eigen::Index>(i), p));
-      acc.add(image.data(), rows.depth.data() + i * pixels, rows.mask.data() + i * pixels, pixels);
-    }
-    return acc;
-  };
 
   ProbeResult r;
   r.trainSamples = tr.count;
@@ -145,10 +157,10 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
   r.valL1 = std::numeric_limits<double>::quiet_NaN();
   if (val->size() > 0) {
     Rows va = rowsOf(*val, everything(val->size()));
-    standardise(va.features);
+    system.standardise(va.features);
     double best = std::numeric_limits<double>::infinity();
     for (double lambda : request.lambdas) {
-      const double l1 = score(va, solve(lambda)).normalised().l1;
+      const double l1 = system.score(va, system.solve(lambda), maxDepthM).normalised().l1;
       r.valL1ByLambda.push_back(l1);
       if (l1 < best) best = l1, r.lambda = lambda, r.valL1 = l1;
     }
@@ -156,11 +168,11 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
     log::warn("{}: no val split; the probe keeps its first ridge strength {}", request.dataDir, r.lambda);
   }
   // The fitted probe on every sample of a split (its features standardised as the training ones).
-  const Eigen::MatrixXd w = solve(r.lambda);
+  const Eigen::MatrixXd w = system.solve(r.lambda);
   auto scoreSplit = [&](const dataset::DatasetReader& reader) {
     Rows rows = rowsOf(reader, everything(reader.size()));
-    standardise(rows.features);
-    return score(rows, w);
+    system.standardise(rows.features);
+    return system.score(rows, w, maxDepthM);
   };
   const MetricsAccumulator acc = scoreSplit(*test);
   r.testNorm = acc.normalised();
@@ -177,7 +189,7 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
     r.oodImages = o.images();
   }
   log::info("{}: ridge probe on {} training samples ({} features), lambda {} (val L1 {:.4f}); test L1 {:.4f} ({:.3f} m)",
-            request.dataDir, r.trainSamples, d, r.lambda, r.valL1, r.testNorm.l1, r.testMetres.l1);
+            request.dataDir, r.trainSamples, 2 * request.envelopeBins, r.lambda, r.valL1, r.testNorm.l1, r.testMetres.l1);
   return r;
 }
 

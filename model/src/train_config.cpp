@@ -36,8 +36,10 @@ double learningRateFactor(const TrainConfig& config, std::int64_t step) {
   return config.lrMinFraction + (1.0 - config.lrMinFraction) * 0.5 * (1.0 + std::cos(M_PI * t));
 }
 
-TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
-  TrainConfig c = recipeDefaults(node.get("recipe", std::string("echoes")), node.file());
+namespace {
+
+// The network: the recipe's, then the "model" object, "input" and "arch".
+void readModelKeys(const ConfigNode& node, TrainConfig& c) {
   c.model = ModelSpec::fromConfig(node.child("model"), c.model);
   c.modelSet = node.has("model");
   c.inputSet = node.has("input");
@@ -58,11 +60,17 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
       node.fail("arch", e.message(), e.context().expected);
     }
   }
+}
+
+void readPipeline(const ConfigNode& node, TrainConfig& c) {
   const ConfigNode pipeline = node.child("pipeline");
   if (pipeline.has("encoding")) pipeline.fail("encoding", "set by the top-level \"input\"", "no encoding key here");
   if (pipeline.has("augment")) pipeline.fail("augment", "set by the top-level \"augment\"", "no augment key here");
   if (pipeline.has("seed")) pipeline.fail("seed", "set by the top-level \"seed\"", "no seed key here");
   c.pipeline = dataset::PipelineConfig::fromConfig(pipeline, c.pipeline);
+}
+
+void readLoopKeys(const ConfigNode& node, TrainConfig& c) {
   c.gan = node.get("gan", c.gan);
   c.lambdaGan = node.get("lambda_gan", c.lambdaGan);
   c.grayWeight = node.get("gray_weight", c.grayWeight);
@@ -98,8 +106,9 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   c.fraction = node.get("fraction", c.fraction);
   c.freezeEncoder = node.get("freeze_encoder", c.freezeEncoder);
   c.maxDepthM = node.get("max_depth_m", c.maxDepthM);
-  node.finish();
+}
 
+void checkRanges(const ConfigNode& node, const TrainConfig& c) {
   auto positive = [&](const char* key, double v) {
     if (!(v > 0)) node.fail(key, "must be positive", "a number > 0");
   };
@@ -142,6 +151,17 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   nonNegative("lr_decay_steps", static_cast<double>(c.lrDecaySteps));
   if (!(c.fraction > 0 && c.fraction <= 1)) node.fail("fraction", "out of range", "(0, 1]");
   nonNegative("max_depth_m", c.maxDepthM);
+}
+
+}  // namespace
+
+TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
+  TrainConfig c = recipeDefaults(node.get("recipe", std::string("echoes")), node.file());
+  readModelKeys(node, c);
+  readPipeline(node, c);
+  readLoopKeys(node, c);
+  node.finish();
+  checkRanges(node, c);
   c.model.validate(node.file());
   return c;
 }

@@ -1,4 +1,4 @@
-#include "pictures.h"
+#include "prediction_grid.h"
 
 #include <cairo.h>
 
