@@ -195,107 +195,138 @@ class Calibrator {
   // Rounds of updates of the sensor and direct-path parameters on one pass; returns the best
   // configuration seen and its objective.
   std::pair<Json, double> fitSensor(Json cfg, const Pass& pass) const {
-    Section s = evaluate(cfg, pass);
-    double bestJ = objective(s);
-    Json best = cfg;
-    const double rate = 44100.0 / 1000.0;  // samples per ms (the synthesis rate is checked to be 44.1 kHz)
-    double currentJ = bestJ;
-    // Fixed-point steps always move (the best configuration seen is kept); searches move only
-    // when they improve on where they started.
-    auto take = [&](const Json& candidate, bool onlyIfBetter = false) {
-      const Section cs = evaluate(candidate, pass);
-      const double j = objective(cs);
-      if (onlyIfBetter && !(j < currentJ)) return;
-      cfg = candidate;
-      s = cs;
-      currentJ = j;
-      if (j < bestJ) bestJ = j, best = candidate;
-    };
-    // A coarse scan of the chirp's length and the direct gain first: together they set the
-    // envelope and the direct-to-echo ratio, and the objective has local minima along each alone.
-    {
-      const std::vector<double> chirps = fits("chirp") ? std::vector<double>{0.003, 0.006, 0.012, 0.024} : std::vector<double>{-1};
-      const std::vector<double> directs = fits("direct") ? std::vector<double>{-60, -40, -25, -10, 0, 10} : std::vector<double>{1e9};
-      Json scanBest;
-      double scanJ = INFINITY;
-      for (double chirp : chirps)
-        for (double direct : directs) {
-          Json c = cfg;
-          if (chirp > 0) at(c, {"recording", "source", "duration_s"}) = chirp;
-          if (direct < 1e8) at(c, {"rig", "direct", "gain_db"}) = std::vector<double>{direct, direct};
-          const double j = objective(evaluate(c, pass));
-          if (j < scanJ) scanJ = j, scanBest = c;
-        }
-      if (chirps.size() * directs.size() > 1) take(scanBest);
-    }
-    auto realScalar = [&](const char* k) { return real_.scalars.at(k).median; };
-    auto simScalar = [&](const Section& x, const char* k) { return x.scalars.at(k).median; };
+    FitState st{cfg, evaluate(cfg, pass), 0, 0, cfg};
+    st.bestJ = st.currentJ = objective(st.s);
+    coarseScan(st, pass);
     for (int round = 0; round < r_.rounds; ++round) {
-      if (fits("latency")) {
-        Json c = cfg;
-        const double shift = std::round((realScalar("onset_ms") - simScalar(s, "onset_ms")) * rate);
-        const double latency = std::max(0.0, number(c, {"recording", "sensor", "latency_samples"}, 208) + shift);
-        at(c, {"recording", "sensor", "latency_samples"}) = static_cast<int>(latency);
-        if (shift != 0) take(c);
-      }
-      if (fits("speaker_eq")) take(equaliserStep(cfg, s, {"recording", "sensor", "speaker", "eq_db"}, "early_band_db"));
-      if (fits("direct")) {
-        // Both ears by the same amount (their difference is the ears group's), in dB.
-        const std::vector<double> g = numbers(cfg, {"rig", "direct", "gain_db"}, {0.0, 0.0});
-        const double diff = 0.5 * (g[0] - g[1]);
-        golden(cfg, pass, -70.0 + std::abs(diff), 20.0 - std::abs(diff), [diff](Json& c, double x) {
-          at(c, {"rig", "direct", "gain_db"}) = std::vector<double>{std::round((x + diff) * 100) / 100, std::round((x - diff) * 100) / 100};
-        }, take);
-      }
-      if (fits("ears")) {
-        Json c = cfg;
-        std::vector<double> ears = numbers(c, {"recording", "sensor", "ear_gain_db"}, {0.0, 0.0});
-        ears[1] = std::clamp(ears[1] - (realScalar("ild_db") - simScalar(s, "ild_db")), -20.0, 20.0);
-        at(c, {"recording", "sensor", "ear_gain_db"}) = ears;
-        take(c);
-      }
-      if (fits("chirp")) {
-        golden(cfg, pass, std::log(0.001), std::log(0.03), [](Json& c, double x) {
-          at(c, {"recording", "source", "duration_s"}) = std::round(std::exp(x) * 1e4) / 1e4;
-        }, take);
-      }
-      if (fits("mic_low")) {
-        const double high = number(cfg, {"recording", "sensor", "microphone", "high_hz"}, 8000.0);
-        golden(cfg, pass, std::log(100.0), std::log(std::min(6000.0, 0.8 * high)), [](Json& c, double x) {
-          at(c, {"recording", "sensor", "microphone", "low_hz"}) = std::round(std::exp(x));
-        }, take);
-      }
-      if (fits("mic_high")) {
-        const double low = number(cfg, {"recording", "sensor", "microphone", "low_hz"}, 3500.0);
-        golden(cfg, pass, std::log(std::max(3000.0, 1.25 * low)), std::log(20000.0), [](Json& c, double x) {
-          at(c, {"recording", "sensor", "microphone", "high_hz"}) = std::round(std::exp(x));
-        }, take);
-      }
-      if (fits("gain")) {
-        Json c = cfg;
-        const double gain = number(c, {"recording", "sensor", "gain_db"}, -25.6) + realScalar("peak_dbfs") - simScalar(s, "peak_dbfs");
-        at(c, {"recording", "sensor", "gain_db"}) = std::clamp(gain, -200.0, 100.0);
-        take(c);
-      }
-      if (fits("noise_eq")) take(equaliserStep(cfg, s, {"recording", "sensor", "noise", "ambient_eq_db"}, "noise_band_db"));
-      if (fits("noise")) {
-        Json c = cfg;
-        const double level = number(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}, -60) + realScalar("noise_floor_db") -
-                             simScalar(s, "noise_floor_db");
-        at(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}) = std::clamp(std::round(level * 100) / 100, -190.0, 20.0);
-        take(c);
-      }
-      const std::vector<double> dg = numbers(cfg, {"rig", "direct", "gain_db"}, {0.0, 0.0});
+      fitRound(st, pass);
+      const std::vector<double> dg = numbers(st.cfg, {"rig", "direct", "gain_db"}, {0.0, 0.0});
       log::info("calibrate: round {}: objective {:.3f} (best {:.3f}); chirp {:.1f} ms, direct-to-echo {:.1f} dB (real {:.1f}), peak {:.1f} dBFS, "
                 "gain {:.1f} dB, direct gain {:.1f} dB, noise floor {:.1f} dB (real {:.1f})",
-                round + 1, currentJ, bestJ, 1000 * number(cfg, {"recording", "source", "duration_s"}, 0.003), simScalar(s, "direct_to_echo_db"), realScalar("direct_to_echo_db"),
-                simScalar(s, "peak_dbfs"), number(cfg, {"recording", "sensor", "gain_db"}, -25.6), 0.5 * (dg[0] + dg[1]),
-                simScalar(s, "noise_floor_db"), realScalar("noise_floor_db"));
+                round + 1, st.currentJ, st.bestJ, 1000 * number(st.cfg, {"recording", "source", "duration_s"}, 0.003),
+                st.s.scalars.at("direct_to_echo_db").median, realScalar("direct_to_echo_db"), st.s.scalars.at("peak_dbfs").median,
+                number(st.cfg, {"recording", "sensor", "gain_db"}, -25.6), 0.5 * (dg[0] + dg[1]),
+                st.s.scalars.at("noise_floor_db").median, realScalar("noise_floor_db"));
     }
-    return {best, bestJ};
+    return {st.best, st.bestJ};
   }
 
  private:
+  // Where a fit stands: the current configuration and its statistics and objective, and the best
+  // configuration seen.
+  struct FitState {
+    Json cfg;
+    Section s;
+    double currentJ, bestJ;
+    Json best;
+  };
+
+  // Fixed-point steps always move (the best configuration seen is kept); searches move only when
+  // they improve on where they started.
+  void take(FitState& st, const Pass& pass, const Json& candidate, bool onlyIfBetter = false) const {
+    const Section cs = evaluate(candidate, pass);
+    const double j = objective(cs);
+    if (onlyIfBetter && !(j < st.currentJ)) return;
+    st.cfg = candidate;
+    st.s = cs;
+    st.currentJ = j;
+    if (j < st.bestJ) st.bestJ = j, st.best = candidate;
+  }
+
+  double realScalar(const char* k) const { return real_.scalars.at(k).median; }
+
+  // A coarse scan of the chirp's length and the direct gain first: together they set the envelope
+  // and the direct-to-echo ratio, and the objective has local minima along each alone.
+  void coarseScan(FitState& st, const Pass& pass) const {
+    const std::vector<double> chirps = fits("chirp") ? std::vector<double>{0.003, 0.006, 0.012, 0.024} : std::vector<double>{-1};
+    const std::vector<double> directs = fits("direct") ? std::vector<double>{-60, -40, -25, -10, 0, 10} : std::vector<double>{1e9};
+    Json scanBest;
+    double scanJ = INFINITY;
+    for (double chirp : chirps)
+      for (double direct : directs) {
+        Json c = st.cfg;
+        if (chirp > 0) at(c, {"recording", "source", "duration_s"}) = chirp;
+        if (direct < 1e8) at(c, {"rig", "direct", "gain_db"}) = std::vector<double>{direct, direct};
+        const double j = objective(evaluate(c, pass));
+        if (j < scanJ) scanJ = j, scanBest = c;
+      }
+    if (chirps.size() * directs.size() > 1) take(st, pass, scanBest);
+  }
+
+  // One round: each fitted group's update in turn, each from where the previous left the fit.
+  void fitRound(FitState& st, const Pass& pass) const {
+    const double rate = 44100.0 / 1000.0;  // samples per ms (the synthesis rate is checked to be 44.1 kHz)
+    auto takeCandidate = [&](const Json& candidate, bool onlyIfBetter = false) { take(st, pass, candidate, onlyIfBetter); };
+    auto simScalar = [&](const char* k) { return st.s.scalars.at(k).median; };
+    if (fits("latency")) {
+      Json c = st.cfg;
+      const double shift = std::round((realScalar("onset_ms") - simScalar("onset_ms")) * rate);
+      const double latency = std::max(0.0, number(c, {"recording", "sensor", "latency_samples"}, 208) + shift);
+      at(c, {"recording", "sensor", "latency_samples"}) = static_cast<int>(latency);
+      if (shift != 0) takeCandidate(c);
+    }
+    if (fits("speaker_eq")) takeCandidate(equaliserStep(st.cfg, st.s, {"recording", "sensor", "speaker", "eq_db"}, "early_band_db"));
+    if (fits("direct")) {
+      // Both ears by the same amount (their difference is the ears group's), in dB.
+      const std::vector<double> g = numbers(st.cfg, {"rig", "direct", "gain_db"}, {0.0, 0.0});
+      const double diff = 0.5 * (g[0] - g[1]);
+      golden(st.cfg, pass, -70.0 + std::abs(diff), 20.0 - std::abs(diff), [diff](Json& c, double x) {
+        at(c, {"rig", "direct", "gain_db"}) = std::vector<double>{std::round((x + diff) * 100) / 100, std::round((x - diff) * 100) / 100};
+      }, takeCandidate);
+    }
+    if (fits("ears")) {
+      Json c = st.cfg;
+      std::vector<double> ears = numbers(c, {"recording", "sensor", "ear_gain_db"}, {0.0, 0.0});
+      ears[1] = std::clamp(ears[1] - (realScalar("ild_db") - simScalar("ild_db")), -20.0, 20.0);
+      at(c, {"recording", "sensor", "ear_gain_db"}) = ears;
+      takeCandidate(c);
+    }
+    if (fits("chirp")) {
+      golden(st.cfg, pass, std::log(0.001), std::log(0.03), [](Json& c, double x) {
+        at(c, {"recording", "source", "duration_s"}) = std::round(std::exp(x) * 1e4) / 1e4;
+      }, takeCandidate);
+    }
+    fitMicrophone(st, pass, takeCandidate);
+    fitLevels(st, takeCandidate);
+  }
+
+  template <typename Take>
+  void fitMicrophone(FitState& st, const Pass& pass, Take& takeCandidate) const {
+    if (fits("mic_low")) {
+      const double high = number(st.cfg, {"recording", "sensor", "microphone", "high_hz"}, 8000.0);
+      golden(st.cfg, pass, std::log(100.0), std::log(std::min(6000.0, 0.8 * high)), [](Json& c, double x) {
+        at(c, {"recording", "sensor", "microphone", "low_hz"}) = std::round(std::exp(x));
+      }, takeCandidate);
+    }
+    if (fits("mic_high")) {
+      const double low = number(st.cfg, {"recording", "sensor", "microphone", "low_hz"}, 3500.0);
+      golden(st.cfg, pass, std::log(std::max(3000.0, 1.25 * low)), std::log(20000.0), [](Json& c, double x) {
+        at(c, {"recording", "sensor", "microphone", "high_hz"}) = std::round(std::exp(x));
+      }, takeCandidate);
+    }
+  }
+
+  // The levels: the gain to the real peak, the ambient noise's spectrum and level to the real
+  // noise floor.
+  template <typename Take>
+  void fitLevels(FitState& st, Take& takeCandidate) const {
+    auto simScalar = [&](const char* k) { return st.s.scalars.at(k).median; };
+    if (fits("gain")) {
+      Json c = st.cfg;
+      const double gain = number(c, {"recording", "sensor", "gain_db"}, -25.6) + realScalar("peak_dbfs") - simScalar("peak_dbfs");
+      at(c, {"recording", "sensor", "gain_db"}) = std::clamp(gain, -200.0, 100.0);
+      takeCandidate(c);
+    }
+    if (fits("noise_eq")) takeCandidate(equaliserStep(st.cfg, st.s, {"recording", "sensor", "noise", "ambient_eq_db"}, "noise_band_db"));
+    if (fits("noise")) {
+      Json c = st.cfg;
+      const double level = number(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}, -60) + realScalar("noise_floor_db") -
+                           simScalar("noise_floor_db");
+      at(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}) = std::clamp(std::round(level * 100) / 100, -190.0, 20.0);
+      takeCandidate(c);
+    }
+  }
+
   // An octave equaliser at `path` moved by 0.8 x (real - sim) of the band shares `bands` (a
   // fixed-point step: the shares are relative, so the gains are kept at zero mean; the level is
   // the gain's).
@@ -365,11 +396,8 @@ std::pair<double, double> edgeBands(const Section& real) {
   return {std::min(left, 0.5), std::min(right, 0.5)};
 }
 
-}  // namespace
-
-const std::vector<std::string>& calibrationGroups() { return kGroups; }
-
-CalibrationResult calibrate(const CalibrationRequest& r) {
+// The request's checks; returns the parameter groups to fit.
+std::set<std::string> checkRequest(const CalibrationRequest& r) {
   if (r.outPath.empty()) throw InputError("no output file given", {"", "--out", "a .json path"});
   if (r.scenes.empty()) throw InputError("no scenes given", {"", "--scenes", "scene files or presets"});
   if (r.poses < 1) throw InputError("needs at least one pose", {"", "--poses", ">= 1"});
@@ -388,7 +416,11 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
       if (g != "mic_low" && g != "mic_high") groups.insert(g);
   for (double a : r.omniFractions)
     if (!(a >= 0 && a <= 1)) throw InputError("omni fraction " + fmt(a) + " out of range", {"", "--omni-fractions", "0 ... 1"});
+  return groups;
+}
 
+// The base config as JSON, its own provenance dropped.
+Json readBase(const CalibrationRequest& r) {
   Json base;
   try {
     base = Json::parse(r.configText);
@@ -397,6 +429,85 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   }
   if (!base.is_object()) throw ConfigError("the config is not a JSON object", {r.configSource});
   base.erase("calibration");
+  return base;
+}
+
+struct GridFit {
+  Json best;
+  double bestJ = INFINITY;
+  Json grid = Json::array();   // {omni_fraction, objective} per directivity tried
+  std::optional<double> holes;  // the depth sensor's hole fraction (depth group)
+};
+
+// The sensor fit at each speaker directivity of the grid (or the base pattern alone), each from
+// the previous best.
+GridFit fitOverDirectivity(Calibrator& cal, const CalibrationRequest& r, const std::set<std::string>& groups, const Json& cfg,
+                           double baseOmniFraction, const Section& real) {
+  std::vector<double> grid = groups.count("directivity") ? r.omniFractions : std::vector<double>{};
+  if (grid.empty()) grid.push_back(baseOmniFraction);
+  GridFit g;
+  for (double a : grid) {
+    Json c = g.best.is_null() ? cfg : g.best;
+    if (groups.count("directivity")) {
+      if (c.contains("speaker") && c["speaker"].is_object()) c["speaker"].erase("directivity");
+      at(c, {"speaker", "omni_fraction"}) = a;
+    }
+    char what[64];
+    std::snprintf(what, sizeof what, "omni fraction %.2f", a);
+    const Pass pass = cal.simulate(c, what);
+    if (groups.count("depth") && !g.holes) {
+      // Holes cover an independent random share of the image: valid = valid_now x (1 - holes).
+      const double now = cal.evaluate(c, pass).scalars.at("valid_pixel_fraction").median;
+      const double target = real.scalars.at("valid_pixel_fraction").median;
+      g.holes = std::clamp(1.0 - target / now, 0.0, 0.9);
+    }
+    auto [fitted, j] = cal.fitSensor(c, pass);
+    log::info("calibrate: {}: objective {:.3f}", what, j);
+    g.grid.push_back(Json{{"omni_fraction", a}, {"objective", j}});
+    if (j < g.bestJ) g.bestJ = j, g.best = fitted;
+  }
+  return g;
+}
+
+// calibrated.md: what was fitted, the distances before and after, the directivity grid, the config.
+std::string reportMarkdown(const CalibrationResult& result, const std::string& what, const std::string& groupList,
+                           const Json& gridJson, std::size_t realCount) {
+  std::ostringstream md;
+  md << "# Calibration\n\n" << what << ".\n\nFitted groups: " << groupList << ".\n\n";
+  md << "| distance | acceptance | base config | calibrated |\n|---|---|---|---|\n";
+  const Json b = distancesJson(result.before), f = distancesJson(result.after);
+  const std::vector<std::pair<std::string, double>> tolerances = {{"early_band_max_db", 4}, {"direct_to_echo_db", 4}, {"envelope_rms_db", 5},
+                                                                  {"noise_floor_db", 2},    {"noise_shape_max_db", 4}, {"interaural_corr", 0.2},
+                                                                  {"valid_pixels_points", 10}};
+  for (const auto& [k, tol] : tolerances)
+    md << "| " << k << " | " << fmt(tol) << " | " << fmt(b[k].get<double>()) << " | " << fmt(f[k].get<double>()) << " |\n";
+  md << "| objective | | " << fmt(result.objectiveBefore) << " | " << fmt(result.objectiveAfter) << " |\n\n";
+  md << "Objective at each speaker directivity (omni fraction; 1 = omnidirectional), the rest refitted at each:\n\n";
+  md << "| omni fraction | objective |\n|---|---|\n";
+  double jMin = INFINITY, jMax = -INFINITY;
+  for (const Json& g : gridJson) {
+    md << "| " << fmt(g["omni_fraction"].get<double>()) << " | " << fmt(g["objective"].get<double>()) << " |\n";
+    jMin = std::min(jMin, g["objective"].get<double>()), jMax = std::max(jMax, g["objective"].get<double>());
+  }
+  if (gridJson.size() > 1)
+    md << "\n" << (jMax - jMin < 0.25 * std::max(jMin, 1.0) ? "The objective hardly changes over the grid: these recordings do not pin the directivity down (a weaker direct path does the same)."
+                                                            : "The objective changes over the grid: the recordings prefer the chosen directivity.")
+       << "\n";
+  if (realCount < kFewSamples)
+    md << "\nFew real recordings (" << realCount << "): the fitted spectra and levels are those of these recordings, not of the rig in general.\n";
+  md << "\nNot fitted (one recording cannot separate them): the speaker's position (the onset fixes latency + path / c), the chirp's "
+        "band (the equaliser fits the product of its spectrum and the speaker's response).\n";
+  md << "\n```json\n" << result.configJson << "```\n";
+  return md.str();
+}
+
+}  // namespace
+
+const std::vector<std::string>& calibrationGroups() { return kGroups; }
+
+CalibrationResult calibrate(const CalibrationRequest& r) {
+  const std::set<std::string> groups = checkRequest(r);
+  const Json base = readBase(r);
   const sim::SimulationConfig baseConfig = configFrom(base, r.configSource);  // checks every key now
   if (baseConfig.acoustics.synthesis.sampleRate != 44100)
     throw InputError("calibration runs at 44100 Hz (the real recordings' rate)", {r.configSource, "synthesis.sample_rate_hz"});
@@ -417,8 +528,7 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   result.objectiveBefore = cal.objective(beforeStats);
 
   Json cfg = base;
-  // The hole fraction, from the first pass with the edge bands and no holes (depth group only).
-  std::optional<double> holes;
+  // The hole fraction comes from the first pass with the edge bands and no holes (depth group only).
   if (groups.count("depth")) {
     const auto [left, right] = edgeBands(real);
     at(cfg, {"camera", "sensor", "enabled"}) = true;
@@ -426,34 +536,9 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
     at(cfg, {"camera", "sensor", "invalid_right_fraction"}) = std::round(right * 1000) / 1000;
     at(cfg, {"camera", "sensor", "hole_fraction"}) = 0.0;
   }
-
-  // The directivity grid (or the base pattern alone).
-  std::vector<double> grid = groups.count("directivity") ? r.omniFractions : std::vector<double>{};
-  if (grid.empty()) grid.push_back(baseConfig.acoustics.directivity.omniFraction);
-  Json best;
-  double bestJ = INFINITY;
-  Json gridJson = Json::array();
-  for (double a : grid) {
-    Json c = best.is_null() ? cfg : best;
-    if (groups.count("directivity")) {
-      if (c.contains("speaker") && c["speaker"].is_object()) c["speaker"].erase("directivity");
-      at(c, {"speaker", "omni_fraction"}) = a;
-    }
-    char what[64];
-    std::snprintf(what, sizeof what, "omni fraction %.2f", a);
-    const Pass pass = cal.simulate(c, what);
-    if (groups.count("depth") && !holes) {
-      // Holes cover an independent random share of the image: valid = valid_now x (1 - holes).
-      const double now = cal.evaluate(c, pass).scalars.at("valid_pixel_fraction").median;
-      const double target = real.scalars.at("valid_pixel_fraction").median;
-      holes = std::clamp(1.0 - target / now, 0.0, 0.9);
-    }
-    auto [fitted, j] = cal.fitSensor(c, pass);
-    log::info("calibrate: {}: objective {:.3f}", what, j);
-    gridJson.push_back(Json{{"omni_fraction", a}, {"objective", j}});
-    if (j < bestJ) bestJ = j, best = fitted;
-  }
-  if (holes) at(best, {"camera", "sensor", "hole_fraction"}) = std::round(*holes * 1000) / 1000;
+  GridFit fit = fitOverDirectivity(cal, r, groups, cfg, baseConfig.acoustics.directivity.omniFraction, real);
+  Json& best = fit.best;
+  if (fit.holes) at(best, {"camera", "sensor", "hole_fraction"}) = std::round(*fit.holes * 1000) / 1000;
 
   // Provenance in the config itself.
   std::vector<std::string> fittedGroups(groups.begin(), groups.end());
@@ -475,40 +560,15 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   if (groups.count("depth") && !baseSaysSensor) best["camera"]["sensor"].erase("enabled");
   result.configJson = best.dump(2) + "\n";
 
-  // The config and its report, atomically.
+  // The config, its report and its summary, each atomically.
   const std::filesystem::path out(r.outPath);
   if (!out.parent_path().empty()) makeDirectories(out.parent_path().string());
   writeFileAtomic(r.outPath, result.configJson);
-  std::ostringstream md;
-  md << "# Calibration\n\n" << what.str() << ".\n\nFitted groups: " << groupList << ".\n\n";
-  md << "| distance | acceptance | base config | calibrated |\n|---|---|---|---|\n";
-  const Json b = distancesJson(result.before), f = distancesJson(result.after);
-  const std::vector<std::pair<std::string, double>> tolerances = {{"early_band_max_db", 4}, {"direct_to_echo_db", 4}, {"envelope_rms_db", 5},
-                                                                  {"noise_floor_db", 2},    {"noise_shape_max_db", 4}, {"interaural_corr", 0.2},
-                                                                  {"valid_pixels_points", 10}};
-  for (const auto& [k, tol] : tolerances)
-    md << "| " << k << " | " << fmt(tol) << " | " << fmt(b[k].get<double>()) << " | " << fmt(f[k].get<double>()) << " |\n";
-  md << "| objective | | " << fmt(result.objectiveBefore) << " | " << fmt(result.objectiveAfter) << " |\n\n";
-  md << "Objective at each speaker directivity (omni fraction; 1 = omnidirectional), the rest refitted at each:\n\n";
-  md << "| omni fraction | objective |\n|---|---|\n";
-  double jMin = INFINITY, jMax = -INFINITY;
-  for (const Json& g : gridJson) {
-    md << "| " << fmt(g["omni_fraction"].get<double>()) << " | " << fmt(g["objective"].get<double>()) << " |\n";
-    jMin = std::min(jMin, g["objective"].get<double>()), jMax = std::max(jMax, g["objective"].get<double>());
-  }
-  if (gridJson.size() > 1)
-    md << "\n" << (jMax - jMin < 0.25 * std::max(jMin, 1.0) ? "The objective hardly changes over the grid: these recordings do not pin the directivity down (a weaker direct path does the same)."
-                                                            : "The objective changes over the grid: the recordings prefer the chosen directivity.")
-       << "\n";
-  if (realSamples.samples.size() < kFewSamples)
-    md << "\nFew real recordings (" << realSamples.samples.size() << "): the fitted spectra and levels are those of these recordings, not of the rig in general.\n";
-  md << "\nNot fitted (one recording cannot separate them): the speaker's position (the onset fixes latency + path / c), the chirp's "
-        "band (the equaliser fits the product of its spectrum and the speaker's response).\n";
-  md << "\n```json\n" << result.configJson << "```\n";
   const std::string mdPath = (out.parent_path() / (out.stem().string() + ".md")).string();
-  writeFileAtomic(mdPath, md.str());
-  Json summary{{"before", b}, {"after", f}, {"objective_before", result.objectiveBefore}, {"objective_after", result.objectiveAfter},
-               {"directivity_grid", gridJson}, {"groups", fittedGroups}, {"real_samples", realSamples.samples.size()}};
+  writeFileAtomic(mdPath, reportMarkdown(result, what.str(), groupList, fit.grid, realSamples.samples.size()));
+  Json summary{{"before", distancesJson(result.before)}, {"after", distancesJson(result.after)},
+               {"objective_before", result.objectiveBefore}, {"objective_after", result.objectiveAfter},
+               {"directivity_grid", fit.grid}, {"groups", fittedGroups}, {"real_samples", realSamples.samples.size()}};
   writeFileAtomic((out.parent_path() / (out.stem().string() + ".summary.json")).string(), summary.dump(2) + "\n");
   return result;
 }
