@@ -67,7 +67,7 @@ if [ -f "$real" ]; then
   "$bv" predict --ckpt "$out/finetune/best.ckpt" --audio "$real" --out "$out/predict/real_bv2_depth.png"
   echo "== report: the synthetic source domain against the real BatVision V2 sample, with the runs"
   rm -rf "$out/report" "$out/calibrated" "$out/report_calibrated"
-  "$bv" report --sim "$out/source" --real "$(dirname "$real")" --runs "$out/pretrain" "$out/finetune" "$out/target_only" \
+  "$bv" report --sim "$out/source" --real "$(dirname "$real")" --attach "$out/pretrain" "$out/finetune" "$out/target_only" \
     --out "$out/report"
   echo "== report: 24 samples with the shipped calibrated defaults (no --config) against the same recording"
   "$bv" make-dataset --scenes "preset:office?seed=1" "preset:hallway?seed=2" "preset:conference?seed=3" \

@@ -182,8 +182,8 @@ void writeTransferReport(const Plan& plan, const ExperimentRequest& request, Eng
   rr.simDir = engine.dataDir(plan.calibrated);
   rr.realDir = engine.dataDir(plan.target);
   for (const char* e : {"learning-curve", "transfer", "seed-table"})
-    if (fileExists(request.outDir + "/" + e + "/table.md")) rr.experiments.push_back(request.outDir + "/" + e);
-  rr.runs.push_back(engine.runDir(plan.runs.front().id));
+    if (fileExists(request.outDir + "/" + e + "/" + io::kAttachmentFile)) rr.attachments.push_back(request.outDir + "/" + e);
+  rr.attachments.push_back(engine.runDir(plan.runs.front().id));
   rr.outDir = expDir + "/report";
   simreal::writeReport(rr);
 }

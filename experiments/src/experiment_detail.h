@@ -20,6 +20,7 @@
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
+#include "bv/io/attachment.h"
 #include "bv/core/log.h"
 #include "bv/core/plot.h"
 #include "bv/core/stop.h"

@@ -75,6 +75,9 @@ void writeOutputs(const std::string& dir, const ExperimentRequest& request, Outp
   writeFileAtomic(dir + "/table.csv", csvHeader() + out.csv.str());
   writeFileAtomic(dir + "/table.json", out.json.dump(2) + "\n");
   writeFileAtomic(dir + "/plan.md", planMd);
+  std::vector<std::string> svgs;
+  for (const std::string& stem : out.pictures) svgs.push_back(stem + ".svg");
+  io::writeAttachment(dir, {std::string("Experiment: ") + experimentName(request.kind), {"table.md"}, svgs, {}});
 }
 
 // A table's first line: whether the best network (mean L1 over its seeds) beats the ridge probe

@@ -13,6 +13,7 @@
 #include "bv/core/log.h"
 #include "bv/core/progress.h"
 #include "bv/core/stop.h"
+#include "bv/io/attachment.h"
 #include "prediction_grid.h"
 #include "session.h"
 #include "training_run.h"
@@ -50,6 +51,17 @@ void writeLogs(const std::string& dir, const Json& history) {
   }
   writeFileAtomic(dir + "/metrics.jsonl", jsonl.str());
   writeFileAtomic(dir + "/metrics.csv", csv.str());
+}
+
+// What `batvision report --attach RUN` shows of a run: its validation curve and, once evaluated
+// into the run folder, its eval.md.
+void writeRunAttachment(const std::string& dir, const Json& history) {
+  const std::string name = fs::path(dir).lexically_normal().filename().string();
+  io::AttachmentCurve curve{name, "epoch", "val L1 (normalised depth)", {}};
+  for (const auto& row : history)
+    curve.points.emplace_back(row.at("epoch").get<double>(),
+                              row.contains("val_l1") && row["val_l1"].is_number() ? row["val_l1"].get<double>() : NAN);
+  io::writeAttachment(dir, {"Run " + name, {"eval.md"}, {}, {curve}});
 }
 
 // One validation picture: the camera, the truth and the prediction of sample i of a batch.
@@ -245,7 +257,7 @@ bool TrainingRun::endPeriod(int epoch, bool epochDone) {
   closePeriod(epoch, epochDone, better, score);
   history_.push_back(row.json());
   meta_.historyJson = history_.dump();
-  if (writer_) writeLogs(out_, history_);
+  if (writer_) writeLogs(out_, history_), writeRunAttachment(out_, history_);
   if (better) {
     save(bestPath_);
     if (writer_) saveStateDictForPython(out_ + "/best.weights.pt", *net_);

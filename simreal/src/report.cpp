@@ -17,6 +17,7 @@
 #include "bv/core/plot.h"
 #include "bv/dataset/depth.h"
 #include "bv/dataset/encoding.h"
+#include "bv/io/attachment.h"
 #include "bv/io/npy.h"
 #include "bv/dataset/pictures.h"
 #include "bv/dataset/pipeline.h"
@@ -262,60 +263,46 @@ void comparisonMarkdown(const Comparison& c, std::ostringstream& md) {
     }
 }
 
-// What the report embeds beside the comparison: training runs (their learning curves and eval
-// tables) and experiments (their tables and pictures).
+// What the report embeds beside the comparison: each attachment folder's text and pictures, and
+// the curves of all of them.
 struct Attachments {
-  std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> curves;  // run name -> (epoch, val L1)
-  std::string runsMd;
-  struct Experiment {
-    std::string dir, table;
+  struct Folder {
+    std::string dir, title, markdown;
     std::vector<std::string> svgs;
   };
-  std::vector<Experiment> experiments;
+  std::vector<Folder> folders;
+  // One plot per (x, y) pair of axis labels: every curve with those axes, labelled.
+  std::vector<std::pair<std::pair<std::string, std::string>, std::vector<io::AttachmentCurve>>> plots;
 };
 
 Attachments readAttachments(const ReportRequest& r, Json& j, std::ostringstream& md) {
   Attachments a;
-  for (const std::string& run : r.runs) {
-    const std::string log = run + "/metrics.jsonl";
-    if (!fileExists(log)) throw InputError("not a training run folder (no metrics.jsonl)", {run});
-    std::vector<std::pair<double, double>> c;
-    std::istringstream in(readFile(log));
-    for (std::string line; std::getline(in, line);) {
-      if (line.empty()) continue;
-      const Json row = Json::parse(line);
-      c.push_back({row.at("epoch").get<double>(), row.contains("val_l1") && row["val_l1"].is_number() ? row["val_l1"].get<double>() : NAN});
+  for (const std::string& dir : r.attachments) {
+    const io::Attachment at = io::readAttachment(dir);
+    Attachments::Folder f{dir, at.title, {}, {}};
+    for (const std::string& name : at.markdown) {
+      if (!fileExists(dir + "/" + name)) continue;
+      // The markdown's picture lines point beside it; the page embeds the SVGs instead.
+      std::istringstream lines(readFile(dir + "/" + name));
+      for (std::string line; std::getline(lines, line);)
+        if (line.rfind("![", 0) != 0) f.markdown += line + "\n";
     }
-    a.curves.push_back({fs::path(run).filename().string(), c});
-    if (fileExists(run + "/eval.md")) a.runsMd += "\n### " + run + "\n\n" + readFile(run + "/eval.md") + "\n";
-    j["runs"].push_back({{"run", run}, {"val_l1_by_epoch", c}});
-  }
-  if (!r.runs.empty()) md << "\n## Runs\n" << a.runsMd;
-  for (const std::string& dir : r.experiments) {
-    const std::string tablePath = dir + "/table.md", jsonPath = dir + "/table.json";
-    if (!fileExists(tablePath) || !fileExists(jsonPath))
-      throw InputError("not an experiment folder (no table.md and table.json)", {dir});
-    Json t;
-    try {
-      t = Json::parse(readFile(jsonPath));
-    } catch (const Json::exception& e) {
-      throw InputError(std::string("not valid JSON: ") + e.what(), {jsonPath});
+    for (const std::string& name : at.pictures)
+      if (fileExists(dir + "/" + name)) f.svgs.push_back(readFile(dir + "/" + name));
+    Json curves = Json::array();
+    for (const io::AttachmentCurve& c : at.curves) {
+      const std::pair<std::string, std::string> axes{c.x, c.y};
+      auto it = std::find_if(a.plots.begin(), a.plots.end(), [&](const auto& p) { return p.first == axes; });
+      if (it == a.plots.end()) it = a.plots.insert(a.plots.end(), {axes, {}});
+      it->second.push_back(c);
+      Json points = Json::array();
+      for (const auto& [x, y] : c.points) points.push_back({x, y});
+      curves.push_back({{"label", c.label}, {"x", c.x}, {"y", c.y}, {"points", points}});
     }
-    Attachments::Experiment e{dir, readFile(tablePath), {}};
-    // The markdown's picture lines point beside table.md; the page embeds the SVGs instead.
-    std::string kept;
-    std::istringstream lines(e.table);
-    for (std::string line; std::getline(lines, line);)
-      if (line.rfind("![", 0) != 0) kept += line + "\n";
-    e.table = kept;
-    if (t.contains("pictures"))
-      for (const auto& stem : t["pictures"]) {
-        const std::string svg = dir + "/" + stem.get<std::string>() + ".svg";
-        if (fileExists(svg)) e.svgs.push_back(readFile(svg));
-      }
-    md << "\n## Experiment: " << dir << "\n\n" << e.table << "\n(pictures: " << dir << "/*.png)\n";
-    j["experiments"].push_back({{"dir", dir}, {"table", t}});
-    a.experiments.push_back(std::move(e));
+    md << "\n## " << at.title << " (" << dir << ")\n\n" << f.markdown;
+    if (!f.svgs.empty()) md << "\n(pictures: " << dir << "/*.svg)\n";
+    j["attachments"].push_back({{"dir", dir}, {"title", at.title}, {"curves", curves}});
+    a.folders.push_back(std::move(f));
   }
   return a;
 }
@@ -436,21 +423,23 @@ void detailsHtml(const Comparison& c, const GccReference& g, const Attachments& 
   for (const LoadedSamples* l : {&c.sim, &c.real})
     for (std::size_t i = 0; i < l->examples.size(); ++i)
       page << samplePair(plots, l->examples[i], l->chirp, l->name + " sample " + std::to_string(i + 1)) << "\n";
-  if (!a.curves.empty()) {
-    std::string script = "set title 'validation L1 by epoch'\nset xlabel 'epoch'\nset ylabel 'val L1 (normalised depth)'\nset grid\nplot ";
+  for (const auto& [axes, curves] : a.plots) {
+    std::string script = "set title '" + axes.second + " by " + axes.first + "'\nset xlabel '" + axes.first + "'\nset ylabel '" +
+                         axes.second + "'\nset grid\nplot ";
     std::string data;
-    for (std::size_t i = 0; i < a.curves.size(); ++i) {
-      data += "$run" + std::to_string(i) + " << EOD\n";
-      for (const auto& [e, l] : a.curves[i].second) data += plot::number(e) + " " + plot::number(l) + "\n";
+    for (std::size_t i = 0; i < curves.size(); ++i) {
+      data += "$curve" + std::to_string(i) + " << EOD\n";
+      for (const auto& [x, y] : curves[i].points) data += plot::number(x) + " " + plot::number(y) + "\n";
       data += "EOD\n";
-      script += (i ? ", " : "") + std::string("$run") + std::to_string(i) + " using 1:2 with linespoints lw 2 title '" + a.curves[i].first + "'";
+      script += (i ? ", " : "") + std::string("$curve") + std::to_string(i) + " using 1:2 with linespoints lw 2 title '" +
+                curves[i].label + "'";
     }
-    page << "<h2>Runs</h2>\n" << svgFigure(plots, data + script + "\n") << "<pre>" << html(a.runsMd) << "</pre>\n";
+    page << "<h2>" << html(axes.second) << " by " << html(axes.first) << "</h2>\n" << svgFigure(plots, data + script + "\n");
   }
-  for (const Attachments::Experiment& e : a.experiments) {
-    page << "<h2>Experiment: " << html(e.dir) << "</h2>\n";
-    for (const std::string& svg : e.svgs) page << svg << "\n";
-    page << "<pre>" << html(e.table) << "</pre>\n";
+  for (const Attachments::Folder& f : a.folders) {
+    page << "<h2>" << html(f.title) << " (" << html(f.dir) << ")</h2>\n";
+    for (const std::string& svg : f.svgs) page << svg << "\n";
+    if (!f.markdown.empty()) page << "<pre>" << html(f.markdown) << "</pre>\n";
   }
   page << "</body></html>\n";
 }

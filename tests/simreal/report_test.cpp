@@ -7,6 +7,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
+#include "bv/io/attachment.h"
 #include "bv/simreal/report.h"
 #include "../dataset/fast_config.h"
 #include "../temp_dir.h"
@@ -63,8 +64,34 @@ TEST(Report, SmallSyntheticSetAgainstTheRealSample) {
   for (const char* panel : {"GCC-PHAT", "spectrogram, left ear", "camera", "depth (m)", "range (m)"})
     EXPECT_NE(pairs.find(panel), std::string::npos) << panel;
   EXPECT_TRUE(fileExists(tmp.file("report/report.md")));
-  // A folder that is not a run is one clear error.
-  r.runs = {tmp.file("sim")};
+  // Attachments: two folders' curves with the same axes in one plot, their markdown (picture lines
+  // dropped) and pictures embedded; the report reads nothing else of them.
+  for (const char* name : {"run_a", "run_b"}) {
+    const std::string dir = tmp.file(name);
+    makeDirectories(dir);
+    writeFileAtomic(dir + "/eval.md", std::string("| table of ") + name + " |\n![a picture](p.png)\n");
+    writeFileAtomic(dir + "/p.svg", "<svg id='picture-of-" + std::string(name) + "'></svg>");
+    writeFileAtomic(dir + "/metrics.jsonl", "not read");
+    io::writeAttachment(dir, {std::string("Run ") + name, {"eval.md", "absent.md"}, {"p.svg"},
+                              {{name, "epoch", "val L1", {{1, 0.5}, {2, NAN}, {3, 0.25}}}}});
+    r.attachments.push_back(dir);
+  }
+  r.outDir = tmp.file("report3");
+  writeReport(r);
+  const std::string attached = readFile(tmp.file("report3/report.html"));
+  EXPECT_NE(attached.find("<h2>val L1 by epoch</h2>"), std::string::npos);
+  for (const char* name : {"run_a", "run_b"}) {
+    EXPECT_NE(attached.find(std::string("<h2>Run ") + name), std::string::npos) << name;
+    EXPECT_NE(attached.find(std::string("| table of ") + name + " |"), std::string::npos) << name;
+    EXPECT_NE(attached.find(std::string("picture-of-") + name), std::string::npos) << name;
+  }
+  EXPECT_EQ(attached.find("![a picture]"), std::string::npos);
+  const auto withRuns = nlohmann::json::parse(readFile(tmp.file("report3/report.json")));
+  ASSERT_EQ(withRuns["attachments"].size(), 2u);
+  EXPECT_EQ(withRuns["attachments"][1]["curves"][0]["points"].size(), 3u);
+  EXPECT_TRUE(withRuns["attachments"][1]["curves"][0]["points"][1][1].is_null());
+  // A folder without an attachment.json is one clear error.
+  r.attachments = {tmp.file("sim")};
   r.outDir = tmp.file("report2");
   EXPECT_THROW(writeReport(r), InputError);
 }

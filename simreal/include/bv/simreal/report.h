@@ -29,8 +29,9 @@ namespace bv::simreal {
 struct ReportRequest {
   std::string simDir;
   std::string realDir;
-  std::vector<std::string> runs;  // training run folders: their metrics.jsonl curves and eval tables
-  std::vector<std::string> experiments;  // experiment folders (table.md, table.json, <picture>.svg)
+  // Attachment folders (bv/io/attachment.h: training runs, experiments): their markdown, pictures
+  // and curves, embedded after the comparison.
+  std::vector<std::string> attachments;
   std::string outDir;
   int maxSamples = 200;
   double maxDepthM = 0;  // 0: each dataset's own
