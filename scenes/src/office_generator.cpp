@@ -1,35 +1,21 @@
 #include "bv/scenes/generator.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
-#include <map>
+#include <string>
+#include <vector>
 
-#include "bv/core/config.h"
-#include "bv/core/error.h"
 #include "bv/core/rng.h"
+#include "office_detail.h"
 
 namespace bv::scenes {
+
+using namespace detail;
+
 namespace {
 
 // Stream ids for Rng::keyed(seed, stream, ...): layout, per-room materials, per-room furniture.
 enum Stream : std::uint64_t { kLayout = 1, kMaterials = 2, kFurniture = 3 };
-
-constexpr double kWallGap = 0.02;  // furniture keeps this far from walls
-
-// Maps (along, depth) to world xy: p = origin + a t + d n (t, n axis-aligned unit vectors).
-struct Frame {
-  Vec2 origin, t, n;
-  Vec2 at(double a, double d) const { return origin + a * t + d * n; }
-  Rect2 rect(double a0, double a1, double d0, double d1) const {
-    const Vec2 p = at(a0, d0), q = at(a1, d1);
-    return {p.cwiseMin(q), p.cwiseMax(q)};
-  }
-  Part part(double a0, double a1, double d0, double d1, double z0, double z1, Label label, std::uint16_t m) const {
-    const Rect2 r = rect(a0, a1, d0, d1);
-    return {Vec3(r.lo.x(), r.lo.y(), z0), Vec3(r.hi.x(), r.hi.y(), z1), label, m};
-  }
-};
 
 // A frame on a wall of room r: a is the absolute coordinate along the wall, d the distance from
 // the wall face into the room.
@@ -46,10 +32,6 @@ bool alongX(Side s) { return s == Side::South || s == Side::North; }
 double wallLo(const Room& r, Side s) { return alongX(s) ? r.rect.lo.x() : r.rect.lo.y(); }
 double wallHi(const Room& r, Side s) { return alongX(s) ? r.rect.hi.x() : r.rect.hi.y(); }
 constexpr Side kSides[4] = {Side::South, Side::North, Side::West, Side::East};
-
-struct RoomMaterials {
-  std::uint16_t wall, floor, ceiling, desk, shelf, cabinet, fabric, metal, whiteboard, monitor, plant, door, glass, pillar;
-};
 
 class Builder {
  public:
@@ -195,72 +177,7 @@ class Builder {
   }
   void reserve(std::uint32_t room, const Rect2& r) { reserved_[room].push_back(r); }
 
-  // ---- furniture -----------------------------------------------------------------------------
-  Item box(const Frame& f, double a0, double w, double d0, double d, double h, Label label, std::uint16_t m) {
-    Item it;
-    it.label = label;
-    it.parts.push_back(f.part(a0, a0 + w, d0, d0 + d, 0.0, h, label, m));
-    return it;
-  }
-
-  Item chair(const Frame& f, double a0, double d0, const RoomMaterials& m) {
-    // Footprint 0.55 x 0.55 at along [a0, a0 + 0.55], depth [d0, d0 + 0.55]; the back rest is at
-    // the far side (depth d0 + 0.55), i.e. the chair faces -n of the frame.
-    Item it;
-    it.label = Label::Chair;
-    const double seat = u(0.44, 0.50);
-    it.parts.push_back(f.part(a0, a0 + 0.55, d0, d0 + 0.55, 0.0, 0.05, Label::Chair, m.metal));
-    it.parts.push_back(f.part(a0 + 0.245, a0 + 0.305, d0 + 0.245, d0 + 0.305, 0.05, seat - 0.07, Label::Chair, m.metal));
-    it.parts.push_back(f.part(a0 + 0.035, a0 + 0.515, d0 + 0.035, d0 + 0.515, seat - 0.07, seat, Label::Chair, m.fabric));
-    it.parts.push_back(f.part(a0 + 0.055, a0 + 0.495, d0 + 0.455, d0 + 0.515, seat, seat + u(0.40, 0.55), Label::Chair, m.fabric));
-    return it;
-  }
-
-  // A desk with a monitor and a chair, against the frame's wall (depth 0 at the wall).
-  // `width` < 0: drawn from the catalogue range.
-  std::vector<Item> workstation(const Frame& f, double a0, double d0, const RoomMaterials& m, double width = -1.0) {
-    const double drawn = u(1.2, 1.8), d = u(0.6, 0.8), h = u(0.72, 0.76);
-    const double w = width > 0 ? width : drawn;
-    Item desk;
-    desk.label = Label::Desk;
-    desk.parts.push_back(f.part(a0, a0 + w, d0, d0 + d, h - 0.025, h, Label::Desk, m.desk));
-    desk.parts.push_back(f.part(a0, a0 + 0.025, d0, d0 + d, 0.0, h - 0.025, Label::Desk, m.desk));
-    desk.parts.push_back(f.part(a0 + w - 0.025, a0 + w, d0, d0 + d, 0.0, h - 0.025, Label::Desk, m.desk));
-    Item monitor;
-    monitor.label = Label::Monitor;
-    const double mw = u(0.5, 0.6), mh = u(0.30, 0.38);
-    const double ma = a0 + 0.5 * (w - mw);
-    monitor.parts.push_back(f.part(ma, ma + mw, d0 + 0.12, d0 + 0.17, h, h + mh, Label::Monitor, m.monitor));
-    return {desk, monitor, chair(f, a0 + 0.5 * w - 0.275, d0 + d + 0.05, m)};
-  }
-
-  Item shelf(const Frame& f, double a0, const RoomMaterials& m, double ceilingM) {
-    return box(f, a0, u(0.8, 1.0), kWallGap, u(0.3, 0.4), std::min(u(1.8, 2.0), ceilingM - 0.1), Label::Shelf, m.shelf);
-  }
-  Item cabinet(const Frame& f, double a0, const RoomMaterials& m) {
-    return box(f, a0, u(0.8, 1.2), kWallGap, u(0.45, 0.6), u(0.75, 1.3), Label::Cabinet, m.cabinet);
-  }
-  Item couch(const Frame& f, double a0, const RoomMaterials& m) {
-    const double w = u(1.6, 2.2), d = u(0.8, 0.95);
-    const double d0 = kWallGap;
-    Item it;
-    it.label = Label::Couch;
-    it.parts.push_back(f.part(a0, a0 + w, d0, d0 + d, 0.0, 0.42, Label::Couch, m.fabric));
-    it.parts.push_back(f.part(a0, a0 + w, d0, d0 + 0.2, 0.42, 0.8, Label::Couch, m.fabric));
-    it.parts.push_back(f.part(a0, a0 + 0.15, d0 + 0.2, d0 + d, 0.42, 0.6, Label::Couch, m.fabric));
-    it.parts.push_back(f.part(a0 + w - 0.15, a0 + w, d0 + 0.2, d0 + d, 0.42, 0.6, Label::Couch, m.fabric));
-    return it;
-  }
-  Item plant(const Frame& f, double a0, double d0, const RoomMaterials& m) {
-    const double s = u(0.5, 0.7), pot = 0.35;
-    Item it;
-    it.label = Label::Plant;
-    it.parts.push_back(f.part(a0 + 0.5 * (s - pot), a0 + 0.5 * (s + pot), d0 + 0.5 * (s - pot), d0 + 0.5 * (s + pot), 0.0,
-                              0.35, Label::Plant, m.cabinet));
-    it.parts.push_back(f.part(a0, a0 + s, d0, d0 + s, 0.35, u(1.1, 1.6), Label::Plant, m.plant));
-    return it;
-  }
-
+  // ---- furniture (the catalogue of shapes: office_furniture.cpp) -----------------------------
   // A random position along a random wall of the room for an item `width` wide.
   bool wallSpot(std::uint32_t room, double width, Side& side, double& a0, bool tall) {
     const Room& r = plan.rooms[room];
@@ -278,16 +195,16 @@ class Builder {
     double a0;
     for (int i = 0; i < shelves; ++i)
       for (int t = 0; t < 12; ++t)
-        if (wallSpot(room, 1.0, s, a0, true) && place(room, {shelf(wallFrame(r, s), a0, m, r.ceilingHeightM)})) break;
+        if (wallSpot(room, 1.0, s, a0, true) && place(room, {shelf(rng_, wallFrame(r, s), a0, m, r.ceilingHeightM)})) break;
     for (int i = 0; i < cabinets; ++i)
       for (int t = 0; t < 12; ++t)
-        if (wallSpot(room, 1.2, s, a0, false) && place(room, {cabinet(wallFrame(r, s), a0, m)})) break;
+        if (wallSpot(room, 1.2, s, a0, false) && place(room, {cabinet(rng_, wallFrame(r, s), a0, m)})) break;
     for (int i = 0; i < couches; ++i)
       for (int t = 0; t < 12; ++t)
-        if (wallSpot(room, 2.2, s, a0, false) && place(room, {couch(wallFrame(r, s), a0, m)})) break;
+        if (wallSpot(room, 2.2, s, a0, false) && place(room, {couch(rng_, wallFrame(r, s), a0, m)})) break;
     for (int i = 0; i < plants; ++i)
       for (int t = 0; t < 12; ++t)
-        if (wallSpot(room, 0.7, s, a0, false) && place(room, {plant(wallFrame(r, s), a0, kWallGap, m)})) break;
+        if (wallSpot(room, 0.7, s, a0, false) && place(room, {plant(rng_, wallFrame(r, s), a0, kWallGap, m)})) break;
     for (int i = 0; i < boards; ++i)
       for (int t = 0; t < 12; ++t) {
         const double w = u(1.2, 2.0), h = u(1.0, 1.2);
@@ -324,7 +241,7 @@ class Builder {
             Side s;
             double a0;
             if (!wallSpot(room, 1.8, s, a0, false)) continue;
-            auto ws = workstation(wallFrame(r, s), a0, kWallGap, m);
+            auto ws = workstation(rng_, wallFrame(r, s), a0, kWallGap, m);
             if (place(room, ws)) {
               const Bounds3 b = plan.items.back().bounds();  // the chair: keep room behind it
               reserve(room, Rect2{Vec2(b.lo.x(), b.lo.y()), Vec2(b.hi.x(), b.hi.y())}.expanded(0.3));
@@ -370,7 +287,7 @@ class Builder {
             const bool isPlant = chance(0.6);
             if (!wallSpot(room, isPlant ? 0.7 : 1.2, s, a0, false)) continue;
             const Frame f = wallFrame(r, s);
-            if (place(room, {isPlant ? plant(f, a0, kWallGap, m) : cabinet(f, a0, m)})) break;
+            if (place(room, {isPlant ? plant(rng_, f, a0, kWallGap, m) : cabinet(rng_, f, a0, m)})) break;
           }
         break;
       }
@@ -402,7 +319,7 @@ class Builder {
         const double a0 = -0.5 * len + 0.5 * (len - perSide * 0.7) + i * 0.7 + 0.075;
         // Chairs face the table: the back rest is at the far side from the table.
         const Frame cf{f.origin, f.t, side * f.n};
-        place(room, {chair(cf, side > 0 ? a0 : a0, 0.5 * wid + 0.08, m)}, 0.02);
+        place(room, {chair(rng_, cf, side > 0 ? a0 : a0, 0.5 * wid + 0.08, m)}, 0.02);
       }
   }
 
@@ -420,7 +337,7 @@ class Builder {
       for (int i = 0; i < k; ++i) {
         along = -0.5 * k * w + i * w;
         // Desks back to back at the cluster's centre line; each desk's "wall" is that line.
-        auto ws = workstation(f, along + 0.005, 0.005, m, w - 0.01);
+        auto ws = workstation(rng_, f, along + 0.005, 0.005, m, w - 0.01);
         for (Item& it : ws) items.push_back(std::move(it));
       }
     }
@@ -541,42 +458,6 @@ int defaultRooms(const std::string& preset) {
 }
 
 }  // namespace
-
-OfficeParams OfficeParams::fromConfig(const ConfigNode& node) {
-  OfficeParams p;
-  p.preset = node.get("preset", p.preset);
-  p.rooms = node.get("rooms", p.rooms);
-  p.furnitureDensity = node.get("furniture_density", p.furnitureDensity);
-  p.ceilingMinM = node.get("ceiling_min_m", p.ceilingMinM);
-  p.ceilingMaxM = node.get("ceiling_max_m", p.ceilingMaxM);
-  p.wallThicknessM = node.get("wall_thickness_m", p.wallThicknessM);
-  const ConfigNode j = node.child("jitter");
-  p.jitter.absorptionRelative = j.get("absorption_relative", p.jitter.absorptionRelative);
-  p.jitter.scatteringAbsolute = j.get("scattering_absolute", p.jitter.scatteringAbsolute);
-  p.jitter.albedoAbsolute = j.get("albedo_absolute", p.jitter.albedoAbsolute);
-  p.validate(node.file(), node.path());
-  return p;
-}
-
-void OfficeParams::validate(const std::string& source, const std::string& keyPath) const {
-  auto fail = [&](const std::string& field, const std::string& message, const std::string& expected) {
-    throw ConfigError(message, {source, keyPath.empty() ? field : keyPath + "." + field, expected});
-  };
-  if (preset != "office" && preset != "hallway" && preset != "conference" && preset != "open-plan" && preset != "mixed")
-    fail("preset", "unknown preset '" + preset + "'", "one of office, hallway, conference, open-plan, mixed");
-  if (rooms < 0 || rooms > 200) fail("rooms", "out of range", "0 (preset default) ... 200");
-  if (!(furnitureDensity >= 0 && furnitureDensity <= 2)) fail("furniture_density", "out of range", "[0, 2]");
-  // Each bound on its own first (so the message names the key that is off), then their order.
-  for (const auto& [name, v] : {std::pair<const char*, double>{"ceiling_min_m", ceilingMinM}, {"ceiling_max_m", ceilingMaxM}})
-    if (!(v >= 2.2 && v <= 6.0)) fail(name, "is " + formatNumber(v) + " m, out of range", "2.2 ... 6.0 m (doors are 2.1 m high)");
-  if (!(ceilingMinM <= ceilingMaxM))
-    fail("ceiling_min_m", "ceiling range [" + formatNumber(ceilingMinM) + ", " + formatNumber(ceilingMaxM) + "] m", "min <= max");
-  if (!(wallThicknessM > 0 && wallThicknessM <= 0.5)) fail("wall_thickness_m", "out of range", "(0, 0.5] m");
-  for (auto [name, v] : {std::pair{"jitter.absorption_relative", jitter.absorptionRelative},
-                         std::pair{"jitter.scattering_absolute", jitter.scatteringAbsolute},
-                         std::pair{"jitter.albedo_absolute", jitter.albedoAbsolute}})
-    if (!(v >= 0 && v <= 0.5)) fail(name, "out of range", "[0, 0.5]");
-}
 
 FloorPlan generateFloorPlan(const OfficeParams& params, std::uint64_t seed, const MaterialLibrary& library) {
   params.validate("office parameters");
