@@ -11,6 +11,7 @@
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
+
 #include "mesh_io_detail.h"
 
 namespace bv::scenes::detail {

@@ -23,6 +23,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/scenes/mesh_io.h"
+
 #include "mesh_io_detail.h"
 
 namespace bv::scenes {

@@ -1,11 +1,13 @@
-#include "bv/scenes/generator.h"
-
+// The office generator (generator.h): the rooms along a corridor or an open area, their doors and
+// windows, and the furniture placed in them (the shapes are office_furniture.cpp's).
 #include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
 
 #include "bv/core/rng.h"
+#include "bv/scenes/generator.h"
+
 #include "office_detail.h"
 
 namespace bv::scenes {
