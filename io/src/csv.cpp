@@ -1,5 +1,9 @@
 #include "bv/io/csv.h"
 
+#include <string>
+#include <utility>
+#include <vector>
+
 #include "bv/core/check.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
@@ -11,17 +15,55 @@ bool needsQuotes(const std::string& field) {
   return field.find_first_of(",\"\r\n") != std::string::npos || (!field.empty() && (field.front() == ' ' || field.back() == ' '));
 }
 
-}  // namespace
+// The records of a CSV text, each with the line it starts on.
+struct Records {
+  std::vector<std::vector<std::string>> fields;
+  std::vector<long> lines;
+};
 
-CsvTable CsvTable::parse(const std::string& text, const std::string& sourceName) {
-  CsvTable table;
-  table.source_ = sourceName;
+// The quoted field whose opening quote is text[i]: `i` moves past its closing quote, `line` past
+// the line ends inside it.
+std::string quotedField(const std::string& text, std::size_t& i, long& line, const std::string& sourceName) {
+  const std::size_t n = text.size();
+  std::string field;
+  const long quoteLine = line;
+  ++i;
+  for (;;) {
+    if (i >= n) throw InputError("unterminated quoted field", {sourceName, "", "a closing '\"'", quoteLine});
+    const char c = text[i];
+    if (c == '"') {
+      if (i + 1 < n && text[i + 1] == '"') {
+        field.push_back('"');
+        i += 2;
+        continue;
+      }
+      ++i;
+      break;
+    }
+    if (c == '\n' || (c == '\r' && !(i + 1 < n && text[i + 1] == '\n'))) ++line;
+    field.push_back(c);
+    ++i;
+  }
+  if (i < n && text[i] != ',' && text[i] != '\n' && text[i] != '\r')
+    throw InputError("text after the closing quote of a field", {sourceName, "", "',' or a line end", line});
+  return field;
+}
+
+// The unquoted field from text[i] to its terminator (a comma, a line end or the end of the text).
+std::string plainField(const std::string& text, std::size_t& i) {
+  const std::size_t n = text.size();
+  std::string field;
+  while (i < n && text[i] != ',' && text[i] != '\n' && text[i] != '\r') field.push_back(text[i++]);
+  return field;
+}
+
+// The text's records of fields, after a UTF-8 byte order mark if it has one.
+Records splitRecords(const std::string& text, const std::string& sourceName) {
   std::size_t i = 0;
   const std::size_t n = text.size();
   if (text.compare(0, 3, "\xEF\xBB\xBF") == 0) i = 3;
   long line = 1;
-  std::vector<std::vector<std::string>> records;
-  std::vector<long> recordLines;
+  Records records;
 
   std::vector<std::string> record;
   long recordLine = line;
@@ -29,40 +71,14 @@ CsvTable CsvTable::parse(const std::string& text, const std::string& sourceName)
   auto endRecord = [&] {
     // A blank line is one unquoted empty field: skipped, as pandas and Python's csv module do.
     if (!(record.size() == 1 && record[0].empty() && !lastQuoted)) {
-      records.push_back(std::move(record));
-      recordLines.push_back(recordLine);
+      records.fields.push_back(std::move(record));
+      records.lines.push_back(recordLine);
     }
     record.clear();
   };
   while (i < n) {
-    // One field.
-    std::string field;
     lastQuoted = text[i] == '"';
-    if (lastQuoted) {
-      const long quoteLine = line;
-      ++i;
-      for (;;) {
-        if (i >= n) throw InputError("unterminated quoted field", {sourceName, "", "a closing '\"'", quoteLine});
-        const char c = text[i];
-        if (c == '"') {
-          if (i + 1 < n && text[i + 1] == '"') {
-            field.push_back('"');
-            i += 2;
-            continue;
-          }
-          ++i;
-          break;
-        }
-        if (c == '\n' || (c == '\r' && !(i + 1 < n && text[i + 1] == '\n'))) ++line;
-        field.push_back(c);
-        ++i;
-      }
-      if (i < n && text[i] != ',' && text[i] != '\n' && text[i] != '\r')
-        throw InputError("text after the closing quote of a field", {sourceName, "", "',' or a line end", line});
-    } else {
-      while (i < n && text[i] != ',' && text[i] != '\n' && text[i] != '\r') field.push_back(text[i++]);
-    }
-    record.push_back(std::move(field));
+    record.push_back(lastQuoted ? quotedField(text, i, line, sourceName) : plainField(text, i));
     // The field's terminator.
     if (i >= n) {
       endRecord();
@@ -83,20 +99,29 @@ CsvTable CsvTable::parse(const std::string& text, const std::string& sourceName)
     endRecord();
     recordLine = line;
   }
+  return records;
+}
 
-  if (records.empty()) throw InputError("empty CSV file: no header line", {sourceName, "", "a header line"});
-  table.columns_ = std::move(records[0]);
+}  // namespace
+
+CsvTable CsvTable::parse(const std::string& text, const std::string& sourceName) {
+  CsvTable table;
+  table.source_ = sourceName;
+  Records records = splitRecords(text, sourceName);
+  if (records.fields.empty()) throw InputError("empty CSV file: no header line", {sourceName, "", "a header line"});
+  table.columns_ = std::move(records.fields[0]);
   for (std::size_t a = 0; a < table.columns_.size(); ++a)
     for (std::size_t b = a + 1; b < table.columns_.size(); ++b)
       if (!table.columns_[a].empty() && table.columns_[a] == table.columns_[b])
-        throw InputError("duplicate column '" + table.columns_[a] + "'", {sourceName, table.columns_[a], "", recordLines[0]});
-  for (std::size_t r = 1; r < records.size(); ++r) {
-    if (records[r].size() != table.columns_.size())
-      throw InputError("the row has " + std::to_string(records[r].size()) + " fields, the header " +
+        throw InputError("duplicate column '" + table.columns_[a] + "'",
+                         {sourceName, table.columns_[a], "", records.lines[0]});
+  for (std::size_t r = 1; r < records.fields.size(); ++r) {
+    if (records.fields[r].size() != table.columns_.size())
+      throw InputError("the row has " + std::to_string(records.fields[r].size()) + " fields, the header " +
                            std::to_string(table.columns_.size()),
-                       {sourceName, "", std::to_string(table.columns_.size()) + " fields", recordLines[r]});
-    table.rows_.push_back(std::move(records[r]));
-    table.lines_.push_back(recordLines[r]);
+                       {sourceName, "", std::to_string(table.columns_.size()) + " fields", records.lines[r]});
+    table.rows_.push_back(std::move(records.fields[r]));
+    table.lines_.push_back(records.lines[r]);
   }
   return table;
 }
