@@ -51,7 +51,8 @@ struct Fixture {
           for (std::size_t i = 0; i < ch.size(); ++i)
             ch[i] = i < 286 ? 0.0f : static_cast<float>(0.3 * std::exp(-(i - 286.0) / 600) * rng.uniform(-1, 1));
         std::vector<float> m(1280 * 720);
-        for (std::size_t i = 0; i < m.size(); ++i) m[i] = rng.uniform() < 0.217 ? 0.0f : static_cast<float>(0.5 + 3 * rng.uniform());
+        for (std::size_t i = 0; i < m.size(); ++i)
+          m[i] = rng.uniform() < 0.217 ? 0.0f : static_cast<float>(0.5 + 3 * rng.uniform());
         f.depth = depthFromRaw(1280, 720, m, 1.0);
         f.camera.width = 1280;
         f.camera.height = 720;
@@ -122,10 +123,14 @@ void pipelineBench(benchmark::State& state, const DatasetReader& reader, bool au
   state.SetItemsProcessed(state.iterations());
 }
 
-void BM_ReaderGccPhatBv2(benchmark::State& state) { pipelineBench(state, *fixture().bv2, true); }
+void BM_ReaderGccPhatBv2(benchmark::State& state) {
+  pipelineBench(state, *fixture().bv2, true);
+}
 BENCHMARK(BM_ReaderGccPhatBv2)->Unit(benchmark::kMillisecond);
 
-void BM_ReaderGccPhatSynthetic(benchmark::State& state) { pipelineBench(state, *fixture().synthetic, true); }
+void BM_ReaderGccPhatSynthetic(benchmark::State& state) {
+  pipelineBench(state, *fixture().synthetic, true);
+}
 BENCHMARK(BM_ReaderGccPhatSynthetic)->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -17,11 +17,14 @@
 #include "bv/sim/propagation.h"
 #include "bv/sim/sim_config.h"
 #include "bv/sim/synthesis.h"
+
 #include "bench_office.h"
 
 namespace {
 
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -49,7 +52,8 @@ int main(int argc, char** argv) {
     RigPose pose;
     pose.headWorld = Vec3(4.093, 0.737, 0.300);
     pose.yawRadians = degToRad(15.7);
-    cases.push_back({"office seed 7, the study's pose", scenes::buildScene(scenes::generateFloorPlan(scenes::OfficeParams{}, 7)), pose});
+    cases.push_back({"office seed 7, the study's pose",
+                     scenes::buildScene(scenes::generateFloorPlan(scenes::OfficeParams{}, 7)), pose});
   }
   const sim::EmbreeDevice device;
   std::printf("threads %d, %d repetitions each, interleaved; median times\n", threads, repetitions);
@@ -73,18 +77,23 @@ int main(int argc, char** argv) {
         arrivals[on] = p.arrivals.size();
         if (on) {
           stats = p.stats;
-          diffracted = static_cast<std::size_t>(std::count_if(p.arrivals.begin(), p.arrivals.end(), [](const sim::Arrival& a) {
-            return a.kind == sim::ArrivalKind::Diffracted;
-          }));
+          diffracted =
+              static_cast<std::size_t>(std::count_if(p.arrivals.begin(), p.arrivals.end(), [](const sim::Arrival& a) {
+                return a.kind == sim::ArrivalKind::Diffracted;
+              }));
         }
       }
     const double off = median(trace[0]), with = median(trace[1]);
-    std::printf("%s: %zu triangles, %zu wedges; %llu diffract (%llu visibility rays), %zu diffracted arrivals (%zu -> %zu in all)\n",
-                c.name, c.scene.triangleCount(), acoustic.wedges().size(), static_cast<unsigned long long>(stats.diffractingEdges),
-                static_cast<unsigned long long>(stats.diffractionRays), diffracted, arrivals[0], arrivals[1]);
+    std::printf(
+        "%s: %zu triangles, %zu wedges; %llu diffract (%llu visibility rays), %zu diffracted arrivals (%zu -> %zu in "
+        "all)\n",
+        c.name, c.scene.triangleCount(), acoustic.wedges().size(),
+        static_cast<unsigned long long>(stats.diffractingEdges), static_cast<unsigned long long>(stats.diffractionRays),
+        diffracted, arrivals[0], arrivals[1]);
     std::printf("  propagation: %.4f s without, %.4f s with diffraction: ratio %.3f\n", off, with, with / off);
-    std::printf("  synthesis:   %.4f s without, %.4f s with: ratio %.3f; propagation + synthesis ratio %.3f\n", median(synth[0]),
-                median(synth[1]), median(synth[1]) / median(synth[0]), (with + median(synth[1])) / (off + median(synth[0])));
+    std::printf("  synthesis:   %.4f s without, %.4f s with: ratio %.3f; propagation + synthesis ratio %.3f\n",
+                median(synth[0]), median(synth[1]), median(synth[1]) / median(synth[0]),
+                (with + median(synth[1])) / (off + median(synth[0])));
   }
   return 0;
 }

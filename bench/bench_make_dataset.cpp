@@ -13,18 +13,18 @@
 //    tail error in about 0.6 of its time but not the shoebox's (bench_time_to_error): not a default.
 // Each round makes a fresh dataset of each kind in a temporary folder; the best round counts.
 // Usage: bv_bench_make_dataset [samples per dataset (default 12)] [rounds (default 3)]
+#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "bv/sim/defaults.h"
 #include "bv/dataset/generator.h"
+#include "bv/sim/defaults.h"
 
 namespace {
 
@@ -49,11 +49,13 @@ int main(int argc, char** argv) {
     double best = 0;
   };
   std::vector<Kind> kinds = {
-      {"before", withKeys(today, {{"rays", 20000}, {"receiver_radius_m", 0.15}, {"late_smoothing", 0.0}, {"early_bin_s", 0.0}})},
+      {"before",
+       withKeys(today, {{"rays", 20000}, {"receiver_radius_m", 0.15}, {"late_smoothing", 0.0}, {"early_bin_s", 0.0}})},
       {"today", today},
       {"14k", withKeys(today, {{"rays", 14000}})},
       {"roulette", withKeys(today, {{"roulette_db", -20}})}};
-  const std::filesystem::path root = std::filesystem::temp_directory_path() / ("bv_bench_make_dataset-" + std::to_string(::getpid()));
+  const std::filesystem::path root =
+      std::filesystem::temp_directory_path() / ("bv_bench_make_dataset-" + std::to_string(::getpid()));
   for (int round = 0; round < rounds; ++round) {
     for (Kind& kind : kinds) {
       dataset::GeneratorOptions o;
@@ -64,9 +66,11 @@ int main(int argc, char** argv) {
       const dataset::GeneratorTimings t = dataset::generateShard(o, out, dataset::Shard{});
       const double rate = static_cast<double>(t.generated) / t.wallSeconds;
       kind.best = std::max(kind.best, rate);
-      std::printf("round %d %-8s: %llu samples in %.1f s, %.2f samples/s (propagation %.1f s, synthesis %.1f s, camera %.1f s, files %.1f s)\n",
-                  round, kind.name, static_cast<unsigned long long>(t.generated), t.wallSeconds, rate,
-                  t.propagationSeconds, t.synthesisSeconds, t.cameraSeconds, t.ioSeconds);
+      std::printf(
+          "round %d %-8s: %llu samples in %.1f s, %.2f samples/s (propagation %.1f s, synthesis %.1f s, camera %.1f s, "
+          "files %.1f s)\n",
+          round, kind.name, static_cast<unsigned long long>(t.generated), t.wallSeconds, rate, t.propagationSeconds,
+          t.synthesisSeconds, t.cameraSeconds, t.ioSeconds);
       std::error_code ec;
       std::filesystem::remove_all(out, ec);
     }
@@ -78,8 +82,9 @@ int main(int argc, char** argv) {
   std::printf("  today    (0.3 m sphere, smoothed, merged, 7 000 rays):        %.2f samples/s\n", kinds[1].best);
   std::printf("  today at 14 000 rays:                                       %.2f samples/s\n", kinds[2].best);
   std::printf("  roulette (today + roulette_db -20):                         %.2f samples/s\n", kinds[3].best);
-  std::printf("  ratio today / before: %.2f (goal 2, issue 13; every office error of before met or bettered), "
-              "14 000 rays / before: %.2f, roulette / before: %.2f\n",
-              kinds[1].best / kinds[0].best, kinds[2].best / kinds[0].best, kinds[3].best / kinds[0].best);
+  std::printf(
+      "  ratio today / before: %.2f (goal 2, issue 13; every office error of before met or bettered), "
+      "14 000 rays / before: %.2f, roulette / before: %.2f\n",
+      kinds[1].best / kinds[0].best, kinds[2].best / kinds[0].best, kinds[3].best / kinds[0].best);
   return 0;
 }

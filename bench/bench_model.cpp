@@ -45,11 +45,16 @@ int main(int argc, char** argv) {
   std::string specOut, data;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i], v = argv[i + 1];
-    if (a == "--threads") threads = std::stoi(v);
-    else if (a == "--reps") reps = std::stoi(v);
-    else if (a == "--batches") batches = parseList(v);
-    else if (a == "--spec-out") specOut = v;
-    else if (a == "--data") data = v;
+    if (a == "--threads")
+      threads = std::stoi(v);
+    else if (a == "--reps")
+      reps = std::stoi(v);
+    else if (a == "--batches")
+      batches = parseList(v);
+    else if (a == "--spec-out")
+      specOut = v;
+    else if (a == "--data")
+      data = v;
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -66,10 +71,11 @@ int main(int argc, char** argv) {
   torch::optim::Adam optG(net->parameters(), torch::optim::AdamOptions(1e-4).betas({0.5, 0.999}));
   torch::optim::Adam optD(disc->parameters(), torch::optim::AdamOptions(1e-4).betas({0.5, 0.999}));
   const std::vector<torch::Tensor> gParams = net->parameters();
-  std::printf("{\"what\": \"params\", \"encoder\": %lld, \"generator\": %lld, \"discriminator\": %lld, \"threads\": %d}\n",
-              static_cast<long long>(bv::model::parameterCount(*net->encoder)),
-              static_cast<long long>(bv::model::parameterCount(*net->generator)),
-              static_cast<long long>(bv::model::parameterCount(*disc)), threads);
+  std::printf(
+      "{\"what\": \"params\", \"encoder\": %lld, \"generator\": %lld, \"discriminator\": %lld, \"threads\": %d}\n",
+      static_cast<long long>(bv::model::parameterCount(*net->encoder)),
+      static_cast<long long>(bv::model::parameterCount(*net->generator)),
+      static_cast<long long>(bv::model::parameterCount(*disc)), threads);
   double stepSeconds16 = 0;
   for (int b : batches) {
     const torch::Tensor audio = torch::randn({b, 2, 3200});
@@ -88,7 +94,8 @@ int main(int argc, char** argv) {
       sum += t;
     }
     if (b == 16) stepSeconds16 = best;
-    std::printf("{\"what\": \"train_step\", \"batch\": %d, \"seconds\": %.6f, \"mean_seconds\": %.6f}\n", b, best, sum / reps);
+    std::printf("{\"what\": \"train_step\", \"batch\": %d, \"seconds\": %.6f, \"mean_seconds\": %.6f}\n", b, best,
+                sum / reps);
     std::fflush(stdout);
   }
   if (std::getenv("BV_BENCH_BREAKDOWN")) {  // where the batch-16 step's time goes
@@ -112,8 +119,10 @@ int main(int argc, char** argv) {
       torch::Tensor d = disc->forward(depth).pow(2).mean();
       d.backward();
       const double dis = now() - t0;
-      std::printf("{\"what\": \"breakdown\", \"forward_g\": %.3f, \"backward_g\": %.3f, \"adam_g\": %.3f, \"disc_fwd_bwd\": %.3f}\n",
-                  fwd, bwd, opt, dis);
+      std::printf(
+          "{\"what\": \"breakdown\", \"forward_g\": %.3f, \"backward_g\": %.3f, \"adam_g\": %.3f, \"disc_fwd_bwd\": "
+          "%.3f}\n",
+          fwd, bwd, opt, dis);
     }
   }
   {
@@ -148,9 +157,10 @@ int main(int argc, char** argv) {
     int made = 0;
     while (auto b = loader.next()) ++made;
     const double perBatch = (now() - t0) / std::max(made, 1);
-    std::printf("{\"what\": \"loader_batch\", \"batch\": 16, \"workers\": 2, \"seconds\": %.6f, \"batches\": %d, "
-                "\"step_over_batch\": %.2f}\n",
-                perBatch, made, stepSeconds16 > 0 ? stepSeconds16 / perBatch : 0.0);
+    std::printf(
+        "{\"what\": \"loader_batch\", \"batch\": 16, \"workers\": 2, \"seconds\": %.6f, \"batches\": %d, "
+        "\"step_over_batch\": %.2f}\n",
+        perBatch, made, stepSeconds16 > 0 ? stepSeconds16 / perBatch : 0.0);
   }
   return 0;
 }

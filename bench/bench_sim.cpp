@@ -26,11 +26,14 @@
 #include "bv/sim/propagation.h"
 #include "bv/sim/sim_config.h"
 #include "bv/sim/synthesis.h"
+
 #include "bench_office.h"
 
 namespace {
 
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 }  // namespace
 
@@ -51,8 +54,8 @@ int main(int argc, char** argv) {
   const sim::EmbreeDevice device;
   const sim::AcousticScene acoustic(device, scene);
   std::printf("scene %s: %zu triangles, %zu planes; pose (%.2f, %.2f, %.2f); threads %d\n", scene.name.c_str(),
-              scene.triangleCount(), acoustic.planes().size(), pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
-              threads);
+              scene.triangleCount(), acoustic.planes().size(), pose.headWorld.x(), pose.headWorld.y(),
+              pose.headWorld.z(), threads);
 
   // (a) bare Embree: incoherent rays from the head, in batches of the renderer's size.
   const std::size_t rayCount = 2'000'000, batch = static_cast<std::size_t>(pc.batchRays);
@@ -153,21 +156,28 @@ int main(int argc, char** argv) {
   std::printf("bare Embree closest hit : %.2f M rays/s from the head, %.2f M rays/s from surfaces\n", bare / 1e6,
               bareSurface / 1e6);
   std::printf("bare Embree occlusion   : %.2f M rays/s\n", bareOcclusion / 1e6);
-  std::printf("renderer (all queries)  : %.2f M rays/s (%llu bounce + %llu shadow + %llu validation rays, %llu rays from the speaker)\n",
-              renderer / 1e6, static_cast<unsigned long long>(stats.closestHitRays),
-              static_cast<unsigned long long>(stats.shadowRays), static_cast<unsigned long long>(stats.validationRays),
-              static_cast<unsigned long long>(pc.rays));
-  std::printf("ratio renderer / bare   : %.2f (goal >= 0.7): bare Embree would trace the renderer's queries in %.3f s, "
-              "the renderer took %.3f s\n",
-              bareSeconds / bestTrace, bareSeconds, bestTrace);
+  std::printf(
+      "renderer (all queries)  : %.2f M rays/s (%llu bounce + %llu shadow + %llu validation rays, %llu rays from the "
+      "speaker)\n",
+      renderer / 1e6, static_cast<unsigned long long>(stats.closestHitRays),
+      static_cast<unsigned long long>(stats.shadowRays), static_cast<unsigned long long>(stats.validationRays),
+      static_cast<unsigned long long>(pc.rays));
+  std::printf(
+      "ratio renderer / bare   : %.2f (goal >= 0.7): bare Embree would trace the renderer's queries in %.3f s, "
+      "the renderer took %.3f s\n",
+      bareSeconds / bestTrace, bareSeconds, bestTrace);
   std::printf("ratio renderer / bare, bounce rays from surfaces as the renderer's are: %.2f (bare: %.3f s)\n",
               bareSurfaceSeconds / bestTrace, bareSurfaceSeconds);
-  std::printf("  (all queries counted as closest hits: %.2f; closest hits alone: %.2f M rays/s in the renderer's time)\n",
-              renderer / bare, stats.closestHitRays / bestTrace / 1e6);
+  std::printf(
+      "  (all queries counted as closest hits: %.2f; closest hits alone: %.2f M rays/s in the renderer's time)\n",
+      renderer / bare, stats.closestHitRays / bestTrace / 1e6);
   std::printf("arrivals %zu, specular paths %llu (of %llu candidate sequences)\n", arrivals,
-              static_cast<unsigned long long>(stats.specularPaths), static_cast<unsigned long long>(stats.candidatesTested));
-  std::printf("time per simulated pose: %.3f s = tracing %.3f s + synthesis %.3f s (%.0f %% tracing); %.2f us per output frame (%zu frames)\n",
-              total, bestTrace, bestSynth, 100 * bestTrace / total, 1e6 * total / frames, frames);
+              static_cast<unsigned long long>(stats.specularPaths),
+              static_cast<unsigned long long>(stats.candidatesTested));
+  std::printf(
+      "time per simulated pose: %.3f s = tracing %.3f s + synthesis %.3f s (%.0f %% tracing); %.2f us per output frame "
+      "(%zu frames)\n",
+      total, bestTrace, bestSynth, 100 * bestTrace / total, 1e6 * total / frames, frames);
   std::printf("ratio synthesis / tracing: %.2f\n", bestSynth / bestTrace);
 
   // (c) the camera's primary rays (the default 1280 x 720 frame from the rig's camera, one row a
@@ -194,14 +204,16 @@ int main(int argc, char** argv) {
       const double t0 = now();
       tbb::parallel_for(0, cam.height, [&](int r) {
         const std::size_t begin = static_cast<std::size_t>(r) * cam.width;
-        acoustic.tracer().closestHits(primary.data() + begin, camHits[coherent].data() + begin, cam.width, coherent == 1);
+        acoustic.tracer().closestHits(primary.data() + begin, camHits[coherent].data() + begin, cam.width,
+                                      coherent == 1);
       });
       camBest[coherent] = std::min(camBest[coherent], now() - t0);
     }
   std::size_t differ = 0;
   for (std::size_t i = 0; i < pixels; ++i)
     differ += camHits[0][i].triangle != camHits[1][i].triangle || camHits[0][i].t != camHits[1][i].t;
-  std::printf("camera %d x %d primary rays: incoherent %.1f ms, coherent %.1f ms (ratio %.2f); %zu of %zu hits differ\n",
-              cam.width, cam.height, 1e3 * camBest[0], 1e3 * camBest[1], camBest[0] / camBest[1], differ, pixels);
+  std::printf(
+      "camera %d x %d primary rays: incoherent %.1f ms, coherent %.1f ms (ratio %.2f); %zu of %zu hits differ\n",
+      cam.width, cam.height, 1e3 * camBest[0], 1e3 * camBest[1], camBest[0] / camBest[1], differ, pixels);
   return 0;
 }

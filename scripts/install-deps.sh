@@ -23,8 +23,8 @@ PACKAGES=(
   chromium
   # the PyTorch reference model (bench/reference_model.py), the C++ networks' oracle in the tests
   python3-torch
-  # tests and benchmarks
-  libgtest-dev libbenchmark-dev
+  # tests and benchmarks; clang-format 14 checks the sources' format (scripts/format.sh)
+  libgtest-dev libbenchmark-dev clang-format-14
   # cluster generation: the test starts a one-node Slurm cluster (scripts/slurm/)
   slurm-wlm munge
 )

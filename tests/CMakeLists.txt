@@ -43,6 +43,10 @@ if(TARGET model_tests)
   target_link_libraries(model_tests PRIVATE bv_torch_warnings)  # libtorch's headers, see model/
 endif()
 add_subdirectory(cli)
+
+# Every C++ source formatted as .clang-format says (scripts/format.sh rewrites them).
+add_test(NAME format.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
+set_tests_properties(format.clang_format PROPERTIES SKIP_RETURN_CODE 77)
 if(NOT BV_FUZZ)
   add_subdirectory(fuzz)  # the fuzz targets driven by replay_main.cpp (tests/fuzz/CMakeLists.txt)
 endif()

@@ -6,9 +6,9 @@
 //
 //   walkSchema("sim", [](const ConfigNode& n) { (void)SimulationConfig::fromConfig(n); });
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <functional>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -77,11 +77,12 @@ inline std::vector<std::pair<std::string, std::string>> badValues(const SchemaJs
   const bool number = value.is_number();
   const bool numbers = value.is_array() && !value.empty() && value.front().is_number();
   if (number) {
-    bad = {{"+1e300", "1e300"}, {"-1e300", "-1e300"}, {"a huge integer", "184467440737095516150"},
-           {"a string", "\"x\""}, {"an array", "[1]"}, {"null", "null"}};
+    bad = {{"+1e300", "1e300"},   {"-1e300", "-1e300"}, {"a huge integer", "184467440737095516150"},
+           {"a string", "\"x\""}, {"an array", "[1]"},  {"null", "null"}};
   } else if (numbers) {
     std::string big = "[", small = "[";
-    for (std::size_t i = 0; i < value.size(); ++i) big += std::string(i ? ", " : "") + "1e300", small += std::string(i ? ", " : "") + "-1e300";
+    for (std::size_t i = 0; i < value.size(); ++i)
+      big += std::string(i ? ", " : "") + "1e300", small += std::string(i ? ", " : "") + "-1e300";
     bad = {{"+1e300 elements", big + "]"}, {"-1e300 elements", small + "]"}, {"a string", "\"x\""}, {"null", "null"}};
   } else if (value.is_boolean()) {
     bad = {{"a number", "1e300"}, {"a string", "\"x\""}, {"null", "null"}};
@@ -132,7 +133,8 @@ inline void walkSchema(const std::string& source, const std::function<void(const
     } catch (const InputError& e) {
       message = e.what();
     }
-    EXPECT_NE(message.find(source + ": " + dotted + ": the key appears twice"), std::string::npos) << twice << ": " << message;
+    EXPECT_NE(message.find(source + ": " + dotted + ": the key appears twice"), std::string::npos)
+        << twice << ": " << message;
   }
   EXPECT_GT(tried, 0);
   std::printf("%s: %zu keys, %d bad values tried\n", source.c_str(), keys.size(), tried);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "bv/experiments/experiment.h"
+
 #include "commands.h"
 
 namespace bv::app {
@@ -22,7 +23,8 @@ Command addExperimentCommand(CLI::App& app) {
   cli->add_option("kind", o->kind, "learning-curve, transfer, seed-table or ablation")
       ->required()
       ->check(CLI::IsMember({"learning-curve", "transfer", "seed-table", "ablation"}));
-  cli->add_option("--out", o->out, "experiment root (data/, runs/, probes/, <experiment>/); shared by the three")->required();
+  cli->add_option("--out", o->out, "experiment root (data/, runs/, probes/, <experiment>/); shared by the three")
+      ->required();
   cli->add_option("--scale", o->scale, "smoke (seconds), small (a 2-core CPU, hours) or paper (a GPU or a cluster)")
       ->capture_default_str()
       ->check(CLI::IsMember({"smoke", "small", "paper"}));
@@ -44,8 +46,8 @@ Command addExperimentCommand(CLI::App& app) {
             r.only = o->only;
             const experiments::ExperimentSummary s = experiments::runExperiment(r);
             std::fputs(s.markdown.c_str(), stdout);
-            std::printf("\n%s: %d of %d runs done (%d trained now); tables in %s/%s/\n", o->kind.c_str(), s.runsDone, s.runs,
-                        s.runsTrainedNow, o->out.c_str(), o->kind.c_str());
+            std::printf("\n%s: %d of %d runs done (%d trained now); tables in %s/%s/\n", o->kind.c_str(), s.runsDone,
+                        s.runs, s.runsTrainedNow, o->out.c_str(), o->kind.c_str());
             return 0;
           }};
 }

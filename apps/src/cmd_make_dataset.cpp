@@ -10,6 +10,7 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
+
 #include "commands.h"
 
 namespace bv::app {
@@ -27,7 +28,8 @@ dataset::SplitRatios parseSplits(const std::string& text) {
       v.resize(9);
     }
   }
-  if (v.size() != 3) throw InputError("bad split ratios '" + text + "'", {"", "--splits", "train,val,test e.g. 0.8,0.1,0.1"});
+  if (v.size() != 3)
+    throw InputError("bad split ratios '" + text + "'", {"", "--splits", "train,val,test e.g. 0.8,0.1,0.1"});
   return {v[0], v[1], v[2]};
 }
 
@@ -45,7 +47,9 @@ Command addMakeDatasetCommand(CLI::App& app) {
   CLI::App* cli = app.add_subcommand("make-dataset", "Generate a synthetic dataset in the BatVision V2 layout");
   cli->add_option("--scenes", o->scenes, "scene specs (as for simulate); whole scenes go to train/val/test")
       ->capture_default_str();
-  cli->add_option("--samples", o->samples, "number of samples in the whole dataset")->capture_default_str()->check(nonNegativeInteger());
+  cli->add_option("--samples", o->samples, "number of samples in the whole dataset")
+      ->capture_default_str()
+      ->check(nonNegativeInteger());
   cli->add_option("--out", o->out, "output folder")->required();
   cli->add_option("--seed", o->seed, "seed of every random choice")->capture_default_str()->check(nonNegativeInteger());
   cli->add_option("--shard", o->shard, "K/N: make only samples i with i mod N == K (then run merge-dataset)");
@@ -75,13 +79,13 @@ Command addMakeDatasetCommand(CLI::App& app) {
     const dataset::GeneratorTimings t = dataset::generateShard(g, o->out, shard);
     const double work = t.propagationSeconds + t.synthesisSeconds + t.recordingSeconds + t.cameraSeconds + t.ioSeconds;
     auto share = [&](double s) { return work > 0 ? 100.0 * s / work : 0.0; };
-    std::printf("made %llu samples, kept %llu (%llu redone) in %.1f s (%.2f samples/s); per-sample work: propagation %.0f %%, "
-                "binaural %.0f %%, recording %.0f %%, camera %.0f %%, I/O %.0f %%; scene setup %.2f s\n",
-                static_cast<unsigned long long>(t.generated), static_cast<unsigned long long>(t.kept),
-                static_cast<unsigned long long>(t.redone), t.wallSeconds,
-                t.wallSeconds > 0 ? t.generated / t.wallSeconds : 0.0, share(t.propagationSeconds),
-                share(t.synthesisSeconds), share(t.recordingSeconds), share(t.cameraSeconds), share(t.ioSeconds),
-                t.sceneSeconds);
+    std::printf(
+        "made %llu samples, kept %llu (%llu redone) in %.1f s (%.2f samples/s); per-sample work: propagation %.0f %%, "
+        "binaural %.0f %%, recording %.0f %%, camera %.0f %%, I/O %.0f %%; scene setup %.2f s\n",
+        static_cast<unsigned long long>(t.generated), static_cast<unsigned long long>(t.kept),
+        static_cast<unsigned long long>(t.redone), t.wallSeconds, t.wallSeconds > 0 ? t.generated / t.wallSeconds : 0.0,
+        share(t.propagationSeconds), share(t.synthesisSeconds), share(t.recordingSeconds), share(t.cameraSeconds),
+        share(t.ioSeconds), t.sceneSeconds);
     if (shard.count == 1) {
       dataset::mergeDataset(o->out);
       std::printf("wrote %s/dataset.json and the split CSVs\n", o->out.c_str());
@@ -96,7 +100,8 @@ Command addMakeDatasetCommand(CLI::App& app) {
 
 Command addMergeDatasetCommand(CLI::App& app) {
   auto dir = std::make_shared<std::string>();
-  CLI::App* cli = app.add_subcommand("merge-dataset", "Join the shards of a dataset: verify every sample, write the CSVs and dataset.json");
+  CLI::App* cli = app.add_subcommand(
+      "merge-dataset", "Join the shards of a dataset: verify every sample, write the CSVs and dataset.json");
   cli->add_option("dir", *dir, "the dataset folder given to make-dataset --out")->required();
   Run run = [dir]() {
     dataset::mergeDataset(*dir);

@@ -18,6 +18,7 @@
 #include "bv/scenes/mesh_io.h"
 #include "bv/scenes/poses.h"
 #include "bv/scenes/preview.h"
+
 #include "commands.h"
 
 namespace bv::app {
@@ -47,7 +48,8 @@ scenes::PoseSamplerConfig previewPoseConfig(const MakeSceneOptions& o) {
   pc.clearanceRadiusM = o.clearance;
   pc.headHeightM = o.headHeight;
   pc.stepM = std::min(pc.stepM, pc.clearanceRadiusM);
-  if (o.poseMode == "trajectory") pc.mode = scenes::PoseSamplerConfig::Mode::Trajectory;
+  if (o.poseMode == "trajectory")
+    pc.mode = scenes::PoseSamplerConfig::Mode::Trajectory;
   else if (o.poseMode != "uniform")
     throw ConfigError("unknown pose mode '" + o.poseMode + "'", {"--pose-mode", "", "uniform or trajectory"});
   if (!o.preview.empty()) {

@@ -17,8 +17,8 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
-#include "bv/io/image_io.h"
 #include "bv/dataset/pictures.h"
+#include "bv/io/image_io.h"
 #include "bv/scenes/load.h"
 #include "bv/scenes/poses.h"
 #include "bv/scenes/query.h"
@@ -26,6 +26,7 @@
 #include "bv/sim/echogram.h"
 #include "bv/sim/simulator.h"
 #include "bv/sim/synthesis.h"
+
 #include "commands.h"
 
 namespace bv::app {
@@ -64,7 +65,8 @@ RigPose choosePose(const std::string& given, const std::string& sceneName, const
     const RigPose pose = parsePose(given);
     const std::string why = sampler.whyInvalid(pose.headWorld);
     if (!why.empty())
-      throw InputError("pose '" + given + "' in scene '" + sceneName + "': " + why, {"", "--pose", "a head position inside the scene"});
+      throw InputError("pose '" + given + "' in scene '" + sceneName + "': " + why,
+                       {"", "--pose", "a head position inside the scene"});
     return pose;
   }
   const RigPose pose = sampler.sample(seed).at(0);
@@ -75,8 +77,8 @@ RigPose choosePose(const std::string& given, const std::string& sceneName, const
 
 // The sample's files: the recording, the binaural and omnidirectional IRs (and the arrivals when
 // asked for), the depth EXR and the camera image.
-void writeSampleFiles(const std::string& out, const sim::SimulatedSample& s, const sim::SimulationConfig& config, std::uint64_t seed,
-                      bool arrivals) {
+void writeSampleFiles(const std::string& out, const sim::SimulatedSample& s, const sim::SimulationConfig& config,
+                      std::uint64_t seed, bool arrivals) {
   const sim::AudioBuffer omni =
       sim::synthesizeImpulseResponse(s.propagation, config.acoustics.synthesis, s.binauralIr.frameCount(), seed);
   const int rate = config.acoustics.synthesis.sampleRate;
@@ -99,8 +101,8 @@ void writeSampleFiles(const std::string& out, const sim::SimulatedSample& s, con
 
 // The run's one-paragraph summary: the scene, the pose, what the renderer did, the wall times
 // (set-up, the pose, the files, the files with the pictures) and the files written.
-void printSummary(const scenes::Scene& scene, const RigPose& pose, const sim::SimulatedSample& s, const std::string& out, bool arrivals,
-                  const std::array<double, 4>& wall) {
+void printSummary(const scenes::Scene& scene, const RigPose& pose, const sim::SimulatedSample& s,
+                  const std::string& out, bool arrivals, const std::array<double, 4>& wall) {
   const sim::PropagationStats& st = s.propagation.stats;
   std::printf(
       "scene %s (%zu triangles), pose %.3f,%.3f,%.3f,%.1f: %zu arrivals (%llu specular paths, complete to order %d)\n"
@@ -111,10 +113,9 @@ void printSummary(const scenes::Scene& scene, const RigPose& pose, const sim::Si
       "depth.exr,depth.png,camera.png}\n",
       scene.name.c_str(), scene.triangleCount(), pose.headWorld.x(), pose.headWorld.y(), pose.headWorld.z(),
       radToDeg(pose.yawRadians), s.propagation.arrivals.size(), static_cast<unsigned long long>(st.specularPaths),
-      st.specularCompleteOrder, s.timings.propagationSeconds, st.embreeQueries() / std::max(1e-9, st.seconds) / 1e6, s.timings.synthesisSeconds,
-      s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples, wall[0], wall[1],
-      wall[2], wall[3], out.c_str(),
-      arrivals ? "arrivals.csv," : "");
+      st.specularCompleteOrder, s.timings.propagationSeconds, st.embreeQueries() / std::max(1e-9, st.seconds) / 1e6,
+      s.timings.synthesisSeconds, s.timings.recordingSeconds, s.timings.cameraSeconds, s.recording.clippedSamples,
+      wall[0], wall[1], wall[2], wall[3], out.c_str(), arrivals ? "arrivals.csv," : "");
 }
 
 }  // namespace
@@ -128,7 +129,8 @@ Command addSimulateCommand(CLI::App& app) {
   };
   auto options = std::make_shared<Options>();
   CLI::App* cli = app.add_subcommand(
-      "simulate", "Simulate the rig at one pose: impulse responses, two-ear recording, depth and gray images, pictures");
+      "simulate",
+      "Simulate the rig at one pose: impulse responses, two-ear recording, depth and gray images, pictures");
   cli->add_option("--scene", options->scene,
                   "preset:office?seed=7, a shipped scene (plate, shoebox, l-office), a .plan.json or a mesh file")
       ->required();
@@ -147,8 +149,9 @@ Command addSimulateCommand(CLI::App& app) {
     auto since = [](std::chrono::steady_clock::time_point t) {
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     };
-    const sim::SimulationConfig config = text.isFile ? sim::SimulationConfig::fromFile(options->config)
-                                                     : sim::SimulationConfig::fromConfig(ConfigNode::parseString(text.text, text.source));
+    const sim::SimulationConfig config =
+        text.isFile ? sim::SimulationConfig::fromFile(options->config)
+                    : sim::SimulationConfig::fromConfig(ConfigNode::parseString(text.text, text.source));
     const scenes::Scene scene = scenes::loadSceneDetailed(options->scene, importOptions(options->import)).scene;
     const RigPose pose = choosePose(options->pose, options->scene, scene, config, options->seed);
     const sim::SimulationResources resources = sim::SimulationResources::load(config);
@@ -169,15 +172,17 @@ Command addSimulateCommand(CLI::App& app) {
     audioPlot.maxSeconds = 0.05;
     std::vector<std::future<void>> rendering;
     auto picture = [&rendering](std::function<plot::Figure()> figure, std::string path) {
-      rendering.push_back(std::async(std::launch::async, [figure = std::move(figure), path = std::move(path)] {
-        figure().writePng(path);
-      }));
+      rendering.push_back(std::async(
+          std::launch::async, [figure = std::move(figure), path = std::move(path)] { figure().writePng(path); }));
     };
     picture([&] { return sim::echogramFigure(s.propagation, duration); }, out + "/echogram.png");
     picture([&] { return sim::audioPlotFigure(s.recording.audio, audioPlot); }, out + "/recording.png");
     picture([&] { return sim::audioPlotFigure(s.binauralIr, audioPlot); }, out + "/binaural_ir.png");
-    picture([&] { return dataset::depthFigure(s.camera.width, s.camera.height, s.camera.depthM, "Depth seen by the camera"); },
-            out + "/depth.png");
+    picture(
+        [&] {
+          return dataset::depthFigure(s.camera.width, s.camera.height, s.camera.depthM, "Depth seen by the camera");
+        },
+        out + "/depth.png");
 
     writeSampleFiles(out, s, config, options->seed, options->arrivals);
     const double filesSeconds = since(t2);

@@ -8,6 +8,7 @@
 #include "bv/dataset/reader.h"
 #include "bv/model/spec.h"
 #include "bv/model/training.h"
+
 #include "commands.h"
 
 namespace bv::app {
@@ -30,7 +31,8 @@ void addCommonTrainOptions(CLI::App* cli, TrainOptions* o) {
   cli->add_flag("--resume", o->resume, "continue the run in --out exactly where its last.ckpt left it");
   cli->add_option("--epochs", o->epochs, "epochs (overrides the config)")->check(CLI::Range(1, 1000000000));
   cli->add_option("--max-steps", o->maxSteps, "stop after this many optimiser steps")->check(nonNegativeInteger());
-  cli->add_option("--threads", o->threads, "libtorch threads (0: OMP_NUM_THREADS if set, else all cores)")->check(CLI::Range(0, 4096));
+  cli->add_option("--threads", o->threads, "libtorch threads (0: OMP_NUM_THREADS if set, else all cores)")
+      ->check(CLI::Range(0, 4096));
   cli->add_option_function<std::uint64_t>(
          "--seed", [o](const std::uint64_t& s) { o->seed = s, o->seedGiven = true; }, "seed (overrides the config)")
       ->check(nonNegativeInteger());
@@ -74,7 +76,9 @@ Command addPretrainCommand(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
   CLI::App* cli = app.add_subcommand("pretrain", "Train the network from scratch (typically on synthetic data)");
   addCommonTrainOptions(cli, o.get());
-  cli->add_option("--input", o->input, "audio encoding: gcc, waveform, spectrogram or envelope (default: the config's; the echoes recipe's is spectrogram, the paper's gcc)")
+  cli->add_option("--input", o->input,
+                  "audio encoding: gcc, waveform, spectrogram or envelope (default: the config's; the echoes recipe's "
+                  "is spectrogram, the paper's gcc)")
       ->check(CLI::IsMember({"gcc", "gcc_phat", "waveform", "spectrogram", "envelope"}));
   cli->add_option("--arch", o->arch, "generator: rrdb (the seed's), unet or direct (BatVision's)")
       ->check(CLI::IsMember({"rrdb", "unet", "direct"}));
@@ -84,9 +88,11 @@ Command addPretrainCommand(CLI::App& app) {
 
 Command addFinetuneCommand(CLI::App& app) {
   auto o = std::make_shared<TrainOptions>();
-  CLI::App* cli = app.add_subcommand("finetune", "Continue training a checkpoint on other data (typically real recordings)");
+  CLI::App* cli =
+      app.add_subcommand("finetune", "Continue training a checkpoint on other data (typically real recordings)");
   addCommonTrainOptions(cli, o.get());
-  cli->add_option("--from", o->from, "the checkpoint to start from (its network, input encoding and chirp)")->required();
+  cli->add_option("--from", o->from, "the checkpoint to start from (its network, input encoding and chirp)")
+      ->required();
   cli->add_option("--fraction", o->fraction, "keep this keyed fraction of the training split, in (0, 1]")
       ->check(positiveNumber(1.0));
   cli->add_option("--lr", o->lr, "generator learning rate (> 0)")->check(positiveNumber(1e6));
@@ -99,13 +105,19 @@ Command addFinetuneCommand(CLI::App& app) {
 Command addEvaluateCommand(CLI::App& app) {
   auto r = std::make_shared<model::EvaluateRequest>();
   auto split = std::make_shared<std::string>("test");
-  CLI::App* cli = app.add_subcommand("evaluate", "The seed's depth metrics of checkpoints on a dataset split, with baselines");
+  CLI::App* cli =
+      app.add_subcommand("evaluate", "The seed's depth metrics of checkpoints on a dataset split, with baselines");
   cli->add_option("--ckpt", r->checkpoints, "checkpoints (one table row each)")->required();
   cli->add_option("--data", r->dataDir, "dataset folder")->required();
-  cli->add_option("--split", *split, "train, val or test")->capture_default_str()->check(CLI::IsMember({"train", "val", "test"}));
+  cli->add_option("--split", *split, "train, val or test")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"train", "val", "test"}));
   cli->add_option("--out", r->outDir, "folder for eval.md, eval.csv, eval.json")->required();
-  cli->add_option("--batch-size", r->batchSize, "samples per forward pass")->check(CLI::Range(1, 100000))->capture_default_str();
-  cli->add_option("--threads", r->threads, "libtorch threads (0: OMP_NUM_THREADS if set, else all cores)")->check(CLI::Range(0, 4096));
+  cli->add_option("--batch-size", r->batchSize, "samples per forward pass")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  cli->add_option("--threads", r->threads, "libtorch threads (0: OMP_NUM_THREADS if set, else all cores)")
+      ->check(CLI::Range(0, 4096));
   return {cli, [r, split] {
             r->split = dataset::parseSplit(*split, "--split");
             std::fputs(model::evaluate(*r).c_str(), stdout);
@@ -115,12 +127,14 @@ Command addEvaluateCommand(CLI::App& app) {
 
 Command addPredictCommand(CLI::App& app) {
   auto r = std::make_shared<model::PredictRequest>();
-  CLI::App* cli = app.add_subcommand("predict", "One two-ear recording to a depth map (EXR in metres, coloured PNG) and a grayscale image");
+  CLI::App* cli = app.add_subcommand(
+      "predict", "One two-ear recording to a depth map (EXR in metres, coloured PNG) and a grayscale image");
   cli->add_option("--ckpt", r->checkpoint, "checkpoint")->required();
   cli->add_option("--audio", r->audioPath, "stereo wav at the checkpoint's sample rate")->required();
   cli->add_option("--out", r->outPath, "the depth PNG (beside it: .exr and _gray.png)")->capture_default_str();
-  cli->add_option("--depth", r->depthPath,
-                  "the recording's true depth (BatVision V2 .npy in mm, or .exr in m): prints L1 and RMSE, writes _truth.png");
+  cli->add_option(
+      "--depth", r->depthPath,
+      "the recording's true depth (BatVision V2 .npy in mm, or .exr in m): prints L1 and RMSE, writes _truth.png");
   r->outPath = "depth.png";
   return {cli, [r] {
             const model::PredictResult result = model::predict(*r);

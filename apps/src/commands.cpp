@@ -9,11 +9,10 @@
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "bv/sim/defaults.h"
-
 #include "bv/core/version.h"
 #include "bv/hrtf/version.h"
 #include "bv/scenes/version.h"
+#include "bv/sim/defaults.h"
 #include "bv/sim/version.h"
 #ifdef BV_WITH_TORCH
 #include "bv/model/version.h"
@@ -28,7 +27,8 @@ std::string versionText() {
 #if defined(BV_WITH_TORCH)
   for (const auto& d : model::dependencyVersions()) deps.push_back(d);
 #elif defined(BV_FORWARD_TRAINING)
-  deps.push_back({"libtorch", std::string(BV_TORCH_VERSION) + " (in batvision-train, which runs the training commands)"});
+  deps.push_back(
+      {"libtorch", std::string(BV_TORCH_VERSION) + " (in batvision-train, which runs the training commands)"});
 #else
   deps.push_back({"libtorch", "not built (BV_WITH_TORCH=OFF)"});
 #endif
@@ -46,9 +46,12 @@ void addImportFlags(CLI::App* cli, ImportFlags& f) {
 scenes::ImportOptions importOptions(const ImportFlags& f) {
   scenes::ImportOptions import;
   import.unitScale = f.unitScale;
-  if (f.upAxis == "y") import.upAxis = scenes::UpAxis::Y;
-  else if (f.upAxis == "z") import.upAxis = scenes::UpAxis::Z;
-  else if (f.upAxis != "auto") throw ConfigError("unknown up axis '" + f.upAxis + "'", {"--up-axis", "", "auto, y or z"});
+  if (f.upAxis == "y")
+    import.upAxis = scenes::UpAxis::Y;
+  else if (f.upAxis == "z")
+    import.upAxis = scenes::UpAxis::Z;
+  else if (f.upAxis != "auto")
+    throw ConfigError("unknown up axis '" + f.upAxis + "'", {"--up-axis", "", "auto, y or z"});
   if (!f.defaultMaterial.empty()) import.defaultMaterial = f.defaultMaterial;
   return import;
 }
@@ -125,7 +128,8 @@ void setCommandLine(int argc, char** argv) {
   // commands it does not have.
   const std::string command = trainingCommandIn(argc, argv);
   if (!command.empty())
-    throw InputError("'" + command + "' is not built: this batvision was built without libtorch (BV_WITH_TORCH=OFF, or "
+    throw InputError("'" + command +
+                     "' is not built: this batvision was built without libtorch (BV_WITH_TORCH=OFF, or "
                      "libtorch-dev was not found); install it (scripts/install-deps.sh) and rebuild (scripts/build.sh) "
                      "for the training commands (pretrain, finetune, evaluate, predict, experiment)");
 #else
@@ -150,10 +154,14 @@ std::vector<Command> registerCommands(CLI::App& app) {
   commands.push_back(addReportCommand(app));
   commands.push_back(addCalibrateCommand(app));
 #ifdef BV_FORWARD_TRAINING
-  commands.push_back(addForwardedCommand(app, "pretrain", "Train the network from scratch (typically on synthetic data)"));
-  commands.push_back(addForwardedCommand(app, "finetune", "Continue training a checkpoint on other data (typically real recordings)"));
-  commands.push_back(addForwardedCommand(app, "evaluate", "The seed's depth metrics of checkpoints on a dataset split, with baselines"));
-  commands.push_back(addForwardedCommand(app, "predict", "One two-ear recording to a depth map (EXR in metres, coloured PNG) and a grayscale image"));
+  commands.push_back(
+      addForwardedCommand(app, "pretrain", "Train the network from scratch (typically on synthetic data)"));
+  commands.push_back(
+      addForwardedCommand(app, "finetune", "Continue training a checkpoint on other data (typically real recordings)"));
+  commands.push_back(addForwardedCommand(app, "evaluate",
+                                         "The seed's depth metrics of checkpoints on a dataset split, with baselines"));
+  commands.push_back(addForwardedCommand(
+      app, "predict", "One two-ear recording to a depth map (EXR in metres, coloured PNG) and a grayscale image"));
   commands.push_back(addForwardedCommand(app, "experiment", kExperimentDescription));
 #endif
 #endif

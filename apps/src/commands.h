@@ -3,11 +3,11 @@
 // options and returns the function that runs it once the command line is parsed.
 #include <CLI/CLI.hpp>
 
-#include "bv/scenes/load.h"
-
 #include <functional>
 #include <string>
 #include <vector>
+
+#include "bv/scenes/load.h"
 
 namespace bv::app {
 
@@ -32,7 +32,8 @@ Command addPredictCommand(CLI::App& app);
 Command addExperimentCommand(CLI::App& app);
 #endif
 inline constexpr const char* kExperimentDescription =
-    "The learning experiments: learning-curve, transfer, seed-table or ablation, at scale smoke, small or paper (resumable)";
+    "The learning experiments: learning-curve, transfer, seed-table or ablation, at scale smoke, small or paper "
+    "(resumable)";
 
 // For unsigned options (counts, seeds): CLI11 alone would wrap "-1" to 2^64 - 1.
 inline CLI::Validator nonNegativeInteger() {
@@ -81,7 +82,8 @@ struct ConfigText {
 };
 ConfigText resolveConfig(const std::string& option);
 inline constexpr const char* kConfigHelp =
-    "simulation config (JSON; see sim/include/bv/sim/simulator.h); default: the shipped calibration against the real BV2 "
+    "simulation config (JSON; see sim/include/bv/sim/simulator.h); default: the shipped calibration against the real "
+    "BV2 "
     "sample (builtin:calibrated); builtin:physical: the library's uncalibrated defaults";
 
 // The command line as main() got it. In batvision (built with libtorch found), a training command

@@ -6,13 +6,14 @@
 #include <exception>
 #include <new>
 #include <stdexcept>
-#include <system_error>
 #include <string>
+#include <system_error>
 
 #include "bv/core/check.h"
 #include "bv/core/error.h"
 #include "bv/core/log.h"
 #include "bv/core/stop.h"
+
 #include "commands.h"
 
 namespace {
@@ -68,11 +69,12 @@ int main(int argc, char** argv) {
   } catch (const std::bad_alloc& e) {
     // Requests known to need too much memory are refused up front with the estimate; this one
     // slipped through, so say what ran and what to do, not only "std::bad_alloc".
-    std::fprintf(stderr,
-                 "batvision: error: out of memory in '%s' (%s): a size in its options, config or input files needs more "
-                 "memory than is free; make it smaller or free memory (with plenty free, please report the command "
-                 "line: such a request should be refused up front with its estimate)\n",
-                 commandLine(argc, argv).c_str(), e.what());
+    std::fprintf(
+        stderr,
+        "batvision: error: out of memory in '%s' (%s): a size in its options, config or input files needs more "
+        "memory than is free; make it smaller or free memory (with plenty free, please report the command "
+        "line: such a request should be refused up front with its estimate)\n",
+        commandLine(argc, argv).c_str(), e.what());
     return 1;
   } catch (const std::system_error& e) {
     if (e.code() != std::errc::resource_unavailable_try_again) {
@@ -85,10 +87,11 @@ int main(int argc, char** argv) {
                  commandLine(argc, argv).c_str(), e.what());
     return 1;
   } catch (const std::length_error& e) {
-    std::fprintf(stderr,
-                 "batvision: error: a size too large to hold in '%s' (%s): a size in its options, config or input files "
-                 "is far beyond what the command can handle (please report the command line)\n",
-                 commandLine(argc, argv).c_str(), e.what());
+    std::fprintf(
+        stderr,
+        "batvision: error: a size too large to hold in '%s' (%s): a size in its options, config or input files "
+        "is far beyond what the command can handle (please report the command line)\n",
+        commandLine(argc, argv).c_str(), e.what());
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "batvision: error: %s\n", e.what());

@@ -34,15 +34,23 @@ std::string keyPath(const std::string& path, const std::string& key) {
 
 const char* typeName(const Json& j) {
   switch (j.type()) {
-    case Json::value_t::null: return "null";
-    case Json::value_t::boolean: return "a boolean";
+    case Json::value_t::null:
+      return "null";
+    case Json::value_t::boolean:
+      return "a boolean";
     case Json::value_t::number_integer:
-    case Json::value_t::number_unsigned: return "an integer";
-    case Json::value_t::number_float: return "a number";
-    case Json::value_t::string: return "a string";
-    case Json::value_t::array: return "an array";
-    case Json::value_t::object: return "an object";
-    default: return "an unsupported value";
+    case Json::value_t::number_unsigned:
+      return "an integer";
+    case Json::value_t::number_float:
+      return "a number";
+    case Json::value_t::string:
+      return "a string";
+    case Json::value_t::array:
+      return "an array";
+    case Json::value_t::object:
+      return "an object";
+    default:
+      return "an unsupported value";
   }
 }
 
@@ -133,7 +141,8 @@ struct Convert<std::vector<E>> {
     if (!j.is_array()) wrongType(s, key, j, "an array");
     std::vector<E> out;
     out.reserve(j.size());
-    for (std::size_t i = 0; i < j.size(); ++i) out.push_back(Convert<E>::from(s, key + "[" + std::to_string(i) + "]", j[i]));
+    for (std::size_t i = 0; i < j.size(); ++i)
+      out.push_back(Convert<E>::from(s, key + "[" + std::to_string(i) + "]", j[i]));
     return out;
   }
 };
@@ -245,9 +254,8 @@ ConfigNode ConfigNode::parseString(const std::string& text, const std::string& s
   DuplicateGuard guard;
   guard.source = sourceName;
   try {
-    j = Json::parse(text, [&guard](int depth, Json::parse_event_t event, Json& parsed) {
-      return guard(depth, event, parsed);
-    });
+    j = Json::parse(
+        text, [&guard](int depth, Json::parse_event_t event, Json& parsed) { return guard(depth, event, parsed); });
   } catch (const Json::exception& e) {
     // A syntax error (nlohmann's message carries the line and column) or a number out of range
     // (1e999): either way the file is named.
@@ -277,7 +285,9 @@ std::string readConfigText(const std::string& path) {
   return ss.str();
 }
 
-ConfigNode ConfigNode::parseFile(const std::string& path) { return parseString(readConfigText(path), path); }
+ConfigNode ConfigNode::parseFile(const std::string& path) {
+  return parseString(readConfigText(path), path);
+}
 
 ConfigNode ConfigNode::empty(const std::string& sourceName) {
   return ConfigNode(makeState(Json::object(), sourceName, ""));
@@ -301,7 +311,8 @@ template <typename T>
 T ConfigNode::require(const std::string& key) const {
   state_->asked.insert(key);
   auto it = state_->value.find(key);
-  if (it == state_->value.end()) throw ConfigError("required key is missing", {state_->file, keyPath(state_->path, key)});
+  if (it == state_->value.end())
+    throw ConfigError("required key is missing", {state_->file, keyPath(state_->path, key)});
   const T value = Convert<T>::from(*state_, key, *it);
   state_->used[key] = value;
   return value;
@@ -360,16 +371,24 @@ std::vector<std::string> ConfigNode::keys() const {
   return out;
 }
 
-void ConfigNode::finish() const { finishState(*state_); }
+void ConfigNode::finish() const {
+  finishState(*state_);
+}
 
-const std::string& ConfigNode::file() const { return state_->file; }
-const std::string& ConfigNode::path() const { return state_->path; }
+const std::string& ConfigNode::file() const {
+  return state_->file;
+}
+const std::string& ConfigNode::path() const {
+  return state_->path;
+}
 
 void ConfigNode::fail(const std::string& key, const std::string& message, const std::string& expected) const {
   throw ConfigError(message, {state_->file, keyPath(state_->path, key), expected});
 }
 
-std::string ConfigNode::dump() const { return state_->value.dump(); }
+std::string ConfigNode::dump() const {
+  return state_->value.dump();
+}
 
 namespace {
 
@@ -380,8 +399,10 @@ Json effectiveOf(const ConfigNode::State& s) {
     Json child = effectiveOf(*s.children[i]);
     if (!isElement) {
       // The same child taken twice merges (both reads are part of the configuration).
-      if (out.contains(key) && out[key].is_object()) out[key].update(child);
-      else out[key] = std::move(child);
+      if (out.contains(key) && out[key].is_object())
+        out[key].update(child);
+      else
+        out[key] = std::move(child);
       continue;
     }
     if (!out.contains(key) || !out[key].is_array()) out[key] = Json::array();
@@ -392,9 +413,11 @@ Json effectiveOf(const ConfigNode::State& s) {
 
 }  // namespace
 
-std::string ConfigNode::dumpEffective(int indent) const { return effectiveOf(*state_).dump(indent); }
+std::string ConfigNode::dumpEffective(int indent) const {
+  return effectiveOf(*state_).dump(indent);
+}
 
-#define BV_CONFIG_INSTANTIATE(T)                                            \
+#define BV_CONFIG_INSTANTIATE(T)                                     \
   template T ConfigNode::get<T>(const std::string&, const T&) const; \
   template T ConfigNode::require<T>(const std::string&) const;
 BV_CONFIG_INSTANTIATE(bool)

@@ -6,8 +6,8 @@
 
 #include <cerrno>
 #include <csignal>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -108,7 +108,9 @@ std::string bytesChecksum(std::string_view bytes) {
   return buf;
 }
 
-std::string fileChecksum(const std::string& path) { return bytesChecksum(readFile(path)); }
+std::string fileChecksum(const std::string& path) {
+  return bytesChecksum(readFile(path));
+}
 
 DirectoryLock::DirectoryLock(const std::string& dir) {
   makeDirectories(dir);

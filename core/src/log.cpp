@@ -7,11 +7,16 @@ namespace {
 
 spdlog::level::level_enum toSpdlog(Level level) {
   switch (level) {
-    case Level::Debug: return spdlog::level::debug;
-    case Level::Info: return spdlog::level::info;
-    case Level::Warn: return spdlog::level::warn;
-    case Level::Error: return spdlog::level::err;
-    case Level::Off: return spdlog::level::off;
+    case Level::Debug:
+      return spdlog::level::debug;
+    case Level::Info:
+      return spdlog::level::info;
+    case Level::Warn:
+      return spdlog::level::warn;
+    case Level::Error:
+      return spdlog::level::err;
+    case Level::Off:
+      return spdlog::level::off;
   }
   return spdlog::level::info;
 }
@@ -25,6 +30,8 @@ void init(Level level) {
   setLevel(level);
 }
 
-void setLevel(Level level) { spdlog::set_level(toSpdlog(level)); }
+void setLevel(Level level) {
+  spdlog::set_level(toSpdlog(level));
+}
 
 }  // namespace bv::log

@@ -26,7 +26,9 @@ std::atomic<unsigned> counter{0};
 struct WorkDir {
   std::string path;
   explicit WorkDir(const std::string& base) {
-    path = (fs::path(base.empty() ? "." : base) / (".plot-" + std::to_string(::getpid()) + "-" + std::to_string(counter++))).string();
+    path = (fs::path(base.empty() ? "." : base) /
+            (".plot-" + std::to_string(::getpid()) + "-" + std::to_string(counter++)))
+               .string();
     makeDirectories(path);
   }
   ~WorkDir() {
@@ -36,13 +38,14 @@ struct WorkDir {
 };
 
 std::string replaceAll(std::string s, const std::string& from, const std::string& to) {
-  for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size())) s.replace(p, from.size(), to);
+  for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size()))
+    s.replace(p, from.size(), to);
   return s;
 }
 
 // matplotlib's viridis at 0, 1/8, ..., 1 (dark purple to yellow).
-constexpr double kViridis[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},  {44, 113, 142}, {33, 144, 141},
-                                   {39, 173, 129}, {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
+constexpr double kViridis[9][3] = {{68, 1, 84},    {71, 44, 122}, {59, 81, 139},  {44, 113, 142}, {33, 144, 141},
+                                   {39, 173, 129}, {92, 200, 99}, {170, 220, 50}, {253, 231, 37}};
 
 }  // namespace
 
@@ -52,7 +55,8 @@ std::array<std::uint8_t, 3> depthColour(double t) {
   const int i = std::min(7, static_cast<int>(v));
   const double f = v - i;
   std::array<std::uint8_t, 3> c{};
-  for (int k = 0; k < 3; ++k) c[k] = static_cast<std::uint8_t>(std::lround(kViridis[i][k] * (1 - f) + kViridis[i + 1][k] * f));
+  for (int k = 0; k < 3; ++k)
+    c[k] = static_cast<std::uint8_t>(std::lround(kViridis[i][k] * (1 - f) + kViridis[i + 1][k] * f));
   return c;
 }
 
@@ -78,7 +82,8 @@ std::string Figure::floatArray(const std::vector<float>& values, int cols, int r
     if (!std::isfinite(v)) v = std::numeric_limits<float>::quiet_NaN();
   std::memcpy(b.bytes.data(), clean.data(), b.bytes.size());
   blobs_.push_back(std::move(b));
-  return "'@DIR@/" + blobs_.back().name + "' binary array=(" + std::to_string(cols) + "," + std::to_string(rows) + ") format='%float'";
+  return "'@DIR@/" + blobs_.back().name + "' binary array=(" + std::to_string(cols) + "," + std::to_string(rows) +
+         ") format='%float'";
 }
 
 std::string Figure::rgbArray(const std::vector<std::uint8_t>& rgb, int cols, int rows) {
@@ -143,7 +148,9 @@ std::string number(double v) {
   return b;
 }
 
-std::string quoted(const std::string& text) { return "'" + replaceAll(text, "'", "''") + "'"; }
+std::string quoted(const std::string& text) {
+  return "'" + replaceAll(text, "'", "''") + "'";
+}
 
 std::string dataBlock(const std::string& name, const std::vector<std::vector<double>>& rows) {
   std::string s = "$" + name + " << EOD\n";

@@ -1,10 +1,9 @@
 #include "bv/core/progress.h"
 
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <cmath>
-
-#include <spdlog/spdlog.h>
 
 namespace bv {
 
@@ -28,19 +27,25 @@ Progress::Progress(std::string label, std::uint64_t total, Options options)
   nextPrintNs_ = static_cast<std::int64_t>(options_.intervalSeconds * 1e9);
 }
 
-Progress::~Progress() { finish(); }
+Progress::~Progress() {
+  finish();
+}
 
 std::string Progress::formatDuration(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return "?";
   const auto s = static_cast<long long>(std::llround(seconds));
   char buf[64];
-  if (s < 60) std::snprintf(buf, sizeof buf, "%lld s", s);
-  else if (s < 3600) std::snprintf(buf, sizeof buf, "%lld min %lld s", s / 60, s % 60);
-  else std::snprintf(buf, sizeof buf, "%lld h %lld min", s / 3600, (s % 3600) / 60);
+  if (s < 60)
+    std::snprintf(buf, sizeof buf, "%lld s", s);
+  else if (s < 3600)
+    std::snprintf(buf, sizeof buf, "%lld min %lld s", s / 60, s % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%lld h %lld min", s / 3600, (s % 3600) / 60);
   return buf;
 }
 
-std::string Progress::formatLine(const std::string& label, std::uint64_t done, std::uint64_t total, double elapsedSeconds) {
+std::string Progress::formatLine(const std::string& label, std::uint64_t done, std::uint64_t total,
+                                 double elapsedSeconds) {
   const double rate = elapsedSeconds > 0 ? static_cast<double>(done) / elapsedSeconds : 0.0;
   char buf[256];
   std::string line = label + ": " + std::to_string(done) + "/" + std::to_string(total);
@@ -60,7 +65,8 @@ std::string Progress::formatLine(const std::string& label, std::uint64_t done, s
 void Progress::advance(std::uint64_t n) {
   done_.fetch_add(n, std::memory_order_relaxed);
   if (!options_.out) return;
-  const auto nowNs = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start_).count();
+  const auto nowNs =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - start_).count();
   if (nowNs < nextPrintNs_.load(std::memory_order_relaxed)) return;
   std::unique_lock<std::mutex> lock(printMutex_, std::try_to_lock);
   if (!lock.owns_lock() || finished_) return;
@@ -78,8 +84,10 @@ void Progress::finish() {
 void Progress::print(bool final) {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const std::string line = formatLine(label_, done(), total_, elapsed);
-  if (options_.redrawInPlace) std::fprintf(options_.out, "\r\033[K%s%s", line.c_str(), final ? "\n" : "");
-  else std::fprintf(options_.out, "%s\n", line.c_str());
+  if (options_.redrawInPlace)
+    std::fprintf(options_.out, "\r\033[K%s%s", line.c_str(), final ? "\n" : "");
+  else
+    std::fprintf(options_.out, "%s\n", line.c_str());
   std::fflush(options_.out);
 }
 

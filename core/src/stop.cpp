@@ -91,19 +91,27 @@ void installStopHandlers() {
     if (sigismember(&set, signal)) sigaction(signal, &action, nullptr);
 }
 
-bool stopRequested() { return gStopSignal != 0; }
+bool stopRequested() {
+  return gStopSignal != 0;
+}
 
-int stopSignal() { return gStopSignal; }
+int stopSignal() {
+  return gStopSignal;
+}
 
 std::string signalName(int signal) {
   switch (signal) {
-    case SIGTERM: return "SIGTERM";
-    case SIGINT: return "SIGINT";
-    default: return "signal " + std::to_string(signal);
+    case SIGTERM:
+      return "SIGTERM";
+    case SIGINT:
+      return "SIGINT";
+    default:
+      return "signal " + std::to_string(signal);
   }
 }
 
 Interrupted::Interrupted(const std::string& message)
-    : Error("stopped by " + signalName(gStopSignal) + ": " + message), signal_(gStopSignal != 0 ? gStopSignal : SIGTERM) {}
+    : Error("stopped by " + signalName(gStopSignal) + ": " + message),
+      signal_(gStopSignal != 0 ? gStopSignal : SIGTERM) {}
 
 }  // namespace bv

@@ -2,6 +2,8 @@
 
 namespace bv {
 
-std::string versionString() { return BV_VERSION_STRING; }
+std::string versionString() {
+  return BV_VERSION_STRING;
+}
 
 }  // namespace bv

@@ -84,8 +84,8 @@ DepthMap resizeDepth(const DepthMap& source, const DepthResize& options) {
   BV_CHECK(options.minValidFraction >= 0.0 && options.minValidFraction <= 1.0);
   const Footprint fx = footprint(source.width, options.width);
   const Footprint fy = footprint(source.height, options.height);
-  const double area = (static_cast<double>(source.width) / options.width) *
-                      (static_cast<double>(source.height) / options.height);
+  const double area =
+      (static_cast<double>(source.width) / options.width) * (static_cast<double>(source.height) / options.height);
   // A relative slack so that a target exactly at the threshold is not lost to rounding.
   const double needed = options.minValidFraction * area * (1.0 - 1e-9);
   DepthMap out;

@@ -50,7 +50,8 @@ AudioWindow cutWindow(const sim::AudioBuffer& recording, int windowSamples, cons
   BV_CHECK_EQ(recording.channelCount(), 2);
   BV_CHECK_GT(windowSamples, 0);
   const long frames = static_cast<long>(recording.frameCount());
-  const long centre = std::max(0L, static_cast<long>(onsetSample(recording, window.onsetThreshold)) - window.prerollSamples);
+  const long centre =
+      std::max(0L, static_cast<long>(onsetSample(recording, window.onsetThreshold)) - window.prerollSamples);
   AudioWindow out;
   long start = centre;
   Rng rng(0);
@@ -91,7 +92,9 @@ AudioWindow cutWindow(const sim::AudioBuffer& recording, int windowSamples, cons
 }
 
 GccPhat::GccPhat(int windowSamples, const std::vector<float>& chirp, double relativeEpsilon, bool linear)
-    : windowSamples_(windowSamples), fft_(linear ? 2 * windowSamples : windowSamples), relativeEpsilon_(relativeEpsilon) {
+    : windowSamples_(windowSamples),
+      fft_(linear ? 2 * windowSamples : windowSamples),
+      relativeEpsilon_(relativeEpsilon) {
   BV_CHECK_MSG(!chirp.empty() && static_cast<int>(chirp.size()) <= windowSamples,
                "the chirp (" + std::to_string(chirp.size()) + " samples) must fit in the window (" +
                    std::to_string(windowSamples) + ")");
@@ -145,7 +148,8 @@ double trigInterpolate(const std::vector<float>& g, double t) {
   for (int m = 0; m < n; ++m) {
     const double x = t - m;
     const double numerator = std::sin(M_PI * x);
-    const double kernel = n % 2 == 0 ? numerator / (n * std::tan(M_PI * x / n)) : numerator / (n * std::sin(M_PI * x / n));
+    const double kernel =
+        n % 2 == 0 ? numerator / (n * std::tan(M_PI * x / n)) : numerator / (n * std::sin(M_PI * x / n));
     sum += g[m] * kernel;
   }
   return sum;
@@ -221,7 +225,8 @@ AudioEncoding parseAudioEncoding(const std::string& name, const std::string& sou
   if (name == "spectrogram") return AudioEncoding::Spectrogram;
   if (name == "gcc_phat") return AudioEncoding::GccPhat;
   if (name == "envelope") return AudioEncoding::Envelope;
-  throw InputError("unknown audio encoding '" + name + "'", {source, "encoding", "waveform, spectrogram, gcc_phat or envelope"});
+  throw InputError("unknown audio encoding '" + name + "'",
+                   {source, "encoding", "waveform, spectrogram, gcc_phat or envelope"});
 }
 
 NoiseModel parseNoiseModel(const std::string& name, const std::string& source) {
@@ -240,7 +245,9 @@ Compression parseCompression(const std::string& name, const std::string& source)
   throw InputError("unknown compression '" + name + "'", {source, "compression", "none or mu_law"});
 }
 
-const char* compressionName(Compression compression) { return compression == Compression::None ? "none" : "mu_law"; }
+const char* compressionName(Compression compression) {
+  return compression == Compression::None ? "none" : "mu_law";
+}
 
 float compressValue(float x, Compression compression, double mu) {
   if (compression == Compression::None) return x;
@@ -250,10 +257,14 @@ float compressValue(float x, Compression compression, double mu) {
 
 const char* audioEncodingName(AudioEncoding encoding) {
   switch (encoding) {
-    case AudioEncoding::Waveform: return "waveform";
-    case AudioEncoding::Spectrogram: return "spectrogram";
-    case AudioEncoding::GccPhat: return "gcc_phat";
-    case AudioEncoding::Envelope: return "envelope";
+    case AudioEncoding::Waveform:
+      return "waveform";
+    case AudioEncoding::Spectrogram:
+      return "spectrogram";
+    case AudioEncoding::GccPhat:
+      return "gcc_phat";
+    case AudioEncoding::Envelope:
+      return "envelope";
   }
   return "?";
 }

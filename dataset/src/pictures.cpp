@@ -6,10 +6,11 @@
 namespace bv::dataset {
 namespace {
 
-// Block means of a row-major image (top row first, as the y axis runs downwards) down to at most `maxColumns` columns (the same factor for the
-// rows); `valid` says which source values count.
+// Block means of a row-major image (top row first, as the y axis runs downwards) down to at most `maxColumns` columns
+// (the same factor for the rows); `valid` says which source values count.
 template <typename T, typename Valid>
-std::vector<float> shrink(int width, int height, const std::vector<T>& v, int maxColumns, Valid valid, int* outW, int* outH) {
+std::vector<float> shrink(int width, int height, const std::vector<T>& v, int maxColumns, Valid valid, int* outW,
+                          int* outH) {
   const int f = std::max(1, (width + maxColumns - 1) / maxColumns);
   const int w = std::max(1, width / f), h = std::max(1, height / f);
   std::vector<float> out(static_cast<std::size_t>(w) * h);
@@ -30,14 +31,15 @@ std::vector<float> shrink(int width, int height, const std::vector<T>& v, int ma
 }
 
 void imageAxes(plot::Figure& f, int w, int h, int scale, const std::string& title) {
-  f << "set title " + plot::quoted(title) + "\nset size ratio -1\nset xlabel 'image column (px)'\nset ylabel 'image row (px)'\n"
+  f << "set title " + plot::quoted(title) +
+           "\nset size ratio -1\nset xlabel 'image column (px)'\nset ylabel 'image row (px)'\n"
     << "unset grid\nset xtics auto\nset ytics auto\n"
     << "set xrange [0:" + std::to_string(w * scale) + "]\nset yrange [" + std::to_string(h * scale) + ":0]\n";
 }
 
 std::string imageSource(const std::string& array, int scale) {
-  return array + " dx=" + std::to_string(scale) + " dy=" + std::to_string(scale) + " origin=(" + plot::number(scale / 2.0) + "," +
-         plot::number(scale / 2.0) + ")";
+  return array + " dx=" + std::to_string(scale) + " dy=" + std::to_string(scale) + " origin=(" +
+         plot::number(scale / 2.0) + "," + plot::number(scale / 2.0) + ")";
 }
 
 int figureHeight(int figureWidth, int width, int height) {
@@ -49,7 +51,8 @@ int figureHeight(int figureWidth, int width, int height) {
 void addDepthPanel(plot::Figure& f, int width, int height, const std::vector<float>& metres, const std::string& title,
                    double maxDepthM, int maxColumns) {
   int w = 0, h = 0;
-  const std::vector<float> small = shrink(width, height, metres, maxColumns, [](float z) { return z > 0; }, &w, &h);
+  const std::vector<float> small = shrink(
+      width, height, metres, maxColumns, [](float z) { return z > 0; }, &w, &h);
   double top = maxDepthM;
   if (!(top > 0))
     for (float z : small)
@@ -58,29 +61,32 @@ void addDepthPanel(plot::Figure& f, int width, int height, const std::vector<flo
   const int scale = width / w;
   imageAxes(f, w, h, scale, title);
   const std::string img = f.floatArray(small, w, h);
-  f << plot::depthPalette() << "set colorbox\nset cbrange [0:" + plot::number(top) + "]\nset cblabel 'depth (m); blank: no depth'\n"
+  f << plot::depthPalette()
+    << "set colorbox\nset cbrange [0:" + plot::number(top) + "]\nset cblabel 'depth (m); blank: no depth'\n"
     << "plot " + imageSource(img, scale) + " with image notitle\n";
 }
 
-void addGrayPanel(plot::Figure& f, int width, int height, const std::vector<std::uint8_t>& gray, const std::string& title,
-                  int maxColumns) {
+void addGrayPanel(plot::Figure& f, int width, int height, const std::vector<std::uint8_t>& gray,
+                  const std::string& title, int maxColumns) {
   int w = 0, h = 0;
-  const std::vector<float> small = shrink(width, height, gray, maxColumns, [](std::uint8_t) { return true; }, &w, &h);
+  const std::vector<float> small = shrink(
+      width, height, gray, maxColumns, [](std::uint8_t) { return true; }, &w, &h);
   const int scale = width / w;
   imageAxes(f, w, h, scale, title);
   const std::string img = f.floatArray(small, w, h);
-  f << "set palette gray\nset cbrange [0:255]\nunset colorbox\nplot " + imageSource(img, scale) + " with image notitle\n";
+  f << "set palette gray\nset cbrange [0:255]\nunset colorbox\nplot " + imageSource(img, scale) +
+           " with image notitle\n";
 }
 
-plot::Figure depthFigure(int width, int height, const std::vector<float>& metres, const std::string& title, double maxDepthM,
-                         int maxColumns, int figureWidth) {
+plot::Figure depthFigure(int width, int height, const std::vector<float>& metres, const std::string& title,
+                         double maxDepthM, int maxColumns, int figureWidth) {
   plot::Figure f(figureWidth, figureHeight(figureWidth, width, height));
   addDepthPanel(f, width, height, metres, title, maxDepthM, maxColumns);
   return f;
 }
 
-plot::Figure grayFigure(int width, int height, const std::vector<std::uint8_t>& gray, const std::string& title, int maxColumns,
-                        int figureWidth) {
+plot::Figure grayFigure(int width, int height, const std::vector<std::uint8_t>& gray, const std::string& title,
+                        int maxColumns, int figureWidth) {
   plot::Figure f(figureWidth, figureHeight(figureWidth, width, height));
   addGrayPanel(f, width, height, gray, title, maxColumns);
   return f;

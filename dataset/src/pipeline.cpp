@@ -1,7 +1,8 @@
 #include "bv/dataset/pipeline.h"
 
-#include <cmath>
 #include <nlohmann/json.hpp>
+
+#include <cmath>
 
 #include "bv/core/check.h"
 #include "bv/core/config.h"
@@ -17,8 +18,8 @@ namespace {
 
 // Real data carry no chirp: the shipped calibration's is the best estimate of the real rig's.
 std::vector<float> realChirp(int sampleRate) {
-  const sim::SimulationConfig shipped =
-      sim::SimulationConfig::fromConfig(ConfigNode::parseString(sim::shippedCalibratedConfig(), sim::kShippedCalibratedConfigName));
+  const sim::SimulationConfig shipped = sim::SimulationConfig::fromConfig(
+      ConfigNode::parseString(sim::shippedCalibratedConfig(), sim::kShippedCalibratedConfigName));
   return sim::makeSourceSignal(shipped.recording.source, sampleRate);
 }
 
@@ -44,8 +45,8 @@ std::vector<float> datasetChirp(const std::string& root, int sampleRate) {
   return sim::makeSourceSignal(sim.recording.source, rate);
 }
 
-std::vector<float> directSoundTemplate(const std::vector<const sim::AudioBuffer*>& recordings, const WindowConfig& window,
-                                       int length, int lead, const std::string& source) {
+std::vector<float> directSoundTemplate(const std::vector<const sim::AudioBuffer*>& recordings,
+                                       const WindowConfig& window, int length, int lead, const std::string& source) {
   BV_CHECK(length > 0 && lead >= 0);
   std::vector<double> sum(static_cast<std::size_t>(length), 0.0);
   std::size_t used = 0;
@@ -120,9 +121,12 @@ PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node, const Pipeline
   c.encodingOptions.gccLinear = node.get("gcc_linear", c.encodingOptions.gccLinear);
   if (node.has("gcc_reference")) {
     const std::string v = node.require<std::string>("gcc_reference");
-    if (v == "source") c.gccReference = GccReference::Source;
-    else if (v == "direct_sound") c.gccReference = GccReference::DirectSound;
-    else node.fail("gcc_reference", "unknown reference '" + v + "'", "source or direct_sound");
+    if (v == "source")
+      c.gccReference = GccReference::Source;
+    else if (v == "direct_sound")
+      c.gccReference = GccReference::DirectSound;
+    else
+      node.fail("gcc_reference", "unknown reference '" + v + "'", "source or direct_sound");
   }
   if (node.has("compression")) {
     try {
@@ -139,7 +143,8 @@ PipelineConfig PipelineConfig::fromConfig(const ConfigNode& node, const Pipeline
   if (c.window.samples < 0) node.fail("window_samples", "must not be negative", "samples > 0, or 0 for max_depth's");
   // Air from -50 to 60 C (sim's range) carries sound at 300-370 m/s; 200-400 leaves room for a user's own.
   if (!(c.window.speedOfSoundMps >= 200 && c.window.speedOfSoundMps <= 400))
-    node.fail("speed_of_sound_m_s", "is " + std::to_string(c.window.speedOfSoundMps) + " m/s, out of range", "200 ... 400 m/s");
+    node.fail("speed_of_sound_m_s", "is " + std::to_string(c.window.speedOfSoundMps) + " m/s, out of range",
+              "200 ... 400 m/s");
   if (c.window.prerollSamples < 0) node.fail("preroll_samples", "must not be negative", "samples >= 0");
   if (!(c.window.onsetThreshold > 0 && c.window.onsetThreshold <= 1))
     node.fail("onset_threshold", "out of range", "a fraction of the peak in (0, 1]");

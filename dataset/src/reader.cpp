@@ -33,7 +33,8 @@ constexpr const char* kCameraFile = "camera file name";
 
 std::string lowerExtension(const std::string& path) {
   std::string ext = stdfs::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
 }
 
@@ -44,7 +45,9 @@ std::string joinPath(const std::string& base, const std::string& a, const std::s
   return p.lexically_normal().string();
 }
 
-std::string csvOf(const std::string& folder, Split split) { return joinPath(folder, std::string(splitName(split)) + ".csv"); }
+std::string csvOf(const std::string& folder, Split split) {
+  return joinPath(folder, std::string(splitName(split)) + ".csv");
+}
 
 // The column set of a CSV file (empty when it does not exist).
 std::optional<io::CsvTable> tryReadCsv(const std::string& path) {
@@ -75,7 +78,8 @@ std::vector<Location> locationsFor(const std::string& root, Split split) {
   std::vector<std::string> folders;
   std::error_code ec;
   for (const auto& entry : stdfs::directory_iterator(root, ec))
-    if (entry.is_directory() && fileExists(csvOf(entry.path().string(), split))) folders.push_back(entry.path().string());
+    if (entry.is_directory() && fileExists(csvOf(entry.path().string(), split)))
+      folders.push_back(entry.path().string());
   std::sort(folders.begin(), folders.end());
   for (const auto& f : folders) out.push_back({stdfs::path(f).filename().string(), f});
   return out;
@@ -221,7 +225,8 @@ std::vector<SampleInfo> indexV1(const std::string& root, Split split) {
     info.depthPath = joinPath(root, requireField(table, r, depth));
     info.cameraPath = joinPath(root, requireField(table, r, camera));
     for (std::size_t c = 0; c < table.columns().size(); ++c)
-      if (c != left && c != right && c != depth && c != camera) info.extra.emplace_back(table.columns()[c], table.row(r)[c]);
+      if (c != left && c != right && c != depth && c != camera)
+        info.extra.emplace_back(table.columns()[c], table.row(r)[c]);
     infos.push_back(std::move(info));
   }
   return infos;
@@ -247,9 +252,12 @@ std::vector<SampleInfo> indexLocations(const std::string& root, Split split, Dat
       info.location = location.name;
       info.csvPath = csv;
       info.csvLine = table.line(r);
-      info.audioPath = joinPath(location.folder, requireField(table, r, cols[0], true), requireField(table, r, cols[1]));
-      info.depthPath = joinPath(location.folder, requireField(table, r, cols[2], true), requireField(table, r, cols[3]));
-      info.cameraPath = joinPath(location.folder, requireField(table, r, cols[4], true), requireField(table, r, cols[5]));
+      info.audioPath =
+          joinPath(location.folder, requireField(table, r, cols[0], true), requireField(table, r, cols[1]));
+      info.depthPath =
+          joinPath(location.folder, requireField(table, r, cols[2], true), requireField(table, r, cols[3]));
+      info.cameraPath =
+          joinPath(location.folder, requireField(table, r, cols[4], true), requireField(table, r, cols[5]));
       if (lowerExtension(info.depthPath) != wantedDepth)
         throw InputError("depth file " + info.depthPath + " is not a " + wantedDepth + " file as the rest of this " +
                              datasetFormatName(format) + " dataset",
@@ -282,7 +290,8 @@ std::optional<double> manifestMaxDepth(const std::string& root) {
 
 void checkFiles(const std::vector<SampleInfo>& infos, DatasetFormat format) {
   auto check = [](const SampleInfo& info, const std::string& path, const char* column) {
-    if (!fileExists(path)) throw InputError("missing file " + path, {info.csvPath, column, "an existing file", info.csvLine});
+    if (!fileExists(path))
+      throw InputError("missing file " + path, {info.csvPath, column, "an existing file", info.csvLine});
   };
   const bool v1 = format == DatasetFormat::BatVisionV1;
   for (const auto& info : infos) {
@@ -297,18 +306,24 @@ void checkFiles(const std::vector<SampleInfo>& infos, DatasetFormat format) {
 
 const char* datasetFormatName(DatasetFormat format) {
   switch (format) {
-    case DatasetFormat::BatVisionV1: return "bv1";
-    case DatasetFormat::BatVisionV2: return "bv2";
-    case DatasetFormat::Synthetic: return "synthetic";
+    case DatasetFormat::BatVisionV1:
+      return "bv1";
+    case DatasetFormat::BatVisionV2:
+      return "bv2";
+    case DatasetFormat::Synthetic:
+      return "synthetic";
   }
   return "?";
 }
 
 const char* splitName(Split split) {
   switch (split) {
-    case Split::Train: return "train";
-    case Split::Val: return "val";
-    case Split::Test: return "test";
+    case Split::Train:
+      return "train";
+    case Split::Val:
+      return "val";
+    case Split::Test:
+      return "test";
   }
   return "?";
 }
@@ -327,9 +342,12 @@ Split parseSplit(const std::string& name, const std::string& source) {
 
 double defaultMaxDepthM(DatasetFormat format) {
   switch (format) {
-    case DatasetFormat::BatVisionV1: return 12.0;
-    case DatasetFormat::BatVisionV2: return 30.0;
-    case DatasetFormat::Synthetic: return 0.0;
+    case DatasetFormat::BatVisionV1:
+      return 12.0;
+    case DatasetFormat::BatVisionV2:
+      return 30.0;
+    case DatasetFormat::Synthetic:
+      return 0.0;
   }
   return 0.0;
 }
@@ -358,8 +376,8 @@ ReaderConfig ReaderConfig::fromConfig(const ConfigNode& node) {
   return c;
 }
 
-DatasetReader::DatasetReader(std::string root, DatasetFormat format, Split split, ReaderConfig config,
-                             double maxDepthM, std::vector<SampleInfo> infos)
+DatasetReader::DatasetReader(std::string root, DatasetFormat format, Split split, ReaderConfig config, double maxDepthM,
+                             std::vector<SampleInfo> infos)
     : root_(std::move(root)),
       format_(format),
       split_(split),
@@ -404,15 +422,17 @@ DatasetFormat detectDatasetFormat(const std::string& root) {
         const std::string ext = lowerExtension(table.row(r)[*depthFile]);
         if (ext == ".npy") return DatasetFormat::BatVisionV2;
         if (ext == ".exr") return DatasetFormat::Synthetic;
-        throw InputError("depth file '" + table.row(r)[*depthFile] + "' is neither .npy (BatVision V2) nor .exr (synthetic)",
-                         {table.source(), kDepthFile, ".npy or .exr", table.line(r)});
+        throw InputError(
+            "depth file '" + table.row(r)[*depthFile] + "' is neither .npy (BatVision V2) nor .exr (synthetic)",
+            {table.source(), kDepthFile, ".npy or .exr", table.line(r)});
       }
     }
   }
   if (!anyCsv)
-    throw InputError("not a dataset: no train/val/test CSVs at the root (BatVision V1) nor in location folders "
-                     "(BatVision V2, synthetic)",
-                     {root});
+    throw InputError(
+        "not a dataset: no train/val/test CSVs at the root (BatVision V1) nor in location folders "
+        "(BatVision V2, synthetic)",
+        {root});
   throw InputError("the dataset's CSVs hold no rows from which to tell its format (set the format explicitly)", {root});
 }
 
@@ -423,13 +443,16 @@ std::unique_ptr<DatasetReader> openDataset(const std::string& root, Split split,
   const DatasetFormat format = config.format ? *config.format : detectDatasetFormat(root);
   double maxDepth = config.maxDepthM;
   if (!(maxDepth > 0)) {
-    if (auto m = manifestMaxDepth(root)) maxDepth = *m;
-    else maxDepth = defaultMaxDepthM(format);
+    if (auto m = manifestMaxDepth(root))
+      maxDepth = *m;
+    else
+      maxDepth = defaultMaxDepthM(format);
   }
   if (!(maxDepth > 0))
-    throw InputError("the synthetic dataset's max depth is unknown: dataset.json sets no max_depth_m and the "
-                     "configuration no max_depth_m",
-                     {root, "max_depth_m", "metres > 0"});
+    throw InputError(
+        "the synthetic dataset's max depth is unknown: dataset.json sets no max_depth_m and the "
+        "configuration no max_depth_m",
+        {root, "max_depth_m", "metres > 0"});
   std::vector<SampleInfo> infos =
       format == DatasetFormat::BatVisionV1 ? indexV1(root, split) : indexLocations(root, split, format);
   if (!config.allowPathsOutsideRoot) checkConfined(infos, root);

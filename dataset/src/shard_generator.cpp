@@ -1,5 +1,3 @@
-#include "bv/dataset/generator.h"
-
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
@@ -21,6 +19,7 @@
 #include "bv/core/rng.h"
 #include "bv/core/stop.h"
 #include "bv/core/version.h"
+#include "bv/dataset/generator.h"
 #include "bv/dataset/writer.h"
 #include "bv/hrtf/version.h"
 #include "bv/scenes/load.h"
@@ -71,7 +70,8 @@ std::string stemOf(std::uint64_t sample) {
 // A folder name from a scene name: [A-Za-z0-9._-] kept, anything else '_'.
 std::string folderName(const std::string& name) {
   std::string out;
-  for (char ch : name) out += (std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '.' || ch == '_') ? ch : '_';
+  for (char ch : name)
+    out += (std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '.' || ch == '_') ? ch : '_';
   // Never ".", ".." or a hidden folder: a scene named ".." must not write outside the dataset.
   if (!out.empty() && out[0] == '.') out[0] = '_';
   return out.empty() ? "scene" : out;
@@ -104,7 +104,8 @@ std::vector<Split> assignSplits(std::size_t count, const SplitRatios& r) {
 std::string presetOf(const std::string& spec) {
   const std::string prefix = "preset:";
   if (spec.compare(0, prefix.size(), prefix) != 0) return "";
-  return spec.substr(prefix.size(), spec.find('?') == std::string::npos ? std::string::npos : spec.find('?') - prefix.size());
+  return spec.substr(prefix.size(),
+                     spec.find('?') == std::string::npos ? std::string::npos : spec.find('?') - prefix.size());
 }
 
 }  // namespace
@@ -174,7 +175,8 @@ bool readVerifiedRecord(const std::string& outDir, const std::string& folder, st
     j = Json::parse(readFile(path));
     record.row = j.at("row").get<std::vector<std::string>>();
     record.files.clear();
-    for (const auto& f : j.at("files")) record.files.emplace_back(f.at(0).get<std::string>(), f.at(1).get<std::string>());
+    for (const auto& f : j.at("files"))
+      record.files.emplace_back(f.at(0).get<std::string>(), f.at(1).get<std::string>());
   } catch (const Json::exception& e) {
     why = "unreadable record " + path + ": " + e.what();
     return false;
@@ -257,7 +259,8 @@ void checkOptions(const GeneratorOptions& o) {
   for (double v : {r.train, r.val, r.test})
     if (!(std::isfinite(v) && v >= 0 && v <= 1e6))
       throw InputError("split ratios must be finite, non-negative and at most 1e6", {"", "splits", "e.g. 0.8,0.1,0.1"});
-  if (!(r.train + r.val + r.test > 0)) throw InputError("split ratios must not all be zero", {"", "splits", "e.g. 0.8,0.1,0.1"});
+  if (!(r.train + r.val + r.test > 0))
+    throw InputError("split ratios must not all be zero", {"", "splits", "e.g. 0.8,0.1,0.1"});
   if (!(std::isfinite(o.maxDepthM) && o.maxDepthM > 0))
     throw InputError("must be a finite positive depth", {"", "max_depth_m", "metres > 0"});
 }
@@ -277,7 +280,8 @@ std::vector<SceneContext> prepareScenes(const GeneratorOptions& o, const sim::Si
     c.scene = scenes::loadScene(c.spec);
     std::string folder = folderName(c.scene.name.empty() ? "scene" : c.scene.name);
     std::string candidate = folder;
-    for (int n = 2; std::find(used.begin(), used.end(), candidate) != used.end(); ++n) candidate = folder + "-" + std::to_string(n);
+    for (int n = 2; std::find(used.begin(), used.end(), candidate) != used.end(); ++n)
+      candidate = folder + "-" + std::to_string(n);
     c.folder = candidate;
     used.push_back(candidate);
     if (!resources) continue;
@@ -350,9 +354,10 @@ void checkGenerationRecord(const GeneratorOptions& o, const std::string& outDir)
     throw InputError(std::string("unreadable generation record: ") + e.what(), {path});
   }
   if (theirs != optionsJson(o))
-    throw InputError("this folder holds a dataset generated with other options (scenes, samples, seed, format, "
-                     "splits or configuration); use another --out or the same options",
-                     {path});
+    throw InputError(
+        "this folder holds a dataset generated with other options (scenes, samples, seed, format, "
+        "splits or configuration); use another --out or the same options",
+        {path});
 }
 
 GeneratorOptions readGenerationOptions(const std::string& outDir) {
@@ -383,7 +388,8 @@ namespace {
 // The disk: refuse up front what cannot fit, before anything is written. The estimate: the
 // recording's bytes exactly, and 1 byte per camera pixel for the compressed depth and camera
 // images together (measured: about 0.55).
-void refuseWhatCannotFit(const GeneratorOptions& options, const sim::SimulationConfig& config, const std::string& outDir, Shard shard) {
+void refuseWhatCannotFit(const GeneratorOptions& options, const sim::SimulationConfig& config,
+                         const std::string& outDir, Shard shard) {
   // This shard's samples (index, index + count, ...), counted without a loop over them.
   const std::uint64_t toMake =
       options.samples > shard.index ? (options.samples - shard.index - 1) / shard.count + 1 : 0;
@@ -397,7 +403,8 @@ void refuseWhatCannotFit(const GeneratorOptions& options, const sim::SimulationC
   const double needed = perSample * static_cast<double>(toMake);
   if (!ec && needed > static_cast<double>(space.available)) {
     char text[160];
-    std::snprintf(text, sizeof text, "%llu samples would take about %.1f GB (%.0f kB each) and the disk has %.1f GB free",
+    std::snprintf(text, sizeof text,
+                  "%llu samples would take about %.1f GB (%.0f kB each) and the disk has %.1f GB free",
                   static_cast<unsigned long long>(toMake), needed / 1e9, perSample / 1e3, space.available / 1e9);
     throw InputError(std::string(text) + "; a resumed run keeps what is done, so free space and run it again",
                      {outDir, "--samples", "a dataset that fits on its disk"});
@@ -406,8 +413,9 @@ void refuseWhatCannotFit(const GeneratorOptions& options, const sim::SimulationC
 
 // Sample `sample` of scene context c on disk: its audio, depth and camera files in the dataset's
 // format, and its meta record (the CSV row and the files' checksums), written last.
-void writeSample(const GeneratorOptions& options, const std::string& outDir, const SceneContext& c, std::uint64_t sample,
-                 const RigPose& pose, const sim::SimulatedSample& simulated, SampleRecord& record) {
+void writeSample(const GeneratorOptions& options, const std::string& outDir, const SceneContext& c,
+                 std::uint64_t sample, const RigPose& pose, const sim::SimulatedSample& simulated,
+                 SampleRecord& record) {
   SampleFiles files;
   files.audio = simulated.recording.audio;
   files.depth = depthFromRaw(simulated.camera.width, simulated.camera.height, simulated.camera.depthM, 1.0);
@@ -422,9 +430,9 @@ void writeSample(const GeneratorOptions& options, const std::string& outDir, con
     std::snprintf(buf, sizeof buf, "%.6f", v);
     return std::string(buf);
   };
-  record.row.insert(record.row.end(), {std::to_string(sample), c.folder, std::to_string(options.seed),
-                                       fmt(pose.headWorld.x()), fmt(pose.headWorld.y()), fmt(pose.headWorld.z()),
-                                       fmt(radToDeg(pose.yawRadians))});
+  record.row.insert(record.row.end(),
+                    {std::to_string(sample), c.folder, std::to_string(options.seed), fmt(pose.headWorld.x()),
+                     fmt(pose.headWorld.y()), fmt(pose.headWorld.z()), fmt(radToDeg(pose.yawRadians))});
   // Columns 0/1, 2/3, 4/5 are (path, file name) of audio, depth and camera.
   record.files.clear();
   for (int f = 0; f < 3; ++f) {
@@ -450,7 +458,8 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
 
   refuseWhatCannotFit(options, config, outDir, shard);
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
-  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(std::max(1, threads)));
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism,
+                            static_cast<std::size_t>(std::max(1, threads)));
 
   // SIGTERM or SIGINT, from here on (a signal during the set-up too): the samples in flight finish,
   // no new one starts, and the job ends with what is done on disk (a rerun continues from there).
@@ -472,8 +481,10 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
 
   GeneratorTimings timings;
   std::atomic<std::uint64_t> generated{0}, kept{0}, redone{0};
-  Progress progress("make-dataset" + (shard.count > 1 ? " shard " + std::to_string(shard.index) + "/" + std::to_string(shard.count) : std::string()),
-                    mine.size());
+  Progress progress(
+      "make-dataset" + (shard.count > 1 ? " shard " + std::to_string(shard.index) + "/" + std::to_string(shard.count)
+                                        : std::string()),
+      mine.size());
   const std::uint64_t k = contexts.size();
   std::atomic<std::uint64_t> skipped{0};
   tbb::parallel_for(std::size_t{0}, mine.size(), [&](std::size_t j) {
@@ -509,9 +520,9 @@ GeneratorTimings generateShard(const GeneratorOptions& options, const std::strin
     progress.advance();
   });
   if (skipped > 0)
-    throw Interrupted("make-dataset stopped with " + std::to_string(kept + generated) + " of " + std::to_string(mine.size()) +
-                      " samples on disk; run the same command again to make the other " + std::to_string(skipped.load()) +
-                      " (" + outDir + ")");
+    throw Interrupted("make-dataset stopped with " + std::to_string(kept + generated) + " of " +
+                      std::to_string(mine.size()) + " samples on disk; run the same command again to make the other " +
+                      std::to_string(skipped.load()) + " (" + outDir + ")");
   progress.finish();
 
   clock.into(timings);
@@ -535,9 +546,9 @@ void mergeDataset(const std::string& outDir) {
     SampleRecord record;
     std::string why;
     if (!readVerifiedRecord(outDir, c.folder, sample, record, why))
-      throw InputError("sample " + std::to_string(sample) + " is not done (" + why +
-                           "): run make-dataset for every shard first",
-                       {outDir});
+      throw InputError(
+          "sample " + std::to_string(sample) + " is not done (" + why + "): run make-dataset for every shard first",
+          {outDir});
     rows[sample % k].push_back(record.row);
     for (const auto& [rel, checksum] : record.files) files.push_back({rel, checksum});
   }
@@ -546,7 +557,8 @@ void mergeDataset(const std::string& outDir) {
   // cluster task), stale on whichever host it ran.
   std::error_code ec;
   for (auto it = fs::directory_iterator(outDir, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
-    if (it->path().filename().string().rfind(std::string(kGenerationFile) + ".tmp-", 0) == 0) fs::remove(it->path(), ec);
+    if (it->path().filename().string().rfind(std::string(kGenerationFile) + ".tmp-", 0) == 0)
+      fs::remove(it->path(), ec);
   // Every CSV and dataset.json are written as one (dataset.json last): a full disk changes none.
   std::vector<std::pair<std::string, std::string>> outputs;
   Json sceneList = Json::array();
@@ -555,9 +567,11 @@ void mergeDataset(const std::string& outDir) {
     const std::string locationDir = outDir + "/" + c.folder;
     makeDirectories(locationDir);
     for (Split split : {Split::Train, Split::Val, Split::Test})
-      outputs.emplace_back(locationCsvPath(locationDir, split),
-                           locationCsvText(extraColumns(), split == c.split ? rows[s] : std::vector<std::vector<std::string>>{}));
-    sceneList.push_back({{"folder", c.folder}, {"spec", c.spec}, {"split", splitName(c.split)}, {"samples", rows[s].size()}});
+      outputs.emplace_back(
+          locationCsvPath(locationDir, split),
+          locationCsvText(extraColumns(), split == c.split ? rows[s] : std::vector<std::vector<std::string>>{}));
+    sceneList.push_back(
+        {{"folder", c.folder}, {"spec", c.spec}, {"split", splitName(c.split)}, {"samples", rows[s].size()}});
   }
   Json manifest = optionsJson(options);
   manifest["effective_config"] = effectiveConfig;

@@ -12,8 +12,8 @@
 namespace bv::dataset {
 
 const std::vector<std::string>& locationColumns() {
-  static const std::vector<std::string> columns = {"audio path", "audio file name", "depth path",
-                                                   "depth file name", "camera path", "camera file name"};
+  static const std::vector<std::string> columns = {"audio path",      "audio file name", "depth path",
+                                                   "depth file name", "camera path",     "camera file name"};
   return columns;
 }
 
@@ -21,7 +21,8 @@ std::vector<std::uint16_t> depthToMillimetres(const DepthMap& depth) {
   BV_CHECK_EQ(depth.valid.size(), depth.metres.size());
   std::vector<std::uint16_t> mm(depth.metres.size(), 0);
   for (std::size_t i = 0; i < mm.size(); ++i)
-    if (depth.valid[i]) mm[i] = static_cast<std::uint16_t>(std::clamp(std::lround(depth.metres[i] * 1000.0), 1L, 65535L));
+    if (depth.valid[i])
+      mm[i] = static_cast<std::uint16_t>(std::clamp(std::lround(depth.metres[i] * 1000.0), 1L, 65535L));
   return mm;
 }
 
@@ -41,8 +42,8 @@ std::vector<std::string> writeLocationSample(DatasetFormat format, const std::st
                 bv2 ? sim::SampleFormat::Pcm32 : sim::SampleFormat::Float32);
   if (bv2) {
     io::writeNpy((dir / "depth" / depthFile).string(),
-             {static_cast<std::size_t>(sample.depth.height), static_cast<std::size_t>(sample.depth.width)},
-             depthToMillimetres(sample.depth));
+                 {static_cast<std::size_t>(sample.depth.height), static_cast<std::size_t>(sample.depth.width)},
+                 depthToMillimetres(sample.depth));
     io::writeJpeg((dir / "camera" / cameraFile).string(), sample.camera);
   } else {
     io::ImageF z;
@@ -61,7 +62,8 @@ std::string locationCsvPath(const std::string& locationDir, Split split) {
   return (std::filesystem::path(locationDir) / (std::string(splitName(split)) + ".csv")).string();
 }
 
-std::string locationCsvText(const std::vector<std::string>& extraColumns, const std::vector<std::vector<std::string>>& rows) {
+std::string locationCsvText(const std::vector<std::string>& extraColumns,
+                            const std::vector<std::vector<std::string>>& rows) {
   std::vector<std::string> columns = locationColumns();
   columns.insert(columns.end(), extraColumns.begin(), extraColumns.end());
   return io::formatCsv(columns, rows);

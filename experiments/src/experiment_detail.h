@@ -1,6 +1,8 @@
 #pragma once
 // What the parts of the experiments share (experiments/src): the scales, the plan items, the
 // engine that makes datasets, trains runs and fits probes under one root, the output helpers.
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,7 +12,6 @@
 #include <initializer_list>
 #include <limits>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <numeric>
 #include <optional>
 #include <set>
@@ -20,19 +21,19 @@
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "bv/io/attachment.h"
 #include "bv/core/log.h"
 #include "bv/core/plot.h"
 #include "bv/core/stop.h"
-#include "bv/sim/defaults.h"
-#include "bv/simreal/calibrate.h"
 #include "bv/dataset/generator.h"
 #include "bv/dataset/reader.h"
-#include "bv/simreal/report.h"
+#include "bv/experiments/experiment.h"
+#include "bv/io/attachment.h"
 #include "bv/model/metrics.h"
 #include "bv/model/probe.h"
 #include "bv/model/training.h"
-#include "bv/experiments/experiment.h"
+#include "bv/sim/defaults.h"
+#include "bv/simreal/calibrate.h"
+#include "bv/simreal/report.h"
 
 namespace bv::experiments::detail {
 
@@ -41,18 +42,18 @@ using Json = nlohmann::json;
 namespace fs = std::filesystem;
 
 struct Scale {
-  Json simOverlay;                 // merged into each domain's simulation config
-  Json model;                      // the training config's "model" section
-  Json train;                      // the other training keys every run shares
-  std::vector<std::string> scenes; // the source dataset's scenes (seed table, transfer source)
-  std::uint64_t samples = 0;       // ... and its size
-  std::size_t sourceSamples = 0;   // the training subset of every source run
+  Json simOverlay;                       // merged into each domain's simulation config
+  Json model;                            // the training config's "model" section
+  Json train;                            // the other training keys every run shares
+  std::vector<std::string> scenes;       // the source dataset's scenes (seed table, transfer source)
+  std::uint64_t samples = 0;             // ... and its size
+  std::size_t sourceSamples = 0;         // the training subset of every source run
   std::vector<std::string> curveScenes;  // the learning curve's own dataset, large enough for its
   std::uint64_t curveSamples = 0;        // largest training subset
   int curveValEvery = 0;                 // its runs' validation interval (0: the scale's training keys')
-  std::vector<std::size_t> sizes;  // learning-curve training subsets
-  std::int64_t steps = 0;          // step budget of a source run (learning curve, pretrain, seed table)
-  std::int64_t transferSteps = 0;  // step budget of a finetune or target-only run
+  std::vector<std::size_t> sizes;        // learning-curve training subsets
+  std::int64_t steps = 0;                // step budget of a source run (learning curve, pretrain, seed table)
+  std::int64_t transferSteps = 0;        // step budget of a finetune or target-only run
   std::vector<double> fractions;
   std::vector<std::uint64_t> seeds;
   std::vector<std::string> targetScenes;
@@ -65,7 +66,7 @@ struct Scale {
   std::int64_t abSteps = 0;
   int abValEvery = 0;
   std::vector<std::uint64_t> abSeeds;
-  std::string expected;            // the expected time, in words
+  std::string expected;  // the expected time, in words
 };
 
 struct DataSpec {
@@ -77,9 +78,9 @@ struct DataSpec {
 
 struct RunSpec {
   std::string id;
-  std::string data;  // DataSpec key
-  std::string from;  // finetune: the run whose best.ckpt starts it
-  Json config;       // the training config (resources are added at run time)
+  std::string data;         // DataSpec key
+  std::string from;         // finetune: the run whose best.ckpt starts it
+  Json config;              // the training config (resources are added at run time)
   std::size_t samples = 0;  // > 0: train on this many samples of the split (the fraction follows from its size)
   std::string description;
 };
@@ -106,15 +107,19 @@ struct Evaluation {
 struct AblationRow {
   std::string id, label;
   std::string input = "gcc";
-  Json overrides;  // merged into the row's training config, last (a row may change the step budget)
-  bool finalist = false;  // run with every seed of the scale
+  Json overrides;          // merged into the row's training config, last (a row may change the step budget)
+  bool finalist = false;   // run with every seed of the scale
   std::string seedsAfter;  // a finalist whose other seeds run right after this row (not at the end)
 
   AblationRow() = default;
   AblationRow(std::string id_, std::string label_, std::string input_, Json overrides_, bool finalist_ = false,
               std::string seedsAfter_ = "")
-      : id(std::move(id_)), label(std::move(label_)), input(std::move(input_)), overrides(std::move(overrides_)),
-        finalist(finalist_), seedsAfter(std::move(seedsAfter_)) {}
+      : id(std::move(id_)),
+        label(std::move(label_)),
+        input(std::move(input_)),
+        overrides(std::move(overrides_)),
+        finalist(finalist_),
+        seedsAfter(std::move(seedsAfter_)) {}
 };
 
 struct Spread {
@@ -123,7 +128,8 @@ struct Spread {
 };
 
 // The plot of a panel with nothing finished yet.
-inline constexpr const char* kPendingPanel = "set label 1 'pending' at graph 0.5, 0.5 center\nplot [1:2] [0:1] NaN notitle\nunset label 1\n";
+inline constexpr const char* kPendingPanel =
+    "set label 1 'pending' at graph 0.5, 0.5 center\nplot [1:2] [0:1] NaN notitle\nunset label 1\n";
 
 // ... and again with 3 x the step budget (nearer convergence: the ablation's 3 x rows moved the
 // spectrogram from 0.601 to 0.514 m), the ablation's best input first.
@@ -189,11 +195,12 @@ std::string spreadText(const Spread& s, int digits = 3);
 void writeOutputs(const std::string& dir, const ExperimentRequest& request, Output& out, const std::string& planMd);
 // A table's first line: whether the best network (mean L1 over its seeds) beats the ridge probe
 // and the mean image, by how much, and whether the gap to the probe exceeds 2 sd of the seeds.
-std::string headline(Output& out, const std::string& id, const std::string& label, const Spread& b, const Metrics& probe,
-                     const Metrics& meanImage, const std::string& testSet = "in-domain");
+std::string headline(Output& out, const std::string& id, const std::string& label, const Spread& b,
+                     const Metrics& probe, const Metrics& meanImage, const std::string& testSet = "in-domain");
 
 // A source run's id; stepsFactor > 1 names a run with that multiple of the scale's step budget.
-std::string lcRunId(const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed, int stepsFactor = 1);
+std::string lcRunId(const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed,
+                    int stepsFactor = 1);
 RunSpec lcRun(const Scale& s, const DataSpec& d, const std::string& input, std::size_t n, std::uint64_t seed,
               const std::string& arch = "rrdb", bool gan = false, int stepsFactor = 1);
 ProbeSpec lcProbe(const DataSpec& d, std::size_t n, std::uint64_t seed);
@@ -205,9 +212,10 @@ const std::vector<std::string>& curveInputs();
 // The seed paper's Table 1 rows (architecture, input), in its order.
 const std::vector<std::pair<std::string, std::string>>& tableOneRows();
 
-void ablationTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& abData, const DataSpec& ood,
-                   const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
-                   bool computeMissing, const std::string& figDir);
+void ablationTable(
+    Engine& engine, Output& out, const Scale& sc, const DataSpec& abData, const DataSpec& ood,
+    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+    bool computeMissing, const std::string& figDir);
 
 // The seed table: the three inputs ranked with every seed (in- and out-of-domain, against the
 // probe and the mean image), then the seed paper's Table 1 rows at the first seed.
@@ -215,18 +223,21 @@ void seedTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& cal
                const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
                bool computeMissing, const std::string& figDir);
 // The seed paper's Table 1 rows at the first seed (the RRDB generator's rows are the inputs' runs).
-void tableOneSection(Output& out, const Scale& sc, const DataSpec& calibrated, const Metrics& probe,
-                     const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
-                     const std::string& figDir);
+void tableOneSection(
+    Output& out, const Scale& sc, const DataSpec& calibrated, const Metrics& probe,
+    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+    const std::string& figDir);
 
-void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& target,
-                   const DataSpec& ood,
-                   const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
-                   bool computeMissing, const std::string& figDir);
+void transferTable(
+    Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& target,
+    const DataSpec& ood,
+    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+    bool computeMissing, const std::string& figDir);
 
-void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& curve, const DataSpec& ood,
-                        const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
-                        bool computeMissing, const std::string& figDir);
+void learningCurveTable(
+    Engine& engine, Output& out, const Scale& sc, const DataSpec& curve, const DataSpec& ood,
+    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+    bool computeMissing, const std::string& figDir);
 
 struct Output {
   std::ostringstream md, csv;
@@ -257,7 +268,9 @@ class Engine {
   const Scale& scale() const { return scale_; }
   const std::string& root() const { return root_; }
 
-  std::string dataDir(const DataSpec& d) const { return d.externalDir.empty() ? root_ + "/data/" + d.key : d.externalDir; }
+  std::string dataDir(const DataSpec& d) const {
+    return d.externalDir.empty() ? root_ + "/data/" + d.key : d.externalDir;
+  }
   std::string runDir(const std::string& id) const { return root_ + "/runs/" + id; }
 
   bool dataReady(const DataSpec& d) const {
@@ -288,7 +301,8 @@ class Engine {
     if (!dataReady(d)) return 0;
     auto it = trainSizes_.find(d.key);
     if (it == trainSizes_.end())
-      it = trainSizes_.emplace(d.key, dataset::openDataset(dataDir(d), dataset::Split::Train, readerConfig())->size()).first;
+      it = trainSizes_.emplace(d.key, dataset::openDataset(dataDir(d), dataset::Split::Train, readerConfig())->size())
+               .first;
     return it->second;
   }
   double maxDepth(const DataSpec& d) const {
@@ -334,8 +348,12 @@ class Engine {
     const auto start = std::chrono::steady_clock::now();
     const TrainResult result = train(t);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    Json done{{"epochs", result.epochs}, {"steps", result.steps}, {"best_val_l1", result.bestValL1},
-              {"best_epoch", result.bestEpoch}, {"stopped_early", result.stoppedEarly}, {"seconds_this_call", seconds}};
+    Json done{{"epochs", result.epochs},
+              {"steps", result.steps},
+              {"best_val_l1", result.bestValL1},
+              {"best_epoch", result.bestEpoch},
+              {"stopped_early", result.stoppedEarly},
+              {"seconds_this_call", seconds}};
     writeFileAtomic(dir + "/done.json", done.dump(2) + "\n");
     secondsTrained_ += seconds;
     ++trainedNow_;
@@ -360,7 +378,8 @@ class Engine {
     const std::string path = dir + "/eval.json";
     const Json j = readJson(path);
     if (!j.contains("rows") || !j["rows"].is_array() || j["rows"].size() < 3)
-      throw InputError("damaged evaluation: expected the model's row and two baseline rows (delete it to redo it)", {path});
+      throw InputError("damaged evaluation: expected the model's row and two baseline rows (delete it to redo it)",
+                       {path});
     const Json& rows = j.at("rows");
     Evaluation ev;
     ev.model = metricsFromJson(rows.at(0), path);
@@ -385,9 +404,16 @@ class Engine {
       q.input = p.input;
       q.workers = 2;
       const ProbeResult r = ridgeProbe(q);
-      Json j{{"data", q.dataDir}, {"fraction", q.fraction}, {"seed", p.seed}, {"train_samples", r.trainSamples},
-             {"lambda", r.lambda}, {"val_l1", r.valL1}, {"val_l1_by_lambda", r.valL1ByLambda},
-             {"lambdas", q.lambdas}, {"envelope_bins", q.envelopeBins}, {"max_depth_m", r.maxDepthM},
+      Json j{{"data", q.dataDir},
+             {"fraction", q.fraction},
+             {"seed", p.seed},
+             {"train_samples", r.trainSamples},
+             {"lambda", r.lambda},
+             {"val_l1", r.valL1},
+             {"val_l1_by_lambda", r.valL1ByLambda},
+             {"lambdas", q.lambdas},
+             {"envelope_bins", q.envelopeBins},
+             {"max_depth_m", r.maxDepthM},
              {"features", p.input == dataset::AudioEncoding::GccPhat ? "gcc_phat_lag_energy" : "echo_envelope"},
              {"test", metricsJson(metricsFrom(r.testNorm, r.testMetres, r.testImages))}};
       if (ood) j["out_of_domain"] = metricsJson(metricsFrom(r.oodNorm, r.oodMetres, r.oodImages));
@@ -396,7 +422,8 @@ class Engine {
     }
     const Json j = readJson(path);
     if (oodMetrics) {
-      if (!j.contains("out_of_domain")) throw InputError("damaged probe: no out_of_domain metrics (delete it to redo it)", {path});
+      if (!j.contains("out_of_domain"))
+        throw InputError("damaged probe: no out_of_domain metrics (delete it to redo it)", {path});
       *oodMetrics = metricsFromJson(j["out_of_domain"], path);
     }
     return metricsFromJson(j.contains("test") ? j["test"] : Json(nullptr), path);

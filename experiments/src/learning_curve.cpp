@@ -15,7 +15,9 @@ void planLearningCurve(Plan& plan, const Scale& sc) {
 
 namespace {
 
-double l1Of(const Metrics& m) { return m.done ? m.metres.at("l1") : std::nan(""); }
+double l1Of(const Metrics& m) {
+  return m.done ? m.metres.at("l1") : std::nan("");
+}
 
 // What the table says it holds, and its header.
 void curveIntro(const Scale& sc, const DataSpec& curve, const DataSpec& ood, const std::vector<std::string>& inputs,
@@ -26,8 +28,10 @@ void curveIntro(const Scale& sc, const DataSpec& curve, const DataSpec& ood, con
       << " per run at every size, best checkpoint on the val split"
       << (sc.curveValEvery > 0 ? " (validated every " + std::to_string(sc.curveValEvery) + " steps)" : std::string())
       << "; the `echoes` recipe, training keys `" << sc.train.dump()
-      << "`. Baselines, fitted on the same training subset: the mean depth image, the per-row mean, and a ridge probe on"
-         " the log echo envelope (its strength chosen on the val split). Out-of-domain: " << ood.description << ".\n\n";
+      << "`. Baselines, fitted on the same training subset: the mean depth image, the per-row mean, and a ridge probe "
+         "on"
+         " the log echo envelope (its strength chosen on the val split). Out-of-domain: "
+      << ood.description << ".\n\n";
   tbl << "| samples |";
   for (const std::string& input : inputs) tbl << " " << inputLabel(input) << " L1 (m) |";
   tbl << " mean image L1 | per-row L1 | ridge probe L1 |";
@@ -53,8 +57,9 @@ struct CurveState {
 };
 
 // The row of training size n: the networks, the baselines and the out-of-domain columns.
-void curveRow(Engine& engine, Output& out, const Scale& sc, const DataSpec& curve, const DataSpec& ood, const EvalOf& evalOf,
-              bool computeMissing, std::size_t n, const std::vector<std::string>& inputs, std::ostringstream& tbl, CurveState& st) {
+void curveRow(Engine& engine, Output& out, const Scale& sc, const DataSpec& curve, const DataSpec& ood,
+              const EvalOf& evalOf, bool computeMissing, std::size_t n, const std::vector<std::string>& inputs,
+              std::ostringstream& tbl, CurveState& st) {
   const Metrics none;
   const ProbeSpec ps = lcProbe(curve, n, 0);
   const bool ready = computeMissing && engine.dataReady(curve) && engine.dataReady(ood);
@@ -74,7 +79,8 @@ void curveRow(Engine& engine, Output& out, const Scale& sc, const DataSpec& curv
   const std::size_t actual = size ? std::min(n, size) : n;
   tbl << "| " << actual << " |";
   for (const Metrics* m : in) tbl << " " << cellText(*m, "l1", true) << " |";
-  tbl << " " << cellText(*mean, "l1", true) << " | " << cellText(*perRow, "l1", true) << " | " << cellText(probe, "l1", true) << " |";
+  tbl << " " << cellText(*mean, "l1", true) << " | " << cellText(*perRow, "l1", true) << " | "
+      << cellText(probe, "l1", true) << " |";
   for (const Metrics* m : in) tbl << " " << cellText(*m, "rmse", true) << " | " << cellText(*m, "d1", false) << " |";
   for (const Metrics* m : outOf) tbl << " " << cellText(*m, "l1", true) << " |";
   tbl << " " << cellText(*meanOod, "l1", true) << " | " << cellText(probeOod, "l1", true) << " |\n";
@@ -88,7 +94,8 @@ void curveRow(Engine& engine, Output& out, const Scale& sc, const DataSpec& curv
       st.best = CurveState::Best{inputs[k], l1Of(*in[k]), probe, *mean};
     const bool complete = in[k]->done && mean->done && perRow->done && probe.done;
     if (!complete) st.pendingFor[inputs[k]] = true;
-    if (complete && st.firstBeat[inputs[k]].empty() && l1Of(*in[k]) < std::min({l1Of(*mean), l1Of(*perRow), l1Of(probe)}))
+    if (complete && st.firstBeat[inputs[k]].empty() &&
+        l1Of(*in[k]) < std::min({l1Of(*mean), l1Of(*perRow), l1Of(probe)}))
       st.firstBeat[inputs[k]] = std::to_string(actual);
   }
   out.cell({{"group", curve.key}, {"row", "mean_image"}, {"x", x}, {"seed", 0}}, *mean);
@@ -108,20 +115,22 @@ std::string curvePlotCommand(const std::vector<std::vector<double>>& rows, const
   static const int points[] = {5, 7, 11, 13};
   std::string plotCmd = "plot ";
   for (std::size_t k = 0; k < inputs.size(); ++k)
-    plotCmd += "$lc using 1:" + std::to_string(k + 2) + " with linespoints lw 2 pt " + std::to_string(points[k % 4]) + " lc rgb '" +
-               colours[k % 4] + "' title " + plot::quoted(inputLabel(inputs[k])) + ", ";
+    plotCmd += "$lc using 1:" + std::to_string(k + 2) + " with linespoints lw 2 pt " + std::to_string(points[k % 4]) +
+               " lc rgb '" + colours[k % 4] + "' title " + plot::quoted(inputLabel(inputs[k])) + ", ";
   const std::size_t b = inputs.size() + 2;
-  plotCmd += "$lc using 1:" + std::to_string(b) + " with lines dt 2 lw 2 lc rgb '#555555' title 'mean image', $lc using 1:" +
-             std::to_string(b + 1) + " with lines dt 3 lw 2 lc rgb '#888888' title 'per-row mean', $lc using 1:" +
-             std::to_string(b + 2) + " with linespoints dt 4 lw 2 pt 9 lc rgb '#2a9d3a' title 'ridge probe'\n";
+  plotCmd += "$lc using 1:" + std::to_string(b) +
+             " with lines dt 2 lw 2 lc rgb '#555555' title 'mean image', $lc using 1:" + std::to_string(b + 1) +
+             " with lines dt 3 lw 2 lc rgb '#888888' title 'per-row mean', $lc using 1:" + std::to_string(b + 2) +
+             " with linespoints dt 4 lw 2 pt 9 lc rgb '#2a9d3a' title 'ridge probe'\n";
   return plotCmd;
 }
 
 }  // namespace
 
-void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& curve, const DataSpec& ood,
-                        const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
-                        bool computeMissing, const std::string& figDir) {
+void learningCurveTable(
+    Engine& engine, Output& out, const Scale& sc, const DataSpec& curve, const DataSpec& ood,
+    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+    bool computeMissing, const std::string& figDir) {
   const std::size_t largest = sc.sizes.back();
   const std::vector<std::string>& inputs = curveInputs();
   std::ostringstream tbl;
@@ -132,25 +141,34 @@ void learningCurveTable(Engine& engine, Output& out, const Scale& sc, const Data
   tbl << "\n";
   for (const std::string& input : inputs) {
     const std::string text = !st.firstBeat[input].empty() ? st.firstBeat[input] + " samples"
-                             : st.pendingFor[input]     ? "not at the sizes done so far (others pending)"
-                                                        : "no tested size (up to " + sizeLabel(largest) + ")";
+                             : st.pendingFor[input]       ? "not at the sizes done so far (others pending)"
+                                                          : "no tested size (up to " + sizeLabel(largest) + ")";
     tbl << "- " << inputLabel(input) << " first beats every baseline (L1 in metres) at: **" << text << "**\n";
-    out.json["first_beats_baselines"][input] = st.firstBeat[input].empty() ? Json(nullptr) : Json(std::stoul(st.firstBeat[input]));
+    out.json["first_beats_baselines"][input] =
+        st.firstBeat[input].empty() ? Json(nullptr) : Json(std::stoul(st.firstBeat[input]));
   }
   tbl << "\n";
   const std::string plotCmd = curvePlotCommand(st.rows, inputs);
   Spread spread;
   if (st.best) spread.n = 1, spread.mean = spread.lo = spread.hi = st.best->l1;
-  out.md << headline(out, st.best ? st.best->input : "",
-                     st.best ? "RRDB + " + std::string(inputLabel(st.best->input)) + " on " + sizeLabel(largest) + " samples" : "",
-                     spread, st.best ? st.best->probe : Metrics{}, st.best ? st.best->mean : Metrics{})
-         << "\n\n" << tbl.str();
+  out.md << headline(
+                out, st.best ? st.best->input : "",
+                st.best ? "RRDB + " + std::string(inputLabel(st.best->input)) + " on " + sizeLabel(largest) + " samples"
+                        : "",
+                spread, st.best ? st.best->probe : Metrics{}, st.best ? st.best->mean : Metrics{})
+         << "\n\n"
+         << tbl.str();
   std::string ticks;
-  for (std::size_t n : sc.sizes) ticks += (ticks.empty() ? "" : ", ") + plot::quoted(sizeLabel(n)) + " " + std::to_string(n);
+  for (std::size_t n : sc.sizes)
+    ticks += (ticks.empty() ? "" : ", ") + plot::quoted(sizeLabel(n)) + " " + std::to_string(n);
   writePicture(figDir, "learning_curve",
-               plot::dataBlock("lc", st.rows) + "set logscale x 2\nset grid\nset xlabel 'training samples'\n"
-                   "set xtics (" + ticks + ")\nset offsets graph 0.05, graph 0.05, 0, 0\n"
-                   "set ylabel 'test depth L1 (m)'\nset key below\nset title " + plot::quoted(curve.key) + " noenhanced\n" + plotCmd,
+               plot::dataBlock("lc", st.rows) +
+                   "set logscale x 2\nset grid\nset xlabel 'training samples'\n"
+                   "set xtics (" +
+                   ticks +
+                   ")\nset offsets graph 0.05, graph 0.05, 0, 0\n"
+                   "set ylabel 'test depth L1 (m)'\nset key below\nset title " +
+                   plot::quoted(curve.key) + " noenhanced\n" + plotCmd,
                800, 560);
   out.pictures.push_back("learning_curve");
   out.md << "![learning curve](learning_curve.png)\n";

@@ -22,8 +22,7 @@ bool anyFinite(const std::vector<std::vector<double>>& rows) {
 
 // Writes a picture as PNG and SVG (the SVG is what the report embeds); with no data yet, a
 // "pending" placeholder.
-void writePicture(const std::string& dir, const std::string& stem, std::string script, int w, int h,
-                  bool hasData) {
+void writePicture(const std::string& dir, const std::string& stem, std::string script, int w, int h, bool hasData) {
   if (!hasData) script = std::string("unset logscale\n") + kPendingPanel;
   plot::Figure f(w, h);
   f << script;
@@ -82,8 +81,8 @@ void writeOutputs(const std::string& dir, const ExperimentRequest& request, Outp
 
 // A table's first line: whether the best network (mean L1 over its seeds) beats the ridge probe
 // and the mean image, by how much, and whether the gap to the probe exceeds 2 sd of the seeds.
-std::string headline(Output& out, const std::string& id, const std::string& label, const Spread& b, const Metrics& probe,
-                     const Metrics& meanImage, const std::string& testSet) {
+std::string headline(Output& out, const std::string& id, const std::string& label, const Spread& b,
+                     const Metrics& probe, const Metrics& meanImage, const std::string& testSet) {
   std::ostringstream head;
   if (b.n == 0 || !probe.done || !meanImage.done) {
     out.json["headline"] = nullptr;
@@ -94,23 +93,29 @@ std::string headline(Output& out, const std::string& id, const std::string& labe
   head << "**Best network: " << label << ", " << spreadText(b) << " m " << testSet << " L1 over " << b.n << " seed(s): "
        << (gainP > 0 ? "beats the ridge probe (" + fmt(p) + " m) by " + fmt(100 * gainP, 1) + " %"
                      : "does not beat the ridge probe (" + fmt(p) + " m; " + fmt(-100 * gainP, 1) + " % worse)")
-       << " and " << (gainM > 0 ? "the mean image (" + fmt(m) + " m) by " + fmt(100 * gainM, 1) + " %"
-                                : "not the mean image (" + fmt(m) + " m)");
+       << " and "
+       << (gainM > 0 ? "the mean image (" + fmt(m) + " m) by " + fmt(100 * gainM, 1) + " %"
+                     : "not the mean image (" + fmt(m) + " m)");
   if (b.n > 1)
     head << "; the gap to the probe is " << fmt(std::abs(p - b.mean) / std::max(b.sd, 1e-12), 1) << " sd of the seeds ("
          << (std::abs(p - b.mean) > 2 * b.sd ? "more" : "less") << " than 2 sd)";
   else
     head << "; one seed so far: no spread";
   head << ".**";
-  out.json["headline"] = {{"best_row", id}, {"l1_m", b.mean}, {"sd_m", b.sd}, {"seeds", b.n}, {"probe_l1_m", p},
-                          {"mean_image_l1_m", m}, {"gain_vs_probe", gainP}, {"gain_vs_mean_image", gainM}};
+  out.json["headline"] = {
+      {"best_row", id},  {"l1_m", b.mean},       {"sd_m", b.sd},           {"seeds", b.n},
+      {"probe_l1_m", p}, {"mean_image_l1_m", m}, {"gain_vs_probe", gainP}, {"gain_vs_mean_image", gainM}};
   return head.str();
 }
 
 std::string baselineLines(const Metrics& probe, const Metrics& meanIn) {
   std::string lines;
-  if (probe.done) lines += ", " + plot::number(probe.metres.at("l1")) + " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
-  if (meanIn.done) lines += ", " + plot::number(meanIn.metres.at("l1")) + " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
+  if (probe.done)
+    lines += ", " + plot::number(probe.metres.at("l1")) +
+             " with lines dt 2 lw 2 lc rgb '#2a9d3a' title 'ridge probe (in-domain)'";
+  if (meanIn.done)
+    lines += ", " + plot::number(meanIn.metres.at("l1")) +
+             " with lines dt 3 lw 2 lc rgb '#555555' title 'mean image (in-domain)'";
   return lines;
 }
 

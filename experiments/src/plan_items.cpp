@@ -35,7 +35,8 @@ Json metricsJson(const Metrics& m) {
 Metrics metricsFrom(const DepthMetrics& norm, const DepthMetrics& metres, std::size_t images) {
   Metrics m;
   m.done = true;
-  for (const auto& name : metricNames()) m.norm[name] = metricValue(norm, name), m.metres[name] = metricValue(metres, name);
+  for (const auto& name : metricNames())
+    m.norm[name] = metricValue(norm, name), m.metres[name] = metricValue(metres, name);
   m.images = images;
   return m;
 }
@@ -56,7 +57,9 @@ std::string fmt(double v, int digits) {
   return buf;
 }
 
-std::string percent(double fraction) { return std::to_string(static_cast<int>(std::lround(fraction * 100))); }
+std::string percent(double fraction) {
+  return std::to_string(static_cast<int>(std::lround(fraction * 100)));
+}
 
 // ---------------------------------------------------------------------------------------------
 // Domains.
@@ -129,7 +132,10 @@ Json modelConfig(const Scale& s, const std::string& input, const std::string& ar
 }
 
 const char* inputLabel(const std::string& input) {
-  return input == "gcc" ? "GCC-PHAT" : input == "waveform" ? "waveform" : input == "envelope" ? "log envelope" : "spectrogram";
+  return input == "gcc"        ? "GCC-PHAT"
+         : input == "waveform" ? "waveform"
+         : input == "envelope" ? "log envelope"
+                               : "spectrogram";
 }
 
 // A dataset made with the calibrated defaults and the scale's overlay.
@@ -148,17 +154,19 @@ DataSpec calibratedData(const std::string& key, const std::vector<std::string>& 
 
 // The ablation's dataset: four presets, their held-out scenes stratified by preset.
 DataSpec ablationData(const Scale& s) {
-  DataSpec d = calibratedData("ab_calibrated", s.abScenes, s.abSamples, 31, {0.8, 0.1, 0.1},
-                              "the calibrated defaults (bv2_sample_calibrated.json), offices, hallways, conference rooms "
-                              "and mixed floors, val and test scenes stratified by preset");
+  DataSpec d =
+      calibratedData("ab_calibrated", s.abScenes, s.abSamples, 31, {0.8, 0.1, 0.1},
+                     "the calibrated defaults (bv2_sample_calibrated.json), offices, hallways, conference rooms "
+                     "and mixed floors, val and test scenes stratified by preset");
   d.options.configText = mergedConfig(sim::shippedCalibratedConfig(), s.simOverlay);
   return d;
 }
 
 // A preset never trained on, all test: the out-of-domain column.
 DataSpec outOfDomainData(const Scale& s) {
-  DataSpec d = calibratedData("ood_open_plan", s.oodScenes, s.oodSamples, 32, {0.0, 0.0, 1.0},
-                              "open-plan floors (a preset no run trains on), the calibrated defaults, every scene test");
+  DataSpec d =
+      calibratedData("ood_open_plan", s.oodScenes, s.oodSamples, 32, {0.0, 0.0, 1.0},
+                     "open-plan floors (a preset no run trains on), the calibrated defaults, every scene test");
   d.options.configText = mergedConfig(sim::shippedCalibratedConfig(), s.simOverlay);
   return d;
 }
@@ -195,10 +203,12 @@ std::vector<AblationRow> ablationRows() {
        with(echoes, {{"pipeline", {{"noise", "full_scale_variance"}}}})},
       {"echoes_wide_jitter", "echoes, but the paper's +-30 % start jitter (the direct sound may be cut)", "gcc",
        with(echoes, {{"pipeline", {{"start_jitter_fraction", 0.3}, {"keep_direct_sound", false}}}})},
-      {"echoes_circular_gcc", "echoes, but the circular GCC", "gcc", with(echoes, {{"pipeline", {{"gcc_linear", false}}}})},
+      {"echoes_circular_gcc", "echoes, but the circular GCC", "gcc",
+       with(echoes, {{"pipeline", {{"gcc_linear", false}}}})},
       {"echoes_linear_amplitude", "echoes, but no compression (linear amplitudes)", "gcc",
        with(echoes, {{"pipeline", {{"compression", "none"}}}})},
-      {"echoes_constant_lr", "echoes, but a constant learning rate", "gcc", with(echoes, {{"lr_schedule", "constant"}})},
+      {"echoes_constant_lr", "echoes, but a constant learning rate", "gcc",
+       with(echoes, {{"lr_schedule", "constant"}})},
       {"echoes_no_augmentation", "echoes, augmentation off", "gcc", with(echoes, {{"augment", false}})},
       {"echoes_direct_sound_reference", "echoes, GCC against the recordings' direct sound instead of the source", "gcc",
        with(echoes, {{"pipeline", {{"gcc_reference", "direct_sound"}}}})},
@@ -207,7 +217,8 @@ std::vector<AblationRow> ablationRows() {
       {"paper_small_jitter", "paper, with +-1.5 % jitter keeping the direct sound", "gcc", with(paper, smallJitter)},
       {"paper_fixed_augmentation", "paper, with both augmentation fixes", "gcc", with(with(paper, snr), smallJitter)},
       {"paper_linear_gcc", "paper, with the linear GCC", "gcc", with(paper, {{"pipeline", {{"gcc_linear", true}}}})},
-      {"paper_mu_law", "paper, with mu-law compression", "gcc", with(paper, {{"pipeline", {{"compression", "mu_law"}}}})},
+      {"paper_mu_law", "paper, with mu-law compression", "gcc",
+       with(paper, {{"pipeline", {{"compression", "mu_law"}}}})},
   };
 }
 
@@ -251,9 +262,10 @@ RunSpec lcRun(const Scale& s, const DataSpec& d, const std::string& input, std::
   r.samples = n;
   r.config["seed"] = seed;
   r.config["max_steps"] = s.steps * stepsFactor;
-  r.description = std::string(arch) + " + " + inputLabel(input) + (gan ? " + GAN" : "") + " on " +
-                  std::to_string(n) + " samples of " + d.key +
-                  (stepsFactor > 1 ? ", " + std::to_string(stepsFactor) + " x the steps" : "") + ", seed " + std::to_string(seed);
+  r.description = std::string(arch) + " + " + inputLabel(input) + (gan ? " + GAN" : "") + " on " + std::to_string(n) +
+                  " samples of " + d.key +
+                  (stepsFactor > 1 ? ", " + std::to_string(stepsFactor) + " x the steps" : "") + ", seed " +
+                  std::to_string(seed);
   return r;
 }
 

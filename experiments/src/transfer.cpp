@@ -11,7 +11,8 @@ void planTransfer(Plan& plan, Engine& engine, const Scale& sc) {
   const std::size_t targetTrain = engine.trainSize(target);
   const double sourceDepth = engine.dataReady(calibrated) ? engine.maxDepth(calibrated) : 0;
   for (std::uint64_t seed : sc.seeds)
-    plan.add(lcRun(sc, calibrated, kTransferInput, largest, seed, "rrdb", false, kTransferSourceFactor), {&target, &plan.ood});
+    plan.add(lcRun(sc, calibrated, kTransferInput, largest, seed, "rrdb", false, kTransferSourceFactor),
+             {&target, &plan.ood});
   for (double f : sc.fractions)
     for (std::uint64_t seed : sc.seeds) {
       const std::string pretrain = lcRunId(calibrated, kTransferInput, largest, seed, kTransferSourceFactor);
@@ -54,24 +55,27 @@ struct FractionValues {
   std::map<std::uint64_t, double> ftL1, scratchL1;
 };
 
-void transferIntro(Engine& engine, const Scale& sc, const DataSpec& calibrated, const DataSpec& target, const DataSpec& ood,
-                   std::ostringstream& tbl) {
+void transferIntro(Engine& engine, const Scale& sc, const DataSpec& calibrated, const DataSpec& target,
+                   const DataSpec& ood, std::ostringstream& tbl) {
   tbl << "Target: " << target.description << " (" << engine.dataDir(target) << "). Source: " << calibrated.description
       << ". Metrics on the target's test split; mean ± sd (min-max) over seeds " << sc.seeds.size()
-      << ". Pretrain: RRDB + " << inputLabel(kTransferInput) << " on " << sizeLabel(sc.sourceSamples) << " source samples, "
-      << (sc.steps > 0 ? std::to_string(kTransferSourceFactor * sc.steps) + " steps" : std::string("the epoch schedule"))
+      << ". Pretrain: RRDB + " << inputLabel(kTransferInput) << " on " << sizeLabel(sc.sourceSamples)
+      << " source samples, "
+      << (sc.steps > 0 ? std::to_string(kTransferSourceFactor * sc.steps) + " steps"
+                       : std::string("the epoch schedule"))
       << " (the seed table's best row); finetune and target-only (the same input): "
       << (sc.transferSteps > 0 ? std::to_string(sc.transferSteps) + " steps" : "the epoch schedule")
-      << " each, best checkpoint on the target's val split; every run the `echoes` recipe, training keys `" << sc.train.dump()
-      << "`. The ridge probe is fitted on the same target subset. Out-of-domain: each network on " << ood.description
-      << " (the source's sensor).\n\n"
-      << "| target fraction | target samples | method | L1 (m) | RMSE (m) | Abs Rel | d1 | out-of-domain L1 (m) | seeds |\n"
+      << " each, best checkpoint on the target's val split; every run the `echoes` recipe, training keys `"
+      << sc.train.dump() << "`. The ridge probe is fitted on the same target subset. Out-of-domain: each network on "
+      << ood.description << " (the source's sensor).\n\n"
+      << "| target fraction | target samples | method | L1 (m) | RMSE (m) | Abs Rel | d1 | out-of-domain L1 (m) | "
+         "seeds |\n"
          "|---|---|---|---|---|---|---|---|---|\n";
 }
 
 // Fraction f's cells over the seeds: target-only, pretrain + finetune, source-only and the mean image.
-FractionValues fractionValues(Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& target, const DataSpec& ood,
-                              const EvalOf& evalOf, double f) {
+FractionValues fractionValues(Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& target,
+                              const DataSpec& ood, const EvalOf& evalOf, double f) {
   FractionValues fv;
   for (std::uint64_t seed : sc.seeds) {
     const std::string pre = lcRunId(calibrated, kTransferInput, sc.sourceSamples, seed, kTransferSourceFactor);
@@ -91,7 +95,9 @@ FractionValues fractionValues(Output& out, const Scale& sc, const DataSpec& cali
       out.cell(k, m);
       if (m.done)
         for (const char* metric : {"l1", "rmse", "abs_rel", "d1"})
-          fv.values[method][metric].push_back(std::string(metric) == "abs_rel" || std::string(metric) == "d1" ? m.norm.at(metric) : m.metres.at(metric));
+          fv.values[method][metric].push_back(std::string(metric) == "abs_rel" || std::string(metric) == "d1"
+                                                  ? m.norm.at(metric)
+                                                  : m.metres.at(metric));
       if (!oodM) return;
       k["group"] = "fraction_" + percent(f) + "_ood";
       out.cell(k, *oodM);
@@ -113,13 +119,16 @@ std::vector<double> fractionRows(const Scale& sc, FractionValues& fv, double f, 
                                  const Metrics& probeOod, std::ostringstream& tbl, std::optional<AtFraction>& first) {
   std::vector<double> row{f};
   for (const auto& [method, label] : std::vector<std::pair<std::string, std::string>>{
-           {"target_only", "target-only (from scratch)"}, {"pretrain_finetune", "pretrain + finetune"},
-           {"source_only", "source-only (zero-shot)"}, {"target_mean_image", "baseline: mean image of the target subset"}}) {
+           {"target_only", "target-only (from scratch)"},
+           {"pretrain_finetune", "pretrain + finetune"},
+           {"source_only", "source-only (zero-shot)"},
+           {"target_mean_image", "baseline: mean image of the target subset"}}) {
     auto& v = fv.values[method];
     tbl << "| " << percent(f) << " % | " << (n ? std::to_string(n) : "-") << " | " << label << " | "
         << spreadText(spreadOf(v["l1"])) << " | " << spreadText(spreadOf(v["rmse"])) << " | "
         << spreadText(spreadOf(v["abs_rel"])) << " | " << spreadText(spreadOf(v["d1"])) << " | "
-        << (method == "target_mean_image" ? "-" : spreadText(spreadOf(v["ood_l1"]))) << " | " << v["l1"].size() << " |\n";
+        << (method == "target_mean_image" ? "-" : spreadText(spreadOf(v["ood_l1"]))) << " | " << v["l1"].size()
+        << " |\n";
     const Spread s = spreadOf(v["l1"]);
     row.insert(row.end(), {s.n ? s.mean : std::nan(""), s.n ? s.lo : std::nan(""), s.n ? s.hi : std::nan("")});
     const bool network = method == "target_only" || method == "pretrain_finetune" || method == "source_only";
@@ -130,14 +139,15 @@ std::vector<double> fractionRows(const Scale& sc, FractionValues& fv, double f, 
         mean.metres["l1"] = spreadOf(fv.values["target_mean_image"]["l1"]).mean;
       }
       first = AtFraction{method,
-                         method == "source_only" ? label + ", no target data (against the baselines of " + percent(f) +
-                                                       " % of the target)"
-                                                 : label + " at " + percent(f) + " % of the target",
+                         method == "source_only"
+                             ? label + ", no target data (against the baselines of " + percent(f) + " % of the target)"
+                             : label + " at " + percent(f) + " % of the target",
                          s, probe, mean};
     }
   }
-  tbl << "| " << percent(f) << " % | " << (n ? std::to_string(n) : "-") << " | baseline: ridge probe on the target subset | "
-      << cellText(probe, "l1", true) << " | " << cellText(probe, "rmse", true) << " | " << cellText(probe, "abs_rel", false) << " | "
+  tbl << "| " << percent(f) << " % | " << (n ? std::to_string(n) : "-")
+      << " | baseline: ridge probe on the target subset | " << cellText(probe, "l1", true) << " | "
+      << cellText(probe, "rmse", true) << " | " << cellText(probe, "abs_rel", false) << " | "
       << cellText(probe, "d1", false) << " | " << cellText(probeOod, "l1", true) << " | - |\n";
   return row;
 }
@@ -157,23 +167,31 @@ void gainLine(Output& out, FractionValues& fv, double f, std::ostringstream& gai
     gains << fmt(std::abs(g.mean)) << " m (" << fmt(100 * std::abs(g.mean) / scratchMean, 1) << " %) "
           << (g.mean > 0 ? "better" : "worse") << " than target-only in L1"
           << (g.n > 1 ? " (per-seed differences " + fmt(g.lo) + " to " + fmt(g.hi) + " m; " +
-                            (consistent ? "the same sign for every seed" : "inside the spread: the sign changes between seeds") + ")"
+                            (consistent ? "the same sign for every seed"
+                                        : "inside the spread: the sign changes between seeds") +
+                            ")"
                       : " (one seed: no spread)")
           << "\n";
   }
-  out.json["gain_m"][percent(f)] = g.n ? Json{{"mean", g.mean}, {"sd", g.sd}, {"min", g.lo}, {"max", g.hi}, {"seeds", g.n}} : Json(nullptr);
+  out.json["gain_m"][percent(f)] =
+      g.n ? Json{{"mean", g.mean}, {"sd", g.sd}, {"min", g.lo}, {"max", g.hi}, {"seeds", g.n}} : Json(nullptr);
 }
 
 // The pictures: L1 against the target fraction, and the validation L1 against the optimiser step
 // (seed 0: how fast each starts and where it ends).
-void transferPictures(Engine& engine, Output& out, const Scale& sc, const DataSpec& target, const std::vector<std::vector<double>>& curve,
-                      const std::string& figDir) {
+void transferPictures(Engine& engine, Output& out, const Scale& sc, const DataSpec& target,
+                      const std::vector<std::vector<double>>& curve, const std::string& figDir) {
   std::string tics;
-  for (double f : sc.fractions) tics += (tics.empty() ? "" : ", ") + plot::quoted(percent(f) + " %%") + " " + plot::number(f);  // tic labels are formats
+  for (double f : sc.fractions)
+    tics += (tics.empty() ? "" : ", ") + plot::quoted(percent(f) + " %%") + " " +
+            plot::number(f);  // tic labels are formats
   writePicture(figDir, "transfer_curve",
                plot::dataBlock("t", curve) +
-                   "set logscale x\nset grid\nset xlabel 'target fraction of its training split'\nset ylabel 'test depth L1 (m)'\n"
-                   "set xtics (" + tics + ")\nset key top right\nset offsets graph 0.05, graph 0.05, 0, 0\n"
+                   "set logscale x\nset grid\nset xlabel 'target fraction of its training split'\nset ylabel 'test "
+                   "depth L1 (m)'\n"
+                   "set xtics (" +
+                   tics +
+                   ")\nset key top right\nset offsets graph 0.05, graph 0.05, 0, 0\n"
                    "plot $t using 1:2:3:4 with yerrorlines lw 2 pt 7 lc rgb '#c03020' title 'target-only', "
                    "$t using 1:5:6:7 with yerrorlines lw 2 pt 5 lc rgb '#1f5fa8' title 'pretrain + finetune', "
                    "$t using 1:8:9:10 with yerrorlines lw 2 pt 9 lc rgb '#2a9d3a' title 'source-only (zero-shot)', "
@@ -184,7 +202,8 @@ void transferPictures(Engine& engine, Output& out, const Scale& sc, const DataSp
   int k = 0;
   for (double f : sc.fractions)
     for (const std::string method : {"finetune", "scratch"}) {
-      const std::string id = "tr_" + target.key + "_" + method + "_f" + percent(f) + "_s" + std::to_string(sc.seeds.front());
+      const std::string id =
+          "tr_" + target.key + "_" + method + "_f" + percent(f) + "_s" + std::to_string(sc.seeds.front());
       std::vector<std::vector<double>> pts;
       const std::string path = engine.runDir(id) + "/metrics.jsonl";
       if (fileExists(path)) {
@@ -199,12 +218,13 @@ void transferPictures(Engine& engine, Output& out, const Scale& sc, const DataSp
       const std::string b = "loss" + std::to_string(k++);
       loss += plot::dataBlock(b, pts);
       lossCmd += std::string(lossCmd.empty() ? "plot " : ", ") + "$" + b + " using 1:2 with linespoints lw 2 " +
-                 (method == std::string("finetune") ? "dt 1 lc rgb '#1f5fa8'" : "dt 2 lc rgb '#c03020'") +
-                 " title " + plot::quoted((method == std::string("finetune") ? "finetune " : "target-only ") + percent(f) + " %");
+                 (method == std::string("finetune") ? "dt 1 lc rgb '#1f5fa8'" : "dt 2 lc rgb '#c03020'") + " title " +
+                 plot::quoted((method == std::string("finetune") ? "finetune " : "target-only ") + percent(f) + " %");
     }
   if (!lossCmd.empty()) {
     writePicture(figDir, "transfer_loss",
-                 loss + "set grid\nset xlabel 'optimiser step'\nset ylabel 'val depth L1 (m)'\nset key top right\n" + lossCmd + "\n");
+                 loss + "set grid\nset xlabel 'optimiser step'\nset ylabel 'val depth L1 (m)'\nset key top right\n" +
+                     lossCmd + "\n");
     out.pictures.push_back("transfer_loss");
   }
   out.md << "![transfer](transfer_curve.png)\n";
@@ -213,10 +233,11 @@ void transferPictures(Engine& engine, Output& out, const Scale& sc, const DataSp
 
 }  // namespace
 
-void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& target,
-                   const DataSpec& ood,
-                   const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
-                   bool computeMissing, const std::string& figDir) {
+void transferTable(
+    Engine& engine, Output& out, const Scale& sc, const DataSpec& calibrated, const DataSpec& target,
+    const DataSpec& ood,
+    const std::function<const std::optional<Evaluation>&(const std::string&, const std::string&)>& evalOf,
+    bool computeMissing, const std::string& figDir) {
   std::ostringstream tbl, gains;
   transferIntro(engine, sc, calibrated, target, ood, tbl);
   const std::size_t targetTrain = engine.trainSize(target);
@@ -238,8 +259,10 @@ void transferTable(Engine& engine, Output& out, const Scale& sc, const DataSpec&
   }
   out.md << (first ? headline(out, first->method, first->label, first->l1, first->probe, first->mean, "target-test")
                    : headline(out, "", "", Spread{}, Metrics{}, Metrics{}))
-         << "\n\n" << tbl.str();
-  out.md << "\nGain of pretraining (target-only L1 minus pretrain + finetune L1, paired by seed; the share of target-only's L1):\n\n"
+         << "\n\n"
+         << tbl.str();
+  out.md << "\nGain of pretraining (target-only L1 minus pretrain + finetune L1, paired by seed; the share of "
+            "target-only's L1):\n\n"
          << gains.str() << "\n";
   transferPictures(engine, out, sc, target, curve, figDir);
 }

@@ -150,8 +150,8 @@ DirectionWeights HrirSet::Impl::weights(const Vec3& qIn) const {
     if (proj < 1e-18) return w;
     const double a = std::atan2(q.dot(circleV), q.dot(circleU));
     const std::size_t n = circleAngles.size();
-    std::size_t hi = std::upper_bound(circleAngles.begin(), circleAngles.end(), std::make_pair(a, 1 << 30)) -
-                     circleAngles.begin();
+    std::size_t hi =
+        std::upper_bound(circleAngles.begin(), circleAngles.end(), std::make_pair(a, 1 << 30)) - circleAngles.begin();
     const std::size_t lo = (hi + n - 1) % n;
     hi %= n;
     double span = circleAngles[hi].first - circleAngles[lo].first;

@@ -42,7 +42,7 @@ void resampleImpulseResponse(const float* in, int inCount, double inputRateHz, d
                              double delayInputSamples, float* out, int outCount) {
   BV_CHECK_GT(inputRateHz, 0.0);
   BV_CHECK_GT(outputRateHz, 0.0);
-  const double step = inputRateHz / outputRateHz;  // input samples per output sample
+  const double step = inputRateHz / outputRateHz;                   // input samples per output sample
   const double cutoff = std::min(1.0, outputRateHz / inputRateHz);  // of the input Nyquist
   const double halfWidth = kSincZeroCrossings / cutoff;             // input samples
   // Keeping the frequency response: each output sample stands for `step` input samples.

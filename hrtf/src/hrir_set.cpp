@@ -62,8 +62,7 @@ HrirSetOptions HrirSetOptions::fromConfig(const ConfigNode& node) {
   o.sofaPath = node.get("sofa_path", std::string(kDefaultSofaPath));
   o.sampleRateHz = node.get("sample_rate_hz", o.sampleRateHz);
   if (o.sampleRateHz < 8000 || o.sampleRateHz > 768000)
-    node.fail("sample_rate_hz", "sample rate " + std::to_string(o.sampleRateHz) + " Hz out of range",
-              "8000 .. 768000");
+    node.fail("sample_rate_hz", "sample rate " + std::to_string(o.sampleRateHz) + " Hz out of range", "8000 .. 768000");
   return o;
 }
 
@@ -115,8 +114,8 @@ HrirSet HrirSet::fromMeasurements(const SofaMeasurements& m, int sampleRateHz) {
     if (!std::isfinite(v)) fail(src, "ReceiverPosition", "non-finite value", "finite numbers");
   const double y0 = m.receiverPositions[1], y1 = m.receiverPositions[4];
   if (!((y0 > 0.0 && y1 < 0.0) || (y0 < 0.0 && y1 > 0.0)))
-    fail(src, "ReceiverPosition", "cannot tell the ears apart (receiver y = " + std::to_string(y0) + ", " +
-                                      std::to_string(y1) + ")",
+    fail(src, "ReceiverPosition",
+         "cannot tell the ears apart (receiver y = " + std::to_string(y0) + ", " + std::to_string(y1) + ")",
          "one receiver at +y (left), one at -y (right)");
   const int leftReceiver = y0 > 0.0 ? 0 : 1;
 
@@ -134,9 +133,9 @@ HrirSet HrirSet::fromMeasurements(const SofaMeasurements& m, int sampleRateHz) {
   impl->delays.assign(M * 2, 0.0);
   for (std::size_t i = 0; i < M; ++i) {
     try {
-      impl->directions[i] = rigDirectionFromSofa(
-          {m.sourcePositions[i * 3], m.sourcePositions[i * 3 + 1], m.sourcePositions[i * 3 + 2]}, m.sourceType,
-          m.listenerPosition);
+      impl->directions[i] =
+          rigDirectionFromSofa({m.sourcePositions[i * 3], m.sourcePositions[i * 3 + 1], m.sourcePositions[i * 3 + 2]},
+                               m.sourceType, m.listenerPosition);
     } catch (const InputError& e) {
       fail(src, "SourcePosition", "measurement " + std::to_string(i) + ": " + e.message());
     }
@@ -158,10 +157,18 @@ HrirSet HrirSet::fromMeasurements(const SofaMeasurements& m, int sampleRateHz) {
   return HrirSet(std::move(impl));
 }
 
-const std::string& HrirSet::source() const { return impl_->source; }
-int HrirSet::sampleRateHz() const { return impl_->sampleRateHz; }
-int HrirSet::length() const { return impl_->length; }
-int HrirSet::measurementCount() const { return static_cast<int>(impl_->directions.size()); }
+const std::string& HrirSet::source() const {
+  return impl_->source;
+}
+int HrirSet::sampleRateHz() const {
+  return impl_->sampleRateHz;
+}
+int HrirSet::length() const {
+  return impl_->length;
+}
+int HrirSet::measurementCount() const {
+  return static_cast<int>(impl_->directions.size());
+}
 const Vec3& HrirSet::direction(int m) const {
   BV_CHECK(m >= 0 && m < measurementCount());
   return impl_->directions[m];
@@ -175,8 +182,12 @@ AlignedHrir HrirSet::aligned(int m, Ear ear) const {
   return {impl_->alignedPtr(m, static_cast<int>(ear)), impl_->delays[std::size_t(m) * 2 + static_cast<int>(ear)]};
 }
 
-int HrirSet::nearest(const Vec3& rigDirection) const { return impl_->nearest(rigDirection.normalized()); }
-DirectionWeights HrirSet::weights(const Vec3& rigDirection) const { return impl_->weights(rigDirection); }
+int HrirSet::nearest(const Vec3& rigDirection) const {
+  return impl_->nearest(rigDirection.normalized());
+}
+DirectionWeights HrirSet::weights(const Vec3& rigDirection) const {
+  return impl_->weights(rigDirection);
+}
 
 HrirPair HrirSet::nearestPair(const Vec3& rigDirection) const {
   const int m = nearest(rigDirection);
@@ -188,8 +199,8 @@ HrirPair HrirSet::nearestPair(const Vec3& rigDirection) const {
   return pair;
 }
 
-std::array<double, kEarCount> HrirSet::interpolatedAligned(const Vec3& rigDirection,
-                                                            std::array<std::vector<float>, kEarCount>& alignedOut) const {
+std::array<double, kEarCount> HrirSet::interpolatedAligned(
+    const Vec3& rigDirection, std::array<std::vector<float>, kEarCount>& alignedOut) const {
   const DirectionWeights w = weights(rigDirection);
   std::array<double, kEarCount> delay{0.0, 0.0};
   const int L = impl_->length;

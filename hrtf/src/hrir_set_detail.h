@@ -50,9 +50,7 @@ struct HrirSet::Impl {
   std::vector<std::pair<double, int>> circleAngles;  // sorted (angle, measurement)
 
   const float* rawPtr(int m, int ear) const { return raw.data() + (std::size_t(m) * 2 + ear) * length; }
-  const float* alignedPtr(int m, int ear) const {
-    return alignedSamples.data() + (std::size_t(m) * 2 + ear) * length;
-  }
+  const float* alignedPtr(int m, int ear) const { return alignedSamples.data() + (std::size_t(m) * 2 + ear) * length; }
 
   void buildSearch();
   void buildHull(const std::vector<int>& unique, int i0, int i1, int i2, int i3);

@@ -45,11 +45,16 @@ std::string attribute(MYSOFA_ATTRIBUTE* list, const char* name) {
 
 std::string loadErrorText(int err) {
   switch (err) {
-    case MYSOFA_INVALID_FORMAT: return "not a SOFA file (no valid HDF5/netCDF-4 structure; truncated or another format)";
-    case MYSOFA_UNSUPPORTED_FORMAT: return "unsupported SOFA/HDF5 feature";
-    case MYSOFA_NO_MEMORY: return "out of memory while reading";
-    case MYSOFA_READ_ERROR: return "read error";
-    default: return "libmysofa error " + std::to_string(err);
+    case MYSOFA_INVALID_FORMAT:
+      return "not a SOFA file (no valid HDF5/netCDF-4 structure; truncated or another format)";
+    case MYSOFA_UNSUPPORTED_FORMAT:
+      return "unsupported SOFA/HDF5 feature";
+    case MYSOFA_NO_MEMORY:
+      return "out of memory while reading";
+    case MYSOFA_READ_ERROR:
+      return "read error";
+    default:
+      return "libmysofa error " + std::to_string(err);
   }
 }
 
@@ -62,17 +67,28 @@ std::string checkErrorText(int err, MYSOFA_HRTF* h) {
     case MYSOFA_INVALID_DIMENSIONS:
       return "wrong dimensions: C=" + std::to_string(h->C) + " I=" + std::to_string(h->I) +
              " E=" + std::to_string(h->E) + " R=" + std::to_string(h->R);
-    case MYSOFA_INVALID_DIMENSION_LIST: return "ListenerView has a dimension list other than I,C or M,C";
-    case MYSOFA_INVALID_FORMAT: return "ListenerView is not +x (the listener must face the x axis)";
-    case MYSOFA_INVALID_COORDINATE_TYPE: return "ListenerView has an unknown coordinate type";
-    case MYSOFA_ONLY_EMITTER_WITH_ECI_SUPPORTED: return "EmitterPosition must be one emitter at the origin (E,C,I)";
-    case MYSOFA_ONLY_DELAYS_WITH_IR_OR_MR_SUPPORTED: return "Data.Delay must have dimensions I,R or M,R";
-    case MYSOFA_ONLY_THE_SAME_SAMPLING_RATE_SUPPORTED: return "Data.SamplingRate must be one value (dimension I)";
-    case MYSOFA_RECEIVERS_WITH_RCI_SUPPORTED: return "ReceiverPosition must have dimensions R,C,I";
-    case MYSOFA_RECEIVERS_WITH_CARTESIAN_SUPPORTED: return "ReceiverPosition must be cartesian";
-    case MYSOFA_INVALID_RECEIVER_POSITIONS: return "receivers must sit at (0, +-y, 0), left ear at +y";
-    case MYSOFA_ONLY_SOURCES_WITH_MC_SUPPORTED: return "SourcePosition must have dimensions M,C";
-    default: return "libmysofa check error " + std::to_string(err);
+    case MYSOFA_INVALID_DIMENSION_LIST:
+      return "ListenerView has a dimension list other than I,C or M,C";
+    case MYSOFA_INVALID_FORMAT:
+      return "ListenerView is not +x (the listener must face the x axis)";
+    case MYSOFA_INVALID_COORDINATE_TYPE:
+      return "ListenerView has an unknown coordinate type";
+    case MYSOFA_ONLY_EMITTER_WITH_ECI_SUPPORTED:
+      return "EmitterPosition must be one emitter at the origin (E,C,I)";
+    case MYSOFA_ONLY_DELAYS_WITH_IR_OR_MR_SUPPORTED:
+      return "Data.Delay must have dimensions I,R or M,R";
+    case MYSOFA_ONLY_THE_SAME_SAMPLING_RATE_SUPPORTED:
+      return "Data.SamplingRate must be one value (dimension I)";
+    case MYSOFA_RECEIVERS_WITH_RCI_SUPPORTED:
+      return "ReceiverPosition must have dimensions R,C,I";
+    case MYSOFA_RECEIVERS_WITH_CARTESIAN_SUPPORTED:
+      return "ReceiverPosition must be cartesian";
+    case MYSOFA_INVALID_RECEIVER_POSITIONS:
+      return "receivers must sit at (0, +-y, 0), left ear at +y";
+    case MYSOFA_ONLY_SOURCES_WITH_MC_SUPPORTED:
+      return "SourcePosition must have dimensions M,C";
+    default:
+      return "libmysofa check error " + std::to_string(err);
   }
 }
 
@@ -106,7 +122,8 @@ SofaMeasurements readSofa(const std::string& path) {
   m.sampleCount = static_cast<int>(h->N);
   const std::size_t M = h->M, R = h->R, N = h->N;
   if (h->DataSamplingRate.elements != 1 || !h->DataSamplingRate.values)
-    fail(path, "Data.SamplingRate", "expected one sampling rate, found " + std::to_string(h->DataSamplingRate.elements));
+    fail(path, "Data.SamplingRate",
+         "expected one sampling rate, found " + std::to_string(h->DataSamplingRate.elements));
   const std::string rateUnits = attribute(h->DataSamplingRate.attributes, "Units");
   if (!rateUnits.empty() && rateUnits != "hertz")
     fail(path, "Data.SamplingRate", "unsupported units '" + rateUnits + "'", "hertz");

@@ -1,7 +1,8 @@
 #include "bv/io/attachment.h"
 
-#include <cmath>
 #include <nlohmann/json.hpp>
+
+#include <cmath>
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
@@ -17,7 +18,7 @@ void writeAttachment(const std::string& dir, const Attachment& a) {
     for (const auto& [x, y] : c.points) points.push_back({x, std::isfinite(y) ? Json(y) : Json(nullptr)});
     curves.push_back({{"label", c.label}, {"x", c.x}, {"y", c.y}, {"points", points}});
   }
-  const Json j{{"format", "batvision-attachment"}, {"version", 1},      {"title", a.title},
+  const Json j{{"format", "batvision-attachment"}, {"version", 1},           {"title", a.title},
                {"markdown", a.markdown},           {"pictures", a.pictures}, {"curves", curves}};
   writeFileAtomic(dir + "/" + kAttachmentFile, j.dump(1) + "\n");
 }
@@ -29,7 +30,8 @@ std::vector<std::string> fileNames(const Json& j, const char* key, const std::st
   if (!j.contains(key)) return out;
   for (const Json& v : j.at(key)) {
     const std::string name = v.get<std::string>();
-    if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos || name.find('\0') != std::string::npos)
+    if (name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos ||
+        name.find('\0') != std::string::npos)
       throw InputError("'" + name + "' is not a file name inside the folder", {path, key, "plain file names"});
     out.push_back(name);
   }
@@ -52,7 +54,8 @@ Attachment readAttachment(const std::string& dir) {
     a.markdown = fileNames(j, "markdown", path);
     a.pictures = fileNames(j, "pictures", path);
     for (const Json& c : j.contains("curves") ? j.at("curves") : Json::array()) {
-      AttachmentCurve curve{c.at("label").get<std::string>(), c.at("x").get<std::string>(), c.at("y").get<std::string>(), {}};
+      AttachmentCurve curve{
+          c.at("label").get<std::string>(), c.at("x").get<std::string>(), c.at("y").get<std::string>(), {}};
       for (const Json& p : c.at("points")) {
         if (!p.is_array() || p.size() != 2) throw InputError("a curve point is not [x, y]", {path, "curves"});
         curve.points.emplace_back(p[0].get<double>(), p[1].is_null() ? NAN : p[1].get<double>());

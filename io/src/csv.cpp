@@ -12,7 +12,8 @@ namespace bv::io {
 namespace {
 
 bool needsQuotes(const std::string& field) {
-  return field.find_first_of(",\"\r\n") != std::string::npos || (!field.empty() && (field.front() == ' ' || field.back() == ' '));
+  return field.find_first_of(",\"\r\n") != std::string::npos ||
+         (!field.empty() && (field.front() == ' ' || field.back() == ' '));
 }
 
 // The records of a CSV text, each with the line it starts on.

@@ -2,15 +2,14 @@
 
 // libstb (Debian's libstb.so) carries the stb_image and stb_image_write implementations; only
 // the declarations are included here, so no *_IMPLEMENTATION macro may be defined.
-#include <stb_image.h>
-#include <stb_image_write.h>
-
+#include <Imath/ImathBox.h>
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
-#include <Imath/ImathBox.h>
+#include <stb_image.h>
+#include <stb_image_write.h>
 
 #include <cstring>
 #include <limits>
@@ -73,16 +72,18 @@ void checkImage8(const Image8& image, const std::string& path) {
 Image8 readImage(const std::string& path) {
   if (!fileExists(path)) throw InputError("image file does not exist", {path});
   const std::string bytes = readFile(path);
-  if (bytes.size() >= 2 && static_cast<unsigned char>(bytes[0]) == 0xff && static_cast<unsigned char>(bytes[1]) == 0xd8) {
+  if (bytes.size() >= 2 && static_cast<unsigned char>(bytes[0]) == 0xff &&
+      static_cast<unsigned char>(bytes[1]) == 0xd8) {
     const std::string problem = jpegStructureProblem(bytes);
     if (!problem.empty()) throw InputError(problem, {path});
   }
   if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
     throw InputError("image file too large", {path});
   int w = 0, h = 0, c = 0;
-  std::unique_ptr<unsigned char, StbFree> data(stbi_load_from_memory(
-      reinterpret_cast<const stbi_uc*>(bytes.data()), static_cast<int>(bytes.size()), &w, &h, &c, 0));
-  if (!data) throw InputError(std::string("cannot decode image: ") + stbi_failure_reason(), {path, "", "a JPEG or PNG image"});
+  std::unique_ptr<unsigned char, StbFree> data(stbi_load_from_memory(reinterpret_cast<const stbi_uc*>(bytes.data()),
+                                                                     static_cast<int>(bytes.size()), &w, &h, &c, 0));
+  if (!data)
+    throw InputError(std::string("cannot decode image: ") + stbi_failure_reason(), {path, "", "a JPEG or PNG image"});
   Image8 image;
   image.width = w;
   image.height = h;
@@ -120,7 +121,8 @@ ImageF readExrDepth(const std::string& path) {
     const Imath::Box2i data = header.dataWindow();
     const Imath::Box2i display = header.displayWindow();
     if (data.min != display.min)
-      throw InputError("the data window does not start at the display window's origin", {path, "", "an OpenEXR depth image"});
+      throw InputError("the data window does not start at the display window's origin",
+                       {path, "", "an OpenEXR depth image"});
     const Imf::ChannelList& channels = header.channels();
     std::string name;
     if (channels.findChannel("Z")) {

@@ -103,7 +103,8 @@ class HeaderParser {
   }
   char peek() const { return pos_ < text_.size() ? text_[pos_] : '\0'; }
   void skipSpace() {
-    while (pos_ < text_.size() && (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\n' || text_[pos_] == '\r'))
+    while (pos_ < text_.size() &&
+           (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\n' || text_[pos_] == '\r'))
       ++pos_;
   }
   void expect(char c) {
@@ -221,7 +222,8 @@ Descr parseDescr(const std::string& descr, const std::string& source) {
 
 std::uint32_t readLittle(std::string_view bytes, std::size_t offset, std::size_t n) {
   std::uint32_t v = 0;
-  for (std::size_t i = 0; i < n; ++i) v |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[offset + i])) << (8 * i);
+  for (std::size_t i = 0; i < n; ++i)
+    v |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[offset + i])) << (8 * i);
   return v;
 }
 
@@ -255,18 +257,42 @@ std::vector<Out> convertAll(const NpyArray& a) {
   const unsigned char* p = a.bytes.data();
   for (std::size_t i = 0; i < n; ++i, p += item) {
     switch (a.dtype) {
-      case NpyDtype::Bool: out[i] = *p ? Out(1) : Out(0); break;
-      case NpyDtype::Int8: out[i] = static_cast<Out>(loadAs<std::int8_t>(p)); break;
-      case NpyDtype::Int16: out[i] = static_cast<Out>(loadAs<std::int16_t>(p)); break;
-      case NpyDtype::Int32: out[i] = static_cast<Out>(loadAs<std::int32_t>(p)); break;
-      case NpyDtype::Int64: out[i] = static_cast<Out>(loadAs<std::int64_t>(p)); break;
-      case NpyDtype::UInt8: out[i] = static_cast<Out>(loadAs<std::uint8_t>(p)); break;
-      case NpyDtype::UInt16: out[i] = static_cast<Out>(loadAs<std::uint16_t>(p)); break;
-      case NpyDtype::UInt32: out[i] = static_cast<Out>(loadAs<std::uint32_t>(p)); break;
-      case NpyDtype::UInt64: out[i] = static_cast<Out>(loadAs<std::uint64_t>(p)); break;
-      case NpyDtype::Float16: out[i] = static_cast<Out>(halfToFloat(loadAs<std::uint16_t>(p))); break;
-      case NpyDtype::Float32: out[i] = static_cast<Out>(loadAs<float>(p)); break;
-      case NpyDtype::Float64: out[i] = static_cast<Out>(loadAs<double>(p)); break;
+      case NpyDtype::Bool:
+        out[i] = *p ? Out(1) : Out(0);
+        break;
+      case NpyDtype::Int8:
+        out[i] = static_cast<Out>(loadAs<std::int8_t>(p));
+        break;
+      case NpyDtype::Int16:
+        out[i] = static_cast<Out>(loadAs<std::int16_t>(p));
+        break;
+      case NpyDtype::Int32:
+        out[i] = static_cast<Out>(loadAs<std::int32_t>(p));
+        break;
+      case NpyDtype::Int64:
+        out[i] = static_cast<Out>(loadAs<std::int64_t>(p));
+        break;
+      case NpyDtype::UInt8:
+        out[i] = static_cast<Out>(loadAs<std::uint8_t>(p));
+        break;
+      case NpyDtype::UInt16:
+        out[i] = static_cast<Out>(loadAs<std::uint16_t>(p));
+        break;
+      case NpyDtype::UInt32:
+        out[i] = static_cast<Out>(loadAs<std::uint32_t>(p));
+        break;
+      case NpyDtype::UInt64:
+        out[i] = static_cast<Out>(loadAs<std::uint64_t>(p));
+        break;
+      case NpyDtype::Float16:
+        out[i] = static_cast<Out>(halfToFloat(loadAs<std::uint16_t>(p)));
+        break;
+      case NpyDtype::Float32:
+        out[i] = static_cast<Out>(loadAs<float>(p));
+        break;
+      case NpyDtype::Float64:
+        out[i] = static_cast<Out>(loadAs<double>(p));
+        break;
     }
   }
   return out;
@@ -274,18 +300,30 @@ std::vector<Out> convertAll(const NpyArray& a) {
 
 std::string descrFor(NpyDtype dtype) {
   switch (dtype) {
-    case NpyDtype::Bool: return "|b1";
-    case NpyDtype::Int8: return "|i1";
-    case NpyDtype::UInt8: return "|u1";
-    case NpyDtype::Int16: return "<i2";
-    case NpyDtype::Int32: return "<i4";
-    case NpyDtype::Int64: return "<i8";
-    case NpyDtype::UInt16: return "<u2";
-    case NpyDtype::UInt32: return "<u4";
-    case NpyDtype::UInt64: return "<u8";
-    case NpyDtype::Float16: return "<f2";
-    case NpyDtype::Float32: return "<f4";
-    case NpyDtype::Float64: return "<f8";
+    case NpyDtype::Bool:
+      return "|b1";
+    case NpyDtype::Int8:
+      return "|i1";
+    case NpyDtype::UInt8:
+      return "|u1";
+    case NpyDtype::Int16:
+      return "<i2";
+    case NpyDtype::Int32:
+      return "<i4";
+    case NpyDtype::Int64:
+      return "<i8";
+    case NpyDtype::UInt16:
+      return "<u2";
+    case NpyDtype::UInt32:
+      return "<u4";
+    case NpyDtype::UInt64:
+      return "<u8";
+    case NpyDtype::Float16:
+      return "<f2";
+    case NpyDtype::Float32:
+      return "<f4";
+    case NpyDtype::Float64:
+      return "<f8";
   }
   return "";
 }
@@ -296,34 +334,50 @@ std::size_t npyItemSize(NpyDtype dtype) {
   switch (dtype) {
     case NpyDtype::Bool:
     case NpyDtype::Int8:
-    case NpyDtype::UInt8: return 1;
+    case NpyDtype::UInt8:
+      return 1;
     case NpyDtype::Int16:
     case NpyDtype::UInt16:
-    case NpyDtype::Float16: return 2;
+    case NpyDtype::Float16:
+      return 2;
     case NpyDtype::Int32:
     case NpyDtype::UInt32:
-    case NpyDtype::Float32: return 4;
+    case NpyDtype::Float32:
+      return 4;
     case NpyDtype::Int64:
     case NpyDtype::UInt64:
-    case NpyDtype::Float64: return 8;
+    case NpyDtype::Float64:
+      return 8;
   }
   return 0;
 }
 
 const char* npyDtypeName(NpyDtype dtype) {
   switch (dtype) {
-    case NpyDtype::Bool: return "bool";
-    case NpyDtype::Int8: return "int8";
-    case NpyDtype::Int16: return "int16";
-    case NpyDtype::Int32: return "int32";
-    case NpyDtype::Int64: return "int64";
-    case NpyDtype::UInt8: return "uint8";
-    case NpyDtype::UInt16: return "uint16";
-    case NpyDtype::UInt32: return "uint32";
-    case NpyDtype::UInt64: return "uint64";
-    case NpyDtype::Float16: return "float16";
-    case NpyDtype::Float32: return "float32";
-    case NpyDtype::Float64: return "float64";
+    case NpyDtype::Bool:
+      return "bool";
+    case NpyDtype::Int8:
+      return "int8";
+    case NpyDtype::Int16:
+      return "int16";
+    case NpyDtype::Int32:
+      return "int32";
+    case NpyDtype::Int64:
+      return "int64";
+    case NpyDtype::UInt8:
+      return "uint8";
+    case NpyDtype::UInt16:
+      return "uint16";
+    case NpyDtype::UInt32:
+      return "uint32";
+    case NpyDtype::UInt64:
+      return "uint64";
+    case NpyDtype::Float16:
+      return "float16";
+    case NpyDtype::Float32:
+      return "float32";
+    case NpyDtype::Float64:
+      return "float64";
   }
   return "?";
 }
@@ -334,13 +388,17 @@ std::size_t NpyArray::elementCount() const {
   return n;
 }
 
-std::vector<double> NpyArray::toDouble() const { return convertAll<double>(*this); }
-std::vector<float> NpyArray::toFloat() const { return convertAll<float>(*this); }
+std::vector<double> NpyArray::toDouble() const {
+  return convertAll<double>(*this);
+}
+std::vector<float> NpyArray::toFloat() const {
+  return convertAll<float>(*this);
+}
 
 namespace detail {
 void checkNpyAccess(const NpyArray& array, NpyDtype wanted) {
-  BV_CHECK_MSG(array.dtype == wanted, std::string("array holds ") + npyDtypeName(array.dtype) + ", accessed as " +
-                                          npyDtypeName(wanted));
+  BV_CHECK_MSG(array.dtype == wanted,
+               std::string("array holds ") + npyDtypeName(array.dtype) + ", accessed as " + npyDtypeName(wanted));
   BV_CHECK_EQ(array.bytes.size(), array.elementCount() * npyItemSize(array.dtype));
 }
 
@@ -441,8 +499,8 @@ NpyArray readNpy(const std::string& path) {
 
 std::string encodeNpy(const NpyArray& array) {
   BV_CHECK_EQ(array.bytes.size(), array.elementCount() * npyItemSize(array.dtype));
-  std::string dict = "{'descr': '" + descrFor(array.dtype) + "', 'fortran_order': False, 'shape': " +
-                     shapeText(array.shape) + ", }";
+  std::string dict =
+      "{'descr': '" + descrFor(array.dtype) + "', 'fortran_order': False, 'shape': " + shapeText(array.shape) + ", }";
   // Pad with spaces and a final newline so that magic + version + length + header is a multiple of 64.
   auto padded = [&](std::size_t prefix) {
     std::string h = dict;
@@ -473,6 +531,8 @@ std::string encodeNpy(const NpyArray& array) {
   return out;
 }
 
-void writeNpy(const std::string& path, const NpyArray& array) { writeFileAtomic(path, encodeNpy(array)); }
+void writeNpy(const std::string& path, const NpyArray& array) {
+  writeFileAtomic(path, encodeNpy(array));
+}
 
 }  // namespace bv::io

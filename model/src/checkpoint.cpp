@@ -1,12 +1,12 @@
 #include "bv/model/torch/checkpoint.h"
 
 #include <c10/util/Exception.h>
+#include <nlohmann/json.hpp>
 #include <torch/csrc/jit/serialization/pickle.h>
 #include <torch/serialize/input-archive.h>
 #include <torch/serialize/output-archive.h>
 
 #include <cstring>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "bv/core/error.h"
@@ -123,10 +123,12 @@ LoadedCheckpoint readCheckpoint(const std::string& path) {
   if (!fileExists(path)) throw InputError("no such checkpoint", {path, "", "a .ckpt file"});
   const std::string file = readFile(path);
   if (file.size() < kMagicSize + 8 + kChecksumSize || file.compare(0, kMagicSize, kMagic, kMagicSize) != 0)
-    damaged(path, file.size() < kMagicSize + 8 + kChecksumSize ? "the file is too short (" + std::to_string(file.size()) + " bytes)"
-                                                              : "it does not start with the checkpoint signature");
+    damaged(path, file.size() < kMagicSize + 8 + kChecksumSize
+                      ? "the file is too short (" + std::to_string(file.size()) + " bytes)"
+                      : "it does not start with the checkpoint signature");
   std::uint64_t size = 0;
-  for (int i = 0; i < 8; ++i) size |= static_cast<std::uint64_t>(static_cast<unsigned char>(file[kMagicSize + i])) << (8 * i);
+  for (int i = 0; i < 8; ++i)
+    size |= static_cast<std::uint64_t>(static_cast<unsigned char>(file[kMagicSize + i])) << (8 * i);
   if (size != file.size() - kMagicSize - 8 - kChecksumSize)
     damaged(path, "it is truncated or padded (" + std::to_string(file.size()) + " bytes, the header says " +
                       std::to_string(size + kMagicSize + 8 + kChecksumSize) + ")");
@@ -172,9 +174,9 @@ void loadWeights(const LoadedCheckpoint& c, torch::nn::Module& generator, torch:
       discriminator->load(d);
     }
   } catch (const c10::Error& e) {
-    throw InputError(std::string("the checkpoint's weights do not fit the network it describes: ") +
-                         e.what_without_backtrace(),
-                     {c.path, "", "a checkpoint of this architecture"});
+    throw InputError(
+        std::string("the checkpoint's weights do not fit the network it describes: ") + e.what_without_backtrace(),
+        {c.path, "", "a checkpoint of this architecture"});
   }
 }
 

@@ -19,7 +19,9 @@ torch::Tensor lrelu(const torch::Tensor& x) {
   return F::leaky_relu(x, F::LeakyReLUFuncOptions().negative_slope(kLeakySlope));
 }
 
-torch::nn::Conv2d makeConv3(int in, int out) { return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).padding(1)); }
+torch::nn::Conv2d makeConv3(int in, int out) {
+  return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).padding(1));
+}
 
 // log2(to / from) when `to` is `from` times a power of two (>= 1), else -1.
 int doublings(int from, int to) {
@@ -57,7 +59,9 @@ RrdbImpl::RrdbImpl(int nf, int gc, double scale) : residualScale(scale) {
   rdb3 = register_module("rdb3", DenseBlock(nf, gc, scale));
 }
 
-torch::Tensor RrdbImpl::forward(const torch::Tensor& x) { return rdb3(rdb2(rdb1(x))) * residualScale + x; }
+torch::Tensor RrdbImpl::forward(const torch::Tensor& x) {
+  return rdb3(rdb2(rdb1(x))) * residualScale + x;
+}
 
 RrdbGeneratorImpl::RrdbGeneratorImpl(const RrdbGeneratorOptions& o) : options(o) {
   const int stages = doublings(o.lowRes, o.outputSize);
@@ -83,7 +87,8 @@ Images RrdbGeneratorImpl::forward(const torch::Tensor& latent) {
   for (const auto& block : *body) trunk = block->as<Rrdb>()->forward(trunk);
   x = first + conv_body(trunk);
   for (const auto& up : *ups) {
-    x = F::interpolate(x, F::InterpolateFuncOptions().scale_factor(std::vector<double>{2.0, 2.0}).mode(torch::kNearest));
+    x = F::interpolate(x,
+                       F::InterpolateFuncOptions().scale_factor(std::vector<double>{2.0, 2.0}).mode(torch::kNearest));
     x = lrelu(up->as<torch::nn::Conv2d>()->forward(x));
   }
   return {depth_out(lrelu(depth_hr(x))), gray_out(lrelu(gray_hr(x)))};
@@ -108,13 +113,15 @@ UNetGeneratorImpl::UNetGeneratorImpl(const UNetGeneratorOptions& o) : options(o)
   upmix = register_module("upmix", torch::nn::ModuleList());
   int in = bottleneck;
   for (int i = o.levels - 1; i >= 0; --i) {
-    upconv->push_back(torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(in, width(i), 4).stride(2).padding(1)));
+    upconv->push_back(
+        torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(in, width(i), 4).stride(2).padding(1)));
     upmix->push_back(cba(2 * width(i), width(i)));
     in = width(i);
   }
   extra = register_module("extra", torch::nn::ModuleList());
   for (int i = 0; i < stages; ++i) {
-    extra->push_back(torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(in, o.width, 4).stride(2).padding(1)));
+    extra->push_back(
+        torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(in, o.width, 4).stride(2).padding(1)));
     extra->push_back(cba(o.width, o.width));
     in = o.width;
   }

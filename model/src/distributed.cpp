@@ -25,7 +25,8 @@ long envInteger(const char* name, long fallback, long lo, long hi) {
   char* end = nullptr;
   const long v = std::strtol(text, &end, 10);
   if (*end != '\0' || v < lo || v > hi)
-    throw InputError(std::string("bad value '") + text + "'", {"environment", name, "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]"});
+    throw InputError(std::string("bad value '") + text + "'",
+                     {"environment", name, "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]"});
   return v;
 }
 
@@ -67,13 +68,16 @@ std::unique_ptr<Distributed> Distributed::fromEnvironment() {
     auto options = c10d::ProcessGroupGloo::Options::create(std::chrono::seconds(120));
     options->devices.push_back(c10d::ProcessGroupGloo::createDeviceForHostname(addr));
     options->threads = 2;
-    impl->group = c10::make_intrusive<c10d::ProcessGroupGloo>(impl->store, static_cast<int>(rank), static_cast<int>(world), options);
+    impl->group = c10::make_intrusive<c10d::ProcessGroupGloo>(impl->store, static_cast<int>(rank),
+                                                              static_cast<int>(world), options);
   } catch (const c10::Error& e) {
     throw InputError(std::string("cannot join the process group: ") + e.what_without_backtrace(),
-                     {"environment", "MASTER_ADDR:MASTER_PORT", addr + ":" + std::to_string(port) + " reachable, every rank started"});
+                     {"environment", "MASTER_ADDR:MASTER_PORT",
+                      addr + ":" + std::to_string(port) + " reachable, every rank started"});
   }
   log::info("data-parallel: rank {} of {} (c10d Gloo, rendezvous {}:{})", rank, world, addr, port);
-  return std::unique_ptr<Distributed>(new Distributed(static_cast<int>(rank), static_cast<int>(world), std::move(impl)));
+  return std::unique_ptr<Distributed>(
+      new Distributed(static_cast<int>(rank), static_cast<int>(world), std::move(impl)));
 }
 
 Distributed::Distributed(int rank, int worldSize, std::unique_ptr<Impl> impl)
@@ -113,9 +117,13 @@ void Distributed::broadcast(const std::vector<torch::Tensor>& tensors) {
   }
 }
 
-void Distributed::broadcastBuffers(torch::nn::Module& module) { broadcast(module.buffers()); }
+void Distributed::broadcastBuffers(torch::nn::Module& module) {
+  broadcast(module.buffers());
+}
 
-void Distributed::broadcastParameters(torch::nn::Module& module) { broadcast(module.parameters()); }
+void Distributed::broadcastParameters(torch::nn::Module& module) {
+  broadcast(module.parameters());
+}
 
 double Distributed::maxParameterDifference(torch::nn::Module& module) {
   const torch::Tensor mine = flatten(module.parameters());
@@ -128,7 +136,9 @@ double Distributed::maxParameterDifference(torch::nn::Module& module) {
   return diff[0].item<double>();
 }
 
-void Distributed::barrier() { impl_->group->barrier()->wait(); }
+void Distributed::barrier() {
+  impl_->group->barrier()->wait();
+}
 
 bool Distributed::anyRank(bool mine) {
   std::vector<torch::Tensor> flag{torch::full({1}, mine ? 1.0f : 0.0f)};

@@ -1,9 +1,9 @@
 // evaluate and predict (training.h).
+#include <nlohmann/json.hpp>
 #include <torch/utils.h>
 
 #include <cmath>
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
@@ -17,6 +17,7 @@
 #include "bv/model/torch/checkpoint.h"
 #include "bv/model/training.h"
 #include "bv/sim/audio.h"
+
 #include "prediction_grid.h"
 #include "session.h"
 
@@ -91,7 +92,8 @@ struct SplitMetrics {
   MetricsAccumulator model, mean, perRow;
 };
 
-SplitMetrics measureSplit(const EvaluateRequest& request, const std::string& path, Built& b, const std::string& splitName) {
+SplitMetrics measureSplit(const EvaluateRequest& request, const std::string& path, Built& b,
+                          const std::string& splitName) {
   const CheckpointMeta& m = b.checkpoint.meta;
   auto reader = dataset::openDataset(request.dataDir, request.split, readerConfigFor(m.spec, m.maxDepthM));
   if (reader->size() == 0)
@@ -100,7 +102,8 @@ SplitMetrics measureSplit(const EvaluateRequest& request, const std::string& pat
     throw InputError("the checkpoint was trained at " + std::to_string(m.sampleRate) + " Hz", {request.dataDir});
   const dataset::SamplePipeline pipeline(*reader, b.pipeline, b.chirp);
   if (pipeline.encoder().shape() != m.spec.inputShape)
-    throw InputError("this data encodes to another input shape than the checkpoint was trained on", {path, "input_shape"});
+    throw InputError("this data encodes to another input shape than the checkpoint was trained on",
+                     {path, "input_shape"});
   std::vector<std::size_t> all(reader->size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
   LoaderConfig lc;
@@ -143,14 +146,17 @@ std::string markdownTables(const std::vector<Row>& rows, const std::string& data
   md << "Metrics over valid pixels (gt > 0), per image then averaged; predictions clamped to (0, max_depth]"
         " (lower bound 1e-3 max_depth). max_depth = "
      << scaleText << " m"
-     << (scales.size() > 1 ? " (rows with different max depths compare in metres only: normalised depth is depth / max_depth)" : "")
+     << (scales.size() > 1
+             ? " (rows with different max depths compare in metres only: normalised depth is depth / max_depth)"
+             : "")
      << ". Baselines come from the training split each checkpoint records: a network that does not beat"
         " them has learned nothing from the echoes.\n\n";
   const char* header =
       "| model | max depth (m) | Abs Rel | Sq Rel | RMSE | RMSE log | d<1.25 | d<1.25^2 | d<1.25^3 | L1 |\n"
       "|---|---|---|---|---|---|---|---|---|---|\n";
   for (bool metres : {false, true}) {
-    md << "## " << (metres ? "In metres" : "On normalised depth (depth / max_depth; the seed's Table 1 scale)") << "\n\n"
+    md << "## " << (metres ? "In metres" : "On normalised depth (depth / max_depth; the seed's Table 1 scale)")
+       << "\n\n"
        << header;
     for (const Row& r : rows) {
       const DepthMetrics& d = metres ? r.metres : r.norm;
@@ -160,7 +166,8 @@ std::string markdownTables(const std::vector<Row>& rows, const std::string& data
     }
     md << "\n";
   }
-  md << "## Mean absolute error by true distance (metres, 1 m bins; a bin of fewer than 1000 pixels is marked *)\n\n| model |";
+  md << "## Mean absolute error by true distance (metres, 1 m bins; a bin of fewer than 1000 pixels is marked *)\n\n| "
+        "model |";
   std::size_t bins = 0;
   for (const Row& r : rows) bins = std::max(bins, r.byDistance.size());
   for (std::size_t k = 0; k < bins; ++k) md << " " << k << "-" << k + 1 << " m |";
@@ -170,7 +177,11 @@ std::string markdownTables(const std::vector<Row>& rows, const std::string& data
   for (const Row& r : rows) {
     md << "| " << r.name << " |";
     for (std::size_t k = 0; k < bins; ++k)
-      md << " " << (k < r.byDistance.size() && r.byDistanceCount[k] ? fmtNum(r.byDistance[k]) + (r.byDistanceCount[k] < 1000 ? "*" : "") : std::string("-")) << " |";
+      md << " "
+         << (k < r.byDistance.size() && r.byDistanceCount[k]
+                 ? fmtNum(r.byDistance[k]) + (r.byDistanceCount[k] < 1000 ? "*" : "")
+                 : std::string("-"))
+         << " |";
     md << "\n";
   }
   return md.str();
@@ -193,8 +204,13 @@ std::string csvTable(const std::vector<Row>& rows) {
 Json jsonRows(const std::vector<Row>& rows, const std::string& splitName) {
   Json j = Json::array();
   for (const Row& r : rows) {
-    Json jr{{"model", r.name}, {"kind", r.kind}, {"images", r.images}, {"split", splitName}, {"max_depth_m", r.maxDepthM},
-            {"error_by_distance_m", r.byDistance}, {"pixels_by_distance", r.byDistanceCount}};
+    Json jr{{"model", r.name},
+            {"kind", r.kind},
+            {"images", r.images},
+            {"split", splitName},
+            {"max_depth_m", r.maxDepthM},
+            {"error_by_distance_m", r.byDistance},
+            {"pixels_by_distance", r.byDistanceCount}};
     for (const auto& name : metricNames()) {
       jr["normalised"][name] = metricValue(r.norm, name);
       jr["metres"][name] = metricValue(r.metres, name);
@@ -230,25 +246,36 @@ std::string evaluate(const EvaluateRequest& request) {
     scales.insert(m.maxDepthM);
     const SplitMetrics s = measureSplit(request, path, b, splitName);
     const torch::Tensor meanImage = b.checkpoint.tensors.baselineMean.contiguous();
-    const std::string label = fs::path(path).parent_path().filename().string() + "/" + fs::path(path).filename().string();
-    rows.push_back(makeRow(label + " (" + archName(m.spec.arch) + " + " + inputName(m.spec.input) + (m.gan ? ", GAN" : "") + ")",
-                           "model", s.model, m.maxDepthM));
+    const std::string label =
+        fs::path(path).parent_path().filename().string() + "/" + fs::path(path).filename().string();
+    rows.push_back(
+        makeRow(label + " (" + archName(m.spec.arch) + " + " + inputName(m.spec.input) + (m.gan ? ", GAN" : "") + ")",
+                "model", s.model, m.maxDepthM));
     // The baselines once per training split (checkpoints of one run share them).
     bool shown = false;
     for (const auto& [scale, image] : baselinesShown)
       shown |= scale == m.maxDepthM && image.sizes() == meanImage.sizes() && torch::equal(image, meanImage);
     if (!shown) {
       baselinesShown.emplace_back(m.maxDepthM, meanImage);
-      rows.push_back(makeRow("baseline: mean depth image of " + label + "'s training split", "baseline", s.mean, m.maxDepthM));
-      rows.push_back(makeRow("baseline: per-row mean depth of " + label + "'s training split", "baseline", s.perRow, m.maxDepthM));
+      rows.push_back(
+          makeRow("baseline: mean depth image of " + label + "'s training split", "baseline", s.mean, m.maxDepthM));
+      rows.push_back(
+          makeRow("baseline: per-row mean depth of " + label + "'s training split", "baseline", s.perRow, m.maxDepthM));
     }
-    log::info("{}: {} {} images, L1 {:.4f} ({:.3f} m), RMSE {:.3f} m; mean-image baseline L1 {:.4f}", path, s.model.images(),
-              splitName, s.model.normalised().l1, s.model.metres().l1, s.model.metres().rmse, s.mean.normalised().l1);
+    log::info("{}: {} {} images, L1 {:.4f} ({:.3f} m), RMSE {:.3f} m; mean-image baseline L1 {:.4f}", path,
+              s.model.images(), splitName, s.model.normalised().l1, s.model.metres().l1, s.model.metres().rmse,
+              s.mean.normalised().l1);
   }
   const std::string md = markdownTables(rows, request.dataDir, splitName, scales);
   writeFileAtomic(request.outDir + "/eval.md", md);
   writeFileAtomic(request.outDir + "/eval.csv", csvTable(rows));
-  writeFileAtomic(request.outDir + "/eval.json", Json{{"data", request.dataDir}, {"split", splitName}, {"max_depth_m", std::vector<double>(scales.begin(), scales.end())}, {"rows", jsonRows(rows, splitName)}}.dump(2) + "\n");
+  writeFileAtomic(request.outDir + "/eval.json",
+                  Json{{"data", request.dataDir},
+                       {"split", splitName},
+                       {"max_depth_m", std::vector<double>(scales.begin(), scales.end())},
+                       {"rows", jsonRows(rows, splitName)}}
+                          .dump(2) +
+                      "\n");
   return md;
 }
 
@@ -273,7 +300,8 @@ struct Prediction {
 
 Prediction runNetwork(Built& b, const sim::AudioBuffer& audio) {
   const CheckpointMeta& m = b.checkpoint.meta;
-  const dataset::AudioEncoder encoder(b.pipeline.encoding, b.pipeline.window.samples, b.chirp, b.pipeline.encodingOptions);
+  const dataset::AudioEncoder encoder(b.pipeline.encoding, b.pipeline.window.samples, b.chirp,
+                                      b.pipeline.encodingOptions);
   const dataset::AudioWindow window =
       dataset::cutWindow(audio, b.pipeline.window.samples, b.pipeline.window, dataset::AugmentationConfig{}, 0, 0);
   std::vector<float> encoded = encoder.encode(window);
@@ -373,10 +401,11 @@ PredictResult predict(const PredictRequest& request) {
     std::vector<float> shown(pixels, 0.0f);  // 0: invalid, drawn as such
     for (std::size_t i = 0; i < pixels; ++i) shown[i] = truth.valid[i] ? truth.metres[i] : 0.0f;
     writeDepthPicture(stem + "_truth.png", shown, size, size, shownM);
-    log::info("{}: depth L1 {:.3f} m, RMSE {:.3f} m against {} ({} of {} pixels valid; the mean image: L1 {:.3f} m, "
-              "RMSE {:.3f} m); wrote {}_truth.png",
-              request.audioPath, result.metres.l1, result.metres.rmse, request.depthPath, truth.validCount(), pixels,
-              result.meanImageMetres.l1, result.meanImageMetres.rmse, stem);
+    log::info(
+        "{}: depth L1 {:.3f} m, RMSE {:.3f} m against {} ({} of {} pixels valid; the mean image: L1 {:.3f} m, "
+        "RMSE {:.3f} m); wrote {}_truth.png",
+        request.audioPath, result.metres.l1, result.metres.rmse, request.depthPath, truth.validCount(), pixels,
+        result.meanImageMetres.l1, result.meanImageMetres.rmse, stem);
   }
   double sum = 0;
   for (float v : pred.metres) sum += v;

@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <numeric>
-
 #include <cmath>
+#include <numeric>
 
 #include "bv/core/check.h"
 #include "bv/core/error.h"
@@ -31,7 +30,8 @@ std::vector<std::size_t> trainingSubset(std::size_t n, double fraction, std::uin
 }
 
 void mirrorRows(float* image, int height, int width) {
-  for (int y = 0; y < height; ++y) std::reverse(image + static_cast<std::size_t>(y) * width, image + static_cast<std::size_t>(y + 1) * width);
+  for (int y = 0; y < height; ++y)
+    std::reverse(image + static_cast<std::size_t>(y) * width, image + static_cast<std::size_t>(y + 1) * width);
 }
 
 void swapEarChannels(float* audio, std::size_t values) {
@@ -48,7 +48,9 @@ BatchLoader::BatchLoader(const dataset::SamplePipeline& pipeline, std::vector<st
   BV_CHECK(config_.worldSize >= 1 && config_.rank >= 0 && config_.rank < config_.worldSize);
 }
 
-BatchLoader::~BatchLoader() { stop(); }
+BatchLoader::~BatchLoader() {
+  stop();
+}
 
 std::size_t BatchLoader::batchesPerEpoch() const {
   const std::size_t global = static_cast<std::size_t>(config_.batchSize) * config_.worldSize;
@@ -71,7 +73,8 @@ std::vector<std::size_t> BatchLoader::epochOrder(std::uint64_t epoch) const {
 Batch BatchLoader::makeBatch(std::uint64_t epoch, const std::vector<std::size_t>& order, std::size_t b) const {
   const std::size_t global = static_cast<std::size_t>(config_.batchSize) * config_.worldSize;
   const std::size_t globalEnd = std::min((b + 1) * global, order.size());
-  const std::size_t begin = std::min(b * global + static_cast<std::size_t>(config_.rank) * config_.batchSize, globalEnd);
+  const std::size_t begin =
+      std::min(b * global + static_cast<std::size_t>(config_.rank) * config_.batchSize, globalEnd);
   const std::size_t end = std::min(begin + config_.batchSize, globalEnd);
   Batch batch;
   batch.index = b;

@@ -103,8 +103,12 @@ void MetricsAccumulator::add(const float* prediction, const float* target, const
   }
 }
 
-DepthMetrics MetricsAccumulator::normalised() const { return divided(sumNorm_, images_); }
-DepthMetrics MetricsAccumulator::metres() const { return divided(sumMetres_, images_); }
+DepthMetrics MetricsAccumulator::normalised() const {
+  return divided(sumNorm_, images_);
+}
+DepthMetrics MetricsAccumulator::metres() const {
+  return divided(sumMetres_, images_);
+}
 
 const std::vector<std::string>& metricNames() {
   static const std::vector<std::string> names{"abs_rel", "sq_rel", "rmse", "rmse_log", "d1", "d2", "d3", "l1"};

@@ -93,7 +93,9 @@ std::array<std::uint8_t, 3> depthPixel(float metres, double maxDepthM) {
   return plot::depthColour(metres / maxDepthM);
 }
 
-int scaleFor(int size) { return std::max(1, 128 / std::max(1, size)); }
+int scaleFor(int size) {
+  return std::max(1, 128 / std::max(1, size));
+}
 
 }  // namespace
 
@@ -116,7 +118,8 @@ void writePredictionGrid(const std::string& path, const std::string& title, cons
               [&](std::size_t i) { return depthPixel(row.depthTruth[i], maxDepthM); });
     drawImage(s, gap + 2 * (cellW + gap), y, height, width, scale,
               [&](std::size_t i) { return depthPixel(std::max(row.depthPredicted[i], 1e-6f), maxDepthM); });
-    drawImage(s, gap + 3 * (cellW + gap), y, height, width, scale, [&](std::size_t i) { return grayPixel(row.grayPredicted[i]); });
+    drawImage(s, gap + 3 * (cellW + gap), y, height, width, scale,
+              [&](std::size_t i) { return grayPixel(row.grayPredicted[i]); });
     text(s, gap, y + cellH + 12, row.label, 10);
   }
   colourBar(s, gap + columns * (cellW + gap), top, std::min(cellH * 2, 256), maxDepthM);

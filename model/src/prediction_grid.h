@@ -1,6 +1,7 @@
 #pragma once
 // Pictures of predictions for people to look at (cairo): depth in colour (core/plot.h's depth
-// palette, near yellow) with a labelled colour bar in metres, grayscale images, and the per-epoch validation grid. Written atomically as PNG.
+// palette, near yellow) with a labelled colour bar in metres, grayscale images, and the per-epoch validation grid.
+// Written atomically as PNG.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -9,11 +10,11 @@
 namespace bv::model {
 
 struct PictureRow {
-  std::string label;                 // e.g. the sample's file name
-  std::vector<float> camera;         // H x W grayscale in [0, 1] (the camera target)
-  std::vector<float> depthTruth;     // H x W metres, 0 invalid
-  std::vector<float> depthPredicted; // H x W metres
-  std::vector<float> grayPredicted;  // H x W [0, 1]
+  std::string label;                  // e.g. the sample's file name
+  std::vector<float> camera;          // H x W grayscale in [0, 1] (the camera target)
+  std::vector<float> depthTruth;      // H x W metres, 0 invalid
+  std::vector<float> depthPredicted;  // H x W metres
+  std::vector<float> grayPredicted;   // H x W [0, 1]
 };
 
 // Columns: camera, ground-truth depth, predicted depth, predicted grayscale; a colour bar 0 ..

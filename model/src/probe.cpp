@@ -3,6 +3,7 @@
 #include "bv/model/probe.h"
 
 #include <Eigen/Dense>
+
 #include <cmath>
 #include <limits>
 
@@ -17,7 +18,7 @@ namespace bv::model {
 namespace {
 
 struct Rows {
-  Eigen::MatrixXd features;       // samples x 2 bins
+  Eigen::MatrixXd features;        // samples x 2 bins
   std::vector<float> depth, mask;  // samples x pixels
   std::size_t count = 0;
 };
@@ -134,7 +135,8 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
   auto train = dataset::openDataset(request.dataDir, dataset::Split::Train, rc);
   auto val = dataset::openDataset(request.dataDir, dataset::Split::Val, rc);
   auto test = dataset::openDataset(request.dataDir, dataset::Split::Test, rc);
-  if (train->size() < 2) throw InputError("the probe needs at least two training samples", {request.dataDir, "train.csv"});
+  if (train->size() < 2)
+    throw InputError("the probe needs at least two training samples", {request.dataDir, "train.csv"});
   if (test->size() == 0) throw InputError("the test split is empty", {request.dataDir, "test.csv"});
   const std::vector<std::size_t> subset = trainingSubset(train->size(), request.fraction, request.seed);
   const std::vector<float> chirp = request.input == dataset::AudioEncoding::GccPhat
@@ -188,8 +190,9 @@ ProbeResult ridgeProbe(const ProbeRequest& request) {
     r.oodMetres = o.metres();
     r.oodImages = o.images();
   }
-  log::info("{}: ridge probe on {} training samples ({} features), lambda {} (val L1 {:.4f}); test L1 {:.4f} ({:.3f} m)",
-            request.dataDir, r.trainSamples, 2 * request.envelopeBins, r.lambda, r.valL1, r.testNorm.l1, r.testMetres.l1);
+  log::info(
+      "{}: ridge probe on {} training samples ({} features), lambda {} (val L1 {:.4f}); test L1 {:.4f} ({:.3f} m)",
+      request.dataDir, r.trainSamples, 2 * request.envelopeBins, r.lambda, r.valL1, r.testNorm.l1, r.testMetres.l1);
   return r;
 }
 

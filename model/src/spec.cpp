@@ -10,9 +10,12 @@ using Json = nlohmann::json;
 
 const char* archName(Arch arch) {
   switch (arch) {
-    case Arch::Rrdb: return "rrdb";
-    case Arch::UNet: return "unet";
-    case Arch::Direct: return "direct";
+    case Arch::Rrdb:
+      return "rrdb";
+    case Arch::UNet:
+      return "unet";
+    case Arch::Direct:
+      return "direct";
   }
   return "?";
 }
@@ -29,15 +32,20 @@ dataset::AudioEncoding parseInputName(const std::string& name, const std::string
   if (name == "waveform") return dataset::AudioEncoding::Waveform;
   if (name == "spectrogram") return dataset::AudioEncoding::Spectrogram;
   if (name == "envelope") return dataset::AudioEncoding::Envelope;
-  throw InputError("unknown input encoding '" + name + "'", {source, "input", "one of gcc|waveform|spectrogram|envelope"});
+  throw InputError("unknown input encoding '" + name + "'",
+                   {source, "input", "one of gcc|waveform|spectrogram|envelope"});
 }
 
 const char* inputName(dataset::AudioEncoding encoding) {
   switch (encoding) {
-    case dataset::AudioEncoding::GccPhat: return "gcc";
-    case dataset::AudioEncoding::Waveform: return "waveform";
-    case dataset::AudioEncoding::Spectrogram: return "spectrogram";
-    case dataset::AudioEncoding::Envelope: return "envelope";
+    case dataset::AudioEncoding::GccPhat:
+      return "gcc";
+    case dataset::AudioEncoding::Waveform:
+      return "waveform";
+    case dataset::AudioEncoding::Spectrogram:
+      return "spectrogram";
+    case dataset::AudioEncoding::Envelope:
+      return "envelope";
   }
   return "?";
 }
@@ -79,16 +87,15 @@ void ModelSpec::validate(const std::string& source) const {
   need(allPositive(spectrogramChannels), source, "model.spectrogram_channels", "must be positive integers",
        "a non-empty array");
   need(isPowerOfTwoMultiple(rrdbLowRes, outputSize), source, "model.rrdb_low_res",
-       "output_size " + std::to_string(outputSize) + " is not rrdb_low_res times a power of two",
-       "e.g. 32 for 128");
+       "output_size " + std::to_string(outputSize) + " is not rrdb_low_res times a power of two", "e.g. 32 for 128");
   need(rrdbNf > 0 && rrdbGc > 0 && rrdbBlocks >= 0, source, "model.rrdb_nf", "RRDB sizes must be positive",
        "rrdb_nf, rrdb_gc > 0, rrdb_blocks >= 0");
   const int gl = generatorLatent();
   if (arch == Arch::UNet) {
     int side = 1;
     while (side * side < gl) ++side;
-    need(side * side == gl, source, "model.latent_dim", "the U-Net reshapes the latent to a square, " +
-                                                           std::to_string(gl) + " is not one", "1024 (32 x 32)");
+    need(side * side == gl, source, "model.latent_dim",
+         "the U-Net reshapes the latent to a square, " + std::to_string(gl) + " is not one", "1024 (32 x 32)");
     need(unetLevels >= 1 && unetWidth > 0 && side % (1 << unetLevels) == 0, source, "model.unet_levels",
          "the latent side " + std::to_string(side) + " is not divisible by 2^unet_levels", "e.g. 4 for a side of 32");
     need(isPowerOfTwoMultiple(side, outputSize), source, "model.output_size",
@@ -127,7 +134,8 @@ ModelSpec ModelSpec::fromConfig(const ConfigNode& node, const ModelSpec& base) {
   s.discNdf = node.get("disc_ndf", s.discNdf);
   s.discLayers = node.get("disc_layers", s.discLayers);
   const std::string norm = node.get("disc_norm", "spectral");
-  if (norm != "spectral" && norm != "batch") node.fail("disc_norm", "unknown normalisation '" + norm + "'", "spectral|batch");
+  if (norm != "spectral" && norm != "batch")
+    node.fail("disc_norm", "unknown normalisation '" + norm + "'", "spectral|batch");
   s.discSpectral = norm == "spectral";
   s.depthPrior = node.get("depth_prior", s.depthPrior);
   return s;

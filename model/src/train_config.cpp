@@ -1,7 +1,8 @@
 // TrainConfig: reading, checking and writing the training configuration (training.h).
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 
 #include "bv/core/error.h"
 #include "bv/model/training.h"
@@ -81,9 +82,12 @@ void readLoopKeys(const ConfigNode& node, TrainConfig& c) {
   c.weightDecay = node.get("weight_decay", c.weightDecay);
   if (node.has("lr_schedule")) {
     const std::string v = node.require<std::string>("lr_schedule");
-    if (v == "constant") c.lrSchedule = LrSchedule::Constant;
-    else if (v == "cosine") c.lrSchedule = LrSchedule::Cosine;
-    else node.fail("lr_schedule", "unknown schedule '" + v + "'", "constant or cosine");
+    if (v == "constant")
+      c.lrSchedule = LrSchedule::Constant;
+    else if (v == "cosine")
+      c.lrSchedule = LrSchedule::Cosine;
+    else
+      node.fail("lr_schedule", "unknown schedule '" + v + "'", "constant or cosine");
   }
   c.lrMinFraction = node.get("lr_min_fraction", c.lrMinFraction);
   c.lrDecaySteps = node.get("lr_decay_steps", c.lrDecaySteps);
@@ -166,9 +170,13 @@ TrainConfig TrainConfig::fromConfig(const ConfigNode& node) {
   return c;
 }
 
-TrainConfig TrainConfig::fromFile(const std::string& path) { return fromConfig(ConfigNode::parseFile(path)); }
+TrainConfig TrainConfig::fromFile(const std::string& path) {
+  return fromConfig(ConfigNode::parseFile(path));
+}
 
-TrainConfig TrainConfig::defaults() { return fromConfig(ConfigNode::empty("<defaults>")); }
+TrainConfig TrainConfig::defaults() {
+  return fromConfig(ConfigNode::empty("<defaults>"));
+}
 
 std::string TrainConfig::toJson() const {
   Json j;
@@ -181,20 +189,21 @@ std::string TrainConfig::toJson() const {
   j["model"] = m;
   const dataset::AugmentationConfig& a = pipeline.augmentation;
   j["recipe"] = recipe;
-  j["pipeline"] = {{"window_samples", pipeline.window.samples},
-                   {"speed_of_sound_m_s", pipeline.window.speedOfSoundMps},
-                   {"preroll_samples", pipeline.window.prerollSamples},
-                   {"onset_threshold", pipeline.window.onsetThreshold},
-                   {"start_jitter_fraction", a.startJitterFraction},
-                   {"keep_direct_sound", a.keepDirectSound},
-                   {"noise", dataset::noiseModelName(a.noise)},
-                   {"max_noise_variance", a.maxNoiseVariance},
-                   {"snr_db", {a.minSnrDb, a.maxSnrDb}},
-                   {"gcc_linear", pipeline.encodingOptions.gccLinear},
-                   {"gcc_reference", pipeline.gccReference == dataset::GccReference::DirectSound ? "direct_sound" : "source"},
-                   {"compression", dataset::compressionName(pipeline.encodingOptions.compression)},
-                   {"mu", pipeline.encodingOptions.mu},
-                   {"envelope_bin", pipeline.encodingOptions.envelopeBin}};
+  j["pipeline"] = {
+      {"window_samples", pipeline.window.samples},
+      {"speed_of_sound_m_s", pipeline.window.speedOfSoundMps},
+      {"preroll_samples", pipeline.window.prerollSamples},
+      {"onset_threshold", pipeline.window.onsetThreshold},
+      {"start_jitter_fraction", a.startJitterFraction},
+      {"keep_direct_sound", a.keepDirectSound},
+      {"noise", dataset::noiseModelName(a.noise)},
+      {"max_noise_variance", a.maxNoiseVariance},
+      {"snr_db", {a.minSnrDb, a.maxSnrDb}},
+      {"gcc_linear", pipeline.encodingOptions.gccLinear},
+      {"gcc_reference", pipeline.gccReference == dataset::GccReference::DirectSound ? "direct_sound" : "source"},
+      {"compression", dataset::compressionName(pipeline.encodingOptions.compression)},
+      {"mu", pipeline.encodingOptions.mu},
+      {"envelope_bin", pipeline.encodingOptions.envelopeBin}};
   j["gan"] = gan;
   j["lambda_gan"] = lambdaGan;
   j["gray_weight"] = grayWeight;

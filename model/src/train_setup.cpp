@@ -9,6 +9,7 @@
 #include "bv/core/error.h"
 #include "bv/core/log.h"
 #include "bv/core/stop.h"
+
 #include "session.h"
 #include "training_run.h"
 
@@ -91,8 +92,9 @@ void checkSameNetwork(const TrainConfig& cfg, const ModelSpec& s, const std::str
                          inputName(cfg.model.input),
                      {checkpoint, "input"});
   if (cfg.archSet && cfg.model.arch != s.arch)
-    throw InputError(std::string("the checkpoint is a ") + archName(s.arch) + " network, not " + archName(cfg.model.arch),
-                     {checkpoint, "arch"});
+    throw InputError(
+        std::string("the checkpoint is a ") + archName(s.arch) + " network, not " + archName(cfg.model.arch),
+        {checkpoint, "arch"});
   if (!cfg.modelSet) return;
   auto widths = [](const ModelSpec& m) {
     Json j = Json::parse(m.toJson());
@@ -102,8 +104,9 @@ void checkSameNetwork(const TrainConfig& cfg, const ModelSpec& s, const std::str
   const Json a = widths(cfg.model), b = widths(s);
   for (auto it = a.begin(); it != a.end(); ++it)
     if (b.contains(it.key()) && b[it.key()] != it.value())
-      throw InputError("the config's model." + it.key() + " (" + it.value().dump() + ") differs from the checkpoint's (" +
-                           b[it.key()].dump() + "); a finetune keeps the checkpoint's network",
+      throw InputError("the config's model." + it.key() + " (" + it.value().dump() +
+                           ") differs from the checkpoint's (" + b[it.key()].dump() +
+                           "); a finetune keeps the checkpoint's network",
                        {checkpoint, "model." + it.key()});
 }
 
@@ -111,13 +114,15 @@ void checkSameNetwork(const TrainConfig& cfg, const ModelSpec& s, const std::str
 // half its FFT.
 void checkWindow(const TrainConfig& cfg, const dataset::PipelineConfig& pipe, int window, std::size_t chirpSamples) {
   if (cfg.model.input == dataset::AudioEncoding::GccPhat && window < static_cast<int>(chirpSamples))
-    throw ConfigError("the window (" + std::to_string(window) + " samples) is shorter than the chirp GCC-PHAT correlates with (" +
+    throw ConfigError("the window (" + std::to_string(window) +
+                          " samples) is shorter than the chirp GCC-PHAT correlates with (" +
                           std::to_string(chirpSamples) + " samples)",
                       {"training config", "pipeline.window_samples", ">= " + std::to_string(chirpSamples)});
   const int halfFft = pipe.encodingOptions.spectrogram.nFft / 2;
   if (cfg.model.input == dataset::AudioEncoding::Spectrogram && window <= halfFft)
-    throw ConfigError("the window (" + std::to_string(window) + " samples) is too short for the spectrogram's reflect padding of " +
-                          std::to_string(halfFft) + " samples (n_fft / 2)",
+    throw ConfigError("the window (" + std::to_string(window) +
+                          " samples) is too short for the spectrogram's reflect padding of " + std::to_string(halfFft) +
+                          " samples (n_fft / 2)",
                       {"training config", "pipeline.window_samples", "> " + std::to_string(halfFft)});
 }
 
@@ -184,9 +189,11 @@ void TrainingRun::checkResumable() {
   const Json now = shaping(Json::parse(cfg_.toJson()));
   if (saved != now) {
     std::string keys;
-    for (const auto& patch : Json::diff(saved, now)) keys += (keys.empty() ? "" : ", ") + patch.at("path").get<std::string>().substr(1);
-    throw InputError("the run was started with another training configuration (" + keys + " differ; see its config.json): "
-                     "resume it with the same options, or start a new run in another folder",
+    for (const auto& patch : Json::diff(saved, now))
+      keys += (keys.empty() ? "" : ", ") + patch.at("path").get<std::string>().substr(1);
+    throw InputError("the run was started with another training configuration (" + keys +
+                         " differ; see its config.json): "
+                         "resume it with the same options, or start a new run in another folder",
                      {lastPath_, "train_config"});
   }
 }
@@ -196,18 +203,21 @@ void TrainingRun::openData() {
   trainReader_ = dataset::openDataset(request_.dataDir, dataset::Split::Train, readerConfig);
   valReader_ = dataset::openDataset(request_.dataDir, dataset::Split::Val, readerConfig);
   if (trainReader_->size() < 2)
-    throw InputError("the training split has " + std::to_string(trainReader_->size()) +
-                         " sample(s); training needs at least 2",
-                     {request_.dataDir, "train.csv", "a dataset with training samples"});
+    throw InputError(
+        "the training split has " + std::to_string(trainReader_->size()) + " sample(s); training needs at least 2",
+        {request_.dataDir, "train.csv", "a dataset with training samples"});
   haveVal_ = valReader_->size() > 0;
   if (!haveVal_)
-    log::warn("{}: the val split is empty: no validation, early stopping or best checkpoint by validation; the best "
-              "checkpoint is the last",
-              request_.dataDir);
+    log::warn(
+        "{}: the val split is empty: no validation, early stopping or best checkpoint by validation; the best "
+        "checkpoint is the last",
+        request_.dataDir);
   maxDepthM_ = trainReader_->maxDepthM();
   if (from_)
-    chirp_.assign(from_->tensors.chirp.data_ptr<float>(), from_->tensors.chirp.data_ptr<float>() + from_->tensors.chirp.numel());
-  else if (cfg_.model.input == dataset::AudioEncoding::GccPhat && cfg_.pipeline.gccReference == dataset::GccReference::DirectSound)
+    chirp_.assign(from_->tensors.chirp.data_ptr<float>(),
+                  from_->tensors.chirp.data_ptr<float>() + from_->tensors.chirp.numel());
+  else if (cfg_.model.input == dataset::AudioEncoding::GccPhat &&
+           cfg_.pipeline.gccReference == dataset::GccReference::DirectSound)
     chirp_ = dataset::directSoundTemplate(*trainReader_, cfg_.pipeline.window, dataset::kDirectSoundSamples,
                                           dataset::kDirectSoundLead);
   else if (cfg_.model.input == dataset::AudioEncoding::GccPhat)
@@ -224,9 +234,10 @@ void TrainingRun::openData() {
   valPipeline_ = std::make_unique<dataset::SamplePipeline>(*valReader_, valPipe, chirp_);
   const std::vector<int> shape = trainPipeline_->encoder().shape();
   if (from_ && shape != from_->meta.spec.inputShape)
-    throw InputError("this data encodes to another input shape than the checkpoint's (window length or spectrogram "
-                     "settings differ)",
-                     {request_.fromCheckpoint, "input_shape"});
+    throw InputError(
+        "this data encodes to another input shape than the checkpoint's (window length or spectrogram "
+        "settings differ)",
+        {request_.fromCheckpoint, "input_shape"});
   cfg_.model.inputShape = shape;
   cfg_.model.validate("training config");
 }
@@ -244,8 +255,9 @@ void TrainingRun::buildLoaders() {
     lc.rank = dist_->rank();
     lc.worldSize = dist_->worldSize();
     if (subset_.size() < static_cast<std::size_t>(cfg_.batchSize) * dist_->worldSize())
-      throw InputError("the training split has " + std::to_string(subset_.size()) + " samples, fewer than one global batch (" +
-                           std::to_string(cfg_.batchSize) + " x " + std::to_string(dist_->worldSize()) + " ranks)",
+      throw InputError("the training split has " + std::to_string(subset_.size()) +
+                           " samples, fewer than one global batch (" + std::to_string(cfg_.batchSize) + " x " +
+                           std::to_string(dist_->worldSize()) + " ranks)",
                        {request_.dataDir, "train.csv"});
   }
   loader_ = std::make_unique<BatchLoader>(*trainPipeline_, subset_, lc);
@@ -284,7 +296,8 @@ void TrainingRun::buildNetworks() {
       gParams_, torch::optim::AdamOptions(cfg_.lr).betas({cfg_.beta1, cfg_.beta2}).weight_decay(cfg_.weightDecay));
   if (disc_)
     optD_ = std::make_unique<torch::optim::Adam>(
-        disc_->parameters(), torch::optim::AdamOptions(cfg_.lrD).betas({cfg_.beta1, cfg_.beta2}).weight_decay(cfg_.weightDecay));
+        disc_->parameters(),
+        torch::optim::AdamOptions(cfg_.lrD).betas({cfg_.beta1, cfg_.beta2}).weight_decay(cfg_.weightDecay));
   if (resumed_) loadOptimisers(*resumed_, *optG_, optD_.get());
 }
 
@@ -310,7 +323,8 @@ void TrainingRun::restoreState() {
       const int size = cfg_.model.outputSize;
       net_->depthPrior.copy_(tensors_.baselineMean.view({1, 1, size, size}).to(net_->depthPrior.device()));
     }
-    tensors_.chirp = torch::from_blob(chirp_.data(), {static_cast<std::int64_t>(chirp_.size())}, torch::kFloat32).clone();
+    tensors_.chirp =
+        torch::from_blob(chirp_.data(), {static_cast<std::int64_t>(chirp_.size())}, torch::kFloat32).clone();
   }
   if (writer_) {
     writeFileAtomic(out_ + "/config.json", cfg_.toJson() + "\n");
@@ -326,20 +340,22 @@ void TrainingRun::planLoop() {
   batches_ = loader_->batchesPerEpoch();
   const auto planned = static_cast<std::int64_t>(batches_) * cfg_.epochs;
   totalSteps_ = cfg_.maxSteps > 0 ? std::min<std::int64_t>(cfg_.maxSteps, planned) : planned;
-  log::info("training {} {} ({}{}): {} parameters (G), {} training samples{}, {} val, {} batches of {} per epoch, "
-            "max depth {} m, on {}",
-            archName(cfg_.model.arch), inputName(cfg_.model.input), cfg_.gan ? "GAN" : "L1 only",
-            cfg_.freezeEncoder ? ", encoder frozen" : "", parameterCount(*net_), subset_.size(),
-            cfg_.fraction < 1 ? " (fraction " + std::to_string(cfg_.fraction) + ")" : "", valReader_->size(), batches_,
-            cfg_.batchSize, maxDepthM_, device_.is_cuda() ? "CUDA" : "CPU");
+  log::info(
+      "training {} {} ({}{}): {} parameters (G), {} training samples{}, {} val, {} batches of {} per epoch, "
+      "max depth {} m, on {}",
+      archName(cfg_.model.arch), inputName(cfg_.model.input), cfg_.gan ? "GAN" : "L1 only",
+      cfg_.freezeEncoder ? ", encoder frozen" : "", parameterCount(*net_), subset_.size(),
+      cfg_.fraction < 1 ? " (fraction " + std::to_string(cfg_.fraction) + ")" : "", valReader_->size(), batches_,
+      cfg_.batchSize, maxDepthM_, device_.is_cuda() ? "CUDA" : "CPU");
   stepOptions_.lambdaGan = cfg_.lambdaGan;
   stepOptions_.grayWeight = cfg_.grayWeight;
   if (dist_) stepOptions_.afterBackward = [this](const std::vector<torch::Tensor>& p) { dist_->averageGradients(p); };
   byStep_ = cfg_.valEverySteps > 0;
   // The validation pictures are spread over the validated samples (which come scene by scene).
   const std::size_t validatedCount =
-      cfg_.valBatches > 0 ? std::min<std::size_t>(valReader_->size(), static_cast<std::size_t>(cfg_.valBatches) * cfg_.batchSize)
-                          : valReader_->size();
+      cfg_.valBatches > 0
+          ? std::min<std::size_t>(valReader_->size(), static_cast<std::size_t>(cfg_.valBatches) * cfg_.batchSize)
+          : valReader_->size();
   pictureStride_ = std::max<std::size_t>(1, validatedCount / std::max(1, cfg_.valPictures));
   runStart_ = Clock::now();
   sums_ = PeriodSums::fromJson(meta_.epochPartialJson);

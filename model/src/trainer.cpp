@@ -14,6 +14,7 @@
 #include "bv/core/progress.h"
 #include "bv/core/stop.h"
 #include "bv/io/attachment.h"
+
 #include "prediction_grid.h"
 #include "session.h"
 #include "training_run.h"
@@ -91,7 +92,8 @@ PeriodSums PeriodSums::fromJson(const std::string& text) {
 }
 
 std::string PeriodSums::json() const {
-  return Json{{"sum_g", g}, {"sum_l1", l1}, {"sum_gray", gray}, {"sum_gan", gan}, {"sum_d", d}, {"seen", seen}, {"steps", steps}}
+  return Json{{"sum_g", g}, {"sum_l1", l1}, {"sum_gray", gray}, {"sum_gan", gan},
+              {"sum_d", d}, {"seen", seen}, {"steps", steps}}
       .dump();
 }
 
@@ -102,9 +104,16 @@ void PeriodSums::add(const StepLosses& losses, std::size_t samples) {
 }
 
 Json EpochRow::json() const {
-  Json j{{"epoch", epoch},         {"step", step},         {"loss_g", lossG},     {"l1_depth", l1Depth},
-         {"l1_gray", l1Gray},      {"gan_g", ganG},        {"loss_d", lossD},
-         {"samples_per_s", samplesPerSecond}, {"loader_wait_fraction", waitFraction}, {"seconds", seconds}};
+  Json j{{"epoch", epoch},
+         {"step", step},
+         {"loss_g", lossG},
+         {"l1_depth", l1Depth},
+         {"l1_gray", l1Gray},
+         {"gan_g", ganG},
+         {"loss_d", lossD},
+         {"samples_per_s", samplesPerSecond},
+         {"loader_wait_fraction", waitFraction},
+         {"seconds", seconds}};
   if (!validated) return j;
   j["val_l1"] = valL1;
   j["val_gray_l1"] = valGrayL1;
@@ -152,7 +161,6 @@ StepLosses trainingStep(SoundToVisionImpl& net, PatchDiscriminatorImpl* disc, to
   return out;
 }
 
-
 void TrainingRun::trainEpoch(int epoch) {
   const std::size_t first = epoch == meta_.epoch ? static_cast<std::size_t>(meta_.batchInEpoch) : 0;
   meta_.epoch = epoch;
@@ -186,8 +194,8 @@ void TrainingRun::trainEpoch(int epoch) {
     if (dist_ ? dist_->anyRank(stopRequested()) : stopRequested()) {
       meta_.historyJson = history_.dump();
       save(lastPath_);
-      throw Interrupted("training stopped after step " + std::to_string(meta_.step) + " with last.ckpt written; run it " +
-                        "again with --resume to continue (" + out_ + ")");
+      throw Interrupted("training stopped after step " + std::to_string(meta_.step) +
+                        " with last.ckpt written; run it " + "again with --resume to continue (" + out_ + ")");
     }
   }
   const bool epochDone = b >= batches_;
@@ -228,11 +236,13 @@ void TrainingRun::logStep(int epoch, std::size_t b, const StepLosses& losses) co
   const double elapsed = std::chrono::duration<double>(Clock::now() - runStart_).count();
   const double rate = stepsThisCall_ / std::max(elapsed, 1e-9);
   const double eta = (totalSteps_ - meta_.step) / std::max(rate, 1e-9);
-  log::info("epoch {}/{} step {}/{} (batch {}/{}): loss_g {:.5f} l1 {:.5f} gray {:.5f}{} lr {:.3g} | {:.1f} samples/s, ETA {}",
-            epoch + 1, cfg_.epochs, meta_.step, totalSteps_, b, batches_, losses.lossG, losses.l1, losses.l1Gray,
-            disc_ ? fmt::format(" gan {:.4f} loss_d {:.4f}", losses.ganG, losses.lossD) : std::string(),
-            cfg_.lr * learningRateFactor(cfg_, meta_.step - 1), rate * cfg_.batchSize,
-            Progress::formatDuration(std::max(0.0, eta)));
+  log::info(
+      "epoch {}/{} step {}/{} (batch {}/{}): loss_g {:.5f} l1 {:.5f} gray {:.5f}{} lr {:.3g} | {:.1f} samples/s, ETA "
+      "{}",
+      epoch + 1, cfg_.epochs, meta_.step, totalSteps_, b, batches_, losses.lossG, losses.l1, losses.l1Gray,
+      disc_ ? fmt::format(" gan {:.4f} loss_d {:.4f}", losses.ganG, losses.lossD) : std::string(),
+      cfg_.lr * learningRateFactor(cfg_, meta_.step - 1), rate * cfg_.batchSize,
+      Progress::formatDuration(std::max(0.0, eta)));
 }
 
 // The end of a period: validation, the metrics row, the best checkpoint, last.ckpt and the
@@ -318,8 +328,8 @@ void TrainingRun::validate(int epoch, EpochRow& row) {
     else
       std::snprintf(name, sizeof name, "/val_%03d.png", epoch + 1);
     writePredictionGrid(out_ + name,
-                        fmt::format("epoch {} (step {}): val L1 {:.4f} = {:.3f} m, RMSE {:.3f} m", epoch + 1, meta_.step,
-                                    row.valL1, row.valMetres.l1, row.valMetres.rmse),
+                        fmt::format("epoch {} (step {}): val L1 {:.4f} = {:.3f} m, RMSE {:.3f} m", epoch + 1,
+                                    meta_.step, row.valL1, row.valMetres.l1, row.valMetres.rmse),
                         pictures, cfg_.model.outputSize, cfg_.model.outputSize, displayM);
   }
   setTrainMode();
@@ -348,13 +358,15 @@ void TrainingRun::closePeriod(int epoch, bool epochDone, bool better, double sco
 void TrainingRun::logPeriod(const EpochRow& row, double periodSeconds, bool better) const {
   const std::string when = byStep_ ? "step " + std::to_string(meta_.step) : "epoch " + std::to_string(row.epoch);
   if (haveVal_)
-    log::info("{} validated after {}: train L1 {:.5f}, val L1 {:.5f} ({:.3f} m), val RMSE {:.3f} m, d1 {:.3f}{}; loader "
-              "wait {:.1f} %",
-              when, Progress::formatDuration(periodSeconds), row.l1Depth, row.valL1, row.valMetres.l1, row.valMetres.rmse,
-              row.valNorm.delta1, better ? " (best so far)" : "", 100 * row.waitFraction);
+    log::info(
+        "{} validated after {}: train L1 {:.5f}, val L1 {:.5f} ({:.3f} m), val RMSE {:.3f} m, d1 {:.3f}{}; loader "
+        "wait {:.1f} %",
+        when, Progress::formatDuration(periodSeconds), row.l1Depth, row.valL1, row.valMetres.l1, row.valMetres.rmse,
+        row.valNorm.delta1, better ? " (best so far)" : "", 100 * row.waitFraction);
   else
     log::info("{} done in {}: train L1 {:.5f}{} (no val split); loader wait {:.1f} %", when,
-              Progress::formatDuration(periodSeconds), row.l1Depth, better ? " (best so far)" : "", 100 * row.waitFraction);
+              Progress::formatDuration(periodSeconds), row.l1Depth, better ? " (best so far)" : "",
+              100 * row.waitFraction);
 }
 
 // A frozen encoder also keeps its BatchNorm statistics: it runs in eval mode.
@@ -383,7 +395,8 @@ void TrainingRun::checkRanksAgree() {
   double diff = dist_->maxParameterDifference(*net_);
   if (disc_) diff = std::max(diff, dist_->maxParameterDifference(*disc_));
   result_.rankParameterDifference = diff;
-  BV_CHECK_MSG(diff == 0.0, "data-parallel ranks ended with different parameters (max |difference| " + std::to_string(diff) + ")");
+  BV_CHECK_MSG(diff == 0.0,
+               "data-parallel ranks ended with different parameters (max |difference| " + std::to_string(diff) + ")");
   log::info("data-parallel: the {} ranks end with identical parameters", dist_->worldSize());
 }
 
@@ -402,6 +415,8 @@ TrainResult TrainingRun::finish() {
   return result_;
 }
 
-TrainResult train(const TrainRequest& request) { return TrainingRun(request).run(); }
+TrainResult train(const TrainRequest& request) {
+  return TrainingRun(request).run();
+}
 
 }  // namespace bv::model

@@ -2,12 +2,12 @@
 // One call of train() (training.h) as named stages: the run folder, the configuration a finetune
 // or a resume settles, the data, the networks and optimisers, the state a checkpoint restores,
 // then the loop of epochs and periods. Private to model/; includes libtorch.
+#include <nlohmann/json.hpp>
 #include <torch/optim/adam.h>
 
 #include <chrono>
 #include <cstdint>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,6 +21,7 @@
 #include "bv/model/torch/networks.h"
 #include "bv/model/torch/step.h"
 #include "bv/model/training.h"
+
 #include "distributed.h"
 
 namespace bv::model {
@@ -62,7 +63,7 @@ class TrainingRun {
   void openData();
   void buildLoaders();
   void buildNetworks();
-  void restoreState();     // the checkpoint's meta and tensors, or new ones with the baselines
+  void restoreState();  // the checkpoint's meta and tensors, or new ones with the baselines
   void planLoop();
 
   // The loop (trainer.cpp).

@@ -4,6 +4,8 @@
 
 namespace bv::model {
 
-std::vector<DependencyVersion> dependencyVersions() { return {{"libtorch", TORCH_VERSION}}; }
+std::vector<DependencyVersion> dependencyVersions() {
+  return {{"libtorch", TORCH_VERSION}};
+}
 
 }  // namespace bv::model

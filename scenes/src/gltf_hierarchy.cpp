@@ -46,7 +46,8 @@ std::string gltfJson(const std::string& bytes, bool binary, const std::string& s
 
 void checkGltfHierarchyJson(const std::string& text, const std::string& path) {
   nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object() || !j.contains("nodes") || !j["nodes"].is_array()) return;  // assimp's to judge
+  if (j.is_discarded() || !j.is_object() || !j.contains("nodes") || !j["nodes"].is_array())
+    return;  // assimp's to judge
   const nlohmann::json& nodes = j["nodes"];
   const std::size_t n = nodes.size();
   std::vector<std::vector<std::size_t>> children(n);
@@ -63,7 +64,7 @@ void checkGltfHierarchyJson(const std::string& text, const std::string& path) {
   // Depth-first from every root with an explicit stack; a node met twice on one branch is a cycle.
   std::vector<char> state(n, 0);  // 0 unseen, 1 on the current branch, 2 done
   for (std::size_t root = 0; root < n; ++root) {
-    if (hasParent[root] || state[root] != 0) continue;  // reached from its root, or in a cycle (below)
+    if (hasParent[root] || state[root] != 0) continue;                  // reached from its root, or in a cycle (below)
     std::vector<std::pair<std::size_t, std::size_t>> stack{{root, 0}};  // (node, next child)
     state[root] = 1;
     while (!stack.empty()) {
@@ -74,7 +75,8 @@ void checkGltfHierarchyJson(const std::string& text, const std::string& path) {
         continue;
       }
       const std::size_t child = children[node][next++];
-      if (state[child] == 1) throw InputError("the node hierarchy has a cycle (node " + std::to_string(child) + ")", {path});
+      if (state[child] == 1)
+        throw InputError("the node hierarchy has a cycle (node " + std::to_string(child) + ")", {path});
       if (state[child] == 2) continue;
       state[child] = 1;
       stack.emplace_back(child, 0);

@@ -37,7 +37,8 @@ LoadedScene loadPreset(const std::string& spec) {
       const auto eq = pair.find('=');
       if (eq == std::string::npos) throw ConfigError("expected key=value, found '" + pair + "'", {spec});
       const std::string key = pair.substr(0, eq), value = pair.substr(eq + 1);
-      if (!seen.insert(key).second) throw ConfigError("the key appears twice in the scene spec", {spec, key, "each key once"});
+      if (!seen.insert(key).second)
+        throw ConfigError("the key appears twice in the scene spec", {spec, key, "each key once"});
       const double v = number(spec, key, value);
       if (key == "seed") {
         if (v < 0 || v != static_cast<double>(static_cast<std::uint64_t>(v)))
@@ -46,18 +47,24 @@ LoadedScene loadPreset(const std::string& spec) {
       } else if (key == "rooms") {
         params.rooms = static_cast<int>(v);
         if (v != params.rooms) throw ConfigError("rooms must be an integer", {spec, key});
-      } else if (key == "density") params.furnitureDensity = v;
-      else if (key == "ceiling_min") params.ceilingMinM = v;
-      else if (key == "ceiling_max") params.ceilingMaxM = v;
-      else if (key == "wall_thickness") params.wallThicknessM = v;
+      } else if (key == "density")
+        params.furnitureDensity = v;
+      else if (key == "ceiling_min")
+        params.ceilingMinM = v;
+      else if (key == "ceiling_max")
+        params.ceilingMaxM = v;
+      else if (key == "wall_thickness")
+        params.wallThicknessM = v;
       else if (key == "jitter") {
         // A scale of the default bounds: 0 off, 1 the default, up to 3 (domains beyond the training jitter).
-        if (!(v >= 0 && v <= 3)) throw ConfigError("jitter must be a scale of the default bounds in [0, 3]", {spec, key});
+        if (!(v >= 0 && v <= 3))
+          throw ConfigError("jitter must be a scale of the default bounds in [0, 3]", {spec, key});
         params.jitter.absorptionRelative *= v;
         params.jitter.scatteringAbsolute *= v;
         params.jitter.albedoAbsolute *= v;
       } else
-        throw ConfigError("unknown key", {spec, key, "seed, rooms, density, ceiling_min, ceiling_max, wall_thickness, jitter"});
+        throw ConfigError("unknown key",
+                          {spec, key, "seed, rooms, density, ceiling_min, ceiling_max, wall_thickness, jitter"});
     }
   }
   params.validate(spec);
@@ -69,7 +76,9 @@ LoadedScene loadPreset(const std::string& spec) {
 
 }  // namespace
 
-std::vector<std::string> shippedSceneNames() { return {"plate", "shoebox", "l-office"}; }
+std::vector<std::string> shippedSceneNames() {
+  return {"plate", "shoebox", "l-office"};
+}
 
 std::string shippedScenePath(const std::string& name) {
   const std::string dir = dataDirectory() + "/scenes/";
@@ -104,13 +113,18 @@ LoadedScene loadSceneDetailed(const std::string& spec, const ImportOptions& impo
       if (name == preset) return loadPreset("preset:" + spec);
     std::string names;
     for (const std::string& n : shippedSceneNames()) names += (names.empty() ? "" : ", ") + n;
-    throw InputError("no such scene file", {spec, "", "a mesh or .plan.json file, a preset (office, hallway, conference, open-plan, mixed; "
-                                    "also as preset:<name>?seed=N), or one of " + names});
+    throw InputError("no such scene file",
+                     {spec, "",
+                      "a mesh or .plan.json file, a preset (office, hallway, conference, open-plan, mixed; "
+                      "also as preset:<name>?seed=N), or one of " +
+                          names});
   }
   out.scene = importMesh(path, importOptions, &out.importReport);
   return out;
 }
 
-Scene loadScene(const std::string& spec) { return loadSceneDetailed(spec).scene; }
+Scene loadScene(const std::string& spec) {
+  return loadSceneDetailed(spec).scene;
+}
 
 }  // namespace bv::scenes

@@ -1,9 +1,9 @@
 #include "bv/scenes/materials.h"
 
 #include <algorithm>
-#include <cstdlib>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 #include <system_error>
@@ -20,10 +20,12 @@ BandArray readBands(const ConfigNode& node, const std::string& key, bool require
   if (!required && !node.has(key)) return out;
   const auto values = node.require<std::vector<double>>(key);
   if (values.size() != static_cast<std::size_t>(kNumBands))
-    node.fail(key, "has " + std::to_string(values.size()) + " values", std::to_string(kNumBands) + " octave bands 125 Hz ... 16 kHz");
+    node.fail(key, "has " + std::to_string(values.size()) + " values",
+              std::to_string(kNumBands) + " octave bands 125 Hz ... 16 kHz");
   for (int b = 0; b < kNumBands; ++b) {
     if (!(values[b] >= 0.0 && values[b] <= hi))
-      node.fail(key, "band " + std::to_string(b) + " is " + std::to_string(values[b]), "a value in [0, " + std::to_string(hi) + "]");
+      node.fail(key, "band " + std::to_string(b) + " is " + std::to_string(values[b]),
+                "a value in [0, " + std::to_string(hi) + "]");
     out[b] = static_cast<float>(values[b]);
   }
   return out;
@@ -56,10 +58,16 @@ std::string dataDirectory() {
   }();
   return installed.empty() ? std::string(BV_SCENES_DATA_DIR) : installed;
 }
-std::string defaultMaterialLibraryPath() { return dataDirectory() + "/materials.json"; }
-std::string defaultMappingPath() { return dataDirectory() + "/material_mapping.json"; }
+std::string defaultMaterialLibraryPath() {
+  return dataDirectory() + "/materials.json";
+}
+std::string defaultMappingPath() {
+  return dataDirectory() + "/material_mapping.json";
+}
 
-MaterialLibrary MaterialLibrary::load(const std::string& path) { return fromConfig(ConfigNode::parseFile(path)); }
+MaterialLibrary MaterialLibrary::load(const std::string& path) {
+  return fromConfig(ConfigNode::parseFile(path));
+}
 
 MaterialLibrary MaterialLibrary::fromConfig(const ConfigNode& root) {
   if (root.require<std::string>("format") != "batvision-materials")
@@ -84,8 +92,9 @@ MaterialLibrary MaterialLibrary::fromConfig(const ConfigNode& root) {
     // The renderer does not model sound through surfaces: a transmitting material is refused.
     for (int b = 0; b < kNumBands; ++b)
       if (mat.transmission[b] != 0.0f)
-        m.fail("transmission", "band " + std::to_string(b) + " is " + std::to_string(mat.transmission[b]) +
-                                   ": the renderer does not model transmission through surfaces",
+        m.fail("transmission",
+               "band " + std::to_string(b) + " is " + std::to_string(mat.transmission[b]) +
+                   ": the renderer does not model transmission through surfaces",
                "0 in every band (an opaque surface)");
     mat.albedo = static_cast<float>(m.require<double>("albedo"));
     if (!(mat.albedo >= 0.0f && mat.albedo <= 1.0f)) m.fail("albedo", "out of range", "a value in [0, 1]");
@@ -130,7 +139,9 @@ const Material& MaterialLibrary::get(const std::string& name) const {
   throw InputError("unknown material '" + name + "'", {file_, "material", "one of: " + known});
 }
 
-std::string baseMaterialName(const std::string& name) { return name.substr(0, name.find('#')); }
+std::string baseMaterialName(const std::string& name) {
+  return name.substr(0, name.find('#'));
+}
 
 Material jitterMaterial(const Material& base, const MaterialJitter& jitter, Rng& rng, const std::string& suffix) {
   Material m = base;
@@ -143,8 +154,8 @@ Material jitterMaterial(const Material& base, const MaterialJitter& jitter, Rng&
     m.scattering[b] = static_cast<float>(std::clamp(base.scattering[b] + ds, 0.0, 1.0));
   }
   m.albedo = static_cast<float>(std::clamp(base.albedo + dl, 0.0, 1.0));
-  m.source = base.source + "; jittered (absorption x" + std::to_string(fa) + ", scattering " +
-             std::to_string(ds) + ", albedo " + std::to_string(dl) + ")";
+  m.source = base.source + "; jittered (absorption x" + std::to_string(fa) + ", scattering " + std::to_string(ds) +
+             ", albedo " + std::to_string(dl) + ")";
   return m;
 }
 
@@ -188,7 +199,9 @@ MaterialMapping MaterialMapping::fromConfig(const ConfigNode& root, const Materi
   return mapping;
 }
 
-MaterialMapping MaterialMapping::shipped() { return load(defaultMappingPath(), MaterialLibrary::shipped()); }
+MaterialMapping MaterialMapping::shipped() {
+  return load(defaultMappingPath(), MaterialLibrary::shipped());
+}
 
 MaterialMapping::Match MaterialMapping::map(const std::string& materialName, const std::string& objectName,
                                             const std::string& file) const {
@@ -210,11 +223,11 @@ MaterialMapping::Match MaterialMapping::map(const std::string& materialName, con
       if (std::regex_search(*name, rule.regex)) return {rule.material, rule.label.value_or(Label::Other), false};
   }
   if (defaultMaterial_) return {*defaultMaterial_, Label::Other, true};
-  throw InputError("no material rule matches material '" + materialName + "' of object '" + objectName +
-                       "' (rules: " + file_ + ")",
-                   {file, "material",
-                    "a name matching a rule, a .scene.json sidecar, or a default material (--default-material of "
-                    "make-scene and simulate; for make-dataset, convert the mesh with make-scene first)"});
+  throw InputError(
+      "no material rule matches material '" + materialName + "' of object '" + objectName + "' (rules: " + file_ + ")",
+      {file, "material",
+       "a name matching a rule, a .scene.json sidecar, or a default material (--default-material of "
+       "make-scene and simulate; for make-dataset, convert the mesh with make-scene first)"});
 }
 
 }  // namespace bv::scenes

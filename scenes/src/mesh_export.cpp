@@ -38,8 +38,8 @@ struct Run {
 std::vector<Run> attributeRuns(const Scene& s) {
   std::vector<Run> runs;
   for (std::size_t t = 0; t < s.triangleCount(); ++t) {
-    if (runs.empty() || s.triangleMaterial[t] != s.triangleMaterial[t - 1] || s.triangleLabel[t] != s.triangleLabel[t - 1] ||
-        s.triangleObject[t] != s.triangleObject[t - 1])
+    if (runs.empty() || s.triangleMaterial[t] != s.triangleMaterial[t - 1] ||
+        s.triangleLabel[t] != s.triangleLabel[t - 1] || s.triangleObject[t] != s.triangleObject[t - 1])
       runs.push_back({t, t + 1});
     else
       runs.back().end = t + 1;
@@ -62,8 +62,8 @@ std::vector<RunMesh> runMeshes(const Scene& scene) {
   for (std::size_t r = 0; r < runs.size(); ++r) {
     const Run& run = runs[r];
     RunMesh& m = out[r];
-    m.name = std::string(labelName(scene.triangleLabel[run.begin])) + "_" + std::to_string(scene.triangleObject[run.begin]) +
-             "_" + std::to_string(r);
+    m.name = std::string(labelName(scene.triangleLabel[run.begin])) + "_" +
+             std::to_string(scene.triangleObject[run.begin]) + "_" + std::to_string(r);
     m.material = scene.triangleMaterial[run.begin];
     for (std::size_t t = run.begin; t < run.end; ++t)
       for (std::uint32_t v : scene.triangles[t]) {
@@ -164,22 +164,27 @@ void writeGltf(const Scene& scene, const std::vector<RunMesh>& meshes, bool yUp,
     }
     const std::size_t position = accessors.size();
     append(xyz.data(), xyz.size() * sizeof(float), 34962);
-    accessors.push_back({{"bufferView", views.size() - 1}, {"componentType", 5126}, {"count", m.vertices.size()},
-                         {"type", "VEC3"}, {"min", lo}, {"max", hi}});
+    accessors.push_back({{"bufferView", views.size() - 1},
+                         {"componentType", 5126},
+                         {"count", m.vertices.size()},
+                         {"type", "VEC3"},
+                         {"min", lo},
+                         {"max", hi}});
     append(m.indices.data(), m.indices.size() * sizeof(std::uint32_t), 34963);
-    accessors.push_back({{"bufferView", views.size() - 1}, {"componentType", 5125}, {"count", m.indices.size()}, {"type", "SCALAR"}});
+    accessors.push_back(
+        {{"bufferView", views.size() - 1}, {"componentType", 5125}, {"count", m.indices.size()}, {"type", "SCALAR"}});
     meshList.push_back({{"name", m.name},
                         {"primitives", nlohmann::ordered_json::array({{{"attributes", {{"POSITION", position}}},
-                                                                        {"indices", position + 1},
-                                                                        {"material", m.material},
-                                                                        {"mode", 4}}})}});
+                                                                       {"indices", position + 1},
+                                                                       {"material", m.material},
+                                                                       {"mode", 4}}})}});
     nodes.push_back({{"name", m.name}, {"mesh", r}});
   }
   nlohmann::ordered_json materials = nlohmann::ordered_json::array();
   for (const Material& m : scene.materials)
     materials.push_back({{"name", m.name},
-                         {"pbrMetallicRoughness", {{"baseColorFactor", {m.albedo, m.albedo, m.albedo, 1.0}},
-                                                   {"metallicFactor", 0.0}}}});
+                         {"pbrMetallicRoughness",
+                          {{"baseColorFactor", {m.albedo, m.albedo, m.albedo, 1.0}}, {"metallicFactor", 0.0}}}});
   j["nodes"] = nodes;
   j["meshes"] = meshList;
   j["materials"] = materials;
@@ -198,12 +203,13 @@ void writeGltf(const Scene& scene, const std::vector<RunMesh>& meshes, bool yUp,
   while (bin.size() % 4) bin += '\0';
   auto u32 = [](std::size_t v) {
     const auto x = static_cast<std::uint32_t>(v);
-    const char b[4] = {static_cast<char>(x & 0xff), static_cast<char>((x >> 8) & 0xff), static_cast<char>((x >> 16) & 0xff),
-                       static_cast<char>((x >> 24) & 0xff)};
+    const char b[4] = {static_cast<char>(x & 0xff), static_cast<char>((x >> 8) & 0xff),
+                       static_cast<char>((x >> 16) & 0xff), static_cast<char>((x >> 24) & 0xff)};
     return std::string(b, 4);
   };
   const std::size_t total = 12 + 8 + json.size() + 8 + bin.size();
-  if (total > 0xffffffffull) throw InputError("the scene is too large for a glb (over 4 GiB); export .gltf", {file.string()});
+  if (total > 0xffffffffull)
+    throw InputError("the scene is too large for a glb (over 4 GiB); export .gltf", {file.string()});
   writeFileAtomic(file.string(), "glTF" + u32(2) + u32(total) + u32(json.size()) + "JSON" + json + u32(bin.size()) +
                                      std::string("BIN\0", 4) + bin);
 }
@@ -238,7 +244,8 @@ void exportScene(const Scene& scene, const std::string& path) {
     const std::string name = it->path().filename().string();
     if (name.rfind(prefix, 0) != 0) continue;
     const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
-    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(it->path(), ec), ec.clear();
+    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)
+      fs::remove_all(it->path(), ec), ec.clear();
   }
   ec.clear();
   fs::remove_all(temp, ec);
@@ -265,7 +272,9 @@ void exportScene(const Scene& scene, const std::string& path) {
                   detail::sidecarJson(scene, target.filename().string(), yUp));
   for (const auto& entry : fs::directory_iterator(temp)) {
     fs::rename(entry.path(), dir / entry.path().filename(), ec);
-    if (ec) throw IoError("cannot move the exported file into place: " + ec.message(), {(dir / entry.path().filename()).string()});
+    if (ec)
+      throw IoError("cannot move the exported file into place: " + ec.message(),
+                    {(dir / entry.path().filename()).string()});
   }
 }
 

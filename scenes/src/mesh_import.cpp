@@ -45,7 +45,8 @@ std::string mtlStatementBeforeNewmtl(const std::string& text) {
     while (b < end && (text[b] == ' ' || text[b] == '\t' || text[b] == '\r')) ++b;
     if (b < end && text[b] != '#') {
       if (text.compare(b, 6, "newmtl") == 0) return "";
-      return "line " + std::to_string(line) + " has a statement before any newmtl (a material library starts with newmtl)";
+      return "line " + std::to_string(line) +
+             " has a statement before any newmtl (a material library starts with newmtl)";
     }
     at = end + 1;
   }
@@ -126,8 +127,10 @@ void keepReadersOf(Assimp::Importer& importer, const std::string& dotExtension) 
     Assimp::BaseImporter* reader = importer.GetImporter(i);
     std::set<std::string> extensions;
     reader->GetExtensionList(extensions);
-    if (extensions.count(ext)) claimed = true;
-    else others.push_back(reader);
+    if (extensions.count(ext))
+      claimed = true;
+    else
+      others.push_back(reader);
   }
   if (!claimed) return;
   for (Assimp::BaseImporter* reader : others) {
@@ -258,8 +261,8 @@ void appendTriangles(const MeshReader& r, const aiMesh* mesh, const std::string&
     for (int c = 0; c < 3; ++c) {
       if (face.mIndices[c] >= mesh->mNumVertices)
         throw InputError("face " + std::to_string(f) + " of mesh '" + meshName + "' has vertex index " +
-                             std::to_string(face.mIndices[c]) + " out of range (" +
-                             std::to_string(mesh->mNumVertices) + " vertices)",
+                             std::to_string(face.mIndices[c]) + " out of range (" + std::to_string(mesh->mNumVertices) +
+                             " vertices)",
                          {r.path});
       tri[c] = base + face.mIndices[c];
     }
@@ -302,16 +305,18 @@ void checkImported(const Scene& scene, const std::string& path, const ImportOpti
                      {path});
   const double extent = scene.bounds().extent().maxCoeff();
   if (extent > options.maxExtentM || extent < options.minExtentM)
-    throw InputError("scene extent " + std::to_string(extent) + " m is implausible (check the unit scale: 0.01 for cm, "
+    throw InputError("scene extent " + std::to_string(extent) +
+                         " m is implausible (check the unit scale: 0.01 for cm, "
                          "0.001 for mm)",
-                     {path, "unit_scale", "an extent between " + std::to_string(options.minExtentM) + " and " +
-                                              std::to_string(options.maxExtentM) + " m"});
+                     {path, "unit_scale",
+                      "an extent between " + std::to_string(options.minExtentM) + " and " +
+                          std::to_string(options.maxExtentM) + " m"});
 }
 
 // assimp's scene as batvision's: triangles in world (z-up) metres with their materials, labels and
 // objects, every vertex and index checked. `path` names the mesh in messages.
-Scene sceneFromAssimp(const aiScene* ai, const std::string& path, const ImportOptions& options, bool yUp, bool haveSidecar,
-                      ImportReport& rep) {
+Scene sceneFromAssimp(const aiScene* ai, const std::string& path, const ImportOptions& options, bool yUp,
+                      bool haveSidecar, ImportReport& rep) {
   const MaterialLibrary loadedLib =
       options.libraryFile.empty() ? MaterialLibrary{} : MaterialLibrary::load(options.libraryFile);
   const MaterialLibrary& lib = options.libraryFile.empty() ? MaterialLibrary::shipped() : loadedLib;
@@ -367,7 +372,8 @@ Scene importMesh(const std::string& path, const ImportOptions& options, ImportRe
   return scene;
 }
 
-Scene importMeshBytes(const std::string& bytes, const std::string& name, const ImportOptions& options, ImportReport* report) {
+Scene importMeshBytes(const std::string& bytes, const std::string& name, const ImportOptions& options,
+                      ImportReport* report) {
   ImportReport local;
   ImportReport& rep = report ? *report : local;
   rep = ImportReport{};

@@ -26,8 +26,12 @@ inline bool yUpByDefault(const std::string& path) {
 }
 
 // World (z up) to file (y up) and back; both exact in floating point.
-inline aiVector3D toYUp(const Vertex& v) { return aiVector3D(v.x, v.z, -v.y); }
-inline Vertex fromYUp(const aiVector3D& p) { return {p.x, -p.z, p.y, 0.0f}; }
+inline aiVector3D toYUp(const Vertex& v) {
+  return aiVector3D(v.x, v.z, -v.y);
+}
+inline Vertex fromYUp(const aiVector3D& p) {
+  return {p.x, -p.z, p.y, 0.0f};
+}
 
 // The sidecar document of `scene` exported as `meshFile` (its name beside the sidecar).
 std::string sidecarJson(const Scene& scene, const std::string& meshFile, bool yUp);

@@ -41,7 +41,8 @@ std::vector<T> expandRuns(const ConfigNode& node, const std::string& key, std::s
   for (std::size_t i = 0; i < flat.size(); i += 2) {
     if (!(flat[i] >= 0 && flat[i] <= maxValue && flat[i] == std::floor(flat[i])) || !(flat[i + 1] >= 1) ||
         out.size() + static_cast<std::size_t>(flat[i + 1]) > n)
-      node.fail(key, "bad run at position " + std::to_string(i), "value in range and counts summing to the triangle count");
+      node.fail(key, "bad run at position " + std::to_string(i),
+                "value in range and counts summing to the triangle count");
     out.insert(out.end(), static_cast<std::size_t>(flat[i + 1]), static_cast<T>(flat[i]));
   }
   if (out.size() != n) node.fail(key, "runs cover " + std::to_string(out.size()) + " triangles", std::to_string(n));
@@ -140,8 +141,9 @@ void applySidecar(Scene& scene, const ConfigNode& root, const std::string& meshP
           m.fail(key, "band " + std::to_string(b) + " is " + std::to_string(v[b]), "each band in [0, 1]");
         // The renderer does not model sound through surfaces: a transmitting material is refused.
         if (dst == &mat.transmission && v[b] != 0.0)
-          m.fail(key, "band " + std::to_string(b) + " is " + std::to_string(v[b]) +
-                          ": the renderer does not model transmission through surfaces",
+          m.fail(key,
+                 "band " + std::to_string(b) + " is " + std::to_string(v[b]) +
+                     ": the renderer does not model transmission through surfaces",
                  "0 in every band (an opaque surface)");
         (*dst)[b] = static_cast<float>(v[b]);
       }
@@ -153,14 +155,17 @@ void applySidecar(Scene& scene, const ConfigNode& root, const std::string& meshP
     scene.materials.push_back(mat);
   }
   const ConfigNode tri = root.child("triangles");
-  scene.triangleMaterial = expandRuns<std::uint16_t>(tri, "material", n, static_cast<double>(scene.materials.size()) - 1);
+  scene.triangleMaterial =
+      expandRuns<std::uint16_t>(tri, "material", n, static_cast<double>(scene.materials.size()) - 1);
   const auto labels = expandRuns<std::uint32_t>(tri, "label", n, static_cast<double>(labelMap.size()) - 1);
   scene.triangleObject = expandRuns<std::uint32_t>(tri, "object", n, 4294967295.0);
   for (std::size_t t = 0; t < n; ++t) scene.triangleLabel[t] = labelMap[labels[t]];
   root.finish();
 }
 
-std::string sidecarPath(const std::string& meshPath) { return meshPath + ".scene.json"; }
+std::string sidecarPath(const std::string& meshPath) {
+  return meshPath + ".scene.json";
+}
 
 std::string geometryChecksum(const Scene& scene) {
   std::string bytes;

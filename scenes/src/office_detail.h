@@ -27,7 +27,8 @@ struct Frame {
 };
 
 struct RoomMaterials {
-  std::uint16_t wall, floor, ceiling, desk, shelf, cabinet, fabric, metal, whiteboard, monitor, plant, door, glass, pillar;
+  std::uint16_t wall, floor, ceiling, desk, shelf, cabinet, fabric, metal, whiteboard, monitor, plant, door, glass,
+      pillar;
 };
 
 // The furniture catalogue: each item in frame `f`, `a0` along and `d0` deep, its sizes drawn from

@@ -23,16 +23,26 @@ enum Stream : std::uint64_t { kLayout = 1, kMaterials = 2, kFurniture = 3 };
 // the wall face into the room.
 Frame wallFrame(const Room& r, Side s) {
   switch (s) {
-    case Side::South: return {Vec2(0, r.rect.lo.y()), Vec2(1, 0), Vec2(0, 1)};
-    case Side::North: return {Vec2(0, r.rect.hi.y()), Vec2(1, 0), Vec2(0, -1)};
-    case Side::West: return {Vec2(r.rect.lo.x(), 0), Vec2(0, 1), Vec2(1, 0)};
-    case Side::East: return {Vec2(r.rect.hi.x(), 0), Vec2(0, 1), Vec2(-1, 0)};
+    case Side::South:
+      return {Vec2(0, r.rect.lo.y()), Vec2(1, 0), Vec2(0, 1)};
+    case Side::North:
+      return {Vec2(0, r.rect.hi.y()), Vec2(1, 0), Vec2(0, -1)};
+    case Side::West:
+      return {Vec2(r.rect.lo.x(), 0), Vec2(0, 1), Vec2(1, 0)};
+    case Side::East:
+      return {Vec2(r.rect.hi.x(), 0), Vec2(0, 1), Vec2(-1, 0)};
   }
   return {};
 }
-bool alongX(Side s) { return s == Side::South || s == Side::North; }
-double wallLo(const Room& r, Side s) { return alongX(s) ? r.rect.lo.x() : r.rect.lo.y(); }
-double wallHi(const Room& r, Side s) { return alongX(s) ? r.rect.hi.x() : r.rect.hi.y(); }
+bool alongX(Side s) {
+  return s == Side::South || s == Side::North;
+}
+double wallLo(const Room& r, Side s) {
+  return alongX(s) ? r.rect.lo.x() : r.rect.lo.y();
+}
+double wallHi(const Room& r, Side s) {
+  return alongX(s) ? r.rect.hi.x() : r.rect.hi.y();
+}
 constexpr Side kSides[4] = {Side::South, Side::North, Side::West, Side::East};
 
 class Builder {
@@ -58,7 +68,9 @@ class Builder {
     const char* wall = mrng.uniform() < 0.85 ? "painted_plasterboard" : "concrete_wall";
     const double f = mrng.uniform();
     const char* floor = corridor ? (f < 0.6 ? "linoleum_on_concrete" : "concrete_floor")
-                                 : (f < 0.5 ? "carpet_on_concrete" : f < 0.8 ? "carpet_on_foam" : "linoleum_on_concrete");
+                                 : (f < 0.5   ? "carpet_on_concrete"
+                                    : f < 0.8 ? "carpet_on_foam"
+                                              : "linoleum_on_concrete");
     const char* ceil = mrng.uniform() < 0.7 ? "acoustic_ceiling_tile" : "plasterboard_ceiling";
     RoomMaterials m{};
     const std::string suffix = std::to_string(index);
@@ -102,8 +114,9 @@ class Builder {
     for (auto [room, side] : {std::pair{a, sa}, std::pair{b, sb}}) {
       wallUsed_[room].push_back({side, u0 - 0.1, u0 + w + 0.1});
       const Frame f = wallFrame(plan.rooms[room], side);
-      const double depth = std::min(1.0 + (room == leafRoom && leaf ? 0.2 : 0.0),
-                                    0.8 * (alongX(side) ? plan.rooms[room].rect.depth() : plan.rooms[room].rect.width()));
+      const double depth =
+          std::min(1.0 + (room == leafRoom && leaf ? 0.2 : 0.0),
+                   0.8 * (alongX(side) ? plan.rooms[room].rect.depth() : plan.rooms[room].rect.width()));
       reserved_[room].push_back(f.rect(u0 - 0.15, u0 + w + 0.15, 0.0, std::max(depth, w + 0.2)));
       if (leaf && room == leafRoom) {
         const double l0 = hingeLow ? u0 - 0.05 : u0 + w + 0.01;
@@ -197,7 +210,8 @@ class Builder {
     double a0;
     for (int i = 0; i < shelves; ++i)
       for (int t = 0; t < 12; ++t)
-        if (wallSpot(room, 1.0, s, a0, true) && place(room, {shelf(rng_, wallFrame(r, s), a0, m, r.ceilingHeightM)})) break;
+        if (wallSpot(room, 1.0, s, a0, true) && place(room, {shelf(rng_, wallFrame(r, s), a0, m, r.ceilingHeightM)}))
+          break;
     for (int i = 0; i < cabinets; ++i)
       for (int t = 0; t < 12; ++t)
         if (wallSpot(room, 1.2, s, a0, false) && place(room, {cabinet(rng_, wallFrame(r, s), a0, m)})) break;
@@ -438,8 +452,8 @@ void spine(Builder& b, const OfficeParams& p, RoomKind centralKind, double centr
       b.addDoor(central, ids[i], r.rect.lo.x(), r.rect.hi.x(), true, ids[i]);
       if (i > 0 && b.chance(0.25)) {
         const Room& q = b.plan.rooms[ids[i - 1]];
-        b.addDoor(ids[i - 1], ids[i], std::max(q.rect.lo.y(), r.rect.lo.y()), std::min(q.rect.hi.y(), r.rect.hi.y()), false,
-                  ids[i]);
+        b.addDoor(ids[i - 1], ids[i], std::max(q.rect.lo.y(), r.rect.lo.y()), std::min(q.rect.hi.y(), r.rect.hi.y()),
+                  false, ids[i]);
       }
     }
     for (std::size_t i = 0; i < ids.size(); ++i) {
@@ -494,14 +508,17 @@ FloorPlan generateFloorPlan(const OfficeParams& params, std::uint64_t seed, cons
     std::vector<SideSpec> north{{RoomKind::Conference, b.u(6.0, 9.0), b.u(5.0, 7.0)}}, south;
     const double ds = b.u(3.5, 5.0);
     for (int i = 1; i < n; ++i) {
-      if (i % 2 == 1) south.push_back(i == 1 ? SideSpec{RoomKind::Lounge, b.u(3.5, 5.0), ds} : office(ds));
-      else north.push_back(office(b.u(3.5, 5.5)));
+      if (i % 2 == 1)
+        south.push_back(i == 1 ? SideSpec{RoomKind::Lounge, b.u(3.5, 5.0), ds} : office(ds));
+      else
+        north.push_back(office(b.u(3.5, 5.5)));
     }
     spine(b, params, RoomKind::Corridor, b.u(1.6, 2.2), 0.0, north, south);
   } else if (params.preset == "open-plan") {
     std::vector<SideSpec> north;
     const double dn = b.u(3.5, 5.0);
-    for (int i = 0; i < n; ++i) north.push_back({i % 2 == 0 ? RoomKind::Conference : RoomKind::Office, b.u(3.5, 5.0), dn});
+    for (int i = 0; i < n; ++i)
+      north.push_back({i % 2 == 0 ? RoomKind::Conference : RoomKind::Office, b.u(3.5, 5.0), dn});
     spine(b, params, RoomKind::OpenPlan, b.u(8.0, 14.0), b.u(14.0, 22.0), north, {});
   } else {  // mixed
     std::vector<SideSpec> north, south{{RoomKind::OpenPlan, b.u(10.0, 16.0), b.u(8.0, 12.0)}};

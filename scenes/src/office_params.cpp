@@ -33,10 +33,13 @@ void OfficeParams::validate(const std::string& source, const std::string& keyPat
   if (rooms < 0 || rooms > 200) fail("rooms", "out of range", "0 (preset default) ... 200");
   if (!(furnitureDensity >= 0 && furnitureDensity <= 2)) fail("furniture_density", "out of range", "[0, 2]");
   // Each bound on its own first (so the message names the key that is off), then their order.
-  for (const auto& [name, v] : {std::pair<const char*, double>{"ceiling_min_m", ceilingMinM}, {"ceiling_max_m", ceilingMaxM}})
-    if (!(v >= 2.2 && v <= 6.0)) fail(name, "is " + formatNumber(v) + " m, out of range", "2.2 ... 6.0 m (doors are 2.1 m high)");
+  for (const auto& [name, v] :
+       {std::pair<const char*, double>{"ceiling_min_m", ceilingMinM}, {"ceiling_max_m", ceilingMaxM}})
+    if (!(v >= 2.2 && v <= 6.0))
+      fail(name, "is " + formatNumber(v) + " m, out of range", "2.2 ... 6.0 m (doors are 2.1 m high)");
   if (!(ceilingMinM <= ceilingMaxM))
-    fail("ceiling_min_m", "ceiling range [" + formatNumber(ceilingMinM) + ", " + formatNumber(ceilingMaxM) + "] m", "min <= max");
+    fail("ceiling_min_m", "ceiling range [" + formatNumber(ceilingMinM) + ", " + formatNumber(ceilingMaxM) + "] m",
+         "min <= max");
   if (!(wallThicknessM > 0 && wallThicknessM <= 0.5)) fail("wall_thickness_m", "out of range", "(0, 0.5] m");
   for (auto [name, v] : {std::pair{"jitter.absorption_relative", jitter.absorptionRelative},
                          std::pair{"jitter.scattering_absolute", jitter.scatteringAbsolute},

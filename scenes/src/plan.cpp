@@ -15,8 +15,8 @@ namespace {
 constexpr double kEps = 1e-9;
 
 // An axis-aligned rectangle [lo, hi] that is flat along one axis, as a quad facing `facing`.
-void addAxisQuad(Scene& scene, const Vec3& lo, const Vec3& hi, const Vec3& facing, std::uint16_t material,
-                 Label label, std::uint32_t object = 0) {
+void addAxisQuad(Scene& scene, const Vec3& lo, const Vec3& hi, const Vec3& facing, std::uint16_t material, Label label,
+                 std::uint32_t object = 0) {
   int flat = 0;
   for (int k = 1; k < 3; ++k)
     if (std::abs(hi[k] - lo[k]) < std::abs(hi[flat] - lo[flat])) flat = k;
@@ -28,23 +28,29 @@ void addAxisQuad(Scene& scene, const Vec3& lo, const Vec3& hi, const Vec3& facin
   c[j] = hi[j];
   d[j] = hi[j];
   // (b - a) x (d - a) points along +flat for the cyclic axis order (flat, i, j).
-  if (facing[flat] > 0) scene.addQuad(a, b, c, d, material, label, object);
-  else scene.addQuad(a, d, c, b, material, label, object);
+  if (facing[flat] > 0)
+    scene.addQuad(a, b, c, d, material, label, object);
+  else
+    scene.addQuad(a, d, c, b, material, label, object);
 }
 
 struct WallFrame {
-  double coord;   // the wall plane's x (west/east) or y (south/north)
+  double coord;  // the wall plane's x (west/east) or y (south/north)
   double uLo, uHi;
   Vec3 inward;
-  bool alongX;    // u is x
+  bool alongX;  // u is x
 };
 
 WallFrame wallFrame(const Room& r, Side s) {
   switch (s) {
-    case Side::South: return {r.rect.lo.y(), r.rect.lo.x(), r.rect.hi.x(), Vec3(0, 1, 0), true};
-    case Side::North: return {r.rect.hi.y(), r.rect.lo.x(), r.rect.hi.x(), Vec3(0, -1, 0), true};
-    case Side::West: return {r.rect.lo.x(), r.rect.lo.y(), r.rect.hi.y(), Vec3(1, 0, 0), false};
-    case Side::East: return {r.rect.hi.x(), r.rect.lo.y(), r.rect.hi.y(), Vec3(-1, 0, 0), false};
+    case Side::South:
+      return {r.rect.lo.y(), r.rect.lo.x(), r.rect.hi.x(), Vec3(0, 1, 0), true};
+    case Side::North:
+      return {r.rect.hi.y(), r.rect.lo.x(), r.rect.hi.x(), Vec3(0, -1, 0), true};
+    case Side::West:
+      return {r.rect.lo.x(), r.rect.lo.y(), r.rect.hi.y(), Vec3(1, 0, 0), false};
+    case Side::East:
+      return {r.rect.hi.x(), r.rect.lo.y(), r.rect.hi.y(), Vec3(-1, 0, 0), false};
   }
   return {};
 }
@@ -55,10 +61,14 @@ Vec3 wallPoint(const WallFrame& w, double u, double z) {
 
 const char* sideName(Side s) {
   switch (s) {
-    case Side::South: return "south";
-    case Side::North: return "north";
-    case Side::West: return "west";
-    case Side::East: return "east";
+    case Side::South:
+      return "south";
+    case Side::North:
+      return "north";
+    case Side::West:
+      return "west";
+    case Side::East:
+      return "east";
   }
   return "?";
 }
@@ -153,11 +163,16 @@ bool boxesOverlap(const Bounds3& a, const Bounds3& b) {
 
 const char* roomKindName(RoomKind kind) {
   switch (kind) {
-    case RoomKind::Office: return "office";
-    case RoomKind::Corridor: return "corridor";
-    case RoomKind::Conference: return "conference";
-    case RoomKind::OpenPlan: return "open-plan";
-    case RoomKind::Lounge: return "lounge";
+    case RoomKind::Office:
+      return "office";
+    case RoomKind::Corridor:
+      return "corridor";
+    case RoomKind::Conference:
+      return "conference";
+    case RoomKind::OpenPlan:
+      return "open-plan";
+    case RoomKind::Lounge:
+      return "lounge";
   }
   return "?";
 }
@@ -198,9 +213,7 @@ bool openingSides(const FloorPlan& plan, const Opening& o, Side& sideA, Side& si
 }
 
 void FloorPlan::validate(const std::string& file) const {
-  auto fail = [&](const std::string& field, const std::string& message) {
-    throw InputError(message, {file, field});
-  };
+  auto fail = [&](const std::string& field, const std::string& message) { throw InputError(message, {file, field}); };
   if (rooms.empty()) fail("rooms", "a plan needs at least one room");
   for (std::size_t i = 0; i < materials.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
@@ -212,7 +225,8 @@ void FloorPlan::validate(const std::string& file) const {
     const Room& r = rooms[i];
     const std::string f = "rooms[" + std::to_string(i) + "]";
     if (!(r.rect.width() >= 0.5 && r.rect.depth() >= 0.5)) fail(f, "room smaller than 0.5 m x 0.5 m");
-    if (!(r.ceilingHeightM >= 1.8 && r.ceilingHeightM <= 20.0)) fail(f + ".ceiling_height_m", "ceiling height outside [1.8, 20] m");
+    if (!(r.ceilingHeightM >= 1.8 && r.ceilingHeightM <= 20.0))
+      fail(f + ".ceiling_height_m", "ceiling height outside [1.8, 20] m");
     checkMaterial(f + ".wall", r.wallMaterial);
     checkMaterial(f + ".floor", r.floorMaterial);
     checkMaterial(f + ".ceiling", r.ceilingMaterial);
@@ -329,9 +343,11 @@ class PlanReader {
       Room room;
       const std::string kind = r.require<std::string>("kind");
       bool found = false;
-      for (RoomKind k : {RoomKind::Office, RoomKind::Corridor, RoomKind::Conference, RoomKind::OpenPlan, RoomKind::Lounge})
+      for (RoomKind k :
+           {RoomKind::Office, RoomKind::Corridor, RoomKind::Conference, RoomKind::OpenPlan, RoomKind::Lounge})
         if (kind == roomKindName(k)) room.kind = k, found = true;
-      if (!found) r.fail("kind", "unknown room kind '" + kind + "'", "office, corridor, conference, open-plan or lounge");
+      if (!found)
+        r.fail("kind", "unknown room kind '" + kind + "'", "office, corridor, conference, open-plan or lounge");
       const auto lo = vec(r, "lo", 2), hi = vec(r, "hi", 2);
       room.rect = {Vec2(lo[0], lo[1]), Vec2(hi[0], hi[1])};
       room.ceilingHeightM = ranged(r, "ceiling_height_m", 1.8, 20.0);
@@ -414,20 +430,23 @@ class PlanReader {
     if (v.size() != n) node.fail(key, "has " + std::to_string(v.size()) + " values", std::to_string(n) + " numbers");
     for (std::size_t i = 0; i < n; ++i)
       if (!(std::abs(v[i]) <= kMaxPlanCoordinateM))
-        node.fail(key, "element " + std::to_string(i) + " is " + formatNumber(v[i]),
-                  "coordinates in [-" + formatNumber(kMaxPlanCoordinateM) + ", " + formatNumber(kMaxPlanCoordinateM) + "] m");
+        node.fail(
+            key, "element " + std::to_string(i) + " is " + formatNumber(v[i]),
+            "coordinates in [-" + formatNumber(kMaxPlanCoordinateM) + ", " + formatNumber(kMaxPlanCoordinateM) + "] m");
     return v;
   }
   static double ranged(const ConfigNode& node, const std::string& key, double lo, double hi) {
     const double v = node.require<double>(key);
     if (!(v >= lo && v <= hi))
-      node.fail(key, "is " + formatNumber(v) + " m", "a value in [" + formatNumber(lo) + ", " + formatNumber(hi) + "] m");
+      node.fail(key, "is " + formatNumber(v) + " m",
+                "a value in [" + formatNumber(lo) + ", " + formatNumber(hi) + "] m");
     return v;
   }
   // The index of one of the rooms read so far (rooms come first in a plan).
   std::uint32_t room(const ConfigNode& node) const {
     const auto r = node.require<std::uint64_t>("room");
-    if (r >= plan_.rooms.size()) node.fail("room", "room index " + std::to_string(r) + " is not one of the plan's rooms", roomIndices());
+    if (r >= plan_.rooms.size())
+      node.fail("room", "room index " + std::to_string(r) + " is not one of the plan's rooms", roomIndices());
     return static_cast<std::uint32_t>(r);
   }
   std::string roomIndices() const { return "a room index in [0, " + std::to_string(plan_.rooms.size()) + ")"; }

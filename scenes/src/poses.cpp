@@ -10,9 +10,12 @@ namespace bv::scenes {
 PoseSamplerConfig PoseSamplerConfig::fromConfig(const ConfigNode& node) {
   PoseSamplerConfig c;
   const std::string mode = node.get("mode", "uniform");
-  if (mode == "uniform") c.mode = Mode::Uniform;
-  else if (mode == "trajectory") c.mode = Mode::Trajectory;
-  else node.fail("mode", "unknown mode '" + mode + "'", "uniform or trajectory");
+  if (mode == "uniform")
+    c.mode = Mode::Uniform;
+  else if (mode == "trajectory")
+    c.mode = Mode::Trajectory;
+  else
+    node.fail("mode", "unknown mode '" + mode + "'", "uniform or trajectory");
   c.count = node.get("count", c.count);
   c.headHeightM = node.get("head_height_m", c.headHeightM);
   c.clearanceRadiusM = node.get("clearance_radius_m", c.clearanceRadiusM);
@@ -73,7 +76,8 @@ bool PoseSampler::valid(const Vec2& xy, Vec3* head) const {
   const Vec3 h(xy.x(), xy.y(), f.floorZ + config_.headHeightM);
   const auto up = query_.closestHit(h, Vec3(0, 0, 1));
   if (!up || !up->frontFace) return false;  // open above, or inside a solid
-  if (query_.cylinderBlocked(xy, f.floorZ + config_.floorClearanceM, f.floorZ + config_.rigTopM, config_.clearanceRadiusM))
+  if (query_.cylinderBlocked(xy, f.floorZ + config_.floorClearanceM, f.floorZ + config_.rigTopM,
+                             config_.clearanceRadiusM))
     return false;
   if (head) *head = h;
   return true;
@@ -112,7 +116,8 @@ std::vector<RigPose> PoseSampler::sample(std::uint64_t seed) const {
   std::vector<RigPose> poses;
   if (b.empty()) throw InputError("scene has no geometry to place the rig on", {query_.scene().name});
   if (!hasFloor_)
-    throw InputError("a free-field scene (no floor to stand the rig on): give the pose", {query_.scene().name, "--pose", "x,y,z,yaw"});
+    throw InputError("a free-field scene (no floor to stand the rig on): give the pose",
+                     {query_.scene().name, "--pose", "x,y,z,yaw"});
   Rng rng = Rng::keyed(seed, 0x9053);
   auto uniformPose = [&](RigPose& pose) {
     for (int a = 0; a < config_.maxAttemptsPerPose; ++a) {
@@ -150,7 +155,8 @@ std::vector<RigPose> PoseSampler::sample(std::uint64_t seed) const {
     for (int k = 0; k <= 12 && !moved; ++k) {
       const double turn = (k == 0 ? 0.0 : degToRad(30.0) * ((k + 1) / 2)) * (k % 2 ? 1.0 : -1.0);
       const double y = std::remainder(yaw + turn, 2 * kPi);
-      const Vec2 xy(current.headWorld.x() + config_.stepM * std::cos(y), current.headWorld.y() + config_.stepM * std::sin(y));
+      const Vec2 xy(current.headWorld.x() + config_.stepM * std::cos(y),
+                    current.headWorld.y() + config_.stepM * std::sin(y));
       Vec3 head;
       // Steps must stay on (nearly) the same floor: a car does not climb onto furniture.
       if (valid(xy, &head) && std::abs(head.z() - current.headWorld.z()) < 0.05) {

@@ -18,18 +18,30 @@ using Rgb = std::array<unsigned char, 3>;
 
 Rgb labelColour(Label l) {
   switch (l) {
-    case Label::Desk: return {196, 150, 90};
-    case Label::Chair: return {70, 110, 170};
-    case Label::Shelf: return {140, 90, 50};
-    case Label::Cabinet: return {150, 150, 160};
-    case Label::Pillar: return {90, 90, 90};
-    case Label::Couch: return {120, 70, 140};
-    case Label::Monitor: return {30, 30, 30};
-    case Label::Plant: return {60, 150, 60};
-    case Label::Whiteboard: return {235, 235, 250};
-    case Label::Door: return {150, 90, 40};
-    case Label::Window: return {60, 140, 230};
-    default: return {180, 180, 180};
+    case Label::Desk:
+      return {196, 150, 90};
+    case Label::Chair:
+      return {70, 110, 170};
+    case Label::Shelf:
+      return {140, 90, 50};
+    case Label::Cabinet:
+      return {150, 150, 160};
+    case Label::Pillar:
+      return {90, 90, 90};
+    case Label::Couch:
+      return {120, 70, 140};
+    case Label::Monitor:
+      return {30, 30, 30};
+    case Label::Plant:
+      return {60, 150, 60};
+    case Label::Whiteboard:
+      return {235, 235, 250};
+    case Label::Door:
+      return {150, 90, 40};
+    case Label::Window:
+      return {60, 140, 230};
+    default:
+      return {180, 180, 180};
   }
 }
 
@@ -38,7 +50,9 @@ struct Canvas {
   Vec2 origin;  // world xy of pixel (0, height)
   double scale;
 
-  Vec2 toPixel(const Vec3& p) const { return {(p.x() - origin.x()) * scale, img.height - (p.y() - origin.y()) * scale}; }
+  Vec2 toPixel(const Vec3& p) const {
+    return {(p.x() - origin.x()) * scale, img.height - (p.y() - origin.y()) * scale};
+  }
   void set(int x, int y, const Rgb& c) {
     if (x < 0 || y < 0 || x >= img.width || y >= img.height) return;
     std::copy(c.begin(), c.end(), img.rgb.begin() + 3 * (static_cast<std::size_t>(y) * img.width + x));
@@ -116,8 +130,10 @@ Image renderPlan(const Scene& scene, const std::vector<RigPose>& poses, const Pr
     Vec2 p[3];
     double z;
     corners(t, p, &z);
-    if (l == Label::Floor && nz > 0.7) cv.triangle(p[0], p[1], p[2], {228, 228, 228});
-    else if (l != Label::Ceiling && l != Label::Wall && l != Label::Floor && nz > 0.7) tops.push_back({z, t});
+    if (l == Label::Floor && nz > 0.7)
+      cv.triangle(p[0], p[1], p[2], {228, 228, 228});
+    else if (l != Label::Ceiling && l != Label::Wall && l != Label::Floor && nz > 0.7)
+      tops.push_back({z, t});
   }
   std::sort(tops.begin(), tops.end());
   for (const auto& [z, t] : tops) {
@@ -170,9 +186,10 @@ void writePlanPng(const Image& plan, const std::string& title, const std::string
   const std::string img = f.rgbArray(plan.rgb, plan.width, plan.height);
   f << "set title " + plot::quoted(title) + "\nset xlabel 'x, east (m)'\nset ylabel 'y, north (m)'\nset size ratio -1\n"
     << "set xrange [" + plot::number(plan.originX) + ":" + plot::number(plan.originX + wM) + "]\n"
-    << "set yrange [" + plot::number(plan.originY) + ":" + plot::number(plan.originY + hM) + "]\nset grid front lc rgb '#b0b0b0'\n"
-    << "plot " + img + " dx=" + plot::number(m) + " dy=" + plot::number(m) + " origin=(" + plot::number(plan.originX + m / 2) + "," +
-           plot::number(plan.originY + m / 2) + ") with rgbimage notitle\n";
+    << "set yrange [" + plot::number(plan.originY) + ":" + plot::number(plan.originY + hM) +
+           "]\nset grid front lc rgb '#b0b0b0'\n"
+    << "plot " + img + " dx=" + plot::number(m) + " dy=" + plot::number(m) + " origin=(" +
+           plot::number(plan.originX + m / 2) + "," + plot::number(plan.originY + m / 2) + ") with rgbimage notitle\n";
   f.writePng(path);
 }
 

@@ -124,10 +124,10 @@ std::uint32_t SceneQuery::build(std::uint32_t begin, std::uint32_t end, std::vec
   if (e.y() > e[axis]) axis = 1;
   if (e.z() > e[axis]) axis = 2;
   const std::uint32_t mid = begin + (end - begin) / 2;
-  std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-                   [&](std::uint32_t a, std::uint32_t b) {
-                     return centroids[a][axis] < centroids[b][axis] || (centroids[a][axis] == centroids[b][axis] && a < b);
-                   });
+  std::nth_element(
+      order_.begin() + begin, order_.begin() + mid, order_.begin() + end, [&](std::uint32_t a, std::uint32_t b) {
+        return centroids[a][axis] < centroids[b][axis] || (centroids[a][axis] == centroids[b][axis] && a < b);
+      });
   build(begin, mid, centroids, boxes);
   const std::uint32_t right = build(mid, end, centroids, boxes);
   nodes_[index].first = right;
@@ -194,9 +194,8 @@ std::vector<RayHit> SceneQuery::verticalHits(const Vec2& xy) const {
       if (h > 0) hits.push_back({h, t, (b - a).cross(c - a).z() > 0.0});
     }
   }
-  std::sort(hits.begin(), hits.end(), [](const RayHit& a, const RayHit& b) {
-    return a.t < b.t || (a.t == b.t && a.triangle < b.triangle);
-  });
+  std::sort(hits.begin(), hits.end(),
+            [](const RayHit& a, const RayHit& b) { return a.t < b.t || (a.t == b.t && a.triangle < b.triangle); });
   return hits;
 }
 

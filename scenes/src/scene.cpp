@@ -10,8 +10,8 @@ namespace bv::scenes {
 namespace {
 
 constexpr std::array<const char*, static_cast<std::size_t>(Label::kCount)> kLabelNames = {
-    "other", "wall", "floor", "ceiling", "door", "window", "desk", "chair",
-    "shelf", "cabinet", "pillar", "couch", "monitor", "plant", "whiteboard"};
+    "other", "wall",    "floor",  "ceiling", "door",    "window", "desk",      "chair",
+    "shelf", "cabinet", "pillar", "couch",   "monitor", "plant",  "whiteboard"};
 
 }  // namespace
 
@@ -116,8 +116,10 @@ void addBox(Scene& scene, const Vec3& lo, const Vec3& hi, std::uint16_t material
     const int* q = faces[f];
     Label faceLabel = label;
     if (label == Label::Wall && inwards) faceLabel = f == 0 ? Label::Floor : f == 1 ? Label::Ceiling : Label::Wall;
-    if (inwards) scene.addQuad(p[q[0]], p[q[3]], p[q[2]], p[q[1]], material, faceLabel, object);
-    else scene.addQuad(p[q[0]], p[q[1]], p[q[2]], p[q[3]], material, faceLabel, object);
+    if (inwards)
+      scene.addQuad(p[q[0]], p[q[3]], p[q[2]], p[q[1]], material, faceLabel, object);
+    else
+      scene.addQuad(p[q[0]], p[q[1]], p[q[2]], p[q[3]], material, faceLabel, object);
   }
 }
 

@@ -6,6 +6,7 @@
 #include <unordered_map>
 
 #include "bv/core/error.h"
+
 #include "propagation_detail.h"
 
 namespace bv::sim {
@@ -38,14 +39,16 @@ void refuseTransmission(const scenes::Scene& scene) {
   for (const scenes::Material& m : scene.materials)
     for (int b = 0; b < scenes::kNumBands; ++b)
       if (m.transmission[b] != 0.0f)
-        throw InputError("material '" + m.name + "' transmits " + std::to_string(m.transmission[b]) + " of the energy in band " +
-                             std::to_string(b) + ": the renderer does not model transmission through surfaces",
+        throw InputError("material '" + m.name + "' transmits " + std::to_string(m.transmission[b]) +
+                             " of the energy in band " + std::to_string(b) +
+                             ": the renderer does not model transmission through surfaces",
                          {scene.name, "materials." + m.name + ".transmission", "0 in every band (an opaque surface)"});
 }
 
 // Coplanar triangles share one plane: quantised (normal, offset) cells, matched with a tolerance
 // across neighbouring cells so rounding at a cell border cannot split a wall.
-void groupIntoPlanes(const scenes::Scene& scene, std::vector<AcousticScene::Plane>& planes, std::vector<std::uint32_t>& planeOf) {
+void groupIntoPlanes(const scenes::Scene& scene, std::vector<AcousticScene::Plane>& planes,
+                     std::vector<std::uint32_t>& planeOf) {
   constexpr double kNormalTol = 1e-5, kOffsetTol = 1e-5;  // unit normal components; metres
   constexpr double kCell = 1e-3;
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells;
@@ -87,8 +90,9 @@ void groupIntoPlanes(const scenes::Scene& scene, std::vector<AcousticScene::Plan
 
 // Convex: every vertex on one side of every plane (stops at the first plane that is not); the
 // side the room lies on per plane, +1 / -1.
-bool convexSides(const scenes::Scene& scene, const std::vector<AcousticScene::Plane>& planes, std::vector<double>& innerSign) {
-  constexpr double kConvexTol = 1e-6;  // metres
+bool convexSides(const scenes::Scene& scene, const std::vector<AcousticScene::Plane>& planes,
+                 std::vector<double>& innerSign) {
+  constexpr double kConvexTol = 1e-6;                    // metres
   bool convex = !planes.empty() && planes.size() <= 64;  // the fast path scans every plane per ray
   innerSign.assign(planes.size(), 0.0);
   for (std::size_t p = 0; convex && p < planes.size(); ++p) {

@@ -4,7 +4,9 @@
 
 namespace bv::sim {
 
-double speedOfSound(double temperatureC) { return 331.3 * std::sqrt(1.0 + temperatureC / 273.15); }
+double speedOfSound(double temperatureC) {
+  return 331.3 * std::sqrt(1.0 + temperatureC / 273.15);
+}
 
 double airAbsorptionDbPerMetre(double frequencyHz, const AirState& air) {
   // ISO 9613-1, equations (1)-(5) and annex B (saturation vapour pressure).
@@ -15,8 +17,8 @@ double airAbsorptionDbPerMetre(double frequencyHz, const AirState& air) {
   const double pa = air.pressureKPa / kReferencePressureKPa;
   const double tr = temperatureK / kReferenceTemperatureK;
   const double c = -6.8346 * std::pow(kTriplePointK / temperatureK, 1.261) + 4.6151;
-  const double psat = std::pow(10.0, c);                 // saturation pressure / reference pressure
-  const double h = air.relativeHumidity * psat / pa;     // molar concentration of water vapour, %
+  const double psat = std::pow(10.0, c);              // saturation pressure / reference pressure
+  const double h = air.relativeHumidity * psat / pa;  // molar concentration of water vapour, %
   const double frO = pa * (24.0 + 4.04e4 * h * (0.02 + h) / (0.391 + h));
   const double frN = pa / std::sqrt(tr) * (9.0 + 280.0 * h * std::exp(-4.170 * (std::pow(tr, -1.0 / 3.0) - 1.0)));
   const double f2 = frequencyHz * frequencyHz;

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cstring>
 #include <cstdint>
+#include <cstring>
 #include <fstream>
 
 #include "bv/core/check.h"
@@ -102,10 +102,18 @@ void writeWav(const std::string& path, const AudioBuffer& audio, SampleFormat fo
   info.samplerate = audio.sampleRate;
   info.channels = audio.channelCount();
   switch (format) {
-    case SampleFormat::Float32: info.format = SF_FORMAT_WAV | SF_FORMAT_FLOAT; break;
-    case SampleFormat::Pcm32: info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_32; break;
-    case SampleFormat::Pcm24: info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_24; break;
-    case SampleFormat::Pcm16: info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_16; break;
+    case SampleFormat::Float32:
+      info.format = SF_FORMAT_WAV | SF_FORMAT_FLOAT;
+      break;
+    case SampleFormat::Pcm32:
+      info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_32;
+      break;
+    case SampleFormat::Pcm24:
+      info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_24;
+      break;
+    case SampleFormat::Pcm16:
+      info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_16;
+      break;
   }
   const std::size_t frames = audio.frameCount();
   std::vector<float> interleaved(frames * info.channels);
@@ -132,7 +140,9 @@ void writeWav(const std::string& path, const AudioBuffer& audio, SampleFormat fo
     if (wrote != static_cast<sf_count_t>(frames)) throw IoError("cannot write audio data: " + why, {path});
     errno = 0;
     if (file.close() != 0)
-      throw IoError(std::string("cannot write audio data: ") + (errno ? std::strerror(errno) : "closing the file failed"), {path});
+      throw IoError(
+          std::string("cannot write audio data: ") + (errno ? std::strerror(errno) : "closing the file failed"),
+          {path});
   }
   target.commit();
 }

@@ -17,8 +17,9 @@ void writeAudioPlotPng(const std::string& path, const AudioBuffer& audio, const 
 plot::Figure audioPlotFigure(const AudioBuffer& audio, const AudioPlotOptions& o) {
   BV_CHECK_GT(audio.channelCount(), 0);
   const int ears = audio.channelCount();
-  const std::size_t frames = o.maxSeconds > 0 ? std::min(audio.frameCount(), static_cast<std::size_t>(o.maxSeconds * audio.sampleRate))
-                                             : audio.frameCount();
+  const std::size_t frames =
+      o.maxSeconds > 0 ? std::min(audio.frameCount(), static_cast<std::size_t>(o.maxSeconds * audio.sampleRate))
+                       : audio.frameCount();
   BV_CHECK_GT(frames, 0u);
   const int w = std::max(16, o.width - 160);  // columns of the data (the margins take the rest)
   const double msPerFrame = 1000.0 / audio.sampleRate;
@@ -34,7 +35,8 @@ plot::Figure audioPlotFigure(const AudioBuffer& audio, const AudioPlotOptions& o
     for (int x = 0; x < w; ++x) {
       const std::size_t n0 = frames * x / w, n1 = std::max(n0 + 1, frames * (x + 1) / w);
       float lo = 0, hi = 0;
-      for (std::size_t n = n0; n < n1 && n < frames; ++n) lo = std::min(lo, audio.channels[e][n]), hi = std::max(hi, audio.channels[e][n]);
+      for (std::size_t n = n0; n < n1 && n < frames; ++n)
+        lo = std::min(lo, audio.channels[e][n]), hi = std::max(hi, audio.channels[e][n]);
       rows.push_back({(x + 0.5) * columnMs, lo, hi});
     }
     f << plot::dataBlock("wave" + std::to_string(e), rows);
@@ -71,17 +73,22 @@ plot::Figure audioPlotFigure(const AudioBuffer& audio, const AudioPlotOptions& o
   const double khzPerBin = audio.sampleRate / 1000.0 / n;
   const char* names[2] = {"left ear", "right ear"};
   const std::string xrange = "set xrange [0:" + plot::number(frames * msPerFrame) + "]\n";
-  f << "set multiplot layout " + std::to_string(2 * ears) + ",1 margins 0.08,0.86,0.06,0.96 spacing 0,0.1\n" << xrange
-    << "set grid\nset ylabel 'amplitude'\nset yrange [" + plot::number(-1.05 * peak) + ":" + plot::number(1.05 * peak) + "]\n";
+  f << "set multiplot layout " + std::to_string(2 * ears) + ",1 margins 0.08,0.86,0.06,0.96 spacing 0,0.1\n"
+    << xrange
+    << "set grid\nset ylabel 'amplitude'\nset yrange [" + plot::number(-1.05 * peak) + ":" + plot::number(1.05 * peak) +
+           "]\n";
   for (int e = 0; e < ears; ++e)
     f << "set title " + plot::quoted(std::string("Waveform, ") + (e < 2 ? names[e] : "channel")) + "\n"
       << (e == ears - 1 ? "set xlabel 'time (ms)'\n" : "unset xlabel\n")
-      << "plot $wave" + std::to_string(e) + " using 1:2:3 with filledcurves lc rgb " + (e == 0 ? "'#1f50c8'" : "'#c83228'") +
-             " notitle\n";
+      << "plot $wave" + std::to_string(e) + " using 1:2:3 with filledcurves lc rgb " +
+             (e == 0 ? "'#1f50c8'" : "'#c83228'") + " notitle\n";
   f << "unset grid\nset ylabel 'frequency (kHz)'\nset yrange [0:" + plot::number(audio.sampleRate / 2000.0) + "]\n"
-    << "set cbrange [" + plot::number(-o.rangeDb) + ":0]\nset cblabel 'dB re the loudest bin'\n" << plot::kMagmaPalette;
+    << "set cbrange [" + plot::number(-o.rangeDb) + ":0]\nset cblabel 'dB re the loudest bin'\n"
+    << plot::kMagmaPalette;
   for (int e = 0; e < ears; ++e)
-    f << "set title " + plot::quoted(std::string("Spectrogram, ") + (e < 2 ? names[e] : "channel") + " (" + std::to_string(n) + "-sample Hann)") +
+    f << "set title " +
+             plot::quoted(std::string("Spectrogram, ") + (e < 2 ? names[e] : "channel") + " (" + std::to_string(n) +
+                          "-sample Hann)") +
              "\n"
       << (e == ears - 1 ? "set xlabel 'time (ms)'\n" : "unset xlabel\n")
       << "plot " + images[e] + " dx=" + plot::number(columnMs) + " dy=" + plot::number(khzPerBin) + " origin=(" +

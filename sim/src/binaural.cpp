@@ -95,7 +95,11 @@ struct BinauralRenderer::Impl {
   struct Render;  // one render() call (below)
 
   Impl(const hrtf::HrirSet& h, const SynthesisConfig& s, const BinauralConfig& c)
-      : hrirs(&h), synthesis(s), config(c), bank(BandFilterBank::shared(s.sampleRate, s.filterLength)), delay(FractionalDelay::shared(s.sincHalfWidth)) {}
+      : hrirs(&h),
+        synthesis(s),
+        config(c),
+        bank(BandFilterBank::shared(s.sampleRate, s.filterLength)),
+        delay(FractionalDelay::shared(s.sincHalfWidth)) {}
 
   void addCluster(int measurement) {
     clusters.push_back(measurement);
@@ -154,7 +158,9 @@ struct BinauralRenderer::Impl {
     u /= m;
     v /= m;
     if (uOut) *uOut = u, *vOut = v;
-    auto index = [](double w) { return std::clamp(static_cast<int>(std::floor((w + 1.0) * 0.5 * kGrid)), 0, kGrid - 1); };
+    auto index = [](double w) {
+      return std::clamp(static_cast<int>(std::floor((w + 1.0) * 0.5 * kGrid)), 0, kGrid - 1);
+    };
     return (face * kGrid + index(u)) * kGrid + index(v);
   }
 
@@ -162,9 +168,12 @@ struct BinauralRenderer::Impl {
   static Vec3 cellPoint(int face, double u, double v) {
     const double sign = face % 2 ? -1.0 : 1.0;
     switch (face / 2) {
-      case 0: return Vec3(sign, u, v).normalized();
-      case 1: return Vec3(v, sign, u).normalized();
-      default: return Vec3(u, v, sign).normalized();
+      case 0:
+        return Vec3(sign, u, v).normalized();
+      case 1:
+        return Vec3(v, sign, u).normalized();
+      default:
+        return Vec3(u, v, sign).normalized();
     }
   }
 
@@ -187,7 +196,8 @@ struct BinauralRenderer::Impl {
           double r = 0.0;
           for (double tu : {0.0, 0.5, 1.0})
             for (double tv : {0.0, 0.5, 1.0})
-              r = std::max(r, std::acos(std::clamp(centre.dot(cellPoint(face, coord(iu, tu), coord(iv, tv))), -1.0, 1.0)));
+              r = std::max(r,
+                           std::acos(std::clamp(centre.dot(cellPoint(face, coord(iu, tu), coord(iv, tv))), -1.0, 1.0)));
           r *= 1.25;
           double nearest = 1e300;
           for (int k = 0; k < K; ++k) {
@@ -206,7 +216,8 @@ struct BinauralRenderer::Impl {
     if (!useGrid || !rigDirection.allFinite() || rigDirection.cwiseAbs().maxCoeff() == 0.0)
       return clusterOfBruteForce(rigDirection);
     const int c = cellOf(rigDirection);
-    return nearestAmong(rigDirection, cellClusters.data() + cellStart[c], static_cast<std::size_t>(cellStart[c + 1] - cellStart[c]));
+    return nearestAmong(rigDirection, cellClusters.data() + cellStart[c],
+                        static_cast<std::size_t>(cellStart[c + 1] - cellStart[c]));
   }
 
   const RealFft& fft(int size) const {
@@ -273,8 +284,15 @@ int BinauralRenderer::clusterMeasurement(const Vec3& rigDirection) const {
 // late part, its noise through each direction bin's HRIR pair.
 struct BinauralRenderer::Impl::Render {
   Render(const Impl& impl, const Propagation& propagation, const RigPose& rigPose, std::size_t frameCount)
-      : im(impl), hrirs(*impl.hrirs), arrivals(propagation.arrivals), late(propagation.late), pose(rigPose),
-        frames(frameCount), fs(impl.synthesis.sampleRate), W(impl.delay.halfWidth()), L(hrirs.length()),
+      : im(impl),
+        hrirs(*impl.hrirs),
+        arrivals(propagation.arrivals),
+        late(propagation.late),
+        pose(rigPose),
+        frames(frameCount),
+        fs(impl.synthesis.sampleRate),
+        W(impl.delay.halfWidth()),
+        L(hrirs.length()),
         latency(impl.bank.latency()),
         // Z buffers: index i holds time i - lead (samples after emission).
         lead(static_cast<std::size_t>(latency + W + hrtf::HrirSet::kAlignedOnset + 2)),
@@ -435,7 +453,8 @@ struct BinauralRenderer::Impl::Render {
         if (!any[b]) continue;
         segFft->forward(train[b].data(), spectrum.data());
         std::fill(train[b].begin(), train[b].begin() + static_cast<long>(segLength), 0.0f);
-        for (int e = 0; e < kEars; ++e) multiplyAdd(spectrum.data(), hrir[e].data(), sums[e * kBands + b].data(), segBins);
+        for (int e = 0; e < kEars; ++e)
+          multiplyAdd(spectrum.data(), hrir[e].data(), sums[e * kBands + b].data(), segBins);
         chunkHasBand[c][b] = true;
       }
     }
@@ -504,7 +523,8 @@ struct BinauralRenderer::Impl::Render {
 
   // One task of mix(): an ear's Z through the band filters, or a late bin's noise through them and
   // its HRIR pair.
-  void spectraOf(std::size_t task, std::uint64_t seed, std::array<std::vector<std::complex<float>>, kEars>& result) const {
+  void spectraOf(std::size_t task, std::uint64_t seed,
+                 std::array<std::vector<std::complex<float>>, kEars>& result) const {
     const std::size_t bins = static_cast<std::size_t>(renderFft->bins());
     std::vector<float> buffer(static_cast<std::size_t>(renderSize), 0.0f);
     std::vector<std::complex<float>> x(bins), sum(bins, 0.0f);
@@ -529,7 +549,8 @@ struct BinauralRenderer::Impl::Render {
     const int d = lateBins[task - kEars];
     BandTrains trains(im.bank, im.delay, frames);
     trains.addLate(late, d, seed);
-    BV_CHECK(trains.lead() <= lead && trains.train(0).size() - trains.lead() + lead <= static_cast<std::size_t>(renderSize));
+    BV_CHECK(trains.lead() <= lead &&
+             trains.train(0).size() - trains.lead() + lead <= static_cast<std::size_t>(renderSize));
     for (int b = 0; b < kBands; ++b) {
       const std::vector<float>& t = trains.train(b);
       if (std::all_of(t.begin(), t.end(), [](float v) { return v == 0.0f; })) continue;

@@ -65,7 +65,7 @@ CameraConfig parseCamera(const ConfigNode& node) {
   m.holeFraction = s.get("hole_fraction", m.holeFraction);
   m.holeRadiusFraction = s.get("hole_radius_fraction", m.holeRadiusFraction);
   for (const auto& [key, v] : {std::pair<const char*, double>{"invalid_left_fraction", m.invalidLeftFraction},
-                                {"invalid_right_fraction", m.invalidRightFraction}})
+                               {"invalid_right_fraction", m.invalidRightFraction}})
     if (!(v >= 0 && v <= 0.5)) s.fail(key, "out of range", "0 ... 0.5 of the width");
   if (!(m.holeFraction >= 0 && m.holeFraction <= 0.9)) s.fail("hole_fraction", "out of range", "0 ... 0.9");
   if (!(m.holeRadiusFraction > 0 && m.holeRadiusFraction <= 0.5))
@@ -77,7 +77,8 @@ CameraConfig parseCamera(const ConfigNode& node) {
   if (!(m.edgeRelativeJump > 0 && m.edgeRelativeJump <= 100))
     s.fail("edge_relative_jump", "is " + std::to_string(m.edgeRelativeJump) + ", out of range", "(0, 100]");
   if (!(m.noiseCoefficientPerM >= 0 && m.noiseCoefficientPerM <= 1))
-    s.fail("noise_coefficient_per_m", "is " + std::to_string(m.noiseCoefficientPerM) + ", out of range", "0 ... 1 per metre");
+    s.fail("noise_coefficient_per_m", "is " + std::to_string(m.noiseCoefficientPerM) + ", out of range",
+           "0 ... 1 per metre");
   return c;
 }
 
@@ -95,8 +96,8 @@ std::uint8_t encodeSrgbDirect(double linear) {
 // double in [0, 1] that encodes to k or more, found by bisection over the bit patterns of
 // non-negative doubles (ordered as their values); the code of x is the largest k with
 // lowest[k] <= x. The formula is checked to keep one code for 64 ulps on each side of every
-// boundary, so the table and the formula agree wherever the formula is monotone. A uniform grid over [0, 1] gives the code at the grid point
-// below x; a step or two up the boundaries finishes it.
+// boundary, so the table and the formula agree wherever the formula is monotone. A uniform grid over [0, 1] gives the
+// code at the grid point below x; a step or two up the boundaries finishes it.
 std::uint8_t encodeSrgb(double linear) {
   constexpr int kGrid = 4096;
   struct Tables {
@@ -117,8 +118,10 @@ std::uint8_t encodeSrgb(double linear) {
       std::uint64_t lo = 0, hi = oneBits;  // encode(value(hi)) >= k
       while (lo < hi) {
         const std::uint64_t mid = lo + (hi - lo) / 2;
-        if (encodeSrgbDirect(value(mid)) >= k) hi = mid;
-        else lo = mid + 1;
+        if (encodeSrgbDirect(value(mid)) >= k)
+          hi = mid;
+        else
+          lo = mid + 1;
       }
       t.lowest[k] = value(lo);
       // The formula does not step back near the boundary (pow is not correctly rounded).
@@ -137,7 +140,6 @@ std::uint8_t encodeSrgb(double linear) {
   return static_cast<std::uint8_t>(code);
 }
 
-
 namespace {
 
 // The camera's frame in the world: its centre and the directions of its axes.
@@ -146,11 +148,12 @@ struct CameraFrame {
   double tanH, tanV;
 };
 
-// Row `row`'s pixels: their sub-pixel rays traced as one batch, as coherent packets (2.7x faster
-// than incoherent rays on the default frame, same hits: bv_bench_sim); per pixel the depth (the
+// Row `row`'s pixels: their sub-pixel rays traced as one batch, as coherent packets (faster than
+// incoherent rays for the same hits; bv_bench_sim measures the ratio); per pixel the depth (the
 // nearest surface, or the mean where the sub-pixels agree within 2 %), the head-light shade and
 // the nearest hit's incidence cosine.
-void traceRow(const CameraRequest& request, const CameraFrame& f, int row, CameraImages& out, std::vector<float>& cosIncidence) {
+void traceRow(const CameraRequest& request, const CameraFrame& f, int row, CameraImages& out,
+              std::vector<float>& cosIncidence) {
   const CameraConfig& cam = request.camera;
   const scenes::Scene& scene = request.tracer->scene();
   const int w = cam.width, h = cam.height, s = cam.supersample;
@@ -253,7 +256,8 @@ void senseBandsAndHoles(const CameraRequest& request, CameraImages& out) {
   const auto discs = static_cast<int>(std::lround(-std::log(1.0 - m.holeFraction) * area / (kPi * radius * radius)));
   for (int i = 0; i < discs; ++i) {
     const double cx = -radius + rng.uniform() * (w + 2 * radius), cy = -radius + rng.uniform() * (h + 2 * radius);
-    for (int row = std::max(0, int(std::floor(cy - radius))); row <= std::min(h - 1, int(std::ceil(cy + radius))); ++row)
+    for (int row = std::max(0, int(std::floor(cy - radius))); row <= std::min(h - 1, int(std::ceil(cy + radius)));
+         ++row)
       for (int c = std::max(0, int(std::floor(cx - radius))); c <= std::min(w - 1, int(std::ceil(cx + radius))); ++c)
         if ((c + 0.5 - cx) * (c + 0.5 - cx) + (row + 0.5 - cy) * (row + 0.5 - cy) <= radius * radius)
           out.depthM[static_cast<std::size_t>(row) * w + c] = 0;

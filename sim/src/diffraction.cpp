@@ -161,7 +161,8 @@ std::vector<EdgeResponseBin> edgeResponse(const Wedge& wedge, const Vec3& source
   std::vector<EdgeResponseBin> bins;
   const Wedge::Cylindrical s = wedge.cylindrical(source), r = wedge.cylindrical(receiver);
   constexpr double kOnEdge = 1e-6, kAngleTol = 1e-9;
-  if (!(s.r > kOnEdge && r.r > kOnEdge) || s.theta > wedge.exteriorAngle + kAngleTol || r.theta > wedge.exteriorAngle + kAngleTol)
+  if (!(s.r > kOnEdge && r.r > kOnEdge) || s.theta > wedge.exteriorAngle + kAngleTol ||
+      r.theta > wedge.exteriorAngle + kAngleTol)
     return bins;
   const EdgeIntegral e(s, r, wedge.exteriorAngle);
   const double L = wedge.length, dt = config.binSeconds;

@@ -17,7 +17,7 @@ namespace {
 constexpr int kMaxVisibilityPieces = 8;
 constexpr double kVisibilityStep = 0.25;  // metres
 // The points tested stand this far off the edge, along the wedge's bisector, in the air.
-constexpr double kEdgeStandOff = 1e-3;    // metres
+constexpr double kEdgeStandOff = 1e-3;  // metres
 
 Arrivals wedgeArrivals(const Context& ctx, const Wedge& w, std::uint64_t& rays) {
   const Vec3& s = ctx.source->positionWorld;
@@ -71,14 +71,16 @@ Arrivals diffractedArrivals(const Context& ctx, PropagationStats& stats) {
   const std::vector<Wedge>& wedges = ctx.scene->wedges();
   std::vector<Arrivals> per(wedges.size());
   std::vector<std::uint64_t> rays(wedges.size(), 0);
-  tbb::parallel_for(std::size_t{0}, wedges.size(), [&](std::size_t i) { per[i] = wedgeArrivals(ctx, wedges[i], rays[i]); });
+  tbb::parallel_for(std::size_t{0}, wedges.size(),
+                    [&](std::size_t i) { per[i] = wedgeArrivals(ctx, wedges[i], rays[i]); });
   Arrivals all;
   for (std::size_t i = 0; i < wedges.size(); ++i) {
     stats.diffractionRays += rays[i];
     if (!per[i].empty()) ++stats.diffractingEdges;
     all.insert(all.end(), per[i].begin(), per[i].end());
   }
-  std::stable_sort(all.begin(), all.end(), [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
+  std::stable_sort(all.begin(), all.end(),
+                   [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
   return all;
 }
 

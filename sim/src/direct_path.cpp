@@ -11,7 +11,9 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 // The ear on the head sphere: left +y, right -y (rig frame, head centre at the origin).
-Vec3 earPosition(const Rig& rig, int ear) { return Vec3(0.0, ear == 0 ? rig.headRadiusM : -rig.headRadiusM, 0.0); }
+Vec3 earPosition(const Rig& rig, int ear) {
+  return Vec3(0.0, ear == 0 ? rig.headRadiusM : -rig.headRadiusM, 0.0);
+}
 
 }  // namespace
 

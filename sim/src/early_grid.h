@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "bv/core/rng.h"
+
 #include "propagation_detail.h"
 
 namespace bv::sim::detail {
@@ -14,7 +15,9 @@ namespace bv::sim::detail {
 class EarlyGrid {
  public:
   EarlyGrid(double binSeconds, int directionCells, double splitSeconds)
-      : bin_(binSeconds), m_(directionCells), directions_(6ull * directionCells * directionCells),
+      : bin_(binSeconds),
+        m_(directionCells),
+        directions_(6ull * directionCells * directionCells),
         index_((static_cast<std::size_t>(splitSeconds / binSeconds) + 1) * directions_, 0) {}
 
   // Arrivals are added in their order (so are the sums, bit for bit). The index and the cells
@@ -83,7 +86,8 @@ class EarlyGrid {
     for (const Arrival& a : out) sorted[next[timeBin(a.delaySeconds)]++] = a;
     for (std::size_t b = 0; b < bins; ++b)
       if (start[b + 1] - start[b] > 1)
-        std::stable_sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[b]), sorted.begin() + static_cast<std::ptrdiff_t>(start[b + 1]),
+        std::stable_sort(sorted.begin() + static_cast<std::ptrdiff_t>(start[b]),
+                         sorted.begin() + static_cast<std::ptrdiff_t>(start[b + 1]),
                          [](const Arrival& x, const Arrival& y) { return x.delaySeconds < y.delaySeconds; });
     return sorted;
   }

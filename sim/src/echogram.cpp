@@ -1,6 +1,5 @@
 #include "bv/sim/echogram.h"
 
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -17,10 +16,14 @@ constexpr int kBands = scenes::kNumBands;
 
 const char* kindName(ArrivalKind k) {
   switch (k) {
-    case ArrivalKind::Direct: return "direct";
-    case ArrivalKind::Specular: return "specular";
-    case ArrivalKind::Diffuse: return "diffuse";
-    case ArrivalKind::Diffracted: return "diffracted";
+    case ArrivalKind::Direct:
+      return "direct";
+    case ArrivalKind::Specular:
+      return "specular";
+    case ArrivalKind::Diffuse:
+      return "diffuse";
+    case ArrivalKind::Diffracted:
+      return "diffracted";
   }
   return "?";
 }
@@ -34,8 +37,8 @@ void writeArrivalsCsv(const std::string& path, const Propagation& p, int sampleR
   char line[512];
   for (const Arrival& a : p.arrivals) {
     int n = std::snprintf(line, sizeof line, "%s,%d,%.12g,%.6f,%g,%.9g,%.9g,%.9g", kindName(a.kind), a.order,
-                          a.delaySeconds, a.delaySeconds * sampleRate, static_cast<double>(a.sign), a.directionWorld.x(),
-                          a.directionWorld.y(), a.directionWorld.z());
+                          a.delaySeconds, a.delaySeconds * sampleRate, static_cast<double>(a.sign),
+                          a.directionWorld.x(), a.directionWorld.y(), a.directionWorld.z());
     out.append(line, static_cast<std::size_t>(n));
     for (float e : a.energy) {
       n = std::snprintf(line, sizeof line, ",%.9g", static_cast<double>(e));
@@ -46,8 +49,7 @@ void writeArrivalsCsv(const std::string& path, const Propagation& p, int sampleR
   writeFileAtomic(path, out);
 }
 
-void writeEchogramPng(const std::string& path, const Propagation& p, double durationSeconds,
-                      const EchogramOptions& o) {
+void writeEchogramPng(const std::string& path, const Propagation& p, double durationSeconds, const EchogramOptions& o) {
   echogramFigure(p, durationSeconds, o).writePng(path);
 }
 
@@ -88,7 +90,8 @@ plot::Figure echogramFigure(const Propagation& p, double durationSeconds, const 
     bins.push_back({1000 * (x + 0.5) * o.binSeconds, dbRe(e)});
   }
   for (const Arrival& a : p.arrivals) {
-    if (a.kind == ArrivalKind::Diffuse || a.kind == ArrivalKind::Diffracted || a.delaySeconds >= durationSeconds) continue;
+    if (a.kind == ArrivalKind::Diffuse || a.kind == ArrivalKind::Diffracted || a.delaySeconds >= durationSeconds)
+      continue;
     double e = 0;
     for (int b = 0; b < kBands; ++b) e += a.energy[b] / kBands;
     (a.kind == ArrivalKind::Direct ? direct : specular).push_back({1000 * a.delaySeconds, dbRe(e)});
@@ -99,12 +102,14 @@ plot::Figure echogramFigure(const Propagation& p, double durationSeconds, const 
   // Bottom: energy per octave band and bin (rows: bands, 125 Hz at the bottom).
   std::vector<float> image(static_cast<std::size_t>(width) * kBands);
   for (int b = 0; b < kBands; ++b)
-    for (int x = 0; x < width; ++x) image[static_cast<std::size_t>(b) * width + x] = static_cast<float>(dbRe(energy[x][b]));
+    for (int x = 0; x < width; ++x)
+      image[static_cast<std::size_t>(b) * width + x] = static_cast<float>(dbRe(energy[x][b]));
   const std::string img = f.floatArray(image, width, kBands);
   const double binMs = 1000 * o.binSeconds, endMs = 1000 * durationSeconds;
   f << plot::dataBlock("bins", bins) << plot::dataBlock("direct", direct) << plot::dataBlock("specular", specular)
     << "set multiplot layout 2,1 margins 0.08,0.88,0.08,0.95 spacing 0,0.1\n"
-    << "set title 'Echogram: energy per " + plot::number(binMs) + " ms bin, mean over the octave bands (re the loudest bin)'\n"
+    << "set title 'Echogram: energy per " + plot::number(binMs) +
+           " ms bin, mean over the octave bands (re the loudest bin)'\n"
     << "set xlabel 'time after emission (ms)'\nset ylabel 'energy (dB)'\nset grid\nset key top right\n"
     << "set xrange [0:" + plot::number(endMs) + "]\nset yrange [" + plot::number(floorDb) + ":3]\n"
     << "plot $bins using 1:2 with steps lw 1 lc rgb '#505050' title 'all arrivals and the late field', "
@@ -114,7 +119,8 @@ plot::Figure echogramFigure(const Propagation& p, double durationSeconds, const 
     << "set ytics ('125 Hz' 0, '250' 1, '500' 2, '1 k' 3, '2 k' 4, '4 k' 5, '8 k' 6, '16 kHz' 7)\n"
     << "set yrange [-0.5:7.5]\nset cbrange [" + plot::number(floorDb) + ":0]\nset cblabel 'dB re the loudest bin'\n"
     << plot::kMagmaPalette
-    << "plot " + img + " dx=" + plot::number(binMs) + " dy=1 origin=(" + plot::number(binMs / 2) + ",0) with image notitle\n"
+    << "plot " + img + " dx=" + plot::number(binMs) + " dy=1 origin=(" + plot::number(binMs / 2) +
+           ",0) with image notitle\n"
     << "unset multiplot\n";
   return f;
 }

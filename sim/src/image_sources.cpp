@@ -28,7 +28,8 @@ bool insideTriangle(const scenes::Scene& scene, std::uint32_t t, const Vec3& p) 
 
 // Each plane sequence once, sorted (equal sequences are the same validated path).
 void uniqueBySequence(std::vector<SpecularPath>& paths) {
-  std::sort(paths.begin(), paths.end(), [](const SpecularPath& a, const SpecularPath& b) { return a.sequence < b.sequence; });
+  std::sort(paths.begin(), paths.end(),
+            [](const SpecularPath& a, const SpecularPath& b) { return a.sequence < b.sequence; });
   paths.erase(std::unique(paths.begin(), paths.end(),
                           [](const SpecularPath& a, const SpecularPath& b) { return a.sequence == b.sequence; }),
               paths.end());
@@ -63,7 +64,8 @@ bool validateSpecular(const Context& ctx, const PlaneSequence& seq, SpecularPath
       // duplicates are merged by image position).
       if (j == seq.order) return false;  // the receiver on a reflecting plane
       double side = 0;
-      for (int i = j; i < seq.order && std::abs(side) < kSurfaceEps; ++i) side = plane.normal.dot(points[i]) - plane.offset;
+      for (int i = j; i < seq.order && std::abs(side) < kSurfaceEps; ++i)
+        side = plane.normal.dot(points[i]) - plane.offset;
       if (std::abs(side) < kSurfaceEps) side = plane.normal.dot(ctx.receiver) - plane.offset;
       if (!(side * st < 0.0)) return false;
       p = x;

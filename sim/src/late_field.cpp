@@ -63,7 +63,8 @@ void smoothLateField(LateField& late, double fraction) {
       // |d h| <= 20: a window spanning at most e^40 in level.
       const double d = left > 0 && right > 0 ? std::clamp(std::log(left / right) / (hd + 1), -20.0 / h, 20.0 / h) : 0.0;
       // sum_{k=-h..h} exp(-d k) = exp(d h) (1 - exp(-d (2h + 1))) / (1 - exp(-d)).
-      const double weight = std::abs(d) < 1e-12 ? 2.0 * h + 1.0 : std::exp(d * h) * (std::expm1(-d * (2.0 * h + 1.0)) / std::expm1(-d));
+      const double weight =
+          std::abs(d) < 1e-12 ? 2.0 * h + 1.0 : std::exp(d * h) * (std::expm1(-d * (2.0 * h + 1.0)) / std::expm1(-d));
       for (int dir = 0; dir < D; ++dir) {
         double sum = 0;
         for (int k = -h; k <= h; ++k) sum += rawAt(i + k, dir, b);

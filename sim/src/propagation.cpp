@@ -61,8 +61,9 @@ void validate(const PropagationConfig& c) {
   within("early_bin_s", c.earlyBinSeconds, 0.0, 0.01, "0 (every early arrival kept) ... 0.01 s");
   if (c.earlyDirectionCells < 1 || c.earlyDirectionCells > 64) fail("early_direction_cells", "1 ... 64");
   // The grid's cells bound its memory (4 bytes of index each, 100 bytes where occupied): at most 1e7.
-  if (c.earlyBinSeconds > 0 &&
-      std::min(c.splitTimeSeconds, c.durationSeconds) / c.earlyBinSeconds * 6.0 * c.earlyDirectionCells * c.earlyDirectionCells > 1e7)
+  if (c.earlyBinSeconds > 0 && std::min(c.splitTimeSeconds, c.durationSeconds) / c.earlyBinSeconds * 6.0 *
+                                       c.earlyDirectionCells * c.earlyDirectionCells >
+                                   1e7)
     fail("early_bin_s", "min(split_time_s, duration_s) / early_bin_s x 6 early_direction_cells^2 at most 1e7 cells");
   // A sphere around the head: it shrinks to the nearest surface anyway; 2 m is past any rig.
   if (!(c.receiverRadiusMetres > 0)) fail("receiver_radius_m", "> 0");
@@ -135,7 +136,8 @@ void setUp(CallState& call, const AcousticScene& scene, const Source& source, co
   ctx.secondarySources = config.lateEstimator == PropagationConfig::LateEstimator::SecondarySources;
   if (config.weightWindow) ctx.window = &call.window.emplace(config.durationSeconds);
   if (ctx.secondarySources) ctx.calibration = &call.calibration.emplace(config.durationSeconds);
-  ctx.convexInside = scene.insideConvex(source.positionWorld, kSurfaceEps) && scene.insideConvex(receiverWorld, kSurfaceEps);
+  ctx.convexInside =
+      scene.insideConvex(source.positionWorld, kSurfaceEps) && scene.insideConvex(receiverWorld, kSurfaceEps);
   if (config.airAbsorption) {
     const scenes::BandArray m = airAbsorptionPerMetre(config.air);
     for (int b = 0; b < kBands; ++b) ctx.air[b] = m[b];
@@ -147,7 +149,8 @@ void setUp(CallState& call, const AcousticScene& scene, const Source& source, co
   ctx.lateShape = &result.late;
   // The sphere stays in free air: a part behind a surface would see no rays and bias the
   // fluence estimate low by the volume it loses.
-  ctx.receiverRadius = std::max(kMinReceiverRadius, scene.tracer().nearestSurfaceDistance(receiverWorld, config.receiverRadiusMetres));
+  ctx.receiverRadius =
+      std::max(kMinReceiverRadius, scene.tracer().nearestSurfaceDistance(receiverWorld, config.receiverRadiusMetres));
   ctx.receiverVolume = 4.0 / 3.0 * kPi * std::pow(ctx.receiverRadius, 3);
   result.stats.receiverRadiusMetres = ctx.receiverRadius;
   call.materials = materialTerms(scene.scene());
@@ -161,7 +164,8 @@ void addDirect(const Context& ctx, Arrivals& arrivals) {
   const Source& source = *ctx.source;
   const Vec3 d = ctx.receiver - source.positionWorld;
   const double r = d.norm();
-  if (!(r > 0 && r / ctx.c < ctx.config->durationSeconds && segmentClear(ctx, source.positionWorld, ctx.receiver))) return;
+  if (!(r > 0 && r / ctx.c < ctx.config->durationSeconds && segmentClear(ctx, source.positionWorld, ctx.receiver)))
+    return;
   Arrival a;
   a.delaySeconds = r / ctx.c;
   const double g = source.directivity.energyGain(source.forwardWorld, d / r);
@@ -199,8 +203,13 @@ class Threads {
 // groups of batches, and the in-order work overlaps the tracing.
 class RayBatches {
  public:
-  RayBatches(const Context& ctx, LateField& late, EarlyGrid* grid, SecondaryCalibration* calibration, WeightWindow* window)
-      : ctx_(ctx), late_(late), grid_(grid), calibration_(calibration), window_(window),
+  RayBatches(const Context& ctx, LateField& late, EarlyGrid* grid, SecondaryCalibration* calibration,
+             WeightWindow* window)
+      : ctx_(ctx),
+        late_(late),
+        grid_(grid),
+        calibration_(calibration),
+        window_(window),
         batchSize_(static_cast<std::uint64_t>(ctx.config->batchRays)),
         batches_(static_cast<std::size_t>((ctx.config->rays + batchSize_ - 1) / batchSize_)) {}
 
@@ -235,22 +244,21 @@ class RayBatches {
     tallyBuffers_.assign(live, {});
     std::size_t next = first;
     tbb::parallel_pipeline(
-        live,
-        tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
-                                            [&](tbb::flow_control& control) -> std::size_t {
-                                              if (next == last) {
-                                                control.stop();
-                                                return 0;
-                                              }
-                                              return next++;
-                                            }) &
-            tbb::make_filter<std::size_t, std::size_t>(tbb::filter_mode::parallel,
-                                                       [&](std::size_t i) {
-                                                         traceOne(i, i % live, pilot);
-                                                         return i;
-                                                       }) &
-            tbb::make_filter<std::size_t, void>(tbb::filter_mode::serial_in_order,
-                                                [&](std::size_t i) { reduceOne(i, i % live, pilot); }));
+        live, tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
+                                                  [&](tbb::flow_control& control) -> std::size_t {
+                                                    if (next == last) {
+                                                      control.stop();
+                                                      return 0;
+                                                    }
+                                                    return next++;
+                                                  }) &
+                  tbb::make_filter<std::size_t, std::size_t>(tbb::filter_mode::parallel,
+                                                             [&](std::size_t i) {
+                                                               traceOne(i, i % live, pilot);
+                                                               return i;
+                                                             }) &
+                  tbb::make_filter<std::size_t, void>(tbb::filter_mode::serial_in_order,
+                                                      [&](std::size_t i) { reduceOne(i, i % live, pilot); }));
   }
 
   // The parallel stage: batch i traced into its slot's buffers.
@@ -336,13 +344,15 @@ Arrivals distinctSpecularArrivals(std::vector<SpecularPath> specular, const Cont
     arrivals.push_back(specular[i].arrival);
     ++stats.specularPaths;
   }
-  std::stable_sort(arrivals.begin(), arrivals.end(), [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
+  std::stable_sort(arrivals.begin(), arrivals.end(),
+                   [](const Arrival& a, const Arrival& b) { return a.delaySeconds < b.delaySeconds; });
   return arrivals;
 }
 
 // The secondary sources' level, per band and time, calibrated to the sphere's: the late field and
 // the early statistical arrivals.
-void calibrateLevels(const SecondaryCalibration& calibration, LateField& late, const std::vector<Arrivals*>& statistical) {
+void calibrateLevels(const SecondaryCalibration& calibration, LateField& late,
+                     const std::vector<Arrivals*>& statistical) {
   for (int i = 0; i < late.binCount; ++i) {
     const double t = late.startSeconds + (i + 0.5) * late.binSeconds;
     for (int d = 0; d < LateField::kDirectionBins; ++d)
@@ -350,7 +360,8 @@ void calibrateLevels(const SecondaryCalibration& calibration, LateField& late, c
   }
   for (Arrivals* arrivals : statistical)
     for (Arrival& a : *arrivals)
-      for (int b = 0; b < kBands; ++b) a.energy[b] = static_cast<float>(a.energy[b] * calibration.factor(b, a.delaySeconds));
+      for (int b = 0; b < kBands; ++b)
+        a.energy[b] = static_cast<float>(a.energy[b] * calibration.factor(b, a.delaySeconds));
 }
 
 // Runs sorted by delay merged into one, stably over the runs' order. The merge is cut into pieces
@@ -408,7 +419,8 @@ Propagation propagate(const AcousticScene& scene, const Source& source, const Ve
   Threads threads(config.threads);
   std::optional<EarlyGrid> grid;
   if (config.earlyBinSeconds > 0)
-    grid.emplace(config.earlyBinSeconds, config.earlyDirectionCells, std::min(config.splitTimeSeconds, config.durationSeconds));
+    grid.emplace(config.earlyBinSeconds, config.earlyDirectionCells,
+                 std::min(config.splitTimeSeconds, config.durationSeconds));
   RayBatches rays(ctx, result.late, grid ? &*grid : nullptr, call.calibration ? &*call.calibration : nullptr,
                   call.window ? &*call.window : nullptr);
   std::vector<SpecularPath> specular;

@@ -11,6 +11,7 @@
 
 #include "bv/sim/diffraction.h"
 #include "bv/sim/propagation.h"
+
 #include "secondary_calibration.h"
 #include "weight_window.h"
 
@@ -77,7 +78,7 @@ struct MaterialTerms {
 struct BatchResult {
   Arrivals early;
   std::vector<SpecularPath> specular;
-  std::vector<double> late;  // LateField::energy layout
+  std::vector<double> late;     // LateField::energy layout
   std::vector<double> tallies;  // detail::SecondaryCalibration's, with secondary sources
   std::vector<double> pilot;    // detail::WeightWindow's, in the pilot batches
   PropagationStats stats;
@@ -91,7 +92,7 @@ struct AirTable {
   double step = 0.0, inverseStep = 0.0;  // metres, 1 / metres
   std::vector<Bands> attenuation;        // [k][b] = exp(-air_b k step)
 
-  static constexpr double kMaxExponent = 0.01;     // air_b x step, at most
+  static constexpr double kMaxExponent = 0.01;         // air_b x step, at most
   static constexpr std::size_t kMaxEntries = 1 << 16;  // 4 MB
 
   AirTable(const Bands& air, double maxMetres) {
@@ -123,13 +124,13 @@ struct Context {
   double receiverRadius;  // the receiver sphere's, metres: the config's, or less where a surface is nearer
   double receiverVolume;
   const std::vector<MaterialTerms>* materials;  // per Scene::materials entry
-  int completeOrder = 0;  // image-source sequences up to this order are enumerated, not proposed by rays
-  bool convexInside = false;  // a convex room with source and receiver inside: nothing is ever occluded
-  bool noAir = true;          // air absorption off: every attenuation is exp(-0) = 1, skipped
+  int completeOrder = 0;         // image-source sequences up to this order are enumerated, not proposed by rays
+  bool convexInside = false;     // a convex room with source and receiver inside: nothing is ever occluded
+  bool noAir = true;             // air absorption off: every attenuation is exp(-0) = 1, skipped
   bool secondarySources = true;  // PropagationConfig::LateEstimator::SecondarySources (else the sphere)
   const detail::SecondaryCalibration* calibration = nullptr;  // set with secondary sources
-  const detail::WeightWindow* window = nullptr;  // set with the weight window (its pilot, then its means)
-  const AirTable* airTable = nullptr;  // set when !noAir
+  const detail::WeightWindow* window = nullptr;               // set with the weight window (its pilot, then its means)
+  const AirTable* airTable = nullptr;                         // set when !noAir
 };
 
 // energy[b] *= the air attenuation of band b over `metres`, exp(-air_b metres); nothing without
@@ -183,8 +184,9 @@ std::size_t sameEdgeRun(const std::vector<MeshSide>& sides, std::size_t i);
 // not where a box stands on the floor or a desk against a wall (those corners are concave, the
 // image sources' part), nor the shallow turns of a tessellated curve. O(T log T) for T triangles.
 constexpr double kMinEdgeTurnDegrees = 20.0;
-constexpr double kMinEdgeLength = 1e-3;      // metres
-std::vector<Wedge> findWedges(const scenes::Scene& scene, const RayTracer& tracer, const std::vector<std::uint32_t>& planeOf);
+constexpr double kMinEdgeLength = 1e-3;  // metres
+std::vector<Wedge> findWedges(const scenes::Scene& scene, const RayTracer& tracer,
+                              const std::vector<std::uint32_t>& planeOf);
 
 // An edge's response ends where its bins fall below this fraction of its largest (amplitude; -60 dB).
 constexpr double kDiffractionFloor = 1e-3;

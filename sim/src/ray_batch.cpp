@@ -16,7 +16,9 @@ Vec3 uniformSphere(Rng& rng) {
 
 // A uniform number in (0, 1) from 32 random bits: enough for a direction (2^-32 rad) or a
 // probability, and half the draws of Rng::uniform's 53 bits.
-double uniform32(Rng& rng) { return (static_cast<double>(rng.nextU32()) + 0.5) * 0x1.0p-32; }
+double uniform32(Rng& rng) {
+  return (static_cast<double>(rng.nextU32()) + 0.5) * 0x1.0p-32;
+}
 
 // Cosine-weighted direction about the unit normal n (Malley's method): a point (x, y) uniform in
 // the unit disk, by rejection from the square (no trigonometry; 1.27 tries on average), lifted
@@ -128,9 +130,17 @@ void scaleRay(RayState& r, double f) {
 class BatchTracer {
  public:
   BatchTracer(const Context& ctx, Scratch& scratch, BatchResult& out)
-      : ctx_(ctx), cfg_(*ctx.config), scene_(*ctx.scene), materials_(*ctx.materials), scratch_(scratch), out_(out),
-        rays_(scratch.rays), active_(scratch.active), born_(scratch.born),
-        maxLength_(cfg_.durationSeconds * ctx.c), pilot_(!out.pilot.empty()) {}
+      : ctx_(ctx),
+        cfg_(*ctx.config),
+        scene_(*ctx.scene),
+        materials_(*ctx.materials),
+        scratch_(scratch),
+        out_(out),
+        rays_(scratch.rays),
+        active_(scratch.active),
+        born_(scratch.born),
+        maxLength_(cfg_.durationSeconds * ctx.c),
+        pilot_(!out.pilot.empty()) {}
 
   void run(std::uint64_t begin, std::uint64_t end) {
     launch(begin, end);
@@ -198,7 +208,8 @@ class BatchTracer {
       // planes cannot place (a hole in a wall).
       for (std::size_t k = 0; k < active_.size(); ++k) {
         const RayState& r = rays_[active_[k]];
-        if (scene_.convexClosestHit(r.origin, r.direction, 0.0, std::max(0.0, maxLength_ - r.length), hits[k])) continue;
+        if (scene_.convexClosestHit(r.origin, r.direction, 0.0, std::max(0.0, maxLength_ - r.length), hits[k]))
+          continue;
         traceRayOf(r, traceRays[k]);
         scene_.tracer().closestHits(&traceRays[k], &hits[k], 1);
       }
@@ -339,7 +350,8 @@ class BatchTracer {
       for (int b = 0; b < kBands; ++b) r.energy[b] /= q;
       maxEnergy /= q;
     }
-    return !((cfg_.maxOrder > 0 && r.order >= cfg_.maxOrder) || r.length >= maxLength_ || belowFloor(ctx_, maxEnergy, r));
+    return !((cfg_.maxOrder > 0 && r.order >= cfg_.maxOrder) || r.length >= maxLength_ ||
+             belowFloor(ctx_, maxEnergy, r));
   }
 
   // This bounce's rain contributions that reach the receiver, deposited.

@@ -7,6 +7,7 @@
 
 #include "bv/core/rng.h"
 #include "bv/sim/raytracer.h"
+
 #include "propagation_detail.h"
 
 namespace bv::sim::detail {

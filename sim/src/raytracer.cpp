@@ -24,13 +24,20 @@ namespace {
 // Embree's error codes (rtcore_device.h) in words.
 std::string errorName(RTCError code) {
   switch (code) {
-    case RTC_ERROR_NONE: return "no error";
-    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
-    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
-    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
-    case RTC_ERROR_UNSUPPORTED_CPU: return "this CPU is not supported (Embree needs SSE2 at least)";
-    case RTC_ERROR_CANCELLED: return "cancelled";
-    default: return "unknown error (code " + std::to_string(static_cast<int>(code)) + ")";
+    case RTC_ERROR_NONE:
+      return "no error";
+    case RTC_ERROR_INVALID_ARGUMENT:
+      return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION:
+      return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY:
+      return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU:
+      return "this CPU is not supported (Embree needs SSE2 at least)";
+    case RTC_ERROR_CANCELLED:
+      return "cancelled";
+    default:
+      return "unknown error (code " + std::to_string(static_cast<int>(code)) + ")";
   }
 }
 
@@ -99,7 +106,8 @@ struct NearestQuery {
 bool nearestCallback(RTCPointQueryFunctionArguments* args) {
   auto* q = static_cast<NearestQuery*>(args->userPtr);
   const scenes::Triangle& t = q->scene->triangles[args->primID];
-  const Vec3 c = closestPointOnTriangle(q->point, q->scene->vertex(t[0]), q->scene->vertex(t[1]), q->scene->vertex(t[2]));
+  const Vec3 c =
+      closestPointOnTriangle(q->point, q->scene->vertex(t[0]), q->scene->vertex(t[1]), q->scene->vertex(t[2]));
   const double d = (c - q->point).norm();
   if (!(d < q->distance)) return false;
   q->distance = d;
@@ -138,7 +146,9 @@ void EmbreeDevice::check(const char* what) const {
   throw Error(message);
 }
 
-void* EmbreeDevice::handle() const { return state_->device; }
+void* EmbreeDevice::handle() const {
+  return state_->device;
+}
 
 RayTracer::RayTracer(const EmbreeDevice& device, const scenes::Scene& scene) : scene_(&scene), device_(&device) {
   scene.checkConsistent();

@@ -27,7 +27,9 @@ std::vector<float> emitted(const RecordingConfig& config, int sampleRate, const 
   return x;
 }
 
-std::size_t usefulIrLength(const SensorConfig& s) { return static_cast<std::size_t>(s.frames - s.latencySamples); }
+std::size_t usefulIrLength(const SensorConfig& s) {
+  return static_cast<std::size_t>(s.frames - s.latencySamples);
+}
 
 }  // namespace
 
@@ -49,7 +51,8 @@ Recorder::Recorder(Recorder&&) noexcept = default;
 
 AudioBuffer Recorder::recordClean(const AudioBuffer& ir) const {
   if (ir.channelCount() != 2)
-    throw InputError("binaural impulse response with " + std::to_string(ir.channelCount()) + " channels", {"", "", "2"});
+    throw InputError("binaural impulse response with " + std::to_string(ir.channelCount()) + " channels",
+                     {"", "", "2"});
   if (ir.sampleRate != sampleRate_)
     throw InputError("impulse response at " + std::to_string(ir.sampleRate) + " Hz, recording at " +
                          std::to_string(sampleRate_) + " Hz",
@@ -76,7 +79,8 @@ Recording Recorder::record(const AudioBuffer& ir, std::uint64_t seed, std::uint6
   const SensorConfig& s = config_.sensor;
   for (int ear = 0; ear < 2; ++ear) {
     std::vector<float>& x = r.audio.channels[ear];
-    const std::vector<float> noise = sensorNoise(s.noise, microphone(ear), sampleRate_, x.size(), seed, recordingIndex, ear);
+    const std::vector<float> noise =
+        sensorNoise(s.noise, microphone(ear), sampleRate_, x.size(), seed, recordingIndex, ear);
     for (std::size_t n = 0; n < x.size(); ++n) {
       float v = x[n] + noise[n];
       if (s.clip && (v > 1.0f || v < -1.0f)) {

@@ -32,18 +32,23 @@ Rig parseRig(const ConfigNode& node) {
   auto outside = [&](const char* key, const Vec3& offset, const char* what) {
     if (offset.norm() <= rig.headRadiusM) {
       char message[160];
-      std::snprintf(message, sizeof message, "the %s sits inside the head (%.3f m from its centre, head radius %.4f m)", what,
-                    offset.norm(), rig.headRadiusM);
+      std::snprintf(message, sizeof message, "the %s sits inside the head (%.3f m from its centre, head radius %.4f m)",
+                    what, offset.norm(), rig.headRadiusM);
       node.fail(key, message, "an offset longer than head_radius_m");
     }
   };
   const ConfigNode direct = node.child("direct");
   const std::string model = direct.get("model", "head_shadow");
-  if (model == "head_shadow") rig.direct.model = DirectModel::HeadShadow;
-  else if (model == "hrir") rig.direct.model = DirectModel::Hrir;
-  else if (model == "none") rig.direct.model = DirectModel::None;
-  else direct.fail("model", "unknown model '" + model + "'", "head_shadow, hrir or none");
-  const std::vector<double> gains = direct.get("gain_db", std::vector<double>{rig.direct.gainDb[0], rig.direct.gainDb[1]});
+  if (model == "head_shadow")
+    rig.direct.model = DirectModel::HeadShadow;
+  else if (model == "hrir")
+    rig.direct.model = DirectModel::Hrir;
+  else if (model == "none")
+    rig.direct.model = DirectModel::None;
+  else
+    direct.fail("model", "unknown model '" + model + "'", "head_shadow, hrir or none");
+  const std::vector<double> gains =
+      direct.get("gain_db", std::vector<double>{rig.direct.gainDb[0], rig.direct.gainDb[1]});
   if (gains.size() != 2) direct.fail("gain_db", "has " + std::to_string(gains.size()) + " elements", "[left, right]");
   for (int e = 0; e < 2; ++e) {
     if (!(gains[e] >= -80.0 && gains[e] <= 20.0)) direct.fail("gain_db", "out of range", "each in [-80, 20] dB");

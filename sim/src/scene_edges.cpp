@@ -19,7 +19,9 @@ constexpr double kProbeAngle = 0.25;  // radians: 0.5 mm off the face at 2 mm
 // face (each within the exterior angle, so they cross neither face), meet such a surface.
 bool closedByAnotherSurface(const RayTracer& tracer, const Wedge& w) {
   const Vec3 mid = w.point(0.5 * w.length);
-  auto around = [&](double theta) { return Vec3(mid + kProbeMetres * (std::cos(theta) * w.face1 + std::sin(theta) * w.normal1)); };
+  auto around = [&](double theta) {
+    return Vec3(mid + kProbeMetres * (std::cos(theta) * w.face1 + std::sin(theta) * w.normal1));
+  };
   const Vec3 bisector = around(0.5 * w.exteriorAngle);
   return !tracer.segmentClear(bisector, around(kProbeAngle), 1e-5) ||
          !tracer.segmentClear(bisector, around(w.exteriorAngle - kProbeAngle), 1e-5);
@@ -50,7 +52,8 @@ std::size_t sameEdgeRun(const std::vector<MeshSide>& sides, std::size_t i) {
   return j;
 }
 
-std::vector<Wedge> findWedges(const scenes::Scene& scene, const RayTracer& tracer, const std::vector<std::uint32_t>& planeOf) {
+std::vector<Wedge> findWedges(const scenes::Scene& scene, const RayTracer& tracer,
+                              const std::vector<std::uint32_t>& planeOf) {
   const std::vector<MeshSide> sides = sortedSides(scene);
   const double minTurn = kMinEdgeTurnDegrees * kPi / 180.0;
   std::vector<Wedge> wedges;

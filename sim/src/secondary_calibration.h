@@ -31,7 +31,8 @@ class SecondaryCalibration {
 
   // The layout of one batch's tallies (zeros), and one deposit into them.
   std::vector<double> emptyTallies() const { return std::vector<double>(size(), 0.0); }
-  void add(std::vector<double>& tallies, Tally which, double delaySeconds, const std::array<double, scenes::kNumBands>& energy) const;
+  void add(std::vector<double>& tallies, Tally which, double delaySeconds,
+           const std::array<double, scenes::kNumBands>& energy) const;
   // Adds a batch's tallies to the total (call in batch order: the sums' bytes follow it).
   void reduce(const std::vector<double>& tallies);
   // After every batch: the factors per band and bin.

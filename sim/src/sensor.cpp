@@ -6,7 +6,6 @@
 #include <sstream>
 #include <utility>
 
-#include "bad_value.h"
 #include "bv/core/check.h"
 #include "bv/core/config.h"
 #include "bv/core/error.h"
@@ -15,6 +14,8 @@
 #include "bv/scenes/scene.h"
 #include "bv/sim/fft.h"
 #include "bv/sim/signal.h"
+
+#include "bad_value.h"
 
 namespace bv::sim {
 
@@ -26,8 +27,8 @@ using detail::number;
 std::optional<BadValue> checkBandPass(const ResponseConfig& c, int sampleRate) {
   const double nyquist = 0.5 * sampleRate;
   const std::string corners = "band-pass corners " + number(c.lowHz) + " and " + number(c.highHz) + " Hz";
-  const std::string expected =
-      "0 < low_hz < high_hz < " + number(nyquist) + " Hz, the Nyquist frequency at " + std::to_string(sampleRate) + " Hz";
+  const std::string expected = "0 < low_hz < high_hz < " + number(nyquist) + " Hz, the Nyquist frequency at " +
+                               std::to_string(sampleRate) + " Hz";
   if (!(c.highHz > 0.0 && c.highHz < nyquist)) return BadValue{"high_hz", corners, expected};
   if (!(c.lowHz > 0.0 && c.lowHz < c.highHz)) return BadValue{"low_hz", corners, expected};
   if (!(c.highHz < nyquist)) return BadValue{"high_hz", corners, expected};
@@ -42,7 +43,8 @@ std::vector<double> readOctaveGains(const ConfigNode& node, const char* key) {
   if (gains.size() != static_cast<std::size_t>(scenes::kNumBands))
     node.fail(key, "has " + std::to_string(gains.size()) + " values", "one gain per octave band, 125 ... 16000 Hz (8)");
   for (double g : gains)
-    if (!(std::isfinite(g) && g >= -40.0 && g <= 40.0)) node.fail(key, "gain " + number(g) + " dB", "each in [-40, 40] dB");
+    if (!(std::isfinite(g) && g >= -40.0 && g <= 40.0))
+      node.fail(key, "gain " + number(g) + " dB", "each in [-40, 40] dB");
   return gains;
 }
 
@@ -79,8 +81,8 @@ NoiseConfig NoiseConfig::fromConfig(const ConfigNode& node) {
   c.selfNoiseDbfs = node.get("self_noise_dbfs", c.selfNoiseDbfs);
   c.ambientNoiseDbfs = node.get("ambient_noise_dbfs", c.ambientNoiseDbfs);
   c.ambientEqDb = readOctaveGains(node, "ambient_eq_db");
-  for (const auto& [key, v] : {std::pair<const char*, double>{"self_noise_dbfs", c.selfNoiseDbfs},
-                                {"ambient_noise_dbfs", c.ambientNoiseDbfs}})
+  for (const auto& [key, v] :
+       {std::pair<const char*, double>{"self_noise_dbfs", c.selfNoiseDbfs}, {"ambient_noise_dbfs", c.ambientNoiseDbfs}})
     // -200 dBFS is 150 dB below any converter's floor: a noise-free recording.
     if (!(v >= -200.0 && v <= 20.0)) node.fail(key, "noise level " + std::to_string(v) + " dBFS", "-200 ... 20");
   return c;
@@ -112,11 +114,14 @@ SensorConfig SensorConfig::fromConfig(const ConfigNode& node, int sampleRateHz) 
   }
   c.speaker = ResponseConfig::fromConfig(node.child("speaker"), sampleRateHz);
   c.microphone = ResponseConfig::fromConfig(node.child("microphone"), sampleRateHz);
-  if (node.has("microphone_right")) c.microphoneRight = ResponseConfig::fromConfig(node.child("microphone_right"), sampleRateHz);
+  if (node.has("microphone_right"))
+    c.microphoneRight = ResponseConfig::fromConfig(node.child("microphone_right"), sampleRateHz);
   const std::vector<double> ears = node.get("ear_gain_db", std::vector<double>{c.earGainDb[0], c.earGainDb[1]});
-  if (ears.size() != 2) node.fail("ear_gain_db", "has " + std::to_string(ears.size()) + " elements", "[left, right] dB");
+  if (ears.size() != 2)
+    node.fail("ear_gain_db", "has " + std::to_string(ears.size()) + " elements", "[left, right] dB");
   for (double g : ears)
-    if (!(std::isfinite(g) && g >= -60.0 && g <= 60.0)) node.fail("ear_gain_db", "gain " + number(g) + " dB", "each in [-60, 60] dB");
+    if (!(std::isfinite(g) && g >= -60.0 && g <= 60.0))
+      node.fail("ear_gain_db", "gain " + number(g) + " dB", "each in [-60, 60] dB");
   c.earGainDb = {ears[0], ears[1]};
   c.noise = NoiseConfig::fromConfig(node.child("noise"));
   return c;
@@ -159,7 +164,8 @@ void addOctaveEq(std::vector<Biquad>& sections, const std::vector<double>& gains
     const double w0 = 2.0 * kPi * centre / sampleRate;
     const double cw = std::cos(w0), alpha = std::sin(w0) / (2.0 * std::sqrt(2.0));
     const double a0 = 1.0 + alpha / a;
-    sections.push_back({(1.0 + alpha * a) / a0, -2.0 * cw / a0, (1.0 - alpha * a) / a0, -2.0 * cw / a0, (1.0 - alpha / a) / a0});
+    sections.push_back(
+        {(1.0 + alpha * a) / a0, -2.0 * cw / a0, (1.0 - alpha * a) / a0, -2.0 * cw / a0, (1.0 - alpha / a) / a0});
   }
 }
 
@@ -231,7 +237,8 @@ std::complex<double> FrequencyResponse::response(double frequencyHz) const {
 
 double FrequencyResponse::whiteNoisePowerGain() const {
   if (impl_->kind == ResponseKind::None && impl_->sections.empty()) return 1.0;
-  std::vector<float> h(impl_->kind == ResponseKind::Fir && impl_->sections.empty() ? impl_->fir.size() : std::size_t(1) << 16, 0.0f);
+  std::vector<float> h(
+      impl_->kind == ResponseKind::Fir && impl_->sections.empty() ? impl_->fir.size() : std::size_t(1) << 16, 0.0f);
   h[0] = 1.0f;
   apply(h);
   double sum = 0.0;
@@ -266,11 +273,11 @@ std::vector<float> sensorNoise(const NoiseConfig& config, const FrequencyRespons
     const double lowestHz = 20.0;  // below: flat, so the spectrum stays finite at DC
     std::vector<Biquad> shape;
     addOctaveEq(shape, config.ambientEqDb, sampleRate);
-    double power = 0.0;            // (1/n) sum over all n bins of |G_k|^2
+    double power = 0.0;  // (1/n) sum over all n bins of |G_k|^2
     for (int k = 0; k < fft.bins(); ++k) {
       const double f = double(k) * sampleRate / n;
-      const std::complex<double> g = microphone.response(f) * sectionsResponse(shape, f, sampleRate) /
-                                     std::sqrt(std::max(f, lowestHz) / lowestHz);
+      const std::complex<double> g =
+          microphone.response(f) * sectionsResponse(shape, f, sampleRate) / std::sqrt(std::max(f, lowestHz) / lowestHz);
       spectrum[k] *= std::complex<float>(g);
       const bool unpaired = (k == 0) || (n % 2 == 0 && k == n / 2);
       power += (unpaired ? 1.0 : 2.0) * std::norm(g);

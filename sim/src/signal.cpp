@@ -5,12 +5,13 @@
 #include <optional>
 #include <sstream>
 
-#include "bad_value.h"
 #include "bv/core/check.h"
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/math.h"
 #include "bv/sim/audio.h"
+
+#include "bad_value.h"
 
 namespace bv::sim {
 
@@ -21,20 +22,22 @@ using detail::number;
 
 std::optional<BadValue> checkSweep(const SourceSignalConfig& c, int sampleRate) {
   const double nyquist = 0.5 * sampleRate;
-  const std::string band = "in (0, " + number(nyquist) + ") Hz, below the Nyquist frequency at " +
-                           std::to_string(sampleRate) + " Hz";
+  const std::string band =
+      "in (0, " + number(nyquist) + ") Hz, below the Nyquist frequency at " + std::to_string(sampleRate) + " Hz";
   if (!(c.f0Hz > 0.0 && c.f0Hz < nyquist)) return BadValue{"f0_hz", "start frequency " + number(c.f0Hz) + " Hz", band};
   if (!(c.f1Hz > 0.0 && c.f1Hz < nyquist)) return BadValue{"f1_hz", "end frequency " + number(c.f1Hz) + " Hz", band};
   if (!(c.durationSeconds > 0.0) || c.durationSeconds > 60.0)
     return BadValue{"duration_s", "duration " + number(c.durationSeconds) + " s", "in (0, 60]"};
   // Full scale is 1; 100 (40 dB over it) is past any recording the sensor can clip to.
-  if (!(std::abs(c.amplitude) <= 100.0)) return BadValue{"amplitude", "amplitude " + number(c.amplitude), "-100 ... 100 (full scale 1)"};
+  if (!(std::abs(c.amplitude) <= 100.0))
+    return BadValue{"amplitude", "amplitude " + number(c.amplitude), "-100 ... 100 (full scale 1)"};
   if (!(c.fadeOutSeconds >= 0.0 && c.fadeOutSeconds <= c.durationSeconds))
     return BadValue{"fade_out_s", "fade-out " + number(c.fadeOutSeconds) + " s", "0 ... duration_s"};
   if (!(c.fadeInSeconds >= 0.0 && c.fadeOutSeconds >= 0.0 && c.fadeInSeconds + c.fadeOutSeconds <= c.durationSeconds))
-    return BadValue{"fade_in_s",
-                    "fades of " + number(c.fadeInSeconds) + " + " + number(c.fadeOutSeconds) + " s do not fit the sweep",
-                    "non-negative, together at most duration_s"};
+    return BadValue{
+        "fade_in_s",
+        "fades of " + number(c.fadeInSeconds) + " + " + number(c.fadeOutSeconds) + " s do not fit the sweep",
+        "non-negative, together at most duration_s"};
   if (c.kind == SourceKind::ExponentialSweep && c.f0Hz == c.f1Hz)
     return BadValue{"f1_hz", "exponential sweep with f0 = f1", "f0 != f1 (use linear_sweep for a tone)"};
   return std::nullopt;
@@ -65,7 +68,8 @@ SourceSignalConfig SourceSignalConfig::fromConfig(const ConfigNode& node, int sa
   if (c.kind == SourceKind::WavFile && c.wavPath.empty())
     node.fail("wav_path", "type 'wav' needs a file", "a mono WAV file");
   if (c.kind != SourceKind::WavFile)
-    if (const std::optional<BadValue> bad = checkSweep(c, sampleRateHz)) node.fail(bad->key, bad->message, bad->expected);
+    if (const std::optional<BadValue> bad = checkSweep(c, sampleRateHz))
+      node.fail(bad->key, bad->message, bad->expected);
   return c;
 }
 
@@ -74,11 +78,13 @@ void checkSignalSamples(const std::vector<float>& x, const std::string& path, co
   double peak = 0;
   for (std::size_t n = 0; n < x.size(); ++n) {
     if (!std::isfinite(x[n]))
-      throw InputError("the " + what + " has a non-finite sample at " + std::to_string(n), {path, "", "finite samples"});
+      throw InputError("the " + what + " has a non-finite sample at " + std::to_string(n),
+                       {path, "", "finite samples"});
     peak = std::max(peak, static_cast<double>(std::abs(x[n])));
   }
   if (peak == 0) throw InputError("the " + what + " is all zeros", {path, "", "a signal that is not silent"});
-  if (peak > 1e6) throw InputError("the " + what + " has samples up to " + std::to_string(peak), {path, "", "|x| <= 1e6"});
+  if (peak > 1e6)
+    throw InputError("the " + what + " has samples up to " + std::to_string(peak), {path, "", "|x| <= 1e6"});
 }
 
 std::vector<float> makeSourceSignal(const SourceSignalConfig& c, int sampleRate) {

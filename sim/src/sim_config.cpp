@@ -105,11 +105,16 @@ SimConfig readKeys(const ConfigNode& node) {
   }
   const std::string pattern = speaker.get("directivity", "omni");
   if (speaker.has("omni_fraction")) {
-  } else if (pattern == "omni") c.directivity.omniFraction = 1.0;
-  else if (pattern == "subcardioid") c.directivity.omniFraction = 0.7;
-  else if (pattern == "cardioid") c.directivity.omniFraction = 0.5;
-  else if (pattern == "hypercardioid") c.directivity.omniFraction = 0.25;
-  else speaker.fail("directivity", "unknown pattern '" + pattern + "'", "omni, subcardioid, cardioid or hypercardioid");
+  } else if (pattern == "omni")
+    c.directivity.omniFraction = 1.0;
+  else if (pattern == "subcardioid")
+    c.directivity.omniFraction = 0.7;
+  else if (pattern == "cardioid")
+    c.directivity.omniFraction = 0.5;
+  else if (pattern == "hypercardioid")
+    c.directivity.omniFraction = 0.25;
+  else
+    speaker.fail("directivity", "unknown pattern '" + pattern + "'", "omni, subcardioid, cardioid or hypercardioid");
 
   const ConfigNode syn = node.child("synthesis");
   SynthesisConfig& s = c.synthesis;
@@ -153,7 +158,9 @@ SimConfig readSimConfig(const ConfigNode& node) {
   return c;
 }
 
-SimConfig loadSimConfig(const std::string& path) { return parseSimConfig(ConfigNode::parseFile(path)); }
+SimConfig loadSimConfig(const std::string& path) {
+  return parseSimConfig(ConfigNode::parseFile(path));
+}
 
 Source speakerAt(const SimConfig& config, const RigPose& pose) {
   Source s;

@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <cmath>
 #include <thread>
 
 #include "bv/core/error.h"
@@ -54,7 +54,8 @@ SimulationConfig SimulationConfig::fromConfig(const ConfigNode& root) {
                                        &c.recording.sensor.speaker.firPath, &c.recording.sensor.microphone.firPath};
     if (c.recording.sensor.microphoneRight) paths.push_back(&c.recording.sensor.microphoneRight->firPath);
     for (std::string* path : paths)
-      if (!path->empty() && std::filesystem::path(*path).is_relative()) *path = (base / *path).lexically_normal().string();
+      if (!path->empty() && std::filesystem::path(*path).is_relative())
+        *path = (base / *path).lexically_normal().string();
   }
   refuseExhaustingRequests(c, root.file());
   return c;
@@ -67,7 +68,8 @@ ResourceEstimate estimateResources(const SimulationConfig& c) {
   if (threads > 0) e.cores = std::min(e.cores, threads);
   const double fs = c.acoustics.synthesis.sampleRate;
   const double rays = static_cast<double>(c.acoustics.propagation.rays);
-  const double cameraRays = static_cast<double>(c.camera.width) * c.camera.height * c.camera.supersample * c.camera.supersample;
+  const double cameraRays =
+      static_cast<double>(c.camera.width) * c.camera.height * c.camera.supersample * c.camera.supersample;
   e.secondsByKey = {{"rays", rays / (2.0e4 * e.cores)}, {"camera", cameraRays / (1.0e7 * e.cores)}};
   e.bytesByKey = {{"duration_s", c.acoustics.propagation.durationSeconds * fs * 80.0},
                   {"recording.sensor.frames", static_cast<double>(c.recording.sensor.frames) * 320.0},
@@ -95,9 +97,12 @@ std::string human(double bytes) {
 }
 std::string duration(double s) {
   char b[48];
-  if (s >= 86400 * 365.0) std::snprintf(b, sizeof b, "%.3g years", s / (86400 * 365.0));
-  else if (s >= 86400) std::snprintf(b, sizeof b, "%.1f days", s / 86400);
-  else std::snprintf(b, sizeof b, "%.1f hours", s / 3600);
+  if (s >= 86400 * 365.0)
+    std::snprintf(b, sizeof b, "%.3g years", s / (86400 * 365.0));
+  else if (s >= 86400)
+    std::snprintf(b, sizeof b, "%.1f days", s / 86400);
+  else
+    std::snprintf(b, sizeof b, "%.1f hours", s / 3600);
   return b;
 }
 }  // namespace
@@ -106,11 +111,14 @@ void refuseExhaustingRequests(const SimulationConfig& config, const std::string&
   constexpr double kMaxSecondsPerPose = 86400;
   const ResourceEstimate e = estimateResources(config);
   auto dominant = [](const std::vector<std::pair<std::string, double>>& terms) {
-    return std::max_element(terms.begin(), terms.end(), [](const auto& a, const auto& b) { return a.second < b.second; })->first;
+    return std::max_element(terms.begin(), terms.end(),
+                            [](const auto& a, const auto& b) { return a.second < b.second; })
+        ->first;
   };
   if (e.seconds > kMaxSecondsPerPose)
     throw InputError("one pose would take about " + duration(e.seconds) + " on " + std::to_string(e.cores) +
-                         " core(s) (at about 20 000 source rays and 10 M camera rays per second per core); the limit is a day per pose",
+                         " core(s) (at about 20 000 source rays and 10 M camera rays per second per core); the limit "
+                         "is a day per pose",
                      {source, dominant(e.secondsByKey), "a request that finishes within a day per pose"});
   if (e.availableBytes > 0 && e.bytes > 0.9 * e.availableBytes)
     throw InputError("one pose would need about " + human(e.bytes) + " of memory, and this machine has " +
@@ -118,9 +126,13 @@ void refuseExhaustingRequests(const SimulationConfig& config, const std::string&
                      {source, dominant(e.bytesByKey), "a request that fits in memory"});
 }
 
-SimulationConfig SimulationConfig::fromFile(const std::string& path) { return fromConfig(ConfigNode::parseFile(path)); }
+SimulationConfig SimulationConfig::fromFile(const std::string& path) {
+  return fromConfig(ConfigNode::parseFile(path));
+}
 
-SimulationConfig SimulationConfig::defaults() { return fromConfig(ConfigNode::empty("<defaults>")); }
+SimulationConfig SimulationConfig::defaults() {
+  return fromConfig(ConfigNode::empty("<defaults>"));
+}
 
 SimulationResources SimulationResources::load(const SimulationConfig& config) {
   SimulationResources r;
@@ -138,10 +150,7 @@ struct Simulator::Impl {
   double directTimeZeroSamples = 0;  // the HRIR set's frontal onset: the binaural IR's time zero
 
   Impl(const scenes::Scene& scene, const SimulationConfig& c, const SimulationResources& r)
-      : config(&c),
-        resources(&r),
-        acoustic(device, scene),
-        binaural(r.hrirs(), c.acoustics.synthesis, c.binaural) {
+      : config(&c), resources(&r), acoustic(device, scene), binaural(r.hrirs(), c.acoustics.synthesis, c.binaural) {
     std::array<std::vector<float>, hrtf::kEarCount> aligned;
     const auto onsets = r.hrirs().interpolatedAligned(Vec3::UnitX(), aligned);
     directTimeZeroSamples = 0.5 * (onsets[0] + onsets[1]);
@@ -153,7 +162,9 @@ Simulator::Simulator(const scenes::Scene& scene, const SimulationConfig& config,
 
 Simulator::~Simulator() = default;
 
-const AcousticScene& Simulator::acousticScene() const { return impl_->acoustic; }
+const AcousticScene& Simulator::acousticScene() const {
+  return impl_->acoustic;
+}
 
 SimulatedSample Simulator::simulate(const RigPose& pose, std::uint64_t seed, std::uint64_t sample) const {
   const SimulationConfig& c = *impl_->config;

@@ -29,7 +29,9 @@ double lowPass(double f, double fc) {
   return 0.5 * (1.0 + std::cos(kPi * (x + 0.5)));
 }
 
-double crossover(int k) { return std::sqrt(scenes::kBandCentresHz[k] * scenes::kBandCentresHz[k + 1]); }
+double crossover(int k) {
+  return std::sqrt(scenes::kBandCentresHz[k] * scenes::kBandCentresHz[k + 1]);
+}
 
 }  // namespace
 
@@ -124,7 +126,8 @@ FractionalDelay::FractionalDelay(int halfWidth) : halfWidth_(halfWidth) {
   std::vector<std::complex<float>> spectrum(bins);
   for (int m = 0; m < kFractions; ++m) {
     kernel((m + 0.5) / kFractions, k.data());
-    for (int j = 0; j < T; ++j) buffer[static_cast<std::size_t>(j)] = static_cast<float>(k[static_cast<std::size_t>(j)]);
+    for (int j = 0; j < T; ++j)
+      buffer[static_cast<std::size_t>(j)] = static_cast<float>(k[static_cast<std::size_t>(j)]);
     fft.forward(buffer.data(), spectrum.data());
     for (std::size_t q = 0; q < bins; ++q) power[q] += std::norm(std::complex<double>(spectrum[q])) / kFractions;
   }
@@ -143,10 +146,13 @@ FractionalDelay::FractionalDelay(int halfWidth) : halfWidth_(halfWidth) {
   auto fits = [&](int h) {
     std::fill(buffer.begin(), buffer.end(), 0.0f);
     buffer[0] = static_cast<float>(g[0]);
-    for (int i = 1; i <= h; ++i) buffer[static_cast<std::size_t>(i)] = buffer[static_cast<std::size_t>(n - i)] = static_cast<float>(g[static_cast<std::size_t>(i)]);
+    for (int i = 1; i <= h; ++i)
+      buffer[static_cast<std::size_t>(i)] = buffer[static_cast<std::size_t>(n - i)] =
+          static_cast<float>(g[static_cast<std::size_t>(i)]);
     fft.forward(buffer.data(), truncated.data());
     for (std::size_t q = 0; q < bins; ++q)
-      if (!(std::abs(std::norm(std::complex<double>(truncated[q])) - power[q]) <= 0.5 * kNoiseShapingTolerance)) return false;
+      if (!(std::abs(std::norm(std::complex<double>(truncated[q])) - power[q]) <= 0.5 * kNoiseShapingTolerance))
+        return false;
     return true;
   };
   int hi = 1;
@@ -165,7 +171,8 @@ FractionalDelay::FractionalDelay(int halfWidth) : halfWidth_(halfWidth) {
 
 double FractionalDelay::meanPowerResponse(double f) const {
   double p = correlation_[0];
-  for (std::size_t l = 1; l < correlation_.size(); ++l) p += 2.0 * correlation_[l] * std::cos(2.0 * kPi * f * static_cast<double>(l));
+  for (std::size_t l = 1; l < correlation_.size(); ++l)
+    p += 2.0 * correlation_[l] * std::cos(2.0 * kPi * f * static_cast<double>(l));
   return p;
 }
 
@@ -303,13 +310,14 @@ void validate(const SynthesisConfig& c) {
   // 65535 taps are 1.5 s at 44.1 kHz, hundreds of periods of the lowest octave (125 Hz): longer
   // banks only cost memory (about 330 bytes a tap) and time.
   if (c.filterLength < 65 || c.filterLength > 65535 || c.filterLength % 2 == 0)
-    throw InputError("is " + std::to_string(c.filterLength) + ", out of range", {"", "filter_length", "an odd number, 65 ... 65535"});
+    throw InputError("is " + std::to_string(c.filterLength) + ", out of range",
+                     {"", "filter_length", "an odd number, 65 ... 65535"});
   if (c.sincHalfWidth < 2 || c.sincHalfWidth > 256)
     throw InputError("invalid synthesis setting", {"", "sinc_half_width", "2 ... 256"});
 }
 
-AudioBuffer synthesizeImpulseResponse(const Propagation& propagation, const SynthesisConfig& config,
-                                      std::size_t frames, std::uint64_t seed) {
+AudioBuffer synthesizeImpulseResponse(const Propagation& propagation, const SynthesisConfig& config, std::size_t frames,
+                                      std::uint64_t seed) {
   validate(config);
   const BandFilterBank& bank = BandFilterBank::shared(config.sampleRate, config.filterLength);
   const FractionalDelay& delay = FractionalDelay::shared(config.sincHalfWidth);

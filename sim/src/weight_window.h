@@ -14,10 +14,9 @@
 // for. The means come from a pilot, the first eighth of the batches in batch order, traced without
 // the window, so the bytes follow the config alone (any thread count).
 //
-// Measured (bench/bench_time_to_error.cpp --spread, the office, 7 000 rays, 5 seeds): the seed
-// spread of the 10 ms-bin level at 200-400 ms falls from 2.0-7.0 to 0.7-4.5 dB per octave and the
-// tail level error from 3.9 to 2.7 dB, for 10-15 % more propagation time. Splitting without the
-// cap (16 x the rays at most) reaches 0.6-3.5 dB, for 1.8 x the time.
+// What it gains (the seed spread and the tail level error per band) and what it costs are measured
+// by bench/bench_time_to_error.cpp --spread against the same estimator without it (numbers in
+// docs/results/README.md).
 #include <array>
 #include <cstddef>
 #include <vector>
@@ -31,10 +30,10 @@ class WeightWindow {
   using Bands = std::array<double, scenes::kNumBands>;
   static constexpr double kBinSeconds = 0.005;
   static constexpr double kSplitAbove = 4.0;
-  static constexpr double kSplitShare = 2.0;   // a copy's energy, as a multiple of the mean
+  static constexpr double kSplitShare = 2.0;  // a copy's energy, as a multiple of the mean
   static constexpr double kRouletteBelow = 1.0;
   static constexpr int kMaxCopies = 8;
-  static constexpr int kMinPilotHits = 32;     // a bin's mean needs this many pilot hits
+  static constexpr int kMinPilotHits = 32;  // a bin's mean needs this many pilot hits
 
   explicit WeightWindow(double durationSeconds);
 
@@ -50,7 +49,7 @@ class WeightWindow {
  private:
   std::size_t size() const { return static_cast<std::size_t>(bins_) * (scenes::kNumBands + 1); }
   int bins_;
-  std::vector<double> total_;  // per bin: kNumBands energy sums, then the hit count
+  std::vector<double> total_;        // per bin: kNumBands energy sums, then the hit count
   std::vector<double> inverseMean_;  // per bin and band: 1 / mean (0: unknown)
 };
 

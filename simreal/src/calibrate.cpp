@@ -1,27 +1,27 @@
 // Calibration of the simulator to real recordings (calibrate.h).
 #include "bv/simreal/calibrate.h"
 
+#include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <sstream>
-
-#include <tbb/parallel_for.h>
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/log.h"
 #include "bv/core/rng.h"
-#include "bv/simreal/sim_real.h"
 #include "bv/scenes/load.h"
 #include "bv/scenes/poses.h"
 #include "bv/scenes/query.h"
 #include "bv/sim/simulator.h"
+#include "bv/simreal/sim_real.h"
 
 namespace bv::simreal {
 
@@ -31,7 +31,7 @@ using Json = nlohmann::json;
 
 namespace {
 
-const std::vector<std::string> kGroups = {"latency", "gain",  "chirp",    "direct",      "ears",  "speaker_eq",
+const std::vector<std::string> kGroups = {"latency", "gain",     "chirp", "direct",   "ears",        "speaker_eq",
                                           "mic_low", "mic_high", "noise", "noise_eq", "directivity", "depth"};
 
 // One pose's simulation, split so that the sensor and the direct path can be refitted without
@@ -127,7 +127,8 @@ class Calibrator {
         p.direct = std::move(sample.directIr);
         if (p.direct.channelCount() == 2)
           for (int e = 0; e < 2; ++e)
-            for (std::size_t n = 0; n < p.reflections.frameCount(); ++n) p.reflections.channels[e][n] -= p.direct.channels[e][n];
+            for (std::size_t n = 0; n < p.reflections.frameCount(); ++n)
+              p.reflections.channels[e][n] -= p.direct.channels[e][n];
         analyseDepth(depthFromRaw(sample.camera.width, sample.camera.height, sample.camera.depthM, 1.0), p.depthStats);
         pass.poses.push_back(std::move(p));
       }
@@ -141,7 +142,8 @@ class Calibrator {
     const sim::SimulationConfig config = configFrom(cfg, r_.configSource);
     const sim::Recorder recorder(config.recording, config.acoustics.synthesis.sampleRate);
     const GccPhat gcc(3200, recorder.sourceSignal());
-    const bool direct = config.acoustics.rig.direct.model == sim::DirectModel::HeadShadow && config.acoustics.propagation.direct;
+    const bool direct =
+        config.acoustics.rig.direct.model == sim::DirectModel::HeadShadow && config.acoustics.propagation.direct;
     std::vector<SampleStats> stats(pass.poses.size());
     // Each pose writes its own slot: the same result on any thread count.
     tbb::parallel_for(std::size_t(0), pass.poses.size(), [&](std::size_t i) {
@@ -149,7 +151,8 @@ class Calibrator {
       sim::AudioBuffer ir = p.reflections;
       if (direct && p.direct.channelCount() == 2)
         for (int e = 0; e < 2; ++e) {
-          const auto g = static_cast<float>(std::pow(10.0, (config.acoustics.rig.direct.gainDb[e] - pass.directGainDb[e]) / 20.0));
+          const auto g =
+              static_cast<float>(std::pow(10.0, (config.acoustics.rig.direct.gainDb[e] - pass.directGainDb[e]) / 20.0));
           for (std::size_t n = 0; n < ir.frameCount(); ++n) ir.channels[e][n] += g * p.direct.channels[e][n];
         }
       const sim::Recording rec = recorder.record(ir, r_.seed, i);
@@ -201,12 +204,14 @@ class Calibrator {
     for (int round = 0; round < r_.rounds; ++round) {
       fitRound(st, pass);
       const std::vector<double> dg = numbers(st.cfg, {"rig", "direct", "gain_db"}, {0.0, 0.0});
-      log::info("calibrate: round {}: objective {:.3f} (best {:.3f}); chirp {:.1f} ms, direct-to-echo {:.1f} dB (real {:.1f}), peak {:.1f} dBFS, "
-                "gain {:.1f} dB, direct gain {:.1f} dB, noise floor {:.1f} dB (real {:.1f})",
-                round + 1, st.currentJ, st.bestJ, 1000 * number(st.cfg, {"recording", "source", "duration_s"}, 0.003),
-                st.s.scalars.at("direct_to_echo_db").median, realScalar("direct_to_echo_db"), st.s.scalars.at("peak_dbfs").median,
-                number(st.cfg, {"recording", "sensor", "gain_db"}, -25.6), 0.5 * (dg[0] + dg[1]),
-                st.s.scalars.at("noise_floor_db").median, realScalar("noise_floor_db"));
+      log::info(
+          "calibrate: round {}: objective {:.3f} (best {:.3f}); chirp {:.1f} ms, direct-to-echo {:.1f} dB (real "
+          "{:.1f}), peak {:.1f} dBFS, "
+          "gain {:.1f} dB, direct gain {:.1f} dB, noise floor {:.1f} dB (real {:.1f})",
+          round + 1, st.currentJ, st.bestJ, 1000 * number(st.cfg, {"recording", "source", "duration_s"}, 0.003),
+          st.s.scalars.at("direct_to_echo_db").median, realScalar("direct_to_echo_db"),
+          st.s.scalars.at("peak_dbfs").median, number(st.cfg, {"recording", "sensor", "gain_db"}, -25.6),
+          0.5 * (dg[0] + dg[1]), st.s.scalars.at("noise_floor_db").median, realScalar("noise_floor_db"));
     }
     return {st.best, st.bestJ};
   }
@@ -238,8 +243,10 @@ class Calibrator {
   // A coarse scan of the chirp's length and the direct gain first: together they set the envelope
   // and the direct-to-echo ratio, and the objective has local minima along each alone.
   void coarseScan(FitState& st, const Pass& pass) const {
-    const std::vector<double> chirps = fits("chirp") ? std::vector<double>{0.003, 0.006, 0.012, 0.024} : std::vector<double>{-1};
-    const std::vector<double> directs = fits("direct") ? std::vector<double>{-60, -40, -25, -10, 0, 10} : std::vector<double>{1e9};
+    const std::vector<double> chirps =
+        fits("chirp") ? std::vector<double>{0.003, 0.006, 0.012, 0.024} : std::vector<double>{-1};
+    const std::vector<double> directs =
+        fits("direct") ? std::vector<double>{-60, -40, -25, -10, 0, 10} : std::vector<double>{1e9};
     Json scanBest;
     double scanJ = INFINITY;
     for (double chirp : chirps)
@@ -256,7 +263,9 @@ class Calibrator {
   // One round: each fitted group's update in turn, each from where the previous left the fit.
   void fitRound(FitState& st, const Pass& pass) const {
     const double rate = 44100.0 / 1000.0;  // samples per ms (the synthesis rate is checked to be 44.1 kHz)
-    auto takeCandidate = [&](const Json& candidate, bool onlyIfBetter = false) { take(st, pass, candidate, onlyIfBetter); };
+    auto takeCandidate = [&](const Json& candidate, bool onlyIfBetter = false) {
+      take(st, pass, candidate, onlyIfBetter);
+    };
     auto simScalar = [&](const char* k) { return st.s.scalars.at(k).median; };
     if (fits("latency")) {
       Json c = st.cfg;
@@ -265,14 +274,19 @@ class Calibrator {
       at(c, {"recording", "sensor", "latency_samples"}) = static_cast<int>(latency);
       if (shift != 0) takeCandidate(c);
     }
-    if (fits("speaker_eq")) takeCandidate(equaliserStep(st.cfg, st.s, {"recording", "sensor", "speaker", "eq_db"}, "early_band_db"));
+    if (fits("speaker_eq"))
+      takeCandidate(equaliserStep(st.cfg, st.s, {"recording", "sensor", "speaker", "eq_db"}, "early_band_db"));
     if (fits("direct")) {
       // Both ears by the same amount (their difference is the ears group's), in dB.
       const std::vector<double> g = numbers(st.cfg, {"rig", "direct", "gain_db"}, {0.0, 0.0});
       const double diff = 0.5 * (g[0] - g[1]);
-      golden(st.cfg, pass, -70.0 + std::abs(diff), 20.0 - std::abs(diff), [diff](Json& c, double x) {
-        at(c, {"rig", "direct", "gain_db"}) = std::vector<double>{std::round((x + diff) * 100) / 100, std::round((x - diff) * 100) / 100};
-      }, takeCandidate);
+      golden(
+          st.cfg, pass, -70.0 + std::abs(diff), 20.0 - std::abs(diff),
+          [diff](Json& c, double x) {
+            at(c, {"rig", "direct", "gain_db"}) =
+                std::vector<double>{std::round((x + diff) * 100) / 100, std::round((x - diff) * 100) / 100};
+          },
+          takeCandidate);
     }
     if (fits("ears")) {
       Json c = st.cfg;
@@ -282,9 +296,12 @@ class Calibrator {
       takeCandidate(c);
     }
     if (fits("chirp")) {
-      golden(st.cfg, pass, std::log(0.001), std::log(0.03), [](Json& c, double x) {
-        at(c, {"recording", "source", "duration_s"}) = std::round(std::exp(x) * 1e4) / 1e4;
-      }, takeCandidate);
+      golden(
+          st.cfg, pass, std::log(0.001), std::log(0.03),
+          [](Json& c, double x) {
+            at(c, {"recording", "source", "duration_s"}) = std::round(std::exp(x) * 1e4) / 1e4;
+          },
+          takeCandidate);
     }
     fitMicrophone(st, pass, takeCandidate);
     fitLevels(st, takeCandidate);
@@ -294,15 +311,21 @@ class Calibrator {
   void fitMicrophone(FitState& st, const Pass& pass, Take& takeCandidate) const {
     if (fits("mic_low")) {
       const double high = number(st.cfg, {"recording", "sensor", "microphone", "high_hz"}, 8000.0);
-      golden(st.cfg, pass, std::log(100.0), std::log(std::min(6000.0, 0.8 * high)), [](Json& c, double x) {
-        at(c, {"recording", "sensor", "microphone", "low_hz"}) = std::round(std::exp(x));
-      }, takeCandidate);
+      golden(
+          st.cfg, pass, std::log(100.0), std::log(std::min(6000.0, 0.8 * high)),
+          [](Json& c, double x) {
+            at(c, {"recording", "sensor", "microphone", "low_hz"}) = std::round(std::exp(x));
+          },
+          takeCandidate);
     }
     if (fits("mic_high")) {
       const double low = number(st.cfg, {"recording", "sensor", "microphone", "low_hz"}, 3500.0);
-      golden(st.cfg, pass, std::log(std::max(3000.0, 1.25 * low)), std::log(20000.0), [](Json& c, double x) {
-        at(c, {"recording", "sensor", "microphone", "high_hz"}) = std::round(std::exp(x));
-      }, takeCandidate);
+      golden(
+          st.cfg, pass, std::log(std::max(3000.0, 1.25 * low)), std::log(20000.0),
+          [](Json& c, double x) {
+            at(c, {"recording", "sensor", "microphone", "high_hz"}) = std::round(std::exp(x));
+          },
+          takeCandidate);
     }
   }
 
@@ -313,16 +336,19 @@ class Calibrator {
     auto simScalar = [&](const char* k) { return st.s.scalars.at(k).median; };
     if (fits("gain")) {
       Json c = st.cfg;
-      const double gain = number(c, {"recording", "sensor", "gain_db"}, -25.6) + realScalar("peak_dbfs") - simScalar("peak_dbfs");
+      const double gain =
+          number(c, {"recording", "sensor", "gain_db"}, -25.6) + realScalar("peak_dbfs") - simScalar("peak_dbfs");
       at(c, {"recording", "sensor", "gain_db"}) = std::clamp(gain, -200.0, 100.0);
       takeCandidate(c);
     }
-    if (fits("noise_eq")) takeCandidate(equaliserStep(st.cfg, st.s, {"recording", "sensor", "noise", "ambient_eq_db"}, "noise_band_db"));
+    if (fits("noise_eq"))
+      takeCandidate(equaliserStep(st.cfg, st.s, {"recording", "sensor", "noise", "ambient_eq_db"}, "noise_band_db"));
     if (fits("noise")) {
       Json c = st.cfg;
-      const double level = number(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}, -60) + realScalar("noise_floor_db") -
-                           simScalar("noise_floor_db");
-      at(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}) = std::clamp(std::round(level * 100) / 100, -190.0, 20.0);
+      const double level = number(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}, -60) +
+                           realScalar("noise_floor_db") - simScalar("noise_floor_db");
+      at(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}) =
+          std::clamp(std::round(level * 100) / 100, -190.0, 20.0);
       takeCandidate(c);
     }
   }
@@ -330,7 +356,8 @@ class Calibrator {
   // An octave equaliser at `path` moved by 0.8 x (real - sim) of the band shares `bands` (a
   // fixed-point step: the shares are relative, so the gains are kept at zero mean; the level is
   // the gain's).
-  Json equaliserStep(const Json& cfg, const Section& s, std::initializer_list<const char*> path, const char* bands) const {
+  Json equaliserStep(const Json& cfg, const Section& s, std::initializer_list<const char*> path,
+                     const char* bands) const {
     Json c = cfg;
     std::vector<double> eq = numbers(c, path, std::vector<double>(scenes::kNumBands, 0.0));
     double mean = 0;
@@ -359,8 +386,10 @@ class Calibrator {
     const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
     double x1 = b - phi * (b - a), x2 = a + phi * (b - a), f1 = jAt(x1), f2 = jAt(x2);
     for (int i = 0; i < 12; ++i) {
-      if (f1 < f2) b = x2, x2 = x1, f2 = f1, x1 = b - phi * (b - a), f1 = jAt(x1);
-      else a = x1, x1 = x2, f1 = f2, x2 = a + phi * (b - a), f2 = jAt(x2);
+      if (f1 < f2)
+        b = x2, x2 = x1, f2 = f1, x1 = b - phi * (b - a), f1 = jAt(x1);
+      else
+        a = x1, x1 = x2, f1 = f2, x2 = a + phi * (b - a), f2 = jAt(x2);
     }
     Json c = cfg;
     set(c, 0.5 * (a + b));
@@ -415,7 +444,8 @@ std::set<std::string> checkRequest(const CalibrationRequest& r) {
     for (const std::string& g : kGroups)
       if (g != "mic_low" && g != "mic_high") groups.insert(g);
   for (double a : r.omniFractions)
-    if (!(a >= 0 && a <= 1)) throw InputError("omni fraction " + fmt(a) + " out of range", {"", "--omni-fractions", "0 ... 1"});
+    if (!(a >= 0 && a <= 1))
+      throw InputError("omni fraction " + fmt(a) + " out of range", {"", "--omni-fractions", "0 ... 1"});
   return groups;
 }
 
@@ -435,14 +465,14 @@ Json readBase(const CalibrationRequest& r) {
 struct GridFit {
   Json best;
   double bestJ = INFINITY;
-  Json grid = Json::array();   // {omni_fraction, objective} per directivity tried
+  Json grid = Json::array();    // {omni_fraction, objective} per directivity tried
   std::optional<double> holes;  // the depth sensor's hole fraction (depth group)
 };
 
 // The sensor fit at each speaker directivity of the grid (or the base pattern alone), each from
 // the previous best.
-GridFit fitOverDirectivity(Calibrator& cal, const CalibrationRequest& r, const std::set<std::string>& groups, const Json& cfg,
-                           double baseOmniFraction, const Section& real) {
+GridFit fitOverDirectivity(Calibrator& cal, const CalibrationRequest& r, const std::set<std::string>& groups,
+                           const Json& cfg, double baseOmniFraction, const Section& real) {
   std::vector<double> grid = groups.count("directivity") ? r.omniFractions : std::vector<double>{};
   if (grid.empty()) grid.push_back(baseOmniFraction);
   GridFit g;
@@ -476,11 +506,12 @@ std::string reportMarkdown(const CalibrationResult& result, const std::string& w
   md << "# Calibration\n\n" << what << ".\n\nFitted groups: " << groupList << ".\n\n";
   md << "| distance | acceptance | base config | calibrated |\n|---|---|---|---|\n";
   const Json b = distancesJson(result.before), f = distancesJson(result.after);
-  const std::vector<std::pair<std::string, double>> tolerances = {{"early_band_max_db", 4}, {"direct_to_echo_db", 4}, {"envelope_rms_db", 5},
-                                                                  {"noise_floor_db", 2},    {"noise_shape_max_db", 4}, {"interaural_corr", 0.2},
-                                                                  {"valid_pixels_points", 10}};
+  const std::vector<std::pair<std::string, double>> tolerances = {
+      {"early_band_max_db", 4},  {"direct_to_echo_db", 4}, {"envelope_rms_db", 5},     {"noise_floor_db", 2},
+      {"noise_shape_max_db", 4}, {"interaural_corr", 0.2}, {"valid_pixels_points", 10}};
   for (const auto& [k, tol] : tolerances)
-    md << "| " << k << " | " << fmt(tol) << " | " << fmt(b[k].get<double>()) << " | " << fmt(f[k].get<double>()) << " |\n";
+    md << "| " << k << " | " << fmt(tol) << " | " << fmt(b[k].get<double>()) << " | " << fmt(f[k].get<double>())
+       << " |\n";
   md << "| objective | | " << fmt(result.objectiveBefore) << " | " << fmt(result.objectiveAfter) << " |\n\n";
   md << "Objective at each speaker directivity (omni fraction; 1 = omnidirectional), the rest refitted at each:\n\n";
   md << "| omni fraction | objective |\n|---|---|\n";
@@ -490,12 +521,17 @@ std::string reportMarkdown(const CalibrationResult& result, const std::string& w
     jMin = std::min(jMin, g["objective"].get<double>()), jMax = std::max(jMax, g["objective"].get<double>());
   }
   if (gridJson.size() > 1)
-    md << "\n" << (jMax - jMin < 0.25 * std::max(jMin, 1.0) ? "The objective hardly changes over the grid: these recordings do not pin the directivity down (a weaker direct path does the same)."
-                                                            : "The objective changes over the grid: the recordings prefer the chosen directivity.")
+    md << "\n"
+       << (jMax - jMin < 0.25 * std::max(jMin, 1.0)
+               ? "The objective hardly changes over the grid: these recordings do not pin the directivity down (a "
+                 "weaker direct path does the same)."
+               : "The objective changes over the grid: the recordings prefer the chosen directivity.")
        << "\n";
   if (realCount < kFewSamples)
-    md << "\nFew real recordings (" << realCount << "): the fitted spectra and levels are those of these recordings, not of the rig in general.\n";
-  md << "\nNot fitted (one recording cannot separate them): the speaker's position (the onset fixes latency + path / c), the chirp's "
+    md << "\nFew real recordings (" << realCount
+       << "): the fitted spectra and levels are those of these recordings, not of the rig in general.\n";
+  md << "\nNot fitted (one recording cannot separate them): the speaker's position (the onset fixes latency + path / "
+        "c), the chirp's "
         "band (the equaliser fits the product of its spectrum and the speaker's response).\n";
   md << "\n```json\n" << result.configJson << "```\n";
   return md.str();
@@ -503,14 +539,17 @@ std::string reportMarkdown(const CalibrationResult& result, const std::string& w
 
 }  // namespace
 
-const std::vector<std::string>& calibrationGroups() { return kGroups; }
+const std::vector<std::string>& calibrationGroups() {
+  return kGroups;
+}
 
 CalibrationResult calibrate(const CalibrationRequest& r) {
   const std::set<std::string> groups = checkRequest(r);
   const Json base = readBase(r);
   const sim::SimulationConfig baseConfig = configFrom(base, r.configSource);  // checks every key now
   if (baseConfig.acoustics.synthesis.sampleRate != 44100)
-    throw InputError("calibration runs at 44100 Hz (the real recordings' rate)", {r.configSource, "synthesis.sample_rate_hz"});
+    throw InputError("calibration runs at 44100 Hz (the real recordings' rate)",
+                     {r.configSource, "synthesis.sample_rate_hz"});
 
   const LoadedSamples realSamples = loadSamples(r.realDir, "real", r.maxRealSamples, 0);
   const Section real = summariseAll(realSamples.samples);
@@ -545,18 +584,21 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   std::string groupList;
   for (const std::string& g : fittedGroups) groupList += (groupList.empty() ? "" : ", ") + g;
   std::ostringstream what;
-  what << "fitted by batvision calibrate on " << realSamples.samples.size() << " real recording(s) (" << realSamples.note << "), "
-       << r.poses << " simulated poses in " << r.scenes.size() << " scene(s), seed " << r.seed;
-  best["calibration"] = std::vector<std::string>{what.str(), "fitted groups: " + groupList,
-                                                 "every other value is the base config's (" + r.configSource + ") or the built-in default"};
+  what << "fitted by batvision calibrate on " << realSamples.samples.size() << " real recording(s) ("
+       << realSamples.note << "), " << r.poses << " simulated poses in " << r.scenes.size() << " scene(s), seed "
+       << r.seed;
+  best["calibration"] = std::vector<std::string>{
+      what.str(), "fitted groups: " + groupList,
+      "every other value is the base config's (" + r.configSource + ") or the built-in default"};
 
   const Pass after = cal.simulate(best, "the calibrated config");
   const Section afterStats = cal.evaluate(best, after);
   result.after = distancesBetween(afterStats, real);
   result.objectiveAfter = cal.objective(afterStats);
   // The depth-sensor model's switch stays the base's: `make-dataset --format bv2` turns it on.
-  const bool baseSaysSensor = base.contains("camera") && base["camera"].is_object() && base["camera"].contains("sensor") &&
-                              base["camera"]["sensor"].is_object() && base["camera"]["sensor"].contains("enabled");
+  const bool baseSaysSensor = base.contains("camera") && base["camera"].is_object() &&
+                              base["camera"].contains("sensor") && base["camera"]["sensor"].is_object() &&
+                              base["camera"]["sensor"].contains("enabled");
   if (groups.count("depth") && !baseSaysSensor) best["camera"]["sensor"].erase("enabled");
   result.configJson = best.dump(2) + "\n";
 
@@ -566,9 +608,13 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   writeFileAtomic(r.outPath, result.configJson);
   const std::string mdPath = (out.parent_path() / (out.stem().string() + ".md")).string();
   writeFileAtomic(mdPath, reportMarkdown(result, what.str(), groupList, fit.grid, realSamples.samples.size()));
-  Json summary{{"before", distancesJson(result.before)}, {"after", distancesJson(result.after)},
-               {"objective_before", result.objectiveBefore}, {"objective_after", result.objectiveAfter},
-               {"directivity_grid", fit.grid}, {"groups", fittedGroups}, {"real_samples", realSamples.samples.size()}};
+  Json summary{{"before", distancesJson(result.before)},
+               {"after", distancesJson(result.after)},
+               {"objective_before", result.objectiveBefore},
+               {"objective_after", result.objectiveAfter},
+               {"directivity_grid", fit.grid},
+               {"groups", fittedGroups},
+               {"real_samples", realSamples.samples.size()}};
   writeFileAtomic((out.parent_path() / (out.stem().string() + ".summary.json")).string(), summary.dump(2) + "\n");
   return result;
 }

@@ -28,7 +28,8 @@ double db(double energyValue) {
 std::vector<float> slice(const std::vector<float>& x, std::size_t begin, std::size_t end) {
   begin = std::min(begin, x.size());
   end = std::min(std::max(begin, end), x.size());
-  return std::vector<float>(x.begin() + static_cast<std::ptrdiff_t>(begin), x.begin() + static_cast<std::ptrdiff_t>(end));
+  return std::vector<float>(x.begin() + static_cast<std::ptrdiff_t>(begin),
+                            x.begin() + static_cast<std::ptrdiff_t>(end));
 }
 
 // Per-band energy of a segment (octave bands of kBandCentresHz), from one zero-padded FFT.
@@ -59,7 +60,8 @@ OctaveArray bandEnergies(const std::vector<float>& segment, int sampleRate) {
 OctaveArray shares(const OctaveArray& e) {
   const double total = std::accumulate(e.begin(), e.end(), 0.0);
   OctaveArray out{};
-  for (int b = 0; b < scenes::kNumBands; ++b) out[b] = total > 0 ? db(e[b] / total) : -std::numeric_limits<double>::infinity();
+  for (int b = 0; b < scenes::kNumBands; ++b)
+    out[b] = total > 0 ? db(e[b] / total) : -std::numeric_limits<double>::infinity();
   return out;
 }
 
@@ -92,7 +94,9 @@ RecordingStats analyseRecording(const sim::AudioBuffer& a, const RecordingAnalys
   s.onsetMs = s.onsetSample * 1e3 / rate;
   const std::size_t onset = static_cast<std::size_t>(s.onsetSample);
   const std::size_t directEnd = onset + samples(c.directMs), earlyEnd = onset + samples(c.earlyMs);
-  const auto both = [&](std::size_t b, std::size_t e) { return energy(a.channels[0], b, e) + energy(a.channels[1], b, e); };
+  const auto both = [&](std::size_t b, std::size_t e) {
+    return energy(a.channels[0], b, e) + energy(a.channels[1], b, e);
+  };
   s.directDb = db(both(onset, directEnd));
   s.echoDb = db(both(directEnd, earlyEnd));
   s.directToEchoDb = s.directDb - s.echoDb;
@@ -110,7 +114,8 @@ RecordingStats analyseRecording(const sim::AudioBuffer& a, const RecordingAnalys
   s.noiseBandDb = stereoShares(a, noiseStart, frames);
   const double noiseCount = 2.0 * static_cast<double>(frames - std::min(noiseStart, frames));
   const double noiseRms = noiseCount > 0 ? std::sqrt(both(noiseStart, frames) / noiseCount) : 0;
-  s.noiseFloorDb = peak > 0 && noiseRms > 0 ? 20.0 * std::log10(noiseRms / peak) : -std::numeric_limits<double>::infinity();
+  s.noiseFloorDb =
+      peak > 0 && noiseRms > 0 ? 20.0 * std::log10(noiseRms / peak) : -std::numeric_limits<double>::infinity();
 
   const std::vector<float> l = slice(a.channels[0], onset, earlyEnd), r = slice(a.channels[1], onset, earlyEnd);
   const double el = energy(l, 0, l.size()), er = energy(r, 0, r.size());

@@ -7,10 +7,10 @@
 #include <regex>
 
 #include "bv/core/error.h"
-#include "bv/io/image_io.h"
-#include "bv/io/npy.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/reader.h"
+#include "bv/io/image_io.h"
+#include "bv/io/npy.h"
 
 namespace bv::simreal {
 
@@ -21,8 +21,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr int kPeaks = 5;
-
-
 
 std::vector<double> histogram(const DepthMap& d) {
   std::vector<double> h(static_cast<std::size_t>(kHistogramMaxM / kHistogramBinM), 0.0);
@@ -82,7 +80,8 @@ void analyseAudio(const sim::AudioBuffer& audio, const GccPhat& gcc, SampleStats
   const std::vector<int> peaks = strongestPeaks(mean, kPeaks + 1, 10);
   if (!peaks.empty())
     for (std::size_t i = 1; i < peaks.size(); ++i)
-      if (peaks[i] > peaks[0]) s.peakRangesM.push_back((peaks[i] - peaks[0]) / static_cast<double>(audio.sampleRate) * kSpeedOfSound / 2);
+      if (peaks[i] > peaks[0])
+        s.peakRangesM.push_back((peaks[i] - peaks[0]) / static_cast<double>(audio.sampleRate) * kSpeedOfSound / 2);
 }
 
 namespace {
@@ -96,7 +95,8 @@ bool looseFolder(const std::string& dir) {
 
 }  // namespace
 
-LoadedSamples loadSamples(const std::string& dir, const std::string& name, int maxSamples, double maxDepthM, int keepExamples) {
+LoadedSamples loadSamples(const std::string& dir, const std::string& name, int maxSamples, double maxDepthM,
+                          int keepExamples) {
   LoadedSamples out;
   out.name = name;
   if (!fs::exists(dir)) throw InputError("no such folder", {dir, "", "a dataset folder"});
@@ -104,7 +104,8 @@ LoadedSamples loadSamples(const std::string& dir, const std::string& name, int m
     // BatVision V2 files without CSVs (a sample folder): audio_<k>.wav beside depth_<k>.npy.
     std::vector<std::string> wavs;
     for (const auto& e : fs::directory_iterator(dir))
-      if (std::regex_match(e.path().filename().string(), std::regex("audio_[0-9]+\\.wav"))) wavs.push_back(e.path().string());
+      if (std::regex_match(e.path().filename().string(), std::regex("audio_[0-9]+\\.wav")))
+        wavs.push_back(e.path().string());
     std::sort(wavs.begin(), wavs.end());
     out.chirp = datasetChirp(dir, 44100);
     const GccPhat gcc(3200, out.chirp);
@@ -148,7 +149,6 @@ LoadedSamples loadSamples(const std::string& dir, const std::string& name, int m
   return out;
 }
 
-
 Summary summarise(std::vector<double> v) {
   Summary s;
   s.median = s.q25 = s.q75 = NAN;
@@ -188,9 +188,9 @@ std::vector<Summary> overVector(const std::vector<SampleStats>& l, std::size_t s
   return out;
 }
 
-
-std::vector<double> bands(const OctaveArray& a) { return std::vector<double>(a.begin(), a.end()); }
-
+std::vector<double> bands(const OctaveArray& a) {
+  return std::vector<double>(a.begin(), a.end());
+}
 
 }  // namespace
 
@@ -213,9 +213,12 @@ Section summariseAll(const std::vector<SampleStats>& l) {
   s.scalars["gcc_peak_range_m"] = summarise(ranges);
   const std::size_t envBins = l.front().rec.envelopeDb.size();
   s.vectors["envelope_db"] = overVector(l, envBins, [](const SampleStats& x) { return x.rec.envelopeDb; });
-  s.vectors["early_band_db"] = overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.earlyBandDb); });
-  s.vectors["tail_band_db"] = overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.tailBandDb); });
-  s.vectors["noise_band_db"] = overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.noiseBandDb); });
+  s.vectors["early_band_db"] =
+      overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.earlyBandDb); });
+  s.vectors["tail_band_db"] =
+      overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.tailBandDb); });
+  s.vectors["noise_band_db"] =
+      overVector(l, scenes::kNumBands, [](const SampleStats& x) { return bands(x.rec.noiseBandDb); });
   s.vectors["depth_histogram"] = overVector(l, static_cast<std::size_t>(kHistogramMaxM / kHistogramBinM),
                                             [](const SampleStats& x) { return x.depthHistogram; });
   s.vectors["column_invalid"] = overVector(l, kColumnBins, [](const SampleStats& x) { return x.columnInvalid; });
@@ -228,7 +231,8 @@ ReportDistances distancesBetween(const Section& s, const Section& q) {
   auto diff = [&](const std::string& key) { return std::abs(s.scalars.at(key).median - q.scalars.at(key).median); };
   auto bandMax = [&](const std::string& key) {
     double m = 0;
-    for (int b = 1; b < scenes::kNumBands; ++b) m = std::max(m, std::abs(s.vectors.at(key)[b].median - q.vectors.at(key)[b].median));
+    for (int b = 1; b < scenes::kNumBands; ++b)
+      m = std::max(m, std::abs(s.vectors.at(key)[b].median - q.vectors.at(key)[b].median));
     return m;
   };
   d.earlyBandMaxDb = bandMax("early_band_db");

@@ -59,17 +59,20 @@ TEST(Config, UnknownKeyNamesFileAndKey) {
 // values silently), at the top level, in a nested object and in an array's object; the same key in
 // two different objects is fine.
 TEST(Config, DuplicateKeysAreErrorsNamingThePath) {
-  EXPECT_NE(errorOf([] { ConfigNode::parseString(R"({"rays": 1500, "rays": 9})", "sim.json"); })
-                .find("sim.json: rays: the key appears twice"),
+  EXPECT_NE(errorOf([] {
+              ConfigNode::parseString(R"({"rays": 1500, "rays": 9})", "sim.json");
+            }).find("sim.json: rays: the key appears twice"),
             std::string::npos);
-  EXPECT_NE(errorOf([] { ConfigNode::parseString(R"({"rig": {"a": 1, "b": {"c": 1, "c": 2}}})", "sim.json"); })
-                .find("sim.json: rig.b.c: the key appears twice"),
+  EXPECT_NE(errorOf([] {
+              ConfigNode::parseString(R"({"rig": {"a": 1, "b": {"c": 1, "c": 2}}})", "sim.json");
+            }).find("sim.json: rig.b.c: the key appears twice"),
             std::string::npos);
   EXPECT_NE(errorOf([] {
               ConfigNode::parseString(R"({"m": [{"x": 1}, 5, [1], {"name": "a", "name": "b"}]})", "lib.json");
             }).find("lib.json: m[3].name: the key appears twice"),
             std::string::npos);
-  EXPECT_NO_THROW(ConfigNode::parseString(R"({"a": {"x": 1}, "b": {"x": 2}, "c": [{"x": 1}, {"x": 2}], "x": 3})", "ok.json"));
+  EXPECT_NO_THROW(
+      ConfigNode::parseString(R"({"a": {"x": 1}, "b": {"x": 2}, "c": [{"x": 1}, {"x": 2}], "x": 3})", "ok.json"));
 }
 
 TEST(Config, UnknownKeyInNestedObjectNamesThePath) {
@@ -145,8 +148,8 @@ TEST(Config, FolderIsIoErrorSayingSo) {
 }
 
 TEST(Config, ArraysAndMembers) {
-  auto c = ConfigNode::parseString(R"({"rooms": [{"w": 1}, {"w": 2, "x": 0}], "mats": {"glass": {"a": 0.1}}})",
-                                   "m.json");
+  auto c =
+      ConfigNode::parseString(R"({"rooms": [{"w": 1}, {"w": 2, "x": 0}], "mats": {"glass": {"a": 0.1}}})", "m.json");
   auto rooms = c.childArray("rooms");
   ASSERT_EQ(rooms.size(), 2u);
   EXPECT_EQ(rooms[1].get("w", 0), 2);

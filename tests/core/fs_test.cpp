@@ -7,7 +7,6 @@
 
 #include <csignal>
 #include <cstdlib>
-
 #include <filesystem>
 #include <fstream>
 
@@ -41,7 +40,8 @@ TEST_F(FsTest, UncommittedFileLeavesNoTarget) {
 }
 
 TEST_F(FsTest, FilesWrittenAsOneChangeNothingWhenOneCannotBeWritten) {
-  const std::string a = (dir_ / "a.csv").string(), b = (dir_ / "b.csv").string(), marker = (dir_ / "done.json").string();
+  const std::string a = (dir_ / "a.csv").string(), b = (dir_ / "b.csv").string(),
+                    marker = (dir_ / "done.json").string();
   writeFileAtomic(a, "old a");
   // A full disk (here a file-size limit, in a child process): the third file cannot be written,
   // so none of the three changes and no temporary is left.
@@ -103,7 +103,7 @@ TEST_F(FsTest, CommitReplacesTarget) {
 }
 
 TEST_F(FsTest, ChecksumDetectsChange) {
-  EXPECT_EQ(bytesChecksum(""), "cbf29ce484222325");  // FNV-1a 64 offset basis
+  EXPECT_EQ(bytesChecksum(""), "cbf29ce484222325");   // FNV-1a 64 offset basis
   EXPECT_EQ(bytesChecksum("a"), "af63dc4c8601ec8c");  // published FNV-1a test vector
   const std::string path = (dir_ / "c.bin").string();
   writeFileAtomic(path, "abc");

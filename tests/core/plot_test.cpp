@@ -4,7 +4,6 @@
 #include "bv/core/plot.h"
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
@@ -30,7 +29,8 @@ TEST(Plot, PngAndSvgWithAxesAndNothingLeftBehind) {
   plot::Figure f(400, 300);
   const std::string img = f.floatArray({0, 1, 2, 3, 4, NAN}, 3, 2);
   f << plot::dataBlock("line", {{0, 1}, {1, 2.5}, {2, NAN}}) << "set xlabel 'time (ms)'\nset ylabel 'level (dB)'\n"
-    << "set multiplot layout 1,2\nplot $line using 1:2 with lines notitle\nplot " + img + " with image notitle\nunset multiplot\n";
+    << "set multiplot layout 1,2\nplot $line using 1:2 with lines notitle\nplot " + img +
+           " with image notitle\nunset multiplot\n";
   f.writePng(d.path + "/a.png");
   const std::string png = readFile(d.path + "/a.png");
   ASSERT_GT(png.size(), 1000u);
@@ -82,7 +82,8 @@ TEST(Plot, OneDepthPaletteNearYellowFarPurple) {
   EXPECT_EQ(plot::depthColour(0.5), (C{33, 144, 141}));
   // Darker with depth: the luma falls monotonically.
   auto luma = [](const C& c) { return 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]; };
-  for (int k = 1; k <= 64; ++k) EXPECT_LT(luma(plot::depthColour(k / 64.0)), luma(plot::depthColour((k - 1) / 64.0))) << k;
+  for (int k = 1; k <= 64; ++k)
+    EXPECT_LT(luma(plot::depthColour(k / 64.0)), luma(plot::depthColour((k - 1) / 64.0))) << k;
   const std::string p = plot::depthPalette();
   EXPECT_EQ(p.rfind("set palette defined (0 '#fde725', 1 ", 0), 0u) << p;
   EXPECT_NE(p.find(", 4 '#21908d', "), std::string::npos) << p;

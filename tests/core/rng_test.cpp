@@ -33,7 +33,7 @@ TEST(Rng, KeyedFactoryMatchesStreamKey) {
 TEST(Rng, DifferentKeysGiveDifferentStreams) {
   // Neighbouring ids, swapped ids, and a changed seed must all give unrelated streams.
   const std::vector<std::uint64_t> keys = {streamKey(1, {0, 0}), streamKey(1, {0, 1}), streamKey(1, {1, 0}),
-                                           streamKey(2, {0, 0}), streamKey(1, {0}),     streamKey(1, {0, 0, 0})};
+                                           streamKey(2, {0, 0}), streamKey(1, {0}),    streamKey(1, {0, 0, 0})};
   for (std::size_t i = 0; i < keys.size(); ++i)
     for (std::size_t j = i + 1; j < keys.size(); ++j) {
       EXPECT_NE(keys[i], keys[j]) << i << " " << j;

@@ -2,6 +2,8 @@
 // cooperative stop a signal ends the process as by default; after, the first sets the flag and a
 // second ends the process; every thread started after the watcher has the signals blocked, so no
 // handler ever runs on it. Each case runs in its own process (a death test).
+#include "bv/core/stop.h"
+
 #include <gtest/gtest.h>
 #include <pthread.h>
 #include <unistd.h>
@@ -9,8 +11,6 @@
 #include <chrono>
 #include <csignal>
 #include <thread>
-
-#include "bv/core/stop.h"
 
 namespace {
 

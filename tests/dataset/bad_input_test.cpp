@@ -10,8 +10,9 @@
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
 #include "bv/dataset/reader.h"
-#include "fast_config.h"
+
 #include "../temp_dir.h"
+#include "fast_config.h"
 
 namespace bv::dataset {
 namespace {
@@ -99,8 +100,8 @@ TEST_F(DamagedDataset, TruncatedFilesNameTheRowAndTheFile) {
     std::string file;  // relative to the location folder
   };
   const std::vector<Case> cases = {
-      {DatasetFormat::Synthetic, "audio/000000.wav"}, {DatasetFormat::Synthetic, "depth/000000.exr"},
-      {DatasetFormat::Synthetic, "camera/000000.png"}, {DatasetFormat::BatVisionV2, "audio/000000.wav"},
+      {DatasetFormat::Synthetic, "audio/000000.wav"},   {DatasetFormat::Synthetic, "depth/000000.exr"},
+      {DatasetFormat::Synthetic, "camera/000000.png"},  {DatasetFormat::BatVisionV2, "audio/000000.wav"},
       {DatasetFormat::BatVisionV2, "depth/000000.npy"}, {DatasetFormat::BatVisionV2, "camera/000000.jpeg"}};
   for (const Case& c : cases) {
     SCOPED_TRACE(std::string(datasetFormatName(c.format)) + " " + c.file);

@@ -79,7 +79,8 @@ TEST(ResizeDepth, RandomHolesStayBoundedAndCoverageRuleHolds) {
   DepthMap src = makeMap(w, h, 1.0f);
   Rng rng(42);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) setPixel(src, x, y, rng.uniform() < 0.3 ? 0.0f : static_cast<float>(0.5 + 20 * rng.uniform()));
+    for (int x = 0; x < w; ++x)
+      setPixel(src, x, y, rng.uniform() < 0.3 ? 0.0f : static_cast<float>(0.5 + 20 * rng.uniform()));
   const DepthMap out = resizeDepth(src);
   ASSERT_EQ(out.width, 128);
   ASSERT_EQ(out.height, 128);
@@ -134,8 +135,8 @@ TEST(Grayscale, Bt601LumaAreaResizedAndScaled) {
   rgb.width = 4;
   rgb.height = 2;
   rgb.channels = 3;
-  rgb.pixels = {255, 0, 0, 255, 0, 0, 0, 255, 0, 0, 255, 0,  //
-                0, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255, 255};
+  rgb.pixels = {255, 0, 0,   255, 0, 0,   0,   255, 0,   0,   255, 0,  //
+                0,   0, 255, 0,   0, 255, 255, 255, 255, 255, 255, 255};
   const io::ImageF luma = lumaFromImage(rgb);
   EXPECT_NEAR(luma.at(0, 0), 0.299 * 255, 1e-3);
   EXPECT_NEAR(luma.at(2, 0), 0.587 * 255, 1e-3);

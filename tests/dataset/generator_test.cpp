@@ -1,30 +1,28 @@
 #include "bv/dataset/generator.h"
-#include "bv/sim/sensor.h"
 
 #include <gtest/gtest.h>
-
-#include <algorithm>
-
+#include <nlohmann/json.hpp>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
-#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <thread>
 
-#include <nlohmann/json.hpp>
-
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
-#include "fast_config.h"
+#include "bv/sim/sensor.h"
+
 #include "../temp_dir.h"
+#include "fast_config.h"
 
 namespace bv::dataset {
 namespace {
@@ -236,9 +234,23 @@ TEST(Generator, KilledRunResumesToTheSameBytes) {
   writeFileAtomic(config, kFastConfig);
   const std::string out = tmp.file("killed");
   auto command = [&](const char* threads) {
-    return std::vector<std::string>{BV_BATVISION_EXE, "-q", "make-dataset", "--scenes", "shoebox", "l-office",
-                                    "preset:office?seed=3&rooms=2", "--samples", "12", "--seed", "11", "--config",
-                                    config, "--out", out, "--threads", threads};
+    return std::vector<std::string>{BV_BATVISION_EXE,
+                                    "-q",
+                                    "make-dataset",
+                                    "--scenes",
+                                    "shoebox",
+                                    "l-office",
+                                    "preset:office?seed=3&rooms=2",
+                                    "--samples",
+                                    "12",
+                                    "--seed",
+                                    "11",
+                                    "--config",
+                                    config,
+                                    "--out",
+                                    out,
+                                    "--threads",
+                                    threads};
   };
   auto spawn = [](const std::vector<std::string>& args) {
     const pid_t pid = fork();
@@ -258,7 +270,8 @@ TEST(Generator, KilledRunResumesToTheSameBytes) {
     std::size_t n = 0;
     std::error_code ec;
     for (const char* scene : {"shoebox", "l-office", "office-seed3"})
-      for (auto it = fs::directory_iterator(out + "/" + scene + "/meta", ec); !ec && it != fs::directory_iterator(); ++it)
+      for (auto it = fs::directory_iterator(out + "/" + scene + "/meta", ec); !ec && it != fs::directory_iterator();
+           ++it)
         n += it->path().extension() == ".json";
     return n;
   };
@@ -368,7 +381,11 @@ TEST(Generator, Bv2TurnsTheDepthSensorModelOnByDefault) {
   o.format = DatasetFormat::Synthetic;
   generateAll(o, tmp.file("synthetic"));
   EXPECT_FALSE(nlohmann::json::parse(readFile(tmp.file("synthetic/dataset.json")))
-                   .at("effective_config").at("camera").at("sensor").at("enabled").get<bool>());
+                   .at("effective_config")
+                   .at("camera")
+                   .at("sensor")
+                   .at("enabled")
+                   .get<bool>());
 }
 
 TEST(Generator, ShardParsing) {
@@ -381,7 +398,8 @@ TEST(Generator, ShardParsing) {
 // ratios once overflowed a buffer when their sum became infinite).
 TEST(Generator, NonFiniteOrHugeOptionsAreRefused) {
   TempDir tmp;
-  for (SplitRatios r : {SplitRatios{1e308, 1e308, 1e308}, SplitRatios{INFINITY, 0, 0}, SplitRatios{NAN, 1, 1}, SplitRatios{0, 0, 0}}) {
+  for (SplitRatios r :
+       {SplitRatios{1e308, 1e308, 1e308}, SplitRatios{INFINITY, 0, 0}, SplitRatios{NAN, 1, 1}, SplitRatios{0, 0, 0}}) {
     GeneratorOptions o;
     o.scenes = {"shoebox"};
     o.samples = 1;

@@ -10,11 +10,12 @@
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/core/rng.h"
-#include "bv/io/csv.h"
 #include "bv/dataset/encoding.h"
-#include "bv/io/npy.h"
 #include "bv/dataset/pipeline.h"
 #include "bv/dataset/writer.h"
+#include "bv/io/csv.h"
+#include "bv/io/npy.h"
+
 #include "../temp_dir.h"
 
 namespace bv::dataset {
@@ -42,14 +43,16 @@ std::string wrapRealSample(const testing::TempDir& dir) {
   stdfs::copy_file(kRealSample + "/audio_47.wav", loc + "/audio/audio_47.wav");
   stdfs::copy_file(kRealSample + "/depth_47.npy", loc + "/depth/depth_47.npy");
   stdfs::copy_file(kRealSample + "/camera_47.jpeg", loc + "/camera/camera_47.jpeg");
-  io::writeCsv(loc + "/train.csv",
-           {"", "depth path", "depth file name", "camera path", "camera file name", "audio path", "audio file name"},
-           {{"0", "depth", "depth_47.npy", "camera", "camera_47.jpeg", "audio", "audio_47.wav"}});
+  io::writeCsv(
+      loc + "/train.csv",
+      {"", "depth path", "depth file name", "camera path", "camera file name", "audio path", "audio file name"},
+      {{"0", "depth", "depth_47.npy", "camera", "camera_47.jpeg", "audio", "audio_47.wav"}});
   return loc;
 }
 
 TEST(BatVisionV2Reader, ReadsTheRealSampleWithTheReadmesValues) {
-  if (!fileExists(kRealSample + "/audio_47.wav")) FAIL() << "the real BatVision V2 sample the repo ships is missing: " << kRealSample;
+  if (!fileExists(kRealSample + "/audio_47.wav"))
+    FAIL() << "the real BatVision V2 sample the repo ships is missing: " << kRealSample;
   testing::TempDir dir;
   wrapRealSample(dir);
   // The dataset root holds location folders; the format is told by the files.
@@ -105,7 +108,8 @@ TEST(BatVisionV2Reader, ReadsTheRealSampleWithTheReadmesValues) {
 }
 
 TEST(BatVisionV2Reader, ALocationFolderIsADatasetToo) {
-  if (!fileExists(kRealSample + "/audio_47.wav")) FAIL() << "the real BatVision V2 sample the repo ships is missing: " << kRealSample;
+  if (!fileExists(kRealSample + "/audio_47.wav"))
+    FAIL() << "the real BatVision V2 sample the repo ships is missing: " << kRealSample;
   testing::TempDir dir;
   const std::string loc = wrapRealSample(dir);
   const auto reader = openDataset(loc, Split::Train);
@@ -132,7 +136,11 @@ V1Fixture writeV1(const std::string& root) {
     for (auto& v : r) v = static_cast<float>(rng.uniform(-0.5, 0.5));
     for (std::size_t i = 0; i < d.size(); ++i) {
       const double u = rng.uniform();
-      d[i] = u < 0.1 ? nan : u < 0.15 ? inf : u < 0.2 ? -inf : u < 0.25 ? 0.0f : static_cast<float>(300 + 11000 * rng.uniform());
+      d[i] = u < 0.1    ? nan
+             : u < 0.15 ? inf
+             : u < 0.2  ? -inf
+             : u < 0.25 ? 0.0f
+                        : static_cast<float>(300 + 11000 * rng.uniform());
     }
     io::Image8 cam;
     cam.width = 24;
@@ -155,7 +163,8 @@ V1Fixture writeV1(const std::string& root) {
     f.depthMm.push_back(d);
     f.cameras.push_back(cam);
   }
-  const std::vector<std::string> columns = {"audio path right", "depth path", "camera path left", "audio path left", "note"};
+  const std::vector<std::string> columns = {"audio path right", "depth path", "camera path left", "audio path left",
+                                            "note"};
   io::writeCsv(root + "/train.csv", columns, rows);
   io::writeCsv(root + "/val.csv", columns, {rows[2]});
   io::writeCsv(root + "/test.csv", columns, {});
@@ -184,7 +193,8 @@ TEST(BatVisionV1Reader, FixtureWithNanAndInfDepthsReadsBackEqual) {
       ASSERT_EQ(raw.depth.metres[i], valid ? static_cast<float>(static_cast<double>(mm) * 1e-3) : 0.0f);
     }
     EXPECT_EQ(raw.camera.pixels, f.cameras[s].pixels);
-    EXPECT_EQ(reader->info(s).extra, (std::vector<std::pair<std::string, std::string>>{{"note", "note " + std::to_string(s)}}));
+    EXPECT_EQ(reader->info(s).extra,
+              (std::vector<std::pair<std::string, std::string>>{{"note", "note " + std::to_string(s)}}));
     const Sample sample = reader->read(s);
     for (std::size_t i = 0; i < sample.depth.size(); ++i) {
       ASSERT_TRUE(std::isfinite(sample.depth.metres[i]));
@@ -219,8 +229,8 @@ TEST(SyntheticReader, FixtureReadsBackEqualWithManifestMaxDepth) {
     std::vector<std::vector<std::string>> rows;
     for (int i = 0; i < 2; ++i) {
       written.push_back(syntheticSample(static_cast<int>(written.size()) + 1, 64, 48));
-      std::vector<std::string> row =
-          writeLocationSample(DatasetFormat::Synthetic, dir.file(location), "sample_" + std::to_string(i), written.back());
+      std::vector<std::string> row = writeLocationSample(DatasetFormat::Synthetic, dir.file(location),
+                                                         "sample_" + std::to_string(i), written.back());
       row.push_back("1.0 2.0 0.3");
       row.push_back(std::to_string(100 + i));
       rows.push_back(row);
@@ -279,7 +289,8 @@ TEST(BatVisionV2Reader, GeneratedV2FilesReadBackWithinTheirQuantisation) {
   for (std::size_t i = 0; i < n; ++i) err += std::abs(int(raw.camera.pixels[i]) - int(w.camera.pixels[i]));
   for (std::size_t i = 0; i < n; ++i) mean += double(w.camera.pixels[i]) / double(n);
   for (std::size_t i = 0; i < n; ++i) flat += std::abs(double(w.camera.pixels[i]) - mean);
-  EXPECT_LT(err, 0.2 * flat) << "mean error " << err / double(n) << " grey levels, the flat image's " << flat / double(n);
+  EXPECT_LT(err, 0.2 * flat) << "mean error " << err / double(n) << " grey levels, the flat image's "
+                             << flat / double(n);
 }
 
 TEST(Readers, BadRowsGiveOneErrorNamingTheCsvRowAndFile) {
@@ -323,7 +334,7 @@ TEST(Readers, BadRowsGiveOneErrorNamingTheCsvRowAndFile) {
 
   // A missing column names the CSV and the column.
   io::writeCsv(csv, {"audio path", "audio file name", "depth path", "depth file name", "camera path"},
-           {{"audio", "a.wav", "depth", "a.exr", "camera"}});
+               {{"audio", "a.wav", "depth", "a.exr", "camera"}});
   e = errorOf([&] { openDataset(dir.path(), Split::Train, config); });
   EXPECT_NE(e.find(csv), std::string::npos) << e;
   EXPECT_NE(e.find("missing column 'camera file name'"), std::string::npos) << e;
@@ -341,7 +352,8 @@ TEST(SamplePipeline, GccItemsAreDeterministicPerEpochAndIndex) {
   // A recording with a clear onset at sample 300 so that the window's centre start is defined.
   SampleFiles w = syntheticSample(4, 32, 24);
   for (auto& ch : w.audio.channels)
-    for (std::size_t i = 0; i < ch.size(); ++i) ch[i] = i < 300 ? 0.0f : 0.5f * std::sin(0.3f * i) * std::exp(-(i - 300.0f) / 800);
+    for (std::size_t i = 0; i < ch.size(); ++i)
+      ch[i] = i < 300 ? 0.0f : 0.5f * std::sin(0.3f * i) * std::exp(-(i - 300.0f) / 800);
   std::vector<std::vector<std::string>> rows = {writeLocationSample(DatasetFormat::Synthetic, dir.file("l"), "x", w)};
   writeLocationCsv(dir.file("l"), Split::Train, {}, rows);
   ReaderConfig rc;
@@ -370,8 +382,10 @@ TEST(Configs, BadValuesNameTheFileAndTheFullKey) {
   auto messageOf = [](const std::string& json, bool reader) {
     const ConfigNode root = ConfigNode::parseString(json, "t.json");
     try {
-      if (reader) (void)ReaderConfig::fromConfig(root.child("data"));
-      else (void)PipelineConfig::fromConfig(root.child("data"));
+      if (reader)
+        (void)ReaderConfig::fromConfig(root.child("data"));
+      else
+        (void)PipelineConfig::fromConfig(root.child("data"));
     } catch (const InputError& e) {
       return std::string(e.what());
     }

@@ -1,6 +1,7 @@
 // libFuzzer target: a simulation config (JSON text through ConfigNode and every section's checks).
 #include "bv/core/config.h"
 #include "bv/sim/simulator.h"
+
 #include "fuzz_target.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

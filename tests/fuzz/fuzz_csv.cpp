@@ -1,5 +1,6 @@
 // libFuzzer target: the CSV parser (dataset split files).
 #include "bv/io/csv.h"
+
 #include "fuzz_target.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

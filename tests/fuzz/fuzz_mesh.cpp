@@ -3,6 +3,7 @@
 // batvision's import checks. glTF, not OBJ: assimp's OBJ reader fills two 16 MiB buffers for every
 // file, which would hold this target to a few hundred inputs a minute (fuzz_obj reads OBJ bytes).
 #include "bv/scenes/mesh_io.h"
+
 #include "fuzz_target.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

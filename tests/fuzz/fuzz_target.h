@@ -28,8 +28,8 @@ inline std::string inputFile(const std::string& extension) {
 
 inline std::string writeInput(const std::uint8_t* data, std::size_t size, const std::string& extension) {
   const std::string path = inputFile(extension);
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data),
-                                                                 static_cast<std::streamsize>(size));
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;
 }
 

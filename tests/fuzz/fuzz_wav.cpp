@@ -1,5 +1,6 @@
 // libFuzzer target: the WAV reader (libsndfile behind batvision's checks).
 #include "bv/sim/audio.h"
+
 #include "fuzz_target.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

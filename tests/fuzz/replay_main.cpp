@@ -37,7 +37,8 @@ std::vector<std::uint8_t> mutate(std::vector<std::uint8_t> b, std::mt19937_64& r
       case 2: {  // duplicate a run
         if (b.empty()) break;
         const std::size_t at = below(b.size()), len = 1 + below(std::min<std::size_t>(64, b.size() - at));
-        b.insert(b.begin() + static_cast<long>(at), b.begin() + static_cast<long>(at), b.begin() + static_cast<long>(at + len));
+        b.insert(b.begin() + static_cast<long>(at), b.begin() + static_cast<long>(at),
+                 b.begin() + static_cast<long>(at + len));
         break;
       }
       case 3: {  // delete a run
@@ -47,14 +48,16 @@ std::vector<std::uint8_t> mutate(std::vector<std::uint8_t> b, std::mt19937_64& r
         break;
       }
       case 4: {  // an interesting integer over 4 bytes
-        static const std::uint32_t values[] = {0, 1, 0x7f, 0x80, 0xff, 0x7fff, 0xffff, 0x7fffffff, 0x80000000u, 0xffffffffu};
+        static const std::uint32_t values[] = {0,      1,      0x7f,       0x80,        0xff,
+                                               0x7fff, 0xffff, 0x7fffffff, 0x80000000u, 0xffffffffu};
         if (b.size() < 4) break;
         const std::uint32_t v = values[below(std::size(values))];
         std::memcpy(b.data() + below(b.size() - 3), &v, 4);
         break;
       }
       default: {  // an interesting text token
-        static const char* tokens[] = {"1e999", "-1", "NaN", "null", "[[[[[[[[", "\"", "../../", "\n", ",", "0x", "inf"};
+        static const char* tokens[] = {"1e999",  "-1", "NaN", "null", "[[[[[[[[", "\"",
+                                       "../../", "\n", ",",   "0x",   "inf"};
         const char* t = tokens[below(std::size(tokens))];
         b.insert(b.begin() + static_cast<long>(below(b.size() + 1)), t, t + std::strlen(t));
         break;
@@ -72,11 +75,14 @@ int main(int argc, char** argv) {
   std::vector<std::string> files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--mutations" && i + 1 < argc) mutations = std::atol(argv[++i]);
-    else if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
+    if (a == "--mutations" && i + 1 < argc)
+      mutations = std::atol(argv[++i]);
+    else if (a == "--seed" && i + 1 < argc)
+      seed = std::strtoull(argv[++i], nullptr, 10);
     else if (std::filesystem::is_directory(a))
       for (const auto& e : std::filesystem::directory_iterator(a)) files.push_back(e.path().string());
-    else files.push_back(a);
+    else
+      files.push_back(a);
   }
   if (files.empty()) {
     std::fprintf(stderr, "usage: %s [--mutations N] [--seed S] FILE|DIR ...\n", argv[0]);
@@ -88,7 +94,9 @@ int main(int argc, char** argv) {
   // can be replayed alone (as libFuzzer saves its crash-* files).
   const char* save = std::getenv("BV_FUZZ_SAVE");
   auto run = [&](const std::vector<std::uint8_t>& b) {
-    if (save) std::ofstream(save, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+    if (save)
+      std::ofstream(save, std::ios::binary | std::ios::trunc)
+          .write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
     LLVMFuzzerTestOneInput(b.data(), b.size());
   };
   for (const std::string& f : files) {

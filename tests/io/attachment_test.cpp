@@ -6,9 +6,10 @@
 
 #include <cmath>
 
-#include "../temp_dir.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
+
+#include "../temp_dir.h"
 
 namespace bv::io {
 namespace {
@@ -42,14 +43,18 @@ TEST(Attachment, RefusesWhatIsNotOne) {
     return std::string("(accepted)");
   };
   EXPECT_NE(message("").find("not an attachment folder"), std::string::npos);
-  EXPECT_NE(message("{\"format\": \"batvision-attachment\", \"version\": 1").find("attachment.json: damaged"), std::string::npos);
+  EXPECT_NE(message("{\"format\": \"batvision-attachment\", \"version\": 1").find("attachment.json: damaged"),
+            std::string::npos);
   EXPECT_NE(message("{\"format\": \"other\", \"version\": 1, \"title\": \"t\"}").find("format"), std::string::npos);
-  EXPECT_NE(message("{\"format\": \"batvision-attachment\", \"version\": 2, \"title\": \"t\"}").find("version"), std::string::npos);
+  EXPECT_NE(message("{\"format\": \"batvision-attachment\", \"version\": 2, \"title\": \"t\"}").find("version"),
+            std::string::npos);
   for (const char* name : {"../x.md", "/etc/passwd", "..", "a/b.svg", ""})
-    EXPECT_NE(message(std::string("{\"format\": \"batvision-attachment\", \"version\": 1, \"title\": \"t\", \"pictures\": [\"") +
-                      name + "\"]}")
-                  .find("is not a file name inside the folder"),
-              std::string::npos)
+    EXPECT_NE(
+        message(
+            std::string("{\"format\": \"batvision-attachment\", \"version\": 1, \"title\": \"t\", \"pictures\": [\"") +
+            name + "\"]}")
+            .find("is not a file name inside the folder"),
+        std::string::npos)
         << name;
 }
 

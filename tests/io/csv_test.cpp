@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "bv/core/error.h"
+
 #include "../temp_dir.h"
 
 namespace bv::io {

@@ -4,11 +4,12 @@
 
 #include <cmath>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
+
 #include "../temp_dir.h"
 
 namespace bv::io {
@@ -23,7 +24,8 @@ Image8 gradient(int w, int h, int channels) {
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
       for (int c = 0; c < channels; ++c)
-        im.pixels[(static_cast<std::size_t>(y) * w + x) * channels + c] = static_cast<std::uint8_t>((x * 3 + y * 2 + c * 40) % 256);
+        im.pixels[(static_cast<std::size_t>(y) * w + x) * channels + c] =
+            static_cast<std::uint8_t>((x * 3 + y * 2 + c * 40) % 256);
   return im;
 }
 

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "bv/core/error.h"
+
 #include "../temp_dir.h"
 
 namespace bv::io {
@@ -64,7 +65,8 @@ TEST(Npy, ReadsEveryIntegerAndFloatDtypeInBothByteOrders) {
   expectDtypeRoundTrip<std::uint8_t>("u1", NpyDtype::UInt8, {0, 1, 200, 255});
   expectDtypeRoundTrip<std::int16_t>("i2", NpyDtype::Int16, {-32768, -2, 300, 32767});
   expectDtypeRoundTrip<std::uint16_t>("u2", NpyDtype::UInt16, {0, 1029, 15711, 65535});
-  expectDtypeRoundTrip<std::int32_t>("i4", NpyDtype::Int32, {std::numeric_limits<std::int32_t>::min(), -7, 0, 123456789});
+  expectDtypeRoundTrip<std::int32_t>("i4", NpyDtype::Int32,
+                                     {std::numeric_limits<std::int32_t>::min(), -7, 0, 123456789});
   expectDtypeRoundTrip<std::uint32_t>("u4", NpyDtype::UInt32, {0, 4000000000u, 17});
   expectDtypeRoundTrip<std::int64_t>("i8", NpyDtype::Int64, {-(std::int64_t{1} << 40), -1, 1 << 30});
   expectDtypeRoundTrip<std::uint64_t>("u8", NpyDtype::UInt64, {0, std::uint64_t{1} << 52, 3});
@@ -99,7 +101,8 @@ TEST(Npy, FortranOrderIsReturnedInCOrder) {
   // a[i][j] = 10 i + j, shape (2, 3), stored column by column.
   const std::vector<float> fortran = {0, 10, 1, 11, 2, 12};
   for (bool big : {false, true}) {
-    const NpyArray a = parseNpy(npyFile(1, dictFor(big ? ">f4" : "<f4", "(2, 3)", true), rawBytes(fortran, big)), "f.npy");
+    const NpyArray a =
+        parseNpy(npyFile(1, dictFor(big ? ">f4" : "<f4", "(2, 3)", true), rawBytes(fortran, big)), "f.npy");
     EXPECT_EQ(a.shape, (std::vector<std::size_t>{2, 3}));
     EXPECT_EQ(a.toFloat(), (std::vector<float>{0, 1, 2, 10, 11, 12}));
   }
@@ -131,7 +134,8 @@ TEST(Npy, ReadsFormatVersions1To3AndOldStyleHeaders) {
       parseNpy(npyFile(1, "{'shape': (6,), 'fortran_order': False, 'descr': '<u2'}", rawBytes(v, false)), "r.npy");
   EXPECT_EQ(reordered.elementCount(), 6u);
   // A 0-d array holds one element; a zero-size array none.
-  const NpyArray scalar = parseNpy(npyFile(1, dictFor("<f8", "()"), rawBytes(std::vector<double>{2.5}, false)), "s.npy");
+  const NpyArray scalar =
+      parseNpy(npyFile(1, dictFor("<f8", "()"), rawBytes(std::vector<double>{2.5}, false)), "s.npy");
   EXPECT_TRUE(scalar.shape.empty());
   EXPECT_EQ(scalar.toDouble(), std::vector<double>{2.5});
   const NpyArray empty = parseNpy(npyFile(1, dictFor("<f4", "(0, 4)"), ""), "e.npy");
@@ -163,7 +167,8 @@ TEST(Npy, MalformedFilesGiveClearErrors) {
   expectInputError(good.substr(0, 40), "truncated .npy header");
   expectInputError(good.substr(0, good.size() - 1), "truncated .npy data");
   expectInputError(good + "xx", "2 bytes follow the data");
-  expectInputError(npyFile(1, "{'descr': [('a', '<f4')], 'fortran_order': False, 'shape': (2,), }", data), "structured");
+  expectInputError(npyFile(1, "{'descr': [('a', '<f4')], 'fortran_order': False, 'shape': (2,), }", data),
+                   "structured");
   expectInputError(npyFile(1, "{'descr': '<f4', 'fortran_order': False}", data), "lacks 'shape'");
   expectInputError(npyFile(1, "{'descr': '<f4', 'shape': (4,)}", data), "lacks 'fortran_order'");
   expectInputError(npyFile(1, "{'descr': '<f4', 'fortran_order': False, 'shape': (4,), 'extra': 1}", data),

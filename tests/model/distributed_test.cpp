@@ -8,12 +8,13 @@
 #include <filesystem>
 #include <fstream>
 
-#include "../dataset/fast_config.h"
-#include "../temp_dir.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
 #include "bv/model/torch/checkpoint.h"
 #include "bv/model/torch/networks.h"
+
+#include "../dataset/fast_config.h"
+#include "../temp_dir.h"
 
 namespace bv::model {
 namespace {
@@ -55,7 +56,8 @@ TEST(DataParallel, TwoGlooRanksEqualOneProcessOnTheUnionOfTheirBatches) {
     std::ofstream(path) << R"({"model": {"output_size": 32, "encoder_channels": [8, 8, 16, 16, 32, 32, 32, 64],
       "rrdb_low_res": 8, "rrdb_nf": 8, "rrdb_gc": 4, "rrdb_blocks": 1, "disc_ndf": 8, "disc_layers": 2},
       "gan": true, "freeze_encoder": true, "max_steps": 1, "lr": 0.01, "lr_d": 0.01, "val_pictures": 0,
-      "batch_size": )" << batch << "}";
+      "batch_size": )" << batch
+                        << "}";
     return path;
   };
   const std::string exe = BV_BATVISION_EXE;
@@ -66,15 +68,18 @@ TEST(DataParallel, TwoGlooRanksEqualOneProcessOnTheUnionOfTheirBatches) {
     const int port = 20000 + static_cast<int>((::getpid() + 7919 * attempt) % 20000);
     std::filesystem::remove_all(tmp.file("dist"));
     const std::string two =
-        "cd " + tmp.path() + " && (for r in 0 1; do RANK=$r WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" +
-        std::to_string(port) + " '" + exe + "' -q pretrain --data " + data + " --config " + config(2) +
+        "cd " + tmp.path() +
+        " && (for r in 0 1; do RANK=$r WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port) + " '" +
+        exe + "' -q pretrain --data " + data + " --config " + config(2) +
         " --out dist > rank$r.log 2>&1 & done; wait %1 && wait %2)";
     status = std::system(two.c_str());
   }
   ASSERT_EQ(status, 0) << readFile(tmp.file("rank0.log")) << readFile(tmp.file("rank1.log"));
-  const std::string one = "'" + exe + "' -q pretrain --data " + data + " --config " + config(4) + " --out " + tmp.file("single");
+  const std::string one =
+      "'" + exe + "' -q pretrain --data " + data + " --config " + config(4) + " --out " + tmp.file("single");
   ASSERT_EQ(std::system(one.c_str()), 0);
-  const std::string half = "'" + exe + "' -q pretrain --data " + data + " --config " + config(2) + " --out " + tmp.file("half");
+  const std::string half =
+      "'" + exe + "' -q pretrain --data " + data + " --config " + config(2) + " --out " + tmp.file("half");
   ASSERT_EQ(std::system(half.c_str()), 0);
 
   // Rank 1 wrote nothing; rank 0 checked at the end that both ranks hold the same parameters

@@ -1,9 +1,9 @@
 // The seed's metrics on small hand-made arrays, against values worked out by hand.
+#include "bv/model/metrics.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
-
-#include "bv/model/metrics.h"
 
 namespace bv::model {
 namespace {

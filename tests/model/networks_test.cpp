@@ -1,16 +1,20 @@
 // Shapes and parameter counts of every network, and the spectral normalisation's contract.
+#include "bv/model/torch/networks.h"
+
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include "bv/core/error.h"
-#include "bv/model/torch/networks.h"
+
 #include "tiny_spec.h"
 
 namespace bv::model {
 namespace {
 
 // Closed form: 3x3 conv with bias from `in` to `out` channels.
-std::int64_t conv3Params(std::int64_t in, std::int64_t out) { return 9 * in * out + out; }
+std::int64_t conv3Params(std::int64_t in, std::int64_t out) {
+  return 9 * in * out + out;
+}
 
 std::int64_t denseBlockParams(int nf, int gc) {
   std::int64_t n = 0;
@@ -44,8 +48,8 @@ TEST(Networks, FullSizeParameterCounts) {
   EXPECT_EQ(parameterCount(*generator), gen);
 
   PatchDiscriminator disc;
-  const std::int64_t d = (16 * 1 * 64 + 64) + (16 * 64 * 128 + 128) + (16 * 128 * 256 + 256) +
-                         (16 * 256 * 512 + 512) + (16 * 512 * 1 + 1);
+  const std::int64_t d =
+      (16 * 1 * 64 + 64) + (16 * 64 * 128 + 128) + (16 * 128 * 256 + 256) + (16 * 256 * 512 + 512) + (16 * 512 * 1 + 1);
   EXPECT_EQ(parameterCount(*disc), d);
   EXPECT_NEAR(static_cast<double>(d), 2.76e6, 0.01e6);  // the reference's 2.76 M
 }
@@ -54,8 +58,8 @@ using testing::tinySpec;
 
 TEST(Networks, ShapesThroughEveryEncodingAndGenerator) {
   torch::manual_seed(0);
-  for (auto input : {dataset::AudioEncoding::Waveform, dataset::AudioEncoding::GccPhat,
-                     dataset::AudioEncoding::Spectrogram}) {
+  for (auto input :
+       {dataset::AudioEncoding::Waveform, dataset::AudioEncoding::GccPhat, dataset::AudioEncoding::Spectrogram}) {
     for (auto arch : {Arch::Rrdb, Arch::UNet, Arch::Direct}) {
       SCOPED_TRACE(std::string(inputName(input)) + " " + archName(arch));
       ModelSpec spec = tinySpec(input, arch);
@@ -142,7 +146,7 @@ TEST(SpectralNorm, GradientThroughSigmaMatchesFiniteDifferences) {
   conv->train();
   const torch::Tensor x = torch::randn({2, 3, 6, 6}, torch::kFloat64);
   for (int i = 0; i < 30; ++i) conv->forward(x);  // converge u, v
-  conv->eval();                                  // u, v fixed: the function of W is then smooth
+  conv->eval();                                   // u, v fixed: the function of W is then smooth
   const torch::Tensor r = torch::randn({2, 4, 6, 6}, torch::kFloat64);
   auto loss = [&] { return (conv->forward(x) * r).sum(); };
   conv->zero_grad();
@@ -166,8 +170,7 @@ TEST(SpectralNorm, GradientThroughSigmaMatchesFiniteDifferences) {
   // The same loss with sigma held constant has another gradient: the sigma term matters, so the
   // comparison above could fail.
   torch::Tensor w = conv->weight_orig.detach().clone().requires_grad_(true);
-  const torch::Tensor sigma =
-      torch::dot(conv->weight_u, torch::mv(w.detach().reshape({4, -1}), conv->weight_v));
+  const torch::Tensor sigma = torch::dot(conv->weight_u, torch::mv(w.detach().reshape({4, -1}), conv->weight_v));
   const torch::Tensor y = torch::nn::functional::conv2d(
       x, w / sigma, torch::nn::functional::Conv2dFuncOptions().padding(1).bias(conv->bias.detach()));
   (y * r).sum().backward();

@@ -1,19 +1,21 @@
 // The ridge probe (probe.h): with an overwhelming ridge strength it is the mean-image baseline,
 // computed here independently from the reader; the strength kept is the one with the lowest val L1;
 // the same request gives the same numbers; the training subset is trainingSubset's.
+#include "bv/model/probe.h"
+
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
-#include <unistd.h>
 
-#include "../temp_dir.h"
-#include "tiny_dataset.h"
 #include "bv/core/error.h"
 #include "bv/dataset/reader.h"
 #include "bv/model/loader.h"
 #include "bv/model/metrics.h"
-#include "bv/model/probe.h"
+
+#include "../temp_dir.h"
+#include "tiny_dataset.h"
 
 namespace bv::model {
 namespace {
@@ -50,8 +52,7 @@ DepthMetrics meanImageMetres(const std::string& dir, double fraction, std::uint6
   for (std::size_t i = 0; i < test->size(); ++i) {
     const dataset::Sample s = test->read(i);
     std::vector<float> gt(pixels), mask(pixels);
-    for (std::size_t p = 0; p < pixels; ++p)
-      gt[p] = s.depthNormalised[p], mask[p] = s.depth.valid[p] ? 1.0f : 0.0f;
+    for (std::size_t p = 0; p < pixels; ++p) gt[p] = s.depthNormalised[p], mask[p] = s.depth.valid[p] ? 1.0f : 0.0f;
     acc.add(mean.data(), gt.data(), mask.data(), pixels);
   }
   return acc.metres();

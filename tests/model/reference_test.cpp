@@ -29,6 +29,7 @@
 
 #include "bv/model/spec.h"
 #include "bv/model/torch/networks.h"
+
 #include "tiny_spec.h"
 
 namespace bv::model {
@@ -37,7 +38,7 @@ namespace {
 namespace fs = std::filesystem;
 using Tensors = std::map<std::string, torch::Tensor>;
 
-constexpr double kTolerance = 1e-4;  // the same as reference_model.py's TOLERANCE
+constexpr double kTolerance = 1e-4;              // the same as reference_model.py's TOLERANCE
 const char* const kPython = "/usr/bin/python3";  // Debian's, the one python3-torch installs into
 
 // ---- the cases ---------------------------------------------------------------------------------
@@ -76,7 +77,9 @@ std::string ints(const std::vector<int>& v) {
   return s + "]";
 }
 
-ModelSpec smallSpec(dataset::AudioEncoding input, Arch arch) { return testing::tinySpec(input, arch, 2); }
+ModelSpec smallSpec(dataset::AudioEncoding input, Arch arch) {
+  return testing::tinySpec(input, arch, 2);
+}
 
 std::vector<Case> cases() {
   constexpr int kBatch = 3;  // > 1: training-mode BatchNorm needs several values per channel
@@ -87,12 +90,14 @@ std::vector<Case> cases() {
     all.push_back({"temporal_encoder",
                    R"({"module": "TemporalEncoder", "options": {"in_channels": 2, "channels": )" + ints(o.channels) +
                        R"(, "kernels": )" + ints(o.kernels) + R"(, "strides": )" + ints(o.strides) + "}}",
-                   [o] { return makeNet(TemporalEncoder(o)); }, {kBatch, 2, 3200}});
+                   [o] { return makeNet(TemporalEncoder(o)); },
+                   {kBatch, 2, 3200}});
     TemporalEncoderOptions shortWindow = o;  // a 5000-sample window ends at T = 2: the mean matters
     all.push_back({"temporal_encoder_mean_over_time",
                    R"({"module": "TemporalEncoder", "options": {"in_channels": 2, "channels": )" + ints(o.channels) +
                        R"(, "kernels": )" + ints(o.kernels) + R"(, "strides": )" + ints(o.strides) + "}}",
-                   [shortWindow] { return makeNet(TemporalEncoder(shortWindow)); }, {kBatch, 2, 5000}});
+                   [shortWindow] { return makeNet(TemporalEncoder(shortWindow)); },
+                   {kBatch, 2, 5000}});
   }
   {
     SpectrogramEncoderOptions o;
@@ -100,9 +105,10 @@ std::vector<Case> cases() {
     o.latentDim = 64;
     all.push_back({"spectrogram_encoder",
                    R"({"module": "SpectrogramEncoder", "options": {"in_channels": 2, "bins": 257, "frames": 201, )"
-                   R"("channels": )" + ints(o.channels) +
-                       R"(, "frequency_only_strides": 3, "latent_dim": 64}})",
-                   [o] { return makeNet(SpectrogramEncoder(o)); }, {kBatch, 2, 257, 201}});
+                   R"("channels": )" +
+                       ints(o.channels) + R"(, "frequency_only_strides": 3, "latent_dim": 64}})",
+                   [o] { return makeNet(SpectrogramEncoder(o)); },
+                   {kBatch, 2, 257, 201}});
   }
   {
     RrdbGeneratorOptions o;
@@ -115,7 +121,8 @@ std::vector<Case> cases() {
     all.push_back({"rrdb_generator",
                    R"({"module": "RrdbGenerator", "options": {"latent_dim": 64, "low_res": 8, "output_size": 32, )"
                    R"("nf": 8, "gc": 4, "blocks": 2, "residual_scale": 0.2}})",
-                   [o] { return makeNet(RrdbGenerator(o)); }, {kBatch, 64}});
+                   [o] { return makeNet(RrdbGenerator(o)); },
+                   {kBatch, 64}});
   }
   {
     UNetGeneratorOptions o;
@@ -123,9 +130,11 @@ std::vector<Case> cases() {
     o.outputSize = 32;
     o.width = 4;
     o.levels = 2;
-    all.push_back({"unet_generator",
-                   R"({"module": "UNetGenerator", "options": {"latent_dim": 64, "output_size": 32, "width": 4, "levels": 2}})",
-                   [o] { return makeNet(UNetGenerator(o)); }, {kBatch, 64}});
+    all.push_back(
+        {"unet_generator",
+         R"({"module": "UNetGenerator", "options": {"latent_dim": 64, "output_size": 32, "width": 4, "levels": 2}})",
+         [o] { return makeNet(UNetGenerator(o)); },
+         {kBatch, 64}});
   }
   {
     DirectGeneratorOptions o;
@@ -135,7 +144,8 @@ std::vector<Case> cases() {
     all.push_back({"direct_generator",
                    R"({"module": "DirectGenerator", "options": {"latent_dim": 64, "output_size": 32, "channels": )" +
                        ints(o.channels) + "}}",
-                   [o] { return makeNet(DirectGenerator(o)); }, {kBatch, 64}});
+                   [o] { return makeNet(DirectGenerator(o)); },
+                   {kBatch, 64}});
   }
   // The whole generator side through ModelSpec::toJson() and build_from_spec: the seed's (GCC-PHAT +
   // RRDB) and the two other encodings with BatVision's generators.
@@ -169,12 +179,18 @@ std::vector<Case> cases() {
   }
   {
     const ModelSpec spec = smallSpec(dataset::AudioEncoding::GccPhat, Arch::Rrdb);  // disc_norm spectral
-    all.push_back({"patchgan_spectral", R"({"module": "PatchDiscriminator", "spec": )" + spec.toJson() + "}",
-                   [spec] { return makeNet(buildDiscriminator(spec)); }, {kBatch, 1, 32, 32}, true});
+    all.push_back({"patchgan_spectral",
+                   R"({"module": "PatchDiscriminator", "spec": )" + spec.toJson() + "}",
+                   [spec] { return makeNet(buildDiscriminator(spec)); },
+                   {kBatch, 1, 32, 32},
+                   true});
     const DiscriminatorOptions o{1, 8, 3, DiscriminatorNorm::Batch};
-    all.push_back({"patchgan_batchnorm",
-                   R"({"module": "PatchDiscriminator", "options": {"in_channels": 1, "ndf": 8, "layers": 3, "norm": "batch"}})",
-                   [o] { return makeNet(PatchDiscriminator(o)); }, {kBatch, 1, 32, 32}, true});
+    all.push_back(
+        {"patchgan_batchnorm",
+         R"({"module": "PatchDiscriminator", "options": {"in_channels": 1, "ndf": 8, "layers": 3, "norm": "batch"}})",
+         [o] { return makeNet(PatchDiscriminator(o)); },
+         {kBatch, 1, 32, 32},
+         true});
   }
   return all;
 }
@@ -270,9 +286,13 @@ int runCommand(const std::string& command, std::string* output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-std::string quoted(const std::string& s) { return "'" + s + "'"; }
+std::string quoted(const std::string& s) {
+  return "'" + s + "'";
+}
 
-torch::Tensor randomInput(const Case& c) { return c.unitInput ? torch::rand(c.inputShape) : torch::randn(c.inputShape); }
+torch::Tensor randomInput(const Case& c) {
+  return c.unitInput ? torch::rand(c.inputShape) : torch::randn(c.inputShape);
+}
 
 // A fresh module from its seed, its norms calibrated (see calibrateNorms).
 Net buildCase(const Case& c, std::uint64_t seed) {
@@ -295,9 +315,9 @@ TEST(Reference, CppNetworksEqualThePythonReference) {
       << kPython << " cannot import torch: apt-get install python3-torch (scripts/install-deps.sh installs it). "
       << probe;
 
-  const fs::path dir = fs::temp_directory_path() /
-                       ("bv_reference_" + std::to_string(::getpid()) + "_" +
-                        std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("bv_reference_" + std::to_string(::getpid()) + "_" +
+                                   std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
   fs::create_directories(dir);
 
   // C++ exports: weights, input, outputs, and the state after the forward.
@@ -332,9 +352,10 @@ TEST(Reference, CppNetworksEqualThePythonReference) {
 
   // Python checks every case in one process and prints the errors per tensor.
   std::string report;
-  const int rc = runCommand(std::string(kPython) + " " + quoted(std::string(BV_SOURCE_DIR) + "/bench/reference_model.py") +
-                                " check " + quoted(dir.string()),
-                            &report);
+  const int rc =
+      runCommand(std::string(kPython) + " " + quoted(std::string(BV_SOURCE_DIR) + "/bench/reference_model.py") +
+                     " check " + quoted(dir.string()),
+                 &report);
   std::cout << report;
   ASSERT_EQ(rc, 0) << "the C++ networks differ from bench/reference_model.py (cases kept in " << dir << "):\n"
                    << report;

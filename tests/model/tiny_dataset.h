@@ -3,8 +3,9 @@
 // (8 samples each), made with the fast test config.
 #include <string>
 
-#include "../dataset/fast_config.h"
 #include "bv/dataset/generator.h"
+
+#include "../dataset/fast_config.h"
 
 namespace bv::model::testing {
 

@@ -21,8 +21,8 @@ inline ModelSpec tinySpec(dataset::AudioEncoding input, Arch arch, int rrdbBlock
   s.directChannels = {16, 16, 8, 8};
   s.discNdf = 8;
   s.discLayers = 3;
-  s.inputShape = input == dataset::AudioEncoding::Spectrogram ? std::vector<int>{2, 257, 201}
-                                                                : std::vector<int>{2, 3200};
+  s.inputShape =
+      input == dataset::AudioEncoding::Spectrogram ? std::vector<int>{2, 257, 201} : std::vector<int>{2, 3200};
   return s;
 }
 

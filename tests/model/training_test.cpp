@@ -1,19 +1,18 @@
 // Training end to end on a tiny generated dataset: overfitting one batch, exact resume, the loader's
 // determinism, evaluation's baselines, and bad input.
+#include "bv/model/training.h"
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
-#include <limits>
 #include <fstream>
-#include <nlohmann/json.hpp>
+#include <limits>
 #include <sstream>
 
-#include "../dataset/fast_config.h"
-#include "../temp_dir.h"
-#include "tiny_dataset.h"
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
@@ -22,8 +21,11 @@
 #include "bv/model/loader.h"
 #include "bv/model/torch/checkpoint.h"
 #include "bv/model/torch/networks.h"
-#include "bv/model/training.h"
 #include "bv/sim/audio.h"
+
+#include "../dataset/fast_config.h"
+#include "../temp_dir.h"
+#include "tiny_dataset.h"
 
 namespace bv::model {
 namespace {
@@ -43,7 +45,8 @@ constexpr const char* kTinyModel = R"({
 // 24 samples of three small offices, one scene per split (8 samples each). Made once per process.
 const std::string& tinyDataset() {
   static const std::string dir = [] {
-    const std::string d = (std::filesystem::temp_directory_path() / ("bv_model_tiny_" + std::to_string(::getpid()))).string();
+    const std::string d =
+        (std::filesystem::temp_directory_path() / ("bv_model_tiny_" + std::to_string(::getpid()))).string();
     std::filesystem::remove_all(d);
     testing::makeTinyOffices(d);
     static const std::string removeAtExit = d;
@@ -75,9 +78,10 @@ TEST(Training, TinyModelOverfitsOneTinyBatch) {
   ASSERT_EQ(result.trainLosses.size(), 150u);
   const double first = result.trainLosses.front();
   double last = 0;
-  for (std::size_t i = result.trainLosses.size() - 10; i < result.trainLosses.size(); ++i) last += result.trainLosses[i] / 10;
-  EXPECT_GT(first, 0.03);   // normalised depth L1 of an untrained net (about 0.6 m of 12 m)
-  EXPECT_LT(last, 0.03);    // below 0.36 m (measured: 0.10 at step 1, 0.021 at steps 141-150)
+  for (std::size_t i = result.trainLosses.size() - 10; i < result.trainLosses.size(); ++i)
+    last += result.trainLosses[i] / 10;
+  EXPECT_GT(first, 0.03);  // normalised depth L1 of an untrained net (about 0.6 m of 12 m)
+  EXPECT_LT(last, 0.03);   // below 0.36 m (measured: 0.10 at step 1, 0.021 at steps 141-150)
   std::printf("overfit: L1 %.4f at step 1, %.4f over steps 141-150\n", first, last);
   EXPECT_LT(last, 0.3 * first);
 }
@@ -138,8 +142,8 @@ TEST(Training, RunFolderHoldsLogsPicturesCheckpointsAndPythonWeights) {
   r.outDir = tmp.file("run");
   r.config = tinyConfig(R"({"epochs": 2})");
   train(r);
-  for (const char* f : {"config.json", "model.json", "best.ckpt", "last.ckpt", "best.weights.pt", "metrics.csv", "metrics.jsonl",
-                        "val_001.png", "val_002.png"})
+  for (const char* f : {"config.json", "model.json", "best.ckpt", "last.ckpt", "best.weights.pt", "metrics.csv",
+                        "metrics.jsonl", "val_001.png", "val_002.png"})
     EXPECT_TRUE(fileExists(tmp.file(std::string("run/") + f))) << f;
   std::ifstream jsonl(tmp.file("run/metrics.jsonl"));
   std::string line;
@@ -154,7 +158,8 @@ TEST(Training, RunFolderHoldsLogsPicturesCheckpointsAndPythonWeights) {
   const std::string load = std::string("/usr/bin/python3 ") + BV_SOURCE_DIR + "/bench/reference_model.py load " +
                            tmp.file("run") + " > " + tmp.file("load.log") + " 2>&1";
   EXPECT_EQ(std::system(load.c_str()), 0) << readFile(tmp.file("load.log"));
-  EXPECT_NE(readFile(tmp.file("load.log")).find("depth (1, 1, 32, 32)"), std::string::npos) << readFile(tmp.file("load.log"));
+  EXPECT_NE(readFile(tmp.file("load.log")).find("depth (1, 1, 32, 32)"), std::string::npos)
+      << readFile(tmp.file("load.log"));
   // config.json is a valid training config that reproduces the run's settings.
   // The cosine's length is fixed at the start: 2 epochs of 2 batches.
   const TrainConfig back = TrainConfig::fromFile(tmp.file("run/config.json"));
@@ -186,7 +191,8 @@ TEST(TrainConfig, RecipesSetTheDefaultsAndKeysOverrideThem) {
   EXPECT_EQ(echoes.model.input, dataset::AudioEncoding::Spectrogram);
   // A key overrides its recipe's value; the round trip through toJson keeps every key.
   const TrainConfig mixed = TrainConfig::fromConfig(ConfigNode::parseString(
-      R"({"recipe": "paper", "lr_schedule": "cosine", "pipeline": {"noise": "snr", "snr_db": [10, 30], "gcc_linear": true}})", "<t>"));
+      R"({"recipe": "paper", "lr_schedule": "cosine", "pipeline": {"noise": "snr", "snr_db": [10, 30], "gcc_linear": true}})",
+      "<t>"));
   EXPECT_EQ(mixed.lrSchedule, LrSchedule::Cosine);
   EXPECT_EQ(mixed.pipeline.augmentation.minSnrDb, 10);
   EXPECT_EQ(mixed.pipeline.augmentation.startJitterFraction, 0.3);
@@ -247,7 +253,8 @@ TEST(Training, GccAgainstTheDirectSoundPutsItAtTheLeadAndKeepsEchoes) {
   TrainRequest r;
   r.dataDir = tinyDataset();
   r.outDir = tmp.file("run");
-  r.config = tinyConfig(R"({"epochs": 1, "max_steps": 1, "input": "gcc", "pipeline": {"gcc_reference": "direct_sound"}})");
+  r.config =
+      tinyConfig(R"({"epochs": 1, "max_steps": 1, "input": "gcc", "pipeline": {"gcc_reference": "direct_sound"}})");
   train(r);
   const LoadedCheckpoint c = readCheckpoint(tmp.file("run/best.ckpt"));
   ASSERT_EQ(c.tensors.chirp.numel(), dataset::kDirectSoundSamples);
@@ -288,7 +295,8 @@ TEST(Training, ValidatesEveryNStepsAndAfterTheLast) {
   EXPECT_EQ(result.steps, 5);
   std::vector<std::int64_t> steps;
   std::istringstream in(readFile(tmp.file("run/metrics.jsonl")));
-  for (std::string line; std::getline(in, line);) steps.push_back(nlohmann::json::parse(line).at("step").get<std::int64_t>());
+  for (std::string line; std::getline(in, line);)
+    steps.push_back(nlohmann::json::parse(line).at("step").get<std::int64_t>());
   EXPECT_EQ(steps, (std::vector<std::int64_t>{2, 4, 5}));
   for (const char* f : {"val_step0000002.png", "val_step0000004.png", "val_step0000005.png"})
     EXPECT_TRUE(fileExists(tmp.file(std::string("run/") + f))) << f;
@@ -315,8 +323,10 @@ TEST(Training, EvaluateWritesTablesWithBaselines) {
   ASSERT_EQ(j["rows"].size(), 3u);
   EXPECT_EQ(j["rows"][0]["images"].get<int>(), 8);
   // Metres and normalised agree through max_depth (12 m) where they scale linearly.
-  EXPECT_NEAR(j["rows"][1]["metres"]["rmse"].get<double>(), 12 * j["rows"][1]["normalised"]["rmse"].get<double>(), 1e-4);
-  EXPECT_NEAR(j["rows"][1]["metres"]["abs_rel"].get<double>(), j["rows"][1]["normalised"]["abs_rel"].get<double>(), 1e-6);
+  EXPECT_NEAR(j["rows"][1]["metres"]["rmse"].get<double>(), 12 * j["rows"][1]["normalised"]["rmse"].get<double>(),
+              1e-4);
+  EXPECT_NEAR(j["rows"][1]["metres"]["abs_rel"].get<double>(), j["rows"][1]["normalised"]["abs_rel"].get<double>(),
+              1e-6);
   EXPECT_TRUE(fileExists(tmp.file("eval/eval.csv")) && fileExists(tmp.file("eval/eval.md")));
 }
 
@@ -392,7 +402,8 @@ TEST(Training, FinetuneTakesTheCheckpointsNetworkAndDepthScale) {
   f.dataDir = tinyDataset();
   f.outDir = tmp.file("ft");
   f.fromCheckpoint = tmp.file("wave/best.ckpt");
-  f.config = TrainConfig::fromConfig(ConfigNode::parseString(R"({"epochs": 1, "batch_size": 4, "val_pictures": 0})", "<test>"));
+  f.config = TrainConfig::fromConfig(
+      ConfigNode::parseString(R"({"epochs": 1, "batch_size": 4, "val_pictures": 0})", "<test>"));
   train(f);
   const LoadedCheckpoint c = readCheckpoint(tmp.file("ft/last.ckpt"));
   EXPECT_EQ(c.meta.spec.input, dataset::AudioEncoding::Waveform);
@@ -503,7 +514,8 @@ TEST(TrainingBadInput, CheckpointOfAnotherEncodingCorruptOrTruncatedAndWrongRate
   const std::string bytes = readFile(ckpt);
   const std::vector<std::pair<std::string, std::string>> damaged = {
       {"truncated.ckpt", bytes.substr(0, bytes.size() / 2)},
-      {"flipped.ckpt", [&] {
+      {"flipped.ckpt",
+       [&] {
          std::string b = bytes;
          b[b.size() / 2] ^= 0x20;
          return b;
@@ -533,7 +545,8 @@ TEST(TrainingBadInput, CheckpointOfAnotherEncodingCorruptOrTruncatedAndWrongRate
   sim::writeWav(tmp.file("ok.wav"), wav);
   p.audioPath = tmp.file("ok.wav");
   EXPECT_FALSE(predict(p).haveTruth);
-  for (const char* out : {"out/depth.png", "out/depth.exr", "out/depth_gray.png"}) EXPECT_TRUE(fileExists(tmp.file(out))) << out;
+  for (const char* out : {"out/depth.png", "out/depth.exr", "out/depth_gray.png"})
+    EXPECT_TRUE(fileExists(tmp.file(out))) << out;
   // With the true depth: its own prediction (an EXR in metres) scores L1 0, and the truth picture
   // is written; a depth of another kind is refused, naming it.
   p.depthPath = tmp.file("out/depth.exr");

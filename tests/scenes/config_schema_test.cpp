@@ -15,7 +15,8 @@ TEST(ConfigSchema, EveryOfficeParameterHasARangeAndAType) {
 }
 
 TEST(ConfigSchema, EveryPoseSamplerKeyHasARangeAndAType) {
-  testing::walkSchema("poses.json", [](const ConfigNode& n) { PoseSamplerConfig::fromConfig(n).validate("poses.json"); });
+  testing::walkSchema("poses.json",
+                      [](const ConfigNode& n) { PoseSamplerConfig::fromConfig(n).validate("poses.json"); });
 }
 
 }  // namespace

@@ -5,12 +5,13 @@
 #include <filesystem>
 #include <fstream>
 
-#include "../config_schema.h"
-#include "../temp_dir.h"
 #include "bv/core/config.h"
 #include "bv/scenes/materials.h"
 #include "bv/scenes/mesh_io.h"
 #include "bv/scenes/plan.h"
+
+#include "../config_schema.h"
+#include "../temp_dir.h"
 
 namespace bv::scenes {
 namespace {
@@ -29,7 +30,8 @@ const char* kPlan = R"({"format": "batvision-plan", "version": 1, "comment": "sc
 
 TEST(FileSchema, EveryPlanKeyHasARangeAndAType) {
   const MaterialLibrary& library = MaterialLibrary::shipped();
-  testing::walkSchema("walk.plan.json", [&](const ConfigNode& n) { (void)readPlan(n, library); }, {}, kPlan);
+  testing::walkSchema(
+      "walk.plan.json", [&](const ConfigNode& n) { (void)readPlan(n, library); }, {}, kPlan);
 }
 
 const char* kLibrary = R"({"format": "batvision-materials", "version": 1,
@@ -42,7 +44,8 @@ const char* kLibrary = R"({"format": "batvision-materials", "version": 1,
     "albedo": 0.7, "albedo_source": "book: plaster"}}})";
 
 TEST(FileSchema, EveryMaterialLibraryKeyHasARangeAndAType) {
-  testing::walkSchema("materials.json", [](const ConfigNode& n) { (void)MaterialLibrary::fromConfig(n); }, {}, kLibrary);
+  testing::walkSchema(
+      "materials.json", [](const ConfigNode& n) { (void)MaterialLibrary::fromConfig(n); }, {}, kLibrary);
 }
 
 const char* kMapping = R"({"format": "batvision-material-mapping", "version": 1, "comment": "schema walk",
@@ -51,8 +54,8 @@ const char* kMapping = R"({"format": "batvision-material-mapping", "version": 1,
 
 TEST(FileSchema, EveryMaterialMappingKeyHasARangeAndAType) {
   const MaterialLibrary& library = MaterialLibrary::shipped();
-  testing::walkSchema("mapping.json", [&](const ConfigNode& n) { (void)MaterialMapping::fromConfig(n, library); }, {},
-                      kMapping);
+  testing::walkSchema(
+      "mapping.json", [&](const ConfigNode& n) { (void)MaterialMapping::fromConfig(n, library); }, {}, kMapping);
 }
 
 TEST(FileSchema, EverySidecarKeyHasARangeAndAType) {

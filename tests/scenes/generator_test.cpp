@@ -1,3 +1,5 @@
+#include "bv/scenes/generator.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -6,7 +8,6 @@
 #include "bv/core/config.h"
 #include "bv/core/error.h"
 #include "bv/core/rng.h"
-#include "bv/scenes/generator.h"
 #include "bv/scenes/query.h"
 
 namespace bv::scenes {
@@ -105,7 +106,10 @@ TEST(Generator, RoomsAreReachableThroughDoorsInTheMesh) {
       const double um = 0.5 * (o.u0 + o.u1);
       const bool alongX = sa == Side::North || sa == Side::South;
       const Rect2& ra = plan.rooms[o.roomA].rect;
-      const double ca = sa == Side::North ? ra.hi.y() : sa == Side::South ? ra.lo.y() : sa == Side::East ? ra.hi.x() : ra.lo.x();
+      const double ca = sa == Side::North   ? ra.hi.y()
+                        : sa == Side::South ? ra.lo.y()
+                        : sa == Side::East  ? ra.hi.x()
+                                            : ra.lo.x();
       const double dir = (sa == Side::North || sa == Side::East) ? 1.0 : -1.0;
       const Vec3 from = alongX ? Vec3(um, ca - dir * 0.3, 1.0) : Vec3(ca - dir * 0.3, um, 1.0);
       const Vec3 d = alongX ? Vec3(0, dir, 0) : Vec3(dir, 0, 0);
@@ -187,7 +191,8 @@ TEST(Generator, BadConfigValuesNameTheFileAndTheFullKey) {
   };
   EXPECT_EQ(messageOf(R"({"office": {"rooms": 300}})").rfind("g.json: office.rooms: ", 0), 0u)
       << messageOf(R"({"office": {"rooms": 300}})");
-  EXPECT_EQ(messageOf(R"({"office": {"jitter": {"albedo_absolute": 0.9}}})").rfind("g.json: office.jitter.albedo_absolute: ", 0),
+  EXPECT_EQ(messageOf(R"({"office": {"jitter": {"albedo_absolute": 0.9}}})")
+                .rfind("g.json: office.jitter.albedo_absolute: ", 0),
             0u)
       << messageOf(R"({"office": {"jitter": {"albedo_absolute": 0.9}}})");
 }

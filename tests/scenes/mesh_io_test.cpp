@@ -1,3 +1,5 @@
+#include "bv/scenes/mesh_io.h"
+
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -10,7 +12,6 @@
 #include "bv/core/fs.h"
 #include "bv/scenes/generator.h"
 #include "bv/scenes/load.h"
-#include "bv/scenes/mesh_io.h"
 
 namespace bv::scenes {
 namespace {
@@ -207,7 +208,8 @@ TEST(MeshIo, BadMeshesGetClearMessages) {
 TEST(MeshIo, ImportsStlAndPlyWithUpAxisAndScale) {
   const std::string dir = tempDir("stl");
   write(dir + "/tri.stl",
-        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 100 0 0\nvertex 0 0 100\nendloop\nendfacet\nendsolid t\n");
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 100 0 0\nvertex 0 0 "
+        "100\nendloop\nendfacet\nendsolid t\n");
   ImportOptions o;
   o.unitScale = 0.01;
   o.upAxis = UpAxis::Y;
@@ -250,8 +252,8 @@ TEST(MeshIo, SidecarMaterialValuesOutOfRangeAreRefused) {
   exportScene(scene, path);
   const std::string sidecar = readFile(sidecarPath(path));
   // A transmission is refused too: the renderer does not model sound through surfaces.
-  for (const auto& [key, value] : {std::pair<std::string, std::string>{"absorption", "-0.5"}, {"albedo", "7"},
-                                   {"transmission", "0.3"}}) {
+  for (const auto& [key, value] :
+       {std::pair<std::string, std::string>{"absorption", "-0.5"}, {"albedo", "7"}, {"transmission", "0.3"}}) {
     // The first number after the key (inside its array for the bands) becomes `value`.
     std::string bad = sidecar;
     auto at = bad.find("\"" + key + "\":");
@@ -285,7 +287,8 @@ TEST(MeshIo, BufferUrisOutsideTheMeshFolderAreRefused) {
     return std::string(R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "scene": 0,
       "nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
       "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}],
-      "bufferViews": [{"buffer": 0, "byteLength": 36}], "buffers": [{"uri": ")") + uri + R"(", "byteLength": 36}]})";
+      "bufferViews": [{"buffer": 0, "byteLength": 36}], "buffers": [{"uri": ")") +
+           uri + R"(", "byteLength": 36}]})";
   };
   ImportOptions o;
   o.defaultMaterial = "painted_plasterboard";
@@ -318,7 +321,8 @@ std::string chainGltf(std::size_t depth, long cycleTo = -1) {
 
 // The same as a glb: the buffer moves from the data URI into the binary chunk.
 std::string glbOf(std::string json) {
-  const std::string uri = R"("uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA", )";
+  const std::string uri =
+      R"("uri": "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA", )";
   json.erase(json.find(uri), uri.size());
   while (json.size() % 4) json += ' ';
   std::string bin(36, '\0');
@@ -382,7 +386,8 @@ TEST(MeshIo, BytesImportAsTheirFileAndReferToNoOtherFile) {
         ADD_FAILURE() << "a .gltf naming an external buffer was read from memory";
       } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find("office.bin: a mesh read from memory cannot refer to other files"),
-                  std::string::npos) << e.what();
+                  std::string::npos)
+            << e.what();
       }
       continue;
     }
@@ -391,7 +396,8 @@ TEST(MeshIo, BytesImportAsTheirFileAndReferToNoOtherFile) {
         (void)importMeshBytes(readFile(path), "office.obj", o);
         ADD_FAILURE() << "an .obj naming its .mtl was read from memory";
       } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("mtllib office.mtl): a mesh read from memory cannot refer"), std::string::npos)
+        EXPECT_NE(std::string(e.what()).find("mtllib office.mtl): a mesh read from memory cannot refer"),
+                  std::string::npos)
             << e.what();
       }
       std::string text = readFile(path);
@@ -410,7 +416,8 @@ TEST(MeshIo, BytesImportAsTheirFileAndReferToNoOtherFile) {
     (void)importMeshBytes(glbOf(chainGltf(100000)), "deep.glb", tiny);
     ADD_FAILURE() << "a 100 000-deep hierarchy was read from memory";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("deep.glb: the node hierarchy is more than 1000 levels deep"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("deep.glb: the node hierarchy is more than 1000 levels deep"),
+              std::string::npos)
         << e.what();
   }
   EXPECT_EQ(importMeshBytes(chainGltf(200), "chain.gltf", tiny).triangleCount(), 1u);

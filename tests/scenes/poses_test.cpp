@@ -1,3 +1,5 @@
+#include "bv/scenes/poses.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 #include "bv/core/rng.h"
 #include "bv/scenes/generator.h"
 #include "bv/scenes/load.h"
-#include "bv/scenes/poses.h"
 #include "bv/scenes/preview.h"
 
 namespace bv::scenes {
@@ -152,7 +153,8 @@ TEST(Poses, WhyInvalidExplainsAGivenPose) {
   EXPECT_EQ(sampler.whyInvalid(Vec3(2.0, 2.0, 0.3)), "");
   EXPECT_EQ(sampler.whyInvalid(Vec3(2.0, 2.0, 1.5)), "");  // any height inside the room
   EXPECT_NE(sampler.whyInvalid(Vec3(5.0, 6.0, 0.3)).find("outside the scene"), std::string::npos);
-  for (const Vec3& head : {Vec3(2.0, 2.0, -0.5), Vec3(2.0, 2.0, 3.5), Vec3(5.7, 2.9, 0.3)})  // below, above, in the cabinet
+  for (const Vec3& head :
+       {Vec3(2.0, 2.0, -0.5), Vec3(2.0, 2.0, 3.5), Vec3(5.7, 2.9, 0.3)})  // below, above, in the cabinet
     EXPECT_NE(sampler.whyInvalid(head).find("not inside the room"), std::string::npos) << head.transpose();
   EXPECT_NE(sampler.whyInvalid(Vec3(5.2, 2.9, 0.3)).find("the rig does not fit"), std::string::npos);
 }

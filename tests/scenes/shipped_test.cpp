@@ -73,8 +73,10 @@ TEST(Materials, LibraryRejectsUnknownKeysAndBadBands) {
     writeFileAtomic(p, text);
     return p;
   };
-  const std::string head = R"({"format": "batvision-materials", "version": 1, "band_centres_hz": [125, 250, 500, 1000, 2000, 4000, 8000, 16000], "sources": {"s": "a book"}, "materials": {"m": {)";
-  const std::string good = R"("absorption": [0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1], "absorption_source": "s: x", "scattering": [0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1], "scattering_source": "s", "albedo": 0.5, "albedo_source": "s")";
+  const std::string head =
+      R"({"format": "batvision-materials", "version": 1, "band_centres_hz": [125, 250, 500, 1000, 2000, 4000, 8000, 16000], "sources": {"s": "a book"}, "materials": {"m": {)";
+  const std::string good =
+      R"("absorption": [0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1], "absorption_source": "s: x", "scattering": [0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1], "scattering_source": "s", "albedo": 0.5, "albedo_source": "s")";
   EXPECT_NO_THROW(MaterialLibrary::load(write("ok.json", head + good + "}}}")));
   try {
     MaterialLibrary::load(write("typo.json", head + good + R"(, "absorbtion": 1}}})"));
@@ -138,7 +140,8 @@ TEST(Load, PresetSpecsAndErrors) {
   auto spread = [](const Scene& s) {
     double lo = 1e9, hi = -1e9;
     for (const Material& m : s.materials)
-      if (baseMaterialName(m.name) == "painted_plasterboard") lo = std::min(lo, double(m.absorption[3])), hi = std::max(hi, double(m.absorption[3]));
+      if (baseMaterialName(m.name) == "painted_plasterboard")
+        lo = std::min(lo, double(m.absorption[3])), hi = std::max(hi, double(m.absorption[3]));
     return hi - lo;
   };
   const double none = spread(loadScene("preset:office?seed=3&jitter=0"));

@@ -1,7 +1,6 @@
 #include "bv/sim/audio.h"
 
 #include <gtest/gtest.h>
-
 #include <sys/resource.h>
 
 #include <cmath>

@@ -100,7 +100,9 @@ double bandEnergy(const std::vector<float>& x, double lo, double hi, int rate = 
   return e;
 }
 
-double db(double x) { return 10 * std::log10(x); }
+double db(double x) {
+  return 10 * std::log10(x);
+}
 
 // Acceptance: +90 degrees (left) and its mirror -90: the leading ear, the interaural delay and
 // the ILD above 4 kHz as in the SOFA data.
@@ -219,7 +221,8 @@ TEST(Binaural, ClusterSearchMatchesBruteForce) {
     EXPECT_EQ(static_cast<int>(clusters.size()), std::min(count, kemar().measurementCount()));
     std::vector<Vec3> directions;
     Rng rng = Rng::keyed(31, count);
-    for (int i = 0; i < 20000; ++i) directions.emplace_back(Vec3(rng.normal(), rng.normal(), rng.normal()).normalized());
+    for (int i = 0; i < 20000; ++i)
+      directions.emplace_back(Vec3(rng.normal(), rng.normal(), rng.normal()).normalized());
     for (int a = -1; a <= 1; ++a)
       for (int b = -1; b <= 1; ++b)
         for (int d = -1; d <= 1; ++d)
@@ -315,7 +318,8 @@ TEST(Binaural, LatePartIsTheOmniNoiseThroughEachBinsHrir) {
     double peak = 0.0, energy = 0.0;
     for (double v : expected) peak = std::max(peak, std::abs(v)), energy += v * v;
     ASSERT_GT(energy, 0.0);
-    for (std::size_t n = 0; n < frames; ++n) ASSERT_NEAR(out.channels[ear][n], expected[n], 1e-5 * peak) << ear << " " << n;
+    for (std::size_t n = 0; n < frames; ++n)
+      ASSERT_NEAR(out.channels[ear][n], expected[n], 1e-5 * peak) << ear << " " << n;
   }
 }
 

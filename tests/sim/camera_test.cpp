@@ -30,7 +30,8 @@ CameraConfig smallCamera(int w = 64, int h = 36) {
 double planeDepth(const Vec3& origin, const Vec3& forward, const Vec3& right, const Vec3& up, const CameraConfig& cam,
                   int r, int c, const Vec3& p, const Vec3& n) {
   const double px = 2.0 * (c + 0.5) / cam.width - 1.0, py = 1.0 - 2.0 * (r + 0.5) / cam.height;
-  const Vec3 d = forward + px * std::tan(degToRad(cam.hfovDeg) / 2) * right + py * std::tan(degToRad(cam.vfovDeg) / 2) * up;
+  const Vec3 d =
+      forward + px * std::tan(degToRad(cam.hfovDeg) / 2) * right + py * std::tan(degToRad(cam.vfovDeg) / 2) * up;
   return n.dot(p - origin) / n.dot(d);  // d has unit forward component: t is the z-depth
 }
 
@@ -252,7 +253,7 @@ TEST(Camera, SensorEdgeBandsAndHoles) {
   CameraRequest req{&tracer, RigPose{Vec3(0, 0, 0.3), 0.0}, Rig{}, smallCamera(), 1, 0};
   req.camera.sensor.enabled = true;
   req.camera.sensor.edgeDropProbability = 0;
-  req.camera.sensor.invalidLeftFraction = 0.125;  // 8 of 64 columns
+  req.camera.sensor.invalidLeftFraction = 0.125;    // 8 of 64 columns
   req.camera.sensor.invalidRightFraction = 0.0625;  // 4
   const CameraImages bands = renderCamera(req);
   for (int r = 0; r < bands.height; ++r)

@@ -54,15 +54,16 @@ TEST(Config, RelativePathsAreFoundBesideTheConfigFile) {
 TEST(ConfigErrors, CameraPreset) {
   expectNamed(R"({"camera": {"preset": "zed"}})", "camera.preset", "unknown camera preset 'zed'");
   // The early default speaker position, 5 cm ahead of and below the head centre, is inside the head.
-  expectNamed(R"({"rig": {"speaker_offset_m": [0.05, 0, -0.05]}})", "rig.speaker_offset_m", "the speaker sits inside the head");
+  expectNamed(R"({"rig": {"speaker_offset_m": [0.05, 0, -0.05]}})", "rig.speaker_offset_m",
+              "the speaker sits inside the head");
   expectNamed(R"({"rig": {"head_radius_m": 0.2}})", "rig.speaker_offset_m", "inside the head (0.134 m from its centre");
   expectNamed(R"({"camera": {"width": 0}})", "camera.width", "out of range");
 }
 
 TEST(ConfigErrors, SensorBandPassCorners) {
   // Above Nyquist at the default 44.1 kHz.
-  expectNamed(R"({"recording": {"sensor": {"microphone": {"high_hz": 30000}}}})",
-              "recording.sensor.microphone.high_hz", "< 22050");
+  expectNamed(R"({"recording": {"sensor": {"microphone": {"high_hz": 30000}}}})", "recording.sensor.microphone.high_hz",
+              "< 22050");
   expectNamed(R"({"recording": {"sensor": {"speaker": {"high_hz": 22050}}}})", "recording.sensor.speaker.high_hz",
               "< 22050");
   // Below Nyquist at 44.1 kHz but not at the configured rate.
@@ -93,8 +94,8 @@ TEST(ConfigErrors, SourceSignal) {
   // The default 20 kHz is above Nyquist at 32 kHz.
   expectNamed(R"({"synthesis": {"sample_rate_hz": 32000}})", "recording.source.f1_hz", "(0, 16000)");
   expectNamed(R"({"recording": {"source": {"duration_s": -1}}})", "recording.source.duration_s", "in (0, 60]");
-  expectNamed(R"({"recording": {"source": {"fade_in_s": 0.002, "fade_out_s": 0.002}}})",
-              "recording.source.fade_in_s", "do not fit");
+  expectNamed(R"({"recording": {"source": {"fade_in_s": 0.002, "fade_out_s": 0.002}}})", "recording.source.fade_in_s",
+              "do not fit");
   expectNamed(R"({"recording": {"source": {"type": "exponential_sweep", "f0_hz": 1000, "f1_hz": 1000}}})",
               "recording.source.f1_hz", "f0 = f1");
   expectNamed(R"({"recording": {"source": {"type": "wav"}}})", "recording.source.wav_path", "needs a file");
@@ -106,14 +107,17 @@ TEST(ConfigErrors, AcousticsAndSynthesis) {
   expectNamed(R"({"air": {"humidity_percent": 120}})", "air.humidity_percent", "0 ... 100");
   expectNamed(R"({"rays": 0})", "rays", "at least 1");
   expectNamed(R"({"roulette_db": 3})", "roulette_db", "0 (off) or in (-300, 0)");
-  EXPECT_EQ(SimulationConfig::fromConfig(ConfigNode::parseString(R"({"roulette_db": -20})", "c.json")).acoustics.propagation.rouletteDb, -20.0);
+  EXPECT_EQ(SimulationConfig::fromConfig(ConfigNode::parseString(R"({"roulette_db": -20})", "c.json"))
+                .acoustics.propagation.rouletteDb,
+            -20.0);
   expectNamed(R"({"rig": {"head_height_m": 5}})", "rig.head_height_m", "out of range");
 }
 
 // The values no room, air or rig has (issue 26's list), each refused naming the key, the value and
 // the range; the edges of each range are accepted.
 TEST(ConfigErrors, PhysicalRanges) {
-  expectNamed(R"({"air": {"temperature_c": 1e300}})", "air.temperature_c", "is 1e+300, out of range (expected -50 ... 60 C)");
+  expectNamed(R"({"air": {"temperature_c": 1e300}})", "air.temperature_c",
+              "is 1e+300, out of range (expected -50 ... 60 C)");
   expectNamed(R"({"air": {"temperature_c": -60}})", "air.temperature_c", "-50 ... 60 C");
   expectNamed(R"({"air": {"pressure_kpa": 1e300}})", "air.pressure_kpa", "50 ... 120 kPa");
   expectNamed(R"({"air": {"pressure_kpa": 10}})", "air.pressure_kpa", "is 10, out of range");
@@ -127,7 +131,8 @@ TEST(ConfigErrors, PhysicalRanges) {
   expectNamed(R"({"binaural": {"exact_diffuse_until_s": 1e300}})", "binaural.exact_diffuse_until_s", "0 ... 30 s");
   expectNamed(R"({"split_time_s": 1e300})", "split_time_s", "0 ... 30 s");
   expectNamed(R"({"camera": {"max_range_m": 1e300}})", "camera.max_range_m", "(0, 1000] m");
-  expectNamed(R"({"synthesis": {"filter_length": 999999999}})", "synthesis.filter_length", "is 999999999, out of range");
+  expectNamed(R"({"synthesis": {"filter_length": 999999999}})", "synthesis.filter_length",
+              "is 999999999, out of range");
   EXPECT_EQ(errorOf(R"({"air": {"temperature_c": -50, "pressure_kpa": 120}, "duration_s": 0.001, "late_bin_s": 1e-5,
                         "receiver_radius_m": 2, "energy_threshold_db": -300, "rig": {"camera_offset_m": [2, -2, 0.5]},
                         "synthesis": {"filter_length": 65535}, "camera": {"max_range_m": 1000}})"),

@@ -1,9 +1,8 @@
 // The simulation config file: defaults, every key read, unknown keys and bad values rejected.
-#include "bv/sim/sim_config.h"
-
 #include <gtest/gtest.h>
 
 #include "bv/core/error.h"
+#include "bv/sim/sim_config.h"
 
 namespace bv::sim {
 namespace {

@@ -2,6 +2,8 @@
 // computed here independently: the Biot-Tolstoy closed form, explicit in time (H. Medwin,
 // "Shadowing by finite noise barriers", JASA 69, 1981), where the library integrates along the
 // edge. Both are in units of a free-field direct path, delta(t - R / c) / R.
+#include "bv/sim/diffraction.h"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -10,8 +12,8 @@
 #include <vector>
 
 #include "bv/scenes/scene.h"
-#include "bv/sim/diffraction.h"
 #include "bv/sim/propagation.h"
+
 #include "test_materials.h"
 
 namespace bv::sim {
@@ -83,7 +85,8 @@ std::vector<Pulse> biotTolstoy(double exteriorAngle, const Vec3& s, const Vec3& 
 std::vector<Pulse> library(double exteriorAngle, const Vec3& s, const Vec3& r, double window) {
   const Wedge w = infiniteWedge(exteriorAngle);
   EdgeResponseConfig cfg;
-  const double tau0 = std::sqrt(std::pow(std::hypot(s.x(), s.y()) + std::hypot(r.x(), r.y()), 2) + std::pow(r.z() - s.z(), 2)) / kC;
+  const double tau0 =
+      std::sqrt(std::pow(std::hypot(s.x(), s.y()) + std::hypot(r.x(), r.y()), 2) + std::pow(r.z() - s.z(), 2)) / kC;
   cfg.maxSeconds = tau0 + window - 0.5 * cfg.binSeconds;
   cfg.relativeFloor = 0;
   std::vector<Pulse> out;
@@ -136,13 +139,14 @@ TEST(EdgeDiffraction, HalfPlaneMatchesTheClosedFormInShadowAndLight) {
   expectBandsMatch(halfPlane, at(1.0, 40, 0.0), at(1.5, 290, 0.3), 0.25);   // deep shadow
   expectBandsMatch(halfPlane, at(1.0, 40, 0.0), at(2.0, 235, -0.4), 0.25);  // shadow, near its boundary
   // (On the screen's own plane, theta = 180, the four terms cancel: no diffracted sound there.)
-  expectBandsMatch(halfPlane, at(1.0, 40, 0.0), at(1.2, 165, 0.5), 0.25);   // lit, direct only
-  expectBandsMatch(halfPlane, at(1.0, 40, 0.0), at(0.8, 100, 0.0), 0.25);   // lit, direct and reflection
+  expectBandsMatch(halfPlane, at(1.0, 40, 0.0), at(1.2, 165, 0.5), 0.25);  // lit, direct only
+  expectBandsMatch(halfPlane, at(1.0, 40, 0.0), at(0.8, 100, 0.0), 0.25);  // lit, direct and reflection
 }
 
 TEST(EdgeDiffraction, RightAngleWedgeMatchesTheClosedFormInShadowAndLight) {
   const double box = 1.5 * kPi;  // a 90-degree wedge, a box's edge: nu = 2/3
-  // Source at 30 degrees: the shadow boundary at 210, the reflection boundary at 150 (face 1; face 2 reflects nowhere in the air).
+  // Source at 30 degrees: the shadow boundary at 210, the reflection boundary at 150 (face 1; face 2 reflects nowhere
+  // in the air).
   expectBandsMatch(box, at(1.0, 30, 0.0), at(1.5, 255, 0.2), 0.25);   // shadow
   expectBandsMatch(box, at(1.0, 30, 0.0), at(0.7, 200, -0.3), 0.25);  // lit, near the shadow boundary
   expectBandsMatch(box, at(1.0, 30, 0.0), at(2.0, 90, 0.6), 0.25);    // lit, direct and reflection
@@ -151,17 +155,19 @@ TEST(EdgeDiffraction, RightAngleWedgeMatchesTheClosedFormInShadowAndLight) {
 // The geometric field (the direct sound where the source is seen, and the specular reflection off
 // face 1 where its image is) plus the diffracted response, as pulses over `window`.
 std::vector<Pulse> field(double exteriorAngle, const Vec3& s, const Vec3& r, double window, bool withDiffraction) {
-  const double tS = std::atan2(s.y(), s.x()), tR = std::atan2(r.y(), r.x()) < 0 ? std::atan2(r.y(), r.x()) + 2 * kPi : std::atan2(r.y(), r.x());
+  const double tS = std::atan2(s.y(), s.x()),
+               tR = std::atan2(r.y(), r.x()) < 0 ? std::atan2(r.y(), r.x()) + 2 * kPi : std::atan2(r.y(), r.x());
   std::vector<Pulse> out = withDiffraction ? library(exteriorAngle, s, r, window) : std::vector<Pulse>{};
   if (tR < tS + kPi) out.push_back({(r - s).norm() / kC, 1.0 / (r - s).norm()});  // lit
-  const Vec3 image(s.x(), -s.y(), s.z());                                          // across face 1 (y = 0)
+  const Vec3 image(s.x(), -s.y(), s.z());                                         // across face 1 (y = 0)
   if (tR < kPi - tS) out.push_back({(r - image).norm() / kC, 1.0 / (r - image).norm()});
   return out;
 }
 
 // Band levels of the total field at receivers stepping across a boundary, `step` degrees apart:
 // the largest change between neighbours, in dB, over 250 Hz - 8 kHz.
-double largestStep(double exteriorAngle, const Vec3& s, double rR, double fromDeg, double toDeg, double stepDeg, bool withDiffraction) {
+double largestStep(double exteriorAngle, const Vec3& s, double rR, double fromDeg, double toDeg, double stepDeg,
+                   bool withDiffraction) {
   double worst = 0;
   std::array<double, kBands.size()> previous{};
   for (double th = fromDeg; th <= toDeg + 1e-9; th += stepDeg) {
@@ -183,9 +189,9 @@ TEST(EdgeDiffraction, NoStepInLevelAcrossTheShadowAndReflectionBoundaries) {
   // at most 0.2 dB between neighbours (measured: 0.20, 0.08 and 0.14 dB).
   const Vec3 s = at(1.0, 40, 0.0);
   EXPECT_GT(largestStep(2 * kPi, s, 1.5, 218, 222, 0.2, false), 5.0);
-  EXPECT_LT(largestStep(2 * kPi, s, 1.5, 218, 222, 0.2, true), 0.3);    // the half-plane's shadow boundary, 220
+  EXPECT_LT(largestStep(2 * kPi, s, 1.5, 218, 222, 0.2, true), 0.3);  // the half-plane's shadow boundary, 220
   EXPECT_GT(largestStep(2 * kPi, s, 1.5, 138, 142, 0.2, false), 1.0);
-  EXPECT_LT(largestStep(2 * kPi, s, 1.5, 138, 142, 0.2, true), 0.3);    // its reflection boundary, 140
+  EXPECT_LT(largestStep(2 * kPi, s, 1.5, 138, 142, 0.2, true), 0.3);  // its reflection boundary, 140
   const Vec3 sBox = at(1.0, 30, 0.0);
   EXPECT_GT(largestStep(1.5 * kPi, sBox, 1.5, 208, 212, 0.2, false), 5.0);
   EXPECT_LT(largestStep(1.5 * kPi, sBox, 1.5, 208, 212, 0.2, true), 0.3);  // a box edge's shadow boundary, 210
@@ -228,7 +234,8 @@ std::array<double, kBands.size()> renderedLevels(const Propagation& p) {
   for (std::size_t b = 0; b < kBands.size(); ++b) {
     std::vector<Pulse> pulses;
     for (const Arrival& a : p.arrivals)
-      if (a.kind != ArrivalKind::Diffuse) pulses.push_back({a.delaySeconds, a.sign * std::sqrt(double(a.energy[b + 1]))});
+      if (a.kind != ArrivalKind::Diffuse)
+        pulses.push_back({a.delaySeconds, a.sign * std::sqrt(double(a.energy[b + 1]))});
     levels[b] = 10 * std::log10(bandEnergy(pulses, kBands[b]) + 1e-30);
   }
   return levels;

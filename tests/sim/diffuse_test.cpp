@@ -12,6 +12,7 @@
 #include "bv/core/rng.h"
 #include "bv/sim/propagation.h"
 #include "bv/sim/synthesis.h"
+
 #include "test_materials.h"
 
 namespace bv::sim {
@@ -122,7 +123,8 @@ struct Envelope {
 };
 
 Envelope envelope(const Propagation& p, double duration, double binSeconds) {
-  Envelope e{binSeconds, std::vector<std::array<double, kBands>>(static_cast<std::size_t>(std::ceil(duration / binSeconds)))};
+  Envelope e{binSeconds,
+             std::vector<std::array<double, kBands>>(static_cast<std::size_t>(std::ceil(duration / binSeconds)))};
   for (const Arrival& a : p.arrivals) {
     const auto i = static_cast<std::size_t>(a.delaySeconds / binSeconds);
     if (i < e.energy.size())
@@ -185,9 +187,9 @@ Vec3 lambertDirection(const Vec3& n, Rng& rng) {
 // probability s, else the mirror direction), traced analytically (no Embree), and counted as the
 // energy present in the whole room at each bin centre (no receiver estimator, no image sources).
 // Returns energy per bin and band (arbitrary scale).
-std::vector<std::array<double, kBands>> particleDecay(const Vec3& L, double alpha, double s, const scenes::BandArray& air,
-                                                      double c, const Vec3& source, int particles, double duration,
-                                                      double binSeconds) {
+std::vector<std::array<double, kBands>> particleDecay(const Vec3& L, double alpha, double s,
+                                                      const scenes::BandArray& air, double c, const Vec3& source,
+                                                      int particles, double duration, double binSeconds) {
   const auto bins = static_cast<std::size_t>(duration / binSeconds);
   std::vector<std::array<double, kBands>> airAt(bins), e(bins);
   for (std::size_t k = 0; k < bins; ++k)
@@ -211,8 +213,10 @@ std::vector<std::array<double, kBands>> particleDecay(const Vec3& L, double alph
       n[axis] = d[axis] > 0 ? -1 : 1;
       t0 = t1;
       w *= 1 - alpha;
-      if (rng.uniform() < s) d = lambertDirection(n, rng);
-      else d[axis] = -d[axis];
+      if (rng.uniform() < s)
+        d = lambertDirection(n, rng);
+      else
+        d[axis] = -d[axis];
     }
   }
   return e;
@@ -265,8 +269,9 @@ struct RoomCase {
 // is at most 1.3 % (T20, s 0.5) and its finite-ray bias about 0.5 %; the reference's spread
 // (20 000 particles) is below 0.3 %: 4 % is 3 standard deviations.
 TEST(Reverberation, DecayMatchesEyringAndParticleReference) {
-  for (const RoomCase& room : {RoomCase{Vec3(3, 4, 5), 0.2, 1.0, 3000}, RoomCase{Vec3(6, 4, 3), 0.35, 0.5, 12000},
-                               RoomCase{Vec3(2.5, 3, 2.7), 0.1, 0.8, 6000}, RoomCase{Vec3(7, 5, 3.2), 0.25, 0.7, 6000}}) {
+  for (const RoomCase& room :
+       {RoomCase{Vec3(3, 4, 5), 0.2, 1.0, 3000}, RoomCase{Vec3(6, 4, 3), 0.35, 0.5, 12000},
+        RoomCase{Vec3(2.5, 3, 2.7), 0.1, 0.8, 6000}, RoomCase{Vec3(7, 5, 3.2), 0.25, 0.7, 6000}}) {
     const scenes::Scene box = scenes::makeShoebox(room.size, material("walls", room.absorption, room.scattering));
     const EmbreeDevice device;
     const AcousticScene scene(device, box);
@@ -282,7 +287,8 @@ TEST(Reverberation, DecayMatchesEyringAndParticleReference) {
     const double bin = 0.002;
     const Envelope e = envelope(p, cfg.durationSeconds, bin);
     const double V = room.size.prod();
-    const double S = 2 * (room.size.x() * room.size.y() + room.size.y() * room.size.z() + room.size.x() * room.size.z());
+    const double S =
+        2 * (room.size.x() * room.size.y() + room.size.y() * room.size.z() + room.size.x() * room.size.z());
     const double c = p.speedOfSound;
     const scenes::BandArray m = airAbsorptionPerMetre(cfg.air);
     const auto reference = particleDecay(room.size, room.absorption, room.scattering, m, c, source.positionWorld, 20000,
@@ -449,7 +455,8 @@ TEST(Determinism, BitIdenticalForOneAndTwoThreads) {
     ASSERT_EQ(runs[0].arrivals.size(), runs[1].arrivals.size());
     for (std::size_t i = 0; i < runs[0].arrivals.size(); ++i) {
       EXPECT_EQ(runs[0].arrivals[i].delaySeconds, runs[1].arrivals[i].delaySeconds);
-      EXPECT_EQ(std::memcmp(runs[0].arrivals[i].energy.data(), runs[1].arrivals[i].energy.data(), sizeof(float) * kBands), 0);
+      EXPECT_EQ(
+          std::memcmp(runs[0].arrivals[i].energy.data(), runs[1].arrivals[i].energy.data(), sizeof(float) * kBands), 0);
     }
     EXPECT_EQ(runs[0].late.energy, runs[1].late.energy);
     ASSERT_EQ(irs[0].size(), irs[1].size());
@@ -496,7 +503,8 @@ scenes::Scene anisotropicRoom() {
   scenes::Scene room = scenes::makeShoebox(Vec3(5, 4, 3), material("walls", 0.05, 0.1));
   const std::uint16_t soft = room.addMaterial(material("soft", 0.6, 0.1));
   for (std::size_t t = 0; t < room.triangleCount(); ++t) {  // floor and ceiling: the horizontal faces
-    const Vec3 a = room.vertex(room.triangles[t][0]), b = room.vertex(room.triangles[t][1]), c = room.vertex(room.triangles[t][2]);
+    const Vec3 a = room.vertex(room.triangles[t][0]), b = room.vertex(room.triangles[t][1]),
+               c = room.vertex(room.triangles[t][2]);
     if (std::abs((b - a).cross(c - a).normalized().z()) > 0.99) room.triangleMaterial[t] = soft;
   }
   const std::uint16_t wood = room.addMaterial(material("wood", 0.1, 0.6));
@@ -510,8 +518,8 @@ TEST(Reverberation, SecondarySourcesKeepTheSpheresLevelWithLessSpread) {
   const AcousticScene scene(device, room);
   constexpr int kSeeds = 6, kBins = 23;  // 10 ms bins from 20 ms
   struct Result {
-    std::vector<double> total;                 // per seed, band 3, 20 ms to the end
-    std::vector<std::vector<double>> levels;   // per seed, per bin, dB
+    std::vector<double> total;                // per seed, band 3, 20 ms to the end
+    std::vector<std::vector<double>> levels;  // per seed, per bin, dB
   };
   auto run = [&](PropagationConfig::LateEstimator estimator) {
     Result r;
@@ -560,7 +568,8 @@ TEST(Reverberation, SecondarySourcesKeepTheSpheresLevelWithLessSpread) {
     return std::sqrt(sum);
   };
   const double spreadSecondary = spread(secondary), spreadSphere = spread(sphere);
-  EXPECT_LT(spreadSecondary, 0.8 * spreadSphere) << "seed spread " << spreadSecondary << " dB against the sphere's " << spreadSphere;
+  EXPECT_LT(spreadSecondary, 0.8 * spreadSphere)
+      << "seed spread " << spreadSecondary << " dB against the sphere's " << spreadSphere;
 }
 
 // The weight window (sim/src/weight_window.h) is unbiased and puts rays where the late tail is:
@@ -625,7 +634,8 @@ TEST(Reverberation, WeightWindowIsUnbiasedAndCutsTheTailsSpread) {
     }
     return std::sqrt(sum);
   };
-  EXPECT_LT(spread(with), spread(without)) << "4 kHz, 100-300 ms: " << spread(with) << " dB with, " << spread(without) << " without";
+  EXPECT_LT(spread(with), spread(without))
+      << "4 kHz, 100-300 ms: " << spread(with) << " dB with, " << spread(without) << " without";
 }
 
 // Russian roulette ends rays without bias: in an absorbing room (0.5 s, the plain estimate falling

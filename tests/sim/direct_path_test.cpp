@@ -59,7 +59,7 @@ TEST(DirectPath, VisibleEarIsAStraightLine) {
 }
 
 TEST(DirectPath, HeadShadowAlphaLimits) {
-  EXPECT_NEAR(headShadowAlpha(0.0), 2.0, 1e-12);                // +6 dB facing the source
+  EXPECT_NEAR(headShadowAlpha(0.0), 2.0, 1e-12);                  // +6 dB facing the source
   EXPECT_NEAR(headShadowAlpha(150.0 * kPi / 180.0), 0.1, 1e-12);  // the deepest shadow
 }
 
@@ -110,7 +110,8 @@ TEST(DirectPath, PerEarGainsAndModels) {
   const EarPath p = earPath(rig, 0);
   const double expected = std::sqrt(cardioid.energyGain(Vec3::UnitX(), p.emissionRig));
   EXPECT_LT(expected, 1.0);
-  EXPECT_NEAR(magnitudeAt(weaker.channels[0], 100.0, 44100) / magnitudeAt(base.channels[0], 100.0, 44100), expected, 1e-6);
+  EXPECT_NEAR(magnitudeAt(weaker.channels[0], 100.0, 44100) / magnitudeAt(base.channels[0], 100.0, 44100), expected,
+              1e-6);
   for (DirectModel m : {DirectModel::Hrir, DirectModel::None}) {
     rig.direct.model = m;
     const AudioBuffer none = renderDirectPath(rig, Directivity{}, 343.0, 44100, 512, 0.0);
@@ -146,7 +147,8 @@ TEST(OctaveEqualiser, GainsAtTheBandCentres) {
   std::vector<float> h(1 << 15, 0.0f);
   h[0] = 1.0f;
   r.apply(h);
-  for (double f : {250.0, 1000.0, 8000.0}) EXPECT_NEAR(magnitudeAt(h, f, rate), std::abs(r.response(f)), 1e-3 * std::abs(r.response(f)));
+  for (double f : {250.0, 1000.0, 8000.0})
+    EXPECT_NEAR(magnitudeAt(h, f, rate), std::abs(r.response(f)), 1e-3 * std::abs(r.response(f)));
   for (const char* bad : {R"({"eq_db": [1, 2]})", R"({"eq_db": [0, 0, 0, 0, 0, 0, 0, 50]})"})
     EXPECT_THROW(ResponseConfig::fromConfig(ConfigNode::parseString(bad, "c.json"), rate), ConfigError) << bad;
 }

@@ -31,7 +31,8 @@ struct Runs {
   Propagation split, exact;
 };
 
-Runs propagateBoth(const AcousticScene& scene, std::uint64_t seed, double smoothing = PropagationConfig{}.lateSmoothing) {
+Runs propagateBoth(const AcousticScene& scene, std::uint64_t seed,
+                   double smoothing = PropagationConfig{}.lateSmoothing) {
   PropagationConfig cfg;
   cfg.rays = 1000;
   cfg.seed = seed;
@@ -104,7 +105,8 @@ TEST(LateEnergy, SmoothingIsExactOnExponentialDecays) {
   smoothLateField(late, 0.1);
   for (int i = 0; i < late.binCount; ++i)
     for (int d = 0; d < LateField::kDirectionBins; ++d)
-      for (int b = 0; b < kBands; ++b) ASSERT_NEAR(late.at(i, d, b), raw.at(i, d, b), 1e-9 * raw.at(i, d, b)) << i << " " << d << " " << b;
+      for (int b = 0; b < kBands; ++b)
+        ASSERT_NEAR(late.at(i, d, b), raw.at(i, d, b), 1e-9 * raw.at(i, d, b)) << i << " " << d << " " << b;
 }
 
 // Smoothing removes the late field's Monte Carlo noise, not its energy: in a shoebox, 2 000 rays,
@@ -132,7 +134,8 @@ TEST(LateEnergy, SmoothingCutsTheLateFieldsNoiseNotItsEnergy) {
   const LateField smooth = propagate(scene, source, receiver, cfg).late;
   auto error = [&](const LateField& f) {
     double num = 0, den = 0;
-    for (std::size_t k = 0; k < ref.energy.size(); ++k) num += std::pow(f.energy[k] - ref.energy[k], 2), den += std::pow(ref.energy[k], 2);
+    for (std::size_t k = 0; k < ref.energy.size(); ++k)
+      num += std::pow(f.energy[k] - ref.energy[k], 2), den += std::pow(ref.energy[k], 2);
     return std::sqrt(num / den);
   };
   const double eRaw = error(raw), eSmooth = error(smooth);
@@ -217,8 +220,10 @@ TEST(LateEnergy, SynthesisedLatePartMatchesExactArrivalsPerBandAndWindow) {
   std::vector<std::vector<std::array<double, kBands>>> late, exact;
   for (int k = 0; k < seeds; ++k) {
     const Runs r = propagateBoth(scene, 100 + static_cast<std::uint64_t>(k));
-    late.push_back(analysis.windows(synthesizeImpulseResponse(r.split, syn, frames, 7 + k).channels[0], syn.sampleRate));
-    exact.push_back(analysis.windows(synthesizeImpulseResponse(r.exact, syn, frames, 7 + k).channels[0], syn.sampleRate));
+    late.push_back(
+        analysis.windows(synthesizeImpulseResponse(r.split, syn, frames, 7 + k).channels[0], syn.sampleRate));
+    exact.push_back(
+        analysis.windows(synthesizeImpulseResponse(r.exact, syn, frames, 7 + k).channels[0], syn.sampleRate));
   }
   // Paired over seeds (both sides share the rays of a seed, so the ray Monte Carlo noise cancels
   // in the difference): mean of the exact side, mean difference and its standard error.
@@ -229,7 +234,8 @@ TEST(LateEnergy, SynthesisedLatePartMatchesExactArrivalsPerBandAndWindow) {
     std::vector<double> d(seeds, 0.0);
     double exactMean = 0;
     for (int k = 0; k < seeds; ++k)
-      for (int w = w0; w < w1; ++w) d[k] += late[k][w][band] - exact[k][w][band], exactMean += exact[k][w][band] / seeds;
+      for (int w = w0; w < w1; ++w)
+        d[k] += late[k][w][band] - exact[k][w][band], exactMean += exact[k][w][band] / seeds;
     double mean = 0, var = 0;
     for (double y : d) mean += y / seeds;
     for (double y : d) var += (y - mean) * (y - mean) / (seeds - 1);

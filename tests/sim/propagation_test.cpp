@@ -1,13 +1,12 @@
 // The acoustic renderer against closed forms and an independent image-source computation.
 #include "bv/sim/propagation.h"
-#include "bv/sim/rig.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -15,6 +14,8 @@
 #include "bv/core/error.h"
 #include "bv/core/rng.h"
 #include "bv/scenes/load.h"
+#include "bv/sim/rig.h"
+
 #include "test_materials.h"
 
 namespace bv::sim {
@@ -24,7 +25,9 @@ constexpr int kBands = scenes::kNumBands;
 
 using testing::material;
 
-double sampleRate() { return 44100.0; }
+double sampleRate() {
+  return 44100.0;
+}
 
 // ---------------------------------------------------------------------------------------------
 // Plate echo: one large plate, source and receiver at distance d. Expected specular amplitude
@@ -64,8 +67,8 @@ void checkPlateEcho(const scenes::Scene& plate, double planeX) {
       EXPECT_NEAR(echo.delaySeconds * sampleRate(), length / c * sampleRate(), 0.05);
       EXPECT_EQ(echo.order, 1);
       for (int b = 0; b < kBands; ++b) {
-        const double expected = std::sqrt((1.0 - m.absorption[b]) * (1.0 - m.scattering[b])) / length *
-                                std::exp(-0.5 * air[b] * length);
+        const double expected =
+            std::sqrt((1.0 - m.absorption[b]) * (1.0 - m.scattering[b])) / length * std::exp(-0.5 * air[b] * length);
         EXPECT_NEAR(std::sqrt(echo.energy[b]), expected, 0.01 * expected) << "d = " << d << ", band " << b;
       }
       EXPECT_NEAR(echo.directionWorld.x(), (image.x() - receiver.x()) / length, 1e-9);
@@ -220,10 +223,10 @@ TEST(Propagation, ShoeboxSpecularPathsMatchImageSources) {
 TEST(Propagation, ShoeboxSymmetricPositionsCountEachPathOnce) {
   const Box box{Vec3(3, 4, 5), {0.1, 0.2, 0.3, 0.05, 0.4, 0.15}};
   const Vec3 centre(1.5, 2.0, 2.5);
-  checkShoebox(box, centre, centre);                          // co-located at the centre
+  checkShoebox(box, centre, centre);                            // co-located at the centre
   checkShoebox(box, Vec3(1.5, 2.0, 1.0), Vec3(1.5, 2.0, 4.0));  // on the vertical axis
   const Box cube{Vec3(4, 4, 4), {0.1, 0.1, 0.1, 0.1, 0.1, 0.1}};
-  checkShoebox(cube, Vec3(1, 1, 1), Vec3(3, 3, 3));             // on the diagonal of a cube
+  checkShoebox(cube, Vec3(1, 1, 1), Vec3(3, 3, 3));  // on the diagonal of a cube
 }
 
 // The room: 3.2 x 2.7 x 2.4 m, six materials, order 5 at the default 20,000 rays. The
@@ -264,7 +267,8 @@ TEST(Propagation, CompleteOrderFollowsTheBudget) {
   cfg.rays = 100;
   cfg.specularOrder = 4;
   // 6, 36, 186, 936 sequences up to orders 1 ... 4.
-  for (const auto& [budget, order] : std::vector<std::pair<std::uint64_t, int>>{{0, 0}, {5, 0}, {6, 1}, {185, 2}, {186, 3}, {936, 4}, {1'000'000, 4}}) {
+  for (const auto& [budget, order] : std::vector<std::pair<std::uint64_t, int>>{
+           {0, 0}, {5, 0}, {6, 1}, {185, 2}, {186, 3}, {936, 4}, {1'000'000, 4}}) {
     cfg.specularCompleteBudget = budget;
     EXPECT_EQ(propagate(scene, source, Vec3(2.2, 2.9, 1.4), cfg).stats.specularCompleteOrder, order) << budget;
   }
@@ -294,13 +298,20 @@ struct LRoom {
   }
   bool onFace(int f, const Vec3& p, double eps) const {
     switch (f) {
-      case 0: return p.y() > -eps && p.y() < B + eps;
-      case 1: return p.x() > -eps && p.x() < A + eps;
-      case 2: return p.y() > -eps && p.y() < b + eps;
-      case 3: return p.x() > a - eps && p.x() < A + eps;
-      case 4: return p.y() > b - eps && p.y() < B + eps;
-      case 5: return p.x() > -eps && p.x() < a + eps;
-      default: return insideL(p.x(), p.y(), eps);
+      case 0:
+        return p.y() > -eps && p.y() < B + eps;
+      case 1:
+        return p.x() > -eps && p.x() < A + eps;
+      case 2:
+        return p.y() > -eps && p.y() < b + eps;
+      case 3:
+        return p.x() > a - eps && p.x() < A + eps;
+      case 4:
+        return p.y() > b - eps && p.y() < B + eps;
+      case 5:
+        return p.x() > -eps && p.x() < a + eps;
+      default:
+        return insideL(p.x(), p.y(), eps);
     }
   }
   // A segment between two points of the room stays inside iff its plan view misses the open notch.
@@ -450,7 +461,9 @@ Source pyroomSource() {
   s.positionWorld = Vec3(2.45, 1.9, 0.3);
   return s;
 }
-Vec3 pyroomReceiver() { return Vec3(2.55, 1.9, 0.3); }
+Vec3 pyroomReceiver() {
+  return Vec3(2.55, 1.9, 0.3);
+}
 
 TEST(ConvexRoom, AnalyticHitsMatchEmbree) {
   const EmbreeDevice device;
@@ -471,7 +484,9 @@ TEST(ConvexRoom, AnalyticHitsMatchEmbree) {
   a.tracer().closestHits(rays.data(), embree.data(), rays.size());
   for (std::size_t k = 0; k < rays.size(); ++k) {
     // A closed box: every ray placed.
-    ASSERT_TRUE(a.convexClosestHit(rays[k].origin.cast<double>(), rays[k].direction.cast<double>(), rays[k].tNear, rays[k].tFar, fast[k])) << k;
+    ASSERT_TRUE(a.convexClosestHit(rays[k].origin.cast<double>(), rays[k].direction.cast<double>(), rays[k].tNear,
+                                   rays[k].tFar, fast[k]))
+        << k;
     ASSERT_TRUE(embree[k].hit() && fast[k].hit()) << k;
     EXPECT_NEAR(fast[k].t, embree[k].t, 1e-5 * std::max(1.0f, embree[k].t)) << k;
     EXPECT_EQ(a.planeOf(fast[k].triangle), a.planeOf(embree[k].triangle)) << k;
@@ -508,7 +523,8 @@ TEST(ConvexRoom, PropagationAgreesWithEmbreesInEveryStatistic) {
     for (const Arrival& x : b.arrivals)
       if (x.kind == ArrivalKind::Diffuse) eb += x.energy[band];
     EXPECT_NEAR(ea, eb, 0.01 * eb) << "early diffuse, band " << band;
-    EXPECT_NEAR(a.late.totalEnergy(band), b.late.totalEnergy(band), 0.01 * b.late.totalEnergy(band)) << "late, band " << band;
+    EXPECT_NEAR(a.late.totalEnergy(band), b.late.totalEnergy(band), 0.01 * b.late.totalEnergy(band))
+        << "late, band " << band;
   }
 }
 
@@ -547,7 +563,8 @@ TEST(AirAbsorption, StatisticalArrivalsCarryExpOfTheirPathLength) {
       if (a.kind != ArrivalKind::Diffuse) continue;
       ++diffuse;
       for (int b = 0; b < kBands; ++b) {
-        const double expected = static_cast<double>(r.energy[b]) * std::exp(-air[b] * wet.speedOfSound * a.delaySeconds);
+        const double expected =
+            static_cast<double>(r.energy[b]) * std::exp(-air[b] * wet.speedOfSound * a.delaySeconds);
         worst = std::max(worst, std::abs(a.energy[b] - expected) / expected);
       }
     }
@@ -580,7 +597,8 @@ TEST(EarlyGrid, MergedArrivalsKeepTheEnergyOfTheArrivalsTheyReplace) {
     for (const Arrival& a : p.arrivals) {
       if (a.kind != ArrivalKind::Diffuse) continue;
       ++count;
-      for (int b = 0; b < kBands; ++b) e[std::min(kWindows - 1, static_cast<int>(a.delaySeconds / 0.005))][b] += a.energy[b];
+      for (int b = 0; b < kBands; ++b)
+        e[std::min(kWindows - 1, static_cast<int>(a.delaySeconds / 0.005))][b] += a.energy[b];
     }
     return e;
   };
@@ -596,7 +614,8 @@ TEST(EarlyGrid, MergedArrivalsKeepTheEnergyOfTheArrivalsTheyReplace) {
   }
   EXPECT_LT(nMerged, nEach);
   EXPECT_GT(nMerged, nEach / 4);  // 3 000 rays: most cells hold one or a few arrivals
-  for (std::size_t i = 1; i < merged.arrivals.size(); ++i) ASSERT_LE(merged.arrivals[i - 1].delaySeconds, merged.arrivals[i].delaySeconds);
+  for (std::size_t i = 1; i < merged.arrivals.size(); ++i)
+    ASSERT_LE(merged.arrivals[i - 1].delaySeconds, merged.arrivals[i].delaySeconds);
   for (const Arrival& x : merged.arrivals) EXPECT_NEAR(x.directionWorld.norm(), 1.0, 1e-12);
   // Specular and direct arrivals are untouched.
   auto exact = [](const Propagation& p) {

@@ -105,14 +105,14 @@ TEST(RayTracer, NearestSurfaceDistanceMatchesClosedForms) {
   const std::uint16_t mat = one.addMaterial(plain());
   one.addTriangle(Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), mat, scenes::Label::Wall);
   const RayTracer single(device, one);
-  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.2, 0.2, 0.5), 10), 0.5, 1e-12);             // face
-  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.2, 0.2, -0.7), 10), 0.7, 1e-12);            // face, behind
-  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(-1, -1, 0), 10), std::sqrt(2.0), 1e-12);       // vertex a
-  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(2, 0, 1), 10), std::sqrt(2.0), 1e-12);         // vertex b
-  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.5, -2, 0), 10), 2.0, 1e-12);                // edge ab
-  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(-0.5, 0.3, 0), 10), 0.5, 1e-12);              // edge ac
-  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(1, 1, 0), 10), std::sqrt(0.5), 1e-12);        // edge bc
-  EXPECT_EQ(single.nearestSurfaceDistance(Vec3(5, 5, 5), 2.5), 2.5);                           // none within
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.2, 0.2, 0.5), 10), 0.5, 1e-12);         // face
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.2, 0.2, -0.7), 10), 0.7, 1e-12);        // face, behind
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(-1, -1, 0), 10), std::sqrt(2.0), 1e-12);  // vertex a
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(2, 0, 1), 10), std::sqrt(2.0), 1e-12);    // vertex b
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(0.5, -2, 0), 10), 2.0, 1e-12);            // edge ab
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(-0.5, 0.3, 0), 10), 0.5, 1e-12);          // edge ac
+  EXPECT_NEAR(single.nearestSurfaceDistance(Vec3(1, 1, 0), 10), std::sqrt(0.5), 1e-12);    // edge bc
+  EXPECT_EQ(single.nearestSurfaceDistance(Vec3(5, 5, 5), 2.5), 2.5);                       // none within
 }
 
 }  // namespace

@@ -128,7 +128,8 @@ TEST(Recorder, MeasuredSnrMatchesConfiguredLevels) {
         const double e = double(r.audio.channels[ear][n]) - s.channels[ear][n];
         pn += e * e;
       }
-      const double configuredSnr = 10 * std::log10(ps / 20000) - 10 * std::log10(2 * std::pow(10.0, (noiseDbfs - 3) / 10));
+      const double configuredSnr =
+          10 * std::log10(ps / 20000) - 10 * std::log10(2 * std::pow(10.0, (noiseDbfs - 3) / 10));
       const double measuredSnr = 10 * std::log10(ps / pn);
       EXPECT_NEAR(measuredSnr, configuredSnr, 0.5) << noiseDbfs << " ear " << ear;
     }

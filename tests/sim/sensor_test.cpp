@@ -2,7 +2,6 @@
 #include "bv/sim/sensor.h"
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,7 +18,9 @@
 namespace bv::sim {
 namespace {
 
-double dbOf(double power) { return 10.0 * std::log10(power); }
+double dbOf(double power) {
+  return 10.0 * std::log10(power);
+}
 
 TEST(FrequencyResponse, ButterworthBandPassMatchesClosedForm) {
   for (int order : {2, 4, 8}) {
@@ -37,7 +38,8 @@ TEST(FrequencyResponse, ButterworthBandPassMatchesClosedForm) {
     for (double f : {200.0, 1000.0, 1500.0, 3000.0, 6000.0, 9000.0, 12000.0, 18000.0}) {
       std::complex<double> measured = 0.0;
       for (std::size_t n = 0; n < h.size(); ++n) measured += double(h[n]) * std::polar(1.0, -2 * kPi * f * n / rate);
-      const double t = std::tan(kPi * f / rate), t0 = std::tan(kPi * c.lowHz / rate), t1 = std::tan(kPi * c.highHz / rate);
+      const double t = std::tan(kPi * f / rate), t0 = std::tan(kPi * c.lowHz / rate),
+                   t1 = std::tan(kPi * c.highHz / rate);
       const double expected = 1.0 / (1.0 + std::pow(t0 / t, 2 * order)) / (1.0 + std::pow(t / t1, 2 * order));
       if (dbOf(expected) > -90.0) {
         EXPECT_NEAR(dbOf(std::norm(measured)), dbOf(expected), 0.01) << order << " " << f;
@@ -77,8 +79,8 @@ TEST(SensorNoise, LevelsMatchTheConfiguration) {
       double p = 0.0;
       for (float v : x) p += double(v) * v;
       p /= x.size();
-      const double expected = (self > -200 ? std::pow(10.0, self / 10) : 0.0) +
-                              (ambient > -200 ? std::pow(10.0, ambient / 10) : 0.0);
+      const double expected =
+          (self > -200 ? std::pow(10.0, self / 10) : 0.0) + (ambient > -200 ? std::pow(10.0, ambient / 10) : 0.0);
       if (expected == 0.0) {
         EXPECT_EQ(p, 0.0);
       } else {
@@ -123,7 +125,8 @@ TEST(SensorNoise, KeyedAndIndependentPerChannel) {
   EXPECT_NE(a, other);
   EXPECT_NE(a, nextRecording);
   double cross = 0.0, pa = 0.0, po = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) cross += double(a[i]) * other[i], pa += double(a[i]) * a[i], po += double(other[i]) * other[i];
+  for (std::size_t i = 0; i < a.size(); ++i)
+    cross += double(a[i]) * other[i], pa += double(a[i]) * a[i], po += double(other[i]) * other[i];
   EXPECT_LT(std::abs(cross) / std::sqrt(pa * po), 0.1);
 }
 
@@ -222,7 +225,8 @@ TEST(FrequencyResponse, MeasuredFirIsTheWavFile) {
   // The frequency response is the DTFT of the file's samples; the white-noise gain their energy.
   for (double f : {0.0, 250.0, 3000.0, 11025.0, 20000.0}) {
     std::complex<double> ref = 0.0;
-    for (std::size_t n = 0; n < h.size(); ++n) ref += double(h[n]) * std::polar(1.0, -2.0 * kPi * f / 44100 * double(n));
+    for (std::size_t n = 0; n < h.size(); ++n)
+      ref += double(h[n]) * std::polar(1.0, -2.0 * kPi * f / 44100 * double(n));
     EXPECT_NEAR(std::abs(r.response(f) - ref), 0.0, 1e-9 * sumAbs) << f << " Hz";
   }
   EXPECT_NEAR(r.whiteNoisePowerGain(), energy, 1e-6 * energy);
@@ -268,8 +272,10 @@ TEST(SensorConfig, ParsesAndRejects) {
   EXPECT_EQ(c.speaker.kind, ResponseKind::None);
   EXPECT_EQ(c.microphone.order, 4);
   EXPECT_EQ(c.noise.ambientNoiseDbfs, -65);
-  EXPECT_THROW(SensorConfig::fromConfig(ConfigNode::parseString(R"({"sample_format": "mp3"})", "s.json"), 44100), ConfigError);
-  EXPECT_THROW(SensorConfig::fromConfig(ConfigNode::parseString(R"({"latency_samples": 30000})", "s.json"), 44100), ConfigError);
+  EXPECT_THROW(SensorConfig::fromConfig(ConfigNode::parseString(R"({"sample_format": "mp3"})", "s.json"), 44100),
+               ConfigError);
+  EXPECT_THROW(SensorConfig::fromConfig(ConfigNode::parseString(R"({"latency_samples": 30000})", "s.json"), 44100),
+               ConfigError);
 }
 
 }  // namespace

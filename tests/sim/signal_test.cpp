@@ -2,7 +2,6 @@
 #include "bv/sim/signal.h"
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
@@ -84,9 +83,8 @@ TEST(Sweep, InstantaneousFrequencyFollowsTheLaw) {
       if ((x[n - 1] < 0) != (x[n] < 0)) crossings.push_back(n - 1 + x[n - 1] / double(x[n - 1] - x[n]));
     for (std::size_t i = 10; i + 10 < crossings.size(); i += 37) {
       const double t = 0.5 * (crossings[i] + crossings[i + 1]) / rate;
-      const double f = kind == SourceKind::LinearSweep
-                           ? c.f0Hz + (c.f1Hz - c.f0Hz) * t / c.durationSeconds
-                           : c.f0Hz * std::pow(c.f1Hz / c.f0Hz, t / c.durationSeconds);
+      const double f = kind == SourceKind::LinearSweep ? c.f0Hz + (c.f1Hz - c.f0Hz) * t / c.durationSeconds
+                                                       : c.f0Hz * std::pow(c.f1Hz / c.f0Hz, t / c.durationSeconds);
       const double measured = 0.5 * rate / (crossings[i + 1] - crossings[i]);
       EXPECT_NEAR(measured / f, 1.0, 0.01) << t;
     }
@@ -113,11 +111,13 @@ TEST(Sweep, BadParametersNameTheField) {
   c.fadeOutSeconds = 0.002;
   EXPECT_THROW(makeSourceSignal(c, 44100), InputError);
   try {
-    makeSourceSignal([] {
-      SourceSignalConfig b;
-      b.durationSeconds = -1;
-      return b;
-    }(), 44100);
+    makeSourceSignal(
+        [] {
+          SourceSignalConfig b;
+          b.durationSeconds = -1;
+          return b;
+        }(),
+        44100);
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("source.duration_s"), std::string::npos) << e.what();

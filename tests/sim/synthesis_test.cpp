@@ -30,7 +30,8 @@ TEST(Synthesis, FilterBankSumsToAUnitImpulse) {
   for (int b = 0; b < kBands; ++b) {
     auto gain = [&](double f) {
       std::complex<double> h = 0;
-      for (int n = 0; n < bank.length(); ++n) h += double(bank.band(b)[n]) * std::polar(1.0, -2 * kPi * f * n / 44100.0);
+      for (int n = 0; n < bank.length(); ++n)
+        h += double(bank.band(b)[n]) * std::polar(1.0, -2 * kPi * f * n / 44100.0);
       return std::abs(h);
     };
     const double fc = scenes::kBandCentresHz[b];
@@ -201,7 +202,8 @@ TEST(Synthesis, NoiseShapingFilterHasTheSincsMeanPowerResponse) {
       const double f = 0.5 * q / 2000.0 * 0.99991;
       double G = g[H];
       for (int i = 1; i <= H; ++i) G += 2 * g[H + i] * std::cos(2 * kPi * f * i);
-      EXPECT_NEAR(G * G, delay.meanPowerResponse(f), FractionalDelay::kNoiseShapingTolerance) << "W " << W << ", f " << f;
+      EXPECT_NEAR(G * G, delay.meanPowerResponse(f), FractionalDelay::kNoiseShapingTolerance)
+          << "W " << W << ", f " << f;
       if (q % 40 == 0) {
         EXPECT_NEAR(G * G, directMeanPower(delay, f), FractionalDelay::kNoiseShapingTolerance + 1e-5) << f;
       }
@@ -269,7 +271,8 @@ TEST(Synthesis, LateNoiseHasTheSpectrumOfExactArrivals) {
     const double f0 = regions[r][0] / fs, f1 = regions[r][1] / fs;
     double integral = 0;
     const int steps = 400;
-    for (int i = 0; i < steps; ++i) integral += delay.meanPowerResponse(f0 + (i + 0.5) * (f1 - f0) / steps) * (f1 - f0) / steps;
+    for (int i = 0; i < steps; ++i)
+      integral += delay.meanPowerResponse(f0 + (i + 0.5) * (f1 - f0) / steps) * (f1 - f0) / steps;
     // Energy per unit frequency spread over the response's length: sum(E) P(f) / frames per bin.
     const double expected = arrivals * e * 2.0 * integral;
     const double sd = expected * std::sqrt(2.0 / (2.0 * (f1 - f0) * (t1 - t0) * fs * seeds));

@@ -3,15 +3,16 @@
 #include "bv/simreal/calibrate.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdio>
-#include <nlohmann/json.hpp>
 #include <string>
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
+
 #include "../temp_dir.h"
 
 namespace bv::simreal {
@@ -65,9 +66,10 @@ TEST(Calibrate, RecoversGainMicrophoneEdgeAndNoiseLevel) {
   const CalibrationResult result = calibrate(r);
   const Json fitted = Json::parse(readFile(r.outPath));
   const Json& sensor = fitted["recording"]["sensor"];
-  std::printf("recovered: gain %.2f dB (truth -20), microphone low edge %.0f Hz (2000), ambient noise %.2f dBFS (-50)\n",
-              sensor["gain_db"].get<double>(), sensor["microphone"]["low_hz"].get<double>(),
-              sensor["noise"]["ambient_noise_dbfs"].get<double>());
+  std::printf(
+      "recovered: gain %.2f dB (truth -20), microphone low edge %.0f Hz (2000), ambient noise %.2f dBFS (-50)\n",
+      sensor["gain_db"].get<double>(), sensor["microphone"]["low_hz"].get<double>(),
+      sensor["noise"]["ambient_noise_dbfs"].get<double>());
   EXPECT_NEAR(sensor["gain_db"].get<double>(), -20.0, 1.0);
   EXPECT_NEAR(sensor["microphone"]["low_hz"].get<double>() / 2000.0, 1.0, 0.2);
   EXPECT_NEAR(sensor["noise"]["ambient_noise_dbfs"].get<double>(), -50.0, 1.5);

@@ -1,11 +1,12 @@
 // The sim-vs-real statistics recover what was put into signals with known answers.
+#include "bv/simreal/recording_stats.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "bv/core/rng.h"
 #include "bv/dataset/encoding.h"
-#include "bv/simreal/recording_stats.h"
 #include "bv/sim/signal.h"
 
 namespace bv::simreal {
@@ -68,7 +69,9 @@ TEST(RecordingStats, KnownInterauralTimeAndLevelDifference) {
   EXPECT_GT(s.interauralCorrelation, 0.95);
   // Independent ears do not correlate.
   sim::AudioBuffer b = silence(20000);
-  for (int n = 0; n < 3000; ++n) b.channels[0][500 + n] = static_cast<float>(rng.normal()), b.channels[1][500 + n] = static_cast<float>(rng.normal());
+  for (int n = 0; n < 3000; ++n)
+    b.channels[0][500 + n] = static_cast<float>(rng.normal()),
+                        b.channels[1][500 + n] = static_cast<float>(rng.normal());
   EXPECT_LT(analyseRecording(b).interauralCorrelation, 0.2);
 }
 

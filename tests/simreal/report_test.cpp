@@ -1,14 +1,16 @@
 // The sim-vs-real report on a small generated dataset against the real BatVision V2 sample.
+#include "bv/simreal/report.h"
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <nlohmann/json.hpp>
 
 #include "bv/core/error.h"
 #include "bv/core/fs.h"
 #include "bv/dataset/generator.h"
 #include "bv/io/attachment.h"
-#include "bv/simreal/report.h"
+
 #include "../dataset/fast_config.h"
 #include "../temp_dir.h"
 
@@ -40,7 +42,8 @@ TEST(Report, SmallSyntheticSetAgainstTheRealSample) {
     for (const char* key : {"onset_ms", "direct_to_echo_db", "noise_floor_db", "interaural_correlation", "ild_db",
                             "itd_ms", "valid_pixel_fraction", "mean_depth_m"})
       EXPECT_TRUE(j[side]["scalars"][key]["median"].is_number()) << side << " " << key;
-    for (const char* key : {"envelope_db", "early_band_db", "tail_band_db", "noise_band_db", "depth_histogram", "gcc_abs_mean"}) {
+    for (const char* key :
+         {"envelope_db", "early_band_db", "tail_band_db", "noise_band_db", "depth_histogram", "gcc_abs_mean"}) {
       ASSERT_TRUE(j[side]["vectors"][key].is_array()) << key;
       for (const auto& x : j[side]["vectors"][key]) EXPECT_TRUE(x["median"].is_number()) << side << " " << key;
     }
@@ -72,7 +75,9 @@ TEST(Report, SmallSyntheticSetAgainstTheRealSample) {
     writeFileAtomic(dir + "/eval.md", std::string("| table of ") + name + " |\n![a picture](p.png)\n");
     writeFileAtomic(dir + "/p.svg", "<svg id='picture-of-" + std::string(name) + "'></svg>");
     writeFileAtomic(dir + "/metrics.jsonl", "not read");
-    io::writeAttachment(dir, {std::string("Run ") + name, {"eval.md", "absent.md"}, {"p.svg"},
+    io::writeAttachment(dir, {std::string("Run ") + name,
+                              {"eval.md", "absent.md"},
+                              {"p.svg"},
                               {{name, "epoch", "val L1", {{1, 0.5}, {2, NAN}, {3, 0.25}}}}});
     r.attachments.push_back(dir);
   }

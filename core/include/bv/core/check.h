@@ -27,21 +27,21 @@ template <typename A, typename B>
 }  // namespace detail
 }  // namespace bv
 
-#define BV_CHECK(cond)                                                          \
-  do {                                                                          \
-    if (!(cond)) ::bv::detail::checkFailed(__FILE__, __LINE__, #cond);          \
+#define BV_CHECK(cond)                                                 \
+  do {                                                                 \
+    if (!(cond)) ::bv::detail::checkFailed(__FILE__, __LINE__, #cond); \
   } while (false)
 
-#define BV_CHECK_MSG(cond, msg)                                                                      \
-  do {                                                                                               \
+#define BV_CHECK_MSG(cond, msg)                                                                    \
+  do {                                                                                             \
     if (!(cond)) ::bv::detail::checkFailed(__FILE__, __LINE__, std::string(#cond) + ": " + (msg)); \
   } while (false)
 
-#define BV_CHECK_OP_(a, b, op)                                                          \
-  do {                                                                                  \
-    const auto& bv_check_a_ = (a);                                                      \
-    const auto& bv_check_b_ = (b);                                                      \
-    if (!(bv_check_a_ op bv_check_b_))                                                  \
+#define BV_CHECK_OP_(a, b, op)                                                                      \
+  do {                                                                                              \
+    const auto& bv_check_a_ = (a);                                                                  \
+    const auto& bv_check_b_ = (b);                                                                  \
+    if (!(bv_check_a_ op bv_check_b_))                                                              \
       ::bv::detail::checkOpFailed(__FILE__, __LINE__, #a " " #op " " #b, bv_check_a_, bv_check_b_); \
   } while (false)
 
@@ -52,10 +52,9 @@ template <typename A, typename B>
 #define BV_CHECK_GT(a, b) BV_CHECK_OP_(a, b, >)
 #define BV_CHECK_GE(a, b) BV_CHECK_OP_(a, b, >=)
 // |a - b| <= tol
-#define BV_CHECK_NEAR(a, b, tol)                                                                  \
-  do {                                                                                            \
-    const double bv_check_a_ = (a), bv_check_b_ = (b), bv_check_t_ = (tol);                       \
-    if (!(std::abs(bv_check_a_ - bv_check_b_) <= bv_check_t_))                                    \
-      ::bv::detail::checkOpFailed(__FILE__, __LINE__, "|" #a " - " #b "| <= " #tol, bv_check_a_, \
-                                  bv_check_b_);                                                   \
+#define BV_CHECK_NEAR(a, b, tol)                                                                               \
+  do {                                                                                                         \
+    const double bv_check_a_ = (a), bv_check_b_ = (b), bv_check_t_ = (tol);                                    \
+    if (!(std::abs(bv_check_a_ - bv_check_b_) <= bv_check_t_))                                                 \
+      ::bv::detail::checkOpFailed(__FILE__, __LINE__, "|" #a " - " #b "| <= " #tol, bv_check_a_, bv_check_b_); \
   } while (false)

@@ -16,8 +16,12 @@ using Transform = Eigen::Isometry3d;
 
 constexpr double kPi = 3.14159265358979323846;
 
-constexpr double degToRad(double degrees) { return degrees * (kPi / 180.0); }
-constexpr double radToDeg(double radians) { return radians * (180.0 / kPi); }
+constexpr double degToRad(double degrees) {
+  return degrees * (kPi / 180.0);
+}
+constexpr double radToDeg(double radians) {
+  return radians * (180.0 / kPi);
+}
 
 // The Kaiser window, the project's one: I0(beta sqrt(1 - x^2)) / I0(beta) for |x| < 1, else 0.
 // beta 6 gives side lobes near -60 dB, 8.6 near -90 dB. Callers that need it per filter tap

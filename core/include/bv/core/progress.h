@@ -32,7 +32,8 @@ class Progress {
   std::uint64_t done() const { return done_.load(std::memory_order_relaxed); }
 
   // The text of one progress line; exposed for tests.
-  static std::string formatLine(const std::string& label, std::uint64_t done, std::uint64_t total, double elapsedSeconds);
+  static std::string formatLine(const std::string& label, std::uint64_t done, std::uint64_t total,
+                                double elapsedSeconds);
   static std::string formatDuration(double seconds);
 
  private:

@@ -25,8 +25,8 @@ constexpr int kTargetSize = 128;
 struct DepthMap {
   int width = 0;
   int height = 0;
-  std::vector<float> metres;         // height * width, row-major, top row first; 0 where invalid
-  std::vector<std::uint8_t> valid;   // height * width, 1 = valid
+  std::vector<float> metres;        // height * width, row-major, top row first; 0 where invalid
+  std::vector<std::uint8_t> valid;  // height * width, 1 = valid
 
   std::size_t size() const { return metres.size(); }
   std::size_t validCount() const;

@@ -72,10 +72,10 @@ int onsetSample(const sim::AudioBuffer& recording, double threshold);
 
 // A two-ear window cut from a recording.
 struct AudioWindow {
-  int start = 0;               // first recording sample in the window (may be clamped, see cutWindow)
-  double noiseVariance = 0;    // the variance of the added noise (0 without augmentation)
-  std::vector<float> left;     // window length samples
-  std::vector<float> right;    // window length samples
+  int start = 0;             // first recording sample in the window (may be clamped, see cutWindow)
+  double noiseVariance = 0;  // the variance of the added noise (0 without augmentation)
+  std::vector<float> left;   // window length samples
+  std::vector<float> right;  // window length samples
 };
 
 // Cuts `windowSamples` samples from a 2-channel recording. Without augmentation the window starts
@@ -206,7 +206,7 @@ class AudioEncoder {
   AudioEncoding encoding_;
   int windowSamples_;
   EncodingOptions options_;
-  std::optional<GccPhat> gcc_;               // set for GCC-PHAT
+  std::optional<GccPhat> gcc_;              // set for GCC-PHAT
   std::optional<Spectrogram> spectrogram_;  // set for the spectrogram
 };
 

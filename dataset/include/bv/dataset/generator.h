@@ -46,8 +46,8 @@ struct GeneratorOptions {
   std::uint64_t seed = 1;
   DatasetFormat format = DatasetFormat::Synthetic;  // Synthetic or BatVisionV2
   SplitRatios splits;
-  double maxDepthM = 12.0;  // recorded in dataset.json for the reader; the network's depth scale
-  int threads = 0;          // 0: all hardware threads
+  double maxDepthM = 12.0;        // recorded in dataset.json for the reader; the network's depth scale
+  int threads = 0;                // 0: all hardware threads
   std::string configText = "{}";  // the simulation configuration (JSON) every sample is made with
   std::string configSource = "<built-in>";
 };

@@ -13,8 +13,8 @@ namespace bv::dataset {
 // they set the ranges, labels and palette they need.
 void addDepthPanel(plot::Figure& f, int width, int height, const std::vector<float>& metres, const std::string& title,
                    double maxDepthM = 0, int maxColumns = 320);
-void addGrayPanel(plot::Figure& f, int width, int height, const std::vector<std::uint8_t>& gray, const std::string& title,
-                  int maxColumns = 320);
+void addGrayPanel(plot::Figure& f, int width, int height, const std::vector<std::uint8_t>& gray,
+                  const std::string& title, int maxColumns = 320);
 // A figure of a depth map (`width` x `height`, row-major, top row first, metres, <= 0 invalid),
 // shown at most `maxColumns` columns wide (the mean of each block's valid pixels). maxDepthM 0: the
 // map's own maximum.

@@ -29,8 +29,8 @@ std::vector<float> datasetChirp(const std::string& root, int sampleRate);
 std::vector<float> directSoundTemplate(const DatasetReader& reader, const WindowConfig& window, int length, int lead,
                                        std::size_t maxRecordings = 64);
 // The same from recordings at hand (every one used); `source` names them in the error.
-std::vector<float> directSoundTemplate(const std::vector<const sim::AudioBuffer*>& recordings, const WindowConfig& window,
-                                       int length, int lead, const std::string& source);
+std::vector<float> directSoundTemplate(const std::vector<const sim::AudioBuffer*>& recordings,
+                                       const WindowConfig& window, int length, int lead, const std::string& source);
 
 // What GCC-PHAT correlates the recordings with.
 //  - Source: the emitted signal the dataset was made with (datasetChirp: the synthetic dataset's
@@ -70,15 +70,15 @@ struct PipelineConfig {
 };
 
 struct TrainingItem {
-  std::vector<int> audioShape;       // AudioEncoder::shape(): {2, N} or {2, bins, frames}
-  std::vector<float> audio;          // encoded window, audioShape order, left ear first
-  std::vector<float> depth;          // target height x width, depth / max_depth in [0, 1], 0 invalid
-  std::vector<float> mask;           // target height x width, 1 valid / 0 invalid
-  std::vector<float> depthMetres;    // target height x width, metres (not clipped), 0 invalid
-  std::vector<float> grayscale;      // target height x width, [0, 1]
+  std::vector<int> audioShape;     // AudioEncoder::shape(): {2, N} or {2, bins, frames}
+  std::vector<float> audio;        // encoded window, audioShape order, left ear first
+  std::vector<float> depth;        // target height x width, depth / max_depth in [0, 1], 0 invalid
+  std::vector<float> mask;         // target height x width, 1 valid / 0 invalid
+  std::vector<float> depthMetres;  // target height x width, metres (not clipped), 0 invalid
+  std::vector<float> grayscale;    // target height x width, [0, 1]
   int targetWidth = 0;
   int targetHeight = 0;
-  int windowStart = 0;               // first recording sample of the window
+  int windowStart = 0;  // first recording sample of the window
   double noiseVariance = 0;
   SampleInfo info;
 };

@@ -68,10 +68,10 @@ struct ReaderConfig {
 struct SampleInfo {
   DatasetFormat format = DatasetFormat::BatVisionV2;
   Split split = Split::Train;
-  std::string location;      // location folder name (V1: empty)
-  std::string csvPath;       // the CSV the row came from
-  long csvLine = -1;         // 1-based line where the row starts
-  std::string audioPath;     // V2 / synthetic: the stereo wav; V1: the left ear's .npy
+  std::string location;        // location folder name (V1: empty)
+  std::string csvPath;         // the CSV the row came from
+  long csvLine = -1;           // 1-based line where the row starts
+  std::string audioPath;       // V2 / synthetic: the stereo wav; V1: the left ear's .npy
   std::string audioRightPath;  // V1 only: the right ear's .npy
   std::string depthPath;
   std::string cameraPath;
@@ -82,15 +82,15 @@ struct SampleInfo {
 struct RawSample {
   sim::AudioBuffer audio;  // 2 channels (left, right) at ReaderConfig::sampleRate, [-1, 1) full scale
   DepthMap depth;          // file resolution, metres, with the format's invalid rule applied
-  io::Image8 camera;           // as decoded
+  io::Image8 camera;       // as decoded
 };
 
 // A sample in the network's terms.
 struct Sample {
-  sim::AudioBuffer audio;               // the whole 2-channel recording (windowing: see encoding.h)
-  DepthMap depth;                       // target size (128x128), metres, NOT clipped, with mask
-  std::vector<float> depthNormalised;   // target size: depth / max_depth clipped to [0, 1], 0 invalid
-  io::ImageF grayscale;                     // target size, luma / 255 in [0, 1]
+  sim::AudioBuffer audio;              // the whole 2-channel recording (windowing: see encoding.h)
+  DepthMap depth;                      // target size (128x128), metres, NOT clipped, with mask
+  std::vector<float> depthNormalised;  // target size: depth / max_depth clipped to [0, 1], 0 invalid
+  io::ImageF grayscale;                // target size, luma / 255 in [0, 1]
   double maxDepthM = 0;
   SampleInfo info;
 };

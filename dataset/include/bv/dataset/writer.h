@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "bv/dataset/depth.h"
-#include "bv/io/image_io.h"
 #include "bv/dataset/reader.h"
+#include "bv/io/image_io.h"
 #include "bv/sim/audio.h"
 
 namespace bv::dataset {
@@ -23,7 +23,7 @@ namespace bv::dataset {
 struct SampleFiles {
   sim::AudioBuffer audio;  // 2 channels (left, right)
   DepthMap depth;          // metres with mask (invalid pixels are written as 0)
-  io::Image8 camera;           // 1 or 3 channels for BatVisionV2 (JPEG); 1, 3 or 4 for synthetic (PNG)
+  io::Image8 camera;       // 1 or 3 channels for BatVisionV2 (JPEG); 1, 3 or 4 for synthetic (PNG)
 };
 
 // The six location-layout columns in the order the writer emits them: `audio path`,
@@ -38,7 +38,8 @@ std::vector<std::string> writeLocationSample(DatasetFormat format, const std::st
 // `<locationDir>/<split>.csv` and its text: locationColumns() followed by `extraColumns`; every
 // row holds the six location values followed by one value per extra column.
 std::string locationCsvPath(const std::string& locationDir, Split split);
-std::string locationCsvText(const std::vector<std::string>& extraColumns, const std::vector<std::vector<std::string>>& rows);
+std::string locationCsvText(const std::vector<std::string>& extraColumns,
+                            const std::vector<std::vector<std::string>>& rows);
 // Writes `<locationDir>/<split>.csv` with locationColumns() followed by `extraColumns`; every row
 // holds the six location values followed by one value per extra column.
 void writeLocationCsv(const std::string& locationDir, Split split, const std::vector<std::string>& extraColumns,

@@ -24,8 +24,8 @@
 //                   recipe and the "echoes" one (training.h), and each factor that separates them
 //                   (noise model, start jitter, linear GCC, compression, lr schedule; augmentation
 //                   off; the GCC against the direct sound; the grayscale weight; waveform and
-//                   spectrogram input) switched one at a time, on a dataset of four presets with splits stratified by preset, evaluated
-//                   on its held-out scenes (in-domain) and on a preset never trained on (open-plan:
+//                   spectrogram input) switched one at a time, on a dataset of four presets with splits stratified by
+//                   preset, evaluated on its held-out scenes (in-domain) and on a preset never trained on (open-plan:
 //                   out-of-domain), with the mean image and the ridge probe as rows; one seed for
 //                   the screen, three for the two recipes. Every run validates on every val scene
 //                   at fixed step intervals, so the rows differ only in the factor named.
@@ -57,8 +57,8 @@ enum class ExperimentScale { Smoke, Small, Paper };
 
 ExperimentKind parseExperimentKind(const std::string& name, const std::string& source);
 ExperimentScale parseExperimentScale(const std::string& name, const std::string& source);
-const char* experimentName(ExperimentKind kind);   // "learning-curve", "transfer", "seed-table", "ablation"
-const char* scaleName(ExperimentScale scale);      // "smoke", "small", "paper"
+const char* experimentName(ExperimentKind kind);  // "learning-curve", "transfer", "seed-table", "ablation"
+const char* scaleName(ExperimentScale scale);     // "smoke", "small", "paper"
 
 struct ExperimentRequest {
   ExperimentKind kind = ExperimentKind::LearningCurve;

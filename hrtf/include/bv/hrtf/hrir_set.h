@@ -64,7 +64,7 @@ struct HrirSetOptions {
 // Raw measurements as a SOFA file holds them (after reading, before resampling): the in-memory
 // form that load() builds from the file, also usable directly for HRIRs from another source.
 struct SofaMeasurements {
-  std::string source;  // file name (or a description) for error messages
+  std::string source;        // file name (or a description) for error messages
   int measurementCount = 0;  // SOFA M
   int receiverCount = 0;     // SOFA R; must be 2
   int sampleCount = 0;       // SOFA N, samples per HRIR

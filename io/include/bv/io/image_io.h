@@ -13,7 +13,7 @@ namespace bv::io {
 struct Image8 {
   int width = 0;
   int height = 0;
-  int channels = 0;                 // 1 (gray), 3 (RGB) or 4 (RGBA)
+  int channels = 0;                  // 1 (gray), 3 (RGB) or 4 (RGBA)
   std::vector<std::uint8_t> pixels;  // height * width * channels
 
   std::uint8_t at(int x, int y, int c = 0) const {

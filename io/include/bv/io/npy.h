@@ -31,16 +31,26 @@ const char* npyDtypeName(NpyDtype dtype);
 // The dtype that stores T (bool, the fixed-width integers, float, double).
 template <typename T>
 constexpr NpyDtype npyDtypeOf() {
-  if constexpr (std::is_same_v<T, bool>) return NpyDtype::Bool;
-  else if constexpr (std::is_same_v<T, std::int8_t>) return NpyDtype::Int8;
-  else if constexpr (std::is_same_v<T, std::int16_t>) return NpyDtype::Int16;
-  else if constexpr (std::is_same_v<T, std::int32_t>) return NpyDtype::Int32;
-  else if constexpr (std::is_same_v<T, std::int64_t>) return NpyDtype::Int64;
-  else if constexpr (std::is_same_v<T, std::uint8_t>) return NpyDtype::UInt8;
-  else if constexpr (std::is_same_v<T, std::uint16_t>) return NpyDtype::UInt16;
-  else if constexpr (std::is_same_v<T, std::uint32_t>) return NpyDtype::UInt32;
-  else if constexpr (std::is_same_v<T, std::uint64_t>) return NpyDtype::UInt64;
-  else if constexpr (std::is_same_v<T, float>) return NpyDtype::Float32;
+  if constexpr (std::is_same_v<T, bool>)
+    return NpyDtype::Bool;
+  else if constexpr (std::is_same_v<T, std::int8_t>)
+    return NpyDtype::Int8;
+  else if constexpr (std::is_same_v<T, std::int16_t>)
+    return NpyDtype::Int16;
+  else if constexpr (std::is_same_v<T, std::int32_t>)
+    return NpyDtype::Int32;
+  else if constexpr (std::is_same_v<T, std::int64_t>)
+    return NpyDtype::Int64;
+  else if constexpr (std::is_same_v<T, std::uint8_t>)
+    return NpyDtype::UInt8;
+  else if constexpr (std::is_same_v<T, std::uint16_t>)
+    return NpyDtype::UInt16;
+  else if constexpr (std::is_same_v<T, std::uint32_t>)
+    return NpyDtype::UInt32;
+  else if constexpr (std::is_same_v<T, std::uint64_t>)
+    return NpyDtype::UInt64;
+  else if constexpr (std::is_same_v<T, float>)
+    return NpyDtype::Float32;
   else {
     static_assert(std::is_same_v<T, double>, "no .npy dtype for this type");
     return NpyDtype::Float64;
@@ -50,7 +60,7 @@ constexpr NpyDtype npyDtypeOf() {
 // An n-dimensional array in host byte order and C order.
 struct NpyArray {
   NpyDtype dtype = NpyDtype::Float32;
-  std::vector<std::size_t> shape;   // empty: a 0-d array (one element)
+  std::vector<std::size_t> shape;    // empty: a 0-d array (one element)
   std::vector<unsigned char> bytes;  // elementCount() * npyItemSize(dtype) bytes
 
   std::size_t elementCount() const;

@@ -29,24 +29,24 @@
 namespace bv::model {
 
 struct Batch {
-  std::size_t index = 0;              // batch number within the epoch
-  int size = 0;                       // samples
-  std::vector<int> audioShape;        // one sample's shape ({2, N} or {2, bins, frames})
-  std::vector<float> audio;           // size x prod(audioShape)
-  std::vector<float> depth;           // size x H x W, normalised depth, 0 invalid
-  std::vector<float> mask;            // size x H x W, 1 valid
-  std::vector<float> grayscale;       // size x H x W
+  std::size_t index = 0;         // batch number within the epoch
+  int size = 0;                  // samples
+  std::vector<int> audioShape;   // one sample's shape ({2, N} or {2, bins, frames})
+  std::vector<float> audio;      // size x prod(audioShape)
+  std::vector<float> depth;      // size x H x W, normalised depth, 0 invalid
+  std::vector<float> mask;       // size x H x W, 1 valid
+  std::vector<float> grayscale;  // size x H x W
   int height = 0, width = 0;
-  std::vector<std::size_t> samples;   // the reader's sample indices
+  std::vector<std::size_t> samples;  // the reader's sample indices
 };
 
 struct LoaderConfig {
   int batchSize = 16;
-  int workers = 2;            // threads making batches (>= 1)
-  int prefetch = 4;           // batches made ahead (>= 1)
+  int workers = 2;   // threads making batches (>= 1)
+  int prefetch = 4;  // batches made ahead (>= 1)
   bool shuffle = true;
-  bool swapEars = false;      // the left-right augmentation (training only)
-  bool dropLast = true;       // drop a last partial global batch, unless it would leave none
+  bool swapEars = false;  // the left-right augmentation (training only)
+  bool dropLast = true;   // drop a last partial global batch, unless it would leave none
   std::uint64_t seed = 0;
   int rank = 0, worldSize = 1;
 };

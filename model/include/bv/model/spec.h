@@ -32,7 +32,7 @@
 namespace bv::model {
 
 enum class Arch { Rrdb, UNet, Direct };
-const char* archName(Arch arch);                                   // "rrdb", "unet", "direct"
+const char* archName(Arch arch);                                     // "rrdb", "unet", "direct"
 Arch parseArch(const std::string& name, const std::string& source);  // InputError otherwise
 
 // The command line's names: "gcc" (or "gcc_phat"), "waveform", "spectrogram".
@@ -68,7 +68,7 @@ struct ModelSpec {
   static ModelSpec fromConfig(const ConfigNode& node) { return fromConfig(node, ModelSpec{}); }
   // Throws ConfigError-style InputError naming `source` when the sizes do not fit together.
   void validate(const std::string& source) const;
-  std::string toJson() const;                                          // every field
+  std::string toJson() const;                                                     // every field
   static ModelSpec fromJson(const std::string& json, const std::string& source);  // InputError
 };
 

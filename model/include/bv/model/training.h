@@ -18,8 +18,8 @@
 // Determinism: the batch stream depends only on (seed, epoch) (loader.h); weights are initialised
 // from torch::manual_seed(seed). A run resumed from last.ckpt (resume = true) continues exactly:
 // the checkpoint holds both networks (buffers included), both optimisers, the step counters and
-// the position in the epoch (no generator state is needed: see checkpoint.h), and on CPU the resumed run's losses equal the uninterrupted run's to
-// the last bit (same thread count).
+// the position in the epoch (no generator state is needed: see checkpoint.h), and on CPU the resumed run's losses equal
+// the uninterrupted run's to the last bit (same thread count).
 //
 // Data-parallel: with torchrun's environment (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT) each
 // process is one rank of a c10d Gloo group: it trains on its piece of every global batch of
@@ -28,9 +28,10 @@
 // single process's step on the union of the ranks' batches, up to float rounding.
 //
 // Outputs in the run folder (one writer at a time: a lock file): config.json (the effective training
-// config), model.json (the network's ModelSpec), best.ckpt, last.ckpt, best.weights.pt (the generator side's state dict for PyTorch:
-// torch.load gives a dict of tensors for SoundToVision's load_state_dict; in Python
-// `reference_model.load_run(RUN_DIR)` builds the network from model.json and loads them), metrics.csv, metrics.jsonl, val_<epoch>.png, train.log lines on stderr.
+// config), model.json (the network's ModelSpec), best.ckpt, last.ckpt, best.weights.pt (the generator side's state dict
+// for PyTorch: torch.load gives a dict of tensors for SoundToVision's load_state_dict; in Python
+// `reference_model.load_run(RUN_DIR)` builds the network from model.json and loads them), metrics.csv, metrics.jsonl,
+// val_<epoch>.png, train.log lines on stderr.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -141,15 +142,15 @@ struct TrainRequest {
 };
 
 struct TrainResult {
-  int epochs = 0;               // epochs completed
+  int epochs = 0;  // epochs completed
   std::int64_t steps = 0;
-  double bestValL1 = 0;         // normalised depth L1 on the val split
-  int bestEpoch = -1;            // the epoch of the best validation (its step with val_every_steps)
+  double bestValL1 = 0;  // normalised depth L1 on the val split
+  int bestEpoch = -1;    // the epoch of the best validation (its step with val_every_steps)
   bool stoppedEarly = false;
-  std::vector<double> trainLosses;  // the G loss of every step run by this call, in order
-  double loaderWaitFraction = 0;    // share of the step time spent waiting for data
+  std::vector<double> trainLosses;     // the G loss of every step run by this call, in order
+  double loaderWaitFraction = 0;       // share of the step time spent waiting for data
   double rankParameterDifference = 0;  // data-parallel: max |p - p_rank0| at the end (0)
-  bool validated = true;            // false: no val split, bestValL1 is the training L1
+  bool validated = true;               // false: no val split, bestValL1 is the training L1
 };
 
 TrainResult train(const TrainRequest& request);
@@ -158,7 +159,7 @@ struct EvaluateRequest {
   std::vector<std::string> checkpoints;
   std::string dataDir;
   dataset::Split split = dataset::Split::Test;
-  std::string outDir;      // eval.md, eval.csv, eval.json (and per-distance errors)
+  std::string outDir;  // eval.md, eval.csv, eval.json (and per-distance errors)
   int batchSize = 16;
   int workers = 2;
   int threads = 0;  // libtorch intra-op threads (0: OMP_NUM_THREADS if set, else all cores)

@@ -37,11 +37,11 @@ namespace bv::scenes {
 
 struct OfficeParams {
   std::string preset = "office";
-  int rooms = 0;                   // number of rooms besides corridors / the open area; 0: preset default
-  double furnitureDensity = 1.0;   // scales the number of furniture items, [0, 2]; 0: empty rooms
-  double ceilingMinM = 2.4;        // ceiling height range, metres, within [2.0, 6.0]
+  int rooms = 0;                  // number of rooms besides corridors / the open area; 0: preset default
+  double furnitureDensity = 1.0;  // scales the number of furniture items, [0, 2]; 0: empty rooms
+  double ceilingMinM = 2.4;       // ceiling height range, metres, within [2.0, 6.0]
   double ceilingMaxM = 3.2;
-  double wallThicknessM = 0.12;    // gap between neighbouring rooms, (0, 0.5]
+  double wallThicknessM = 0.12;  // gap between neighbouring rooms, (0, 0.5]
   // Domain randomisation of every room's and its furniture's materials (bounds in materials.h);
   // all zero: the library values themselves.
   MaterialJitter jitter{0.15, 0.05, 0.05};

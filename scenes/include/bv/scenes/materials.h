@@ -23,7 +23,7 @@
 namespace bv {
 class ConfigNode;
 class Rng;
-}
+}  // namespace bv
 
 namespace bv::scenes {
 

@@ -24,7 +24,7 @@ namespace bv::scenes {
 enum class UpAxis { Auto, Y, Z };
 
 struct ImportOptions {
-  double unitScale = 1.0;  // metres per file unit (0.01 for centimetres, 0.001 for millimetres)
+  double unitScale = 1.0;        // metres per file unit (0.01 for centimetres, 0.001 for millimetres)
   UpAxis upAxis = UpAxis::Auto;  // Auto: the sidecar's, else Y for .gltf/.glb/.obj, Z otherwise
   std::string mappingFile;       // name-pattern rules; empty: the shipped scenes/data/material_mapping.json
   std::string libraryFile;       // material library; empty: the shipped one
@@ -35,10 +35,10 @@ struct ImportOptions {
 };
 
 struct ImportReport {
-  std::size_t inputTriangles = 0;       // after triangulation
-  std::size_t degenerateDropped = 0;    // zero-area or repeated-index triangles, dropped
-  std::size_t nonTrianglePrimitives = 0;  // points and lines, ignored
-  std::size_t defaultedTriangles = 0;   // triangles given the default material
+  std::size_t inputTriangles = 0;                     // after triangulation
+  std::size_t degenerateDropped = 0;                  // zero-area or repeated-index triangles, dropped
+  std::size_t nonTrianglePrimitives = 0;              // points and lines, ignored
+  std::size_t defaultedTriangles = 0;                 // triangles given the default material
   std::map<std::string, std::size_t> defaultedNames;  // "material / object" -> triangles
   bool usedSidecar = false;
 };

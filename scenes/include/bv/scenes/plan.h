@@ -50,7 +50,7 @@ enum class Side : std::uint8_t { South /* y = lo.y */, North /* y = hi.y */, Wes
 
 struct Room {
   RoomKind kind = RoomKind::Office;
-  Rect2 rect;                     // free interior, metres
+  Rect2 rect;  // free interior, metres
   double ceilingHeightM = 2.7;
   std::uint16_t wallMaterial = 0;  // indices into FloorPlan::materials
   std::uint16_t floorMaterial = 0;

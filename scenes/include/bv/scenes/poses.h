@@ -29,14 +29,14 @@ namespace bv::scenes {
 struct PoseSamplerConfig {
   enum class Mode { Uniform, Trajectory };
   Mode mode = Mode::Uniform;
-  int count = 16;                 // poses to return
-  double headHeightM = 0.30;      // head centre above the floor (also the rig's default: sim::Rig)
-  double clearanceRadiusM = 0.30; // free radius around the rig's axis
-  double floorClearanceM = 0.03;  // obstacles lower than this above the floor are ignored (thresholds)
-  double rigTopM = 0.50;          // obstacles higher than this above the floor are ignored
-  double stepM = 0.25;            // trajectory step; must not exceed clearanceRadiusM
-  double turnSigmaRadians = 0.15; // trajectory heading noise per step
-  int maxAttemptsPerPose = 2000;  // uniform rejection sampling budget
+  int count = 16;                  // poses to return
+  double headHeightM = 0.30;       // head centre above the floor (also the rig's default: sim::Rig)
+  double clearanceRadiusM = 0.30;  // free radius around the rig's axis
+  double floorClearanceM = 0.03;   // obstacles lower than this above the floor are ignored (thresholds)
+  double rigTopM = 0.50;           // obstacles higher than this above the floor are ignored
+  double stepM = 0.25;             // trajectory step; must not exceed clearanceRadiusM
+  double turnSigmaRadians = 0.15;  // trajectory heading noise per step
+  int maxAttemptsPerPose = 2000;   // uniform rejection sampling budget
   // Uniform poses (and a trajectory's start) that face a surface closer than this are refused: the
   // rays from the head along the heading and 20 degrees to either side all hit within it (a view
   // that is a blank wall teaches the network nothing about the room). 0 turns the test off.

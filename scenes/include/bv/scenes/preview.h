@@ -14,8 +14,8 @@ namespace bv::scenes {
 
 struct PreviewOptions {
   double pixelsPerMetre = 40.0;
-  int maxPixels = 2400;           // the longer side is scaled down to this
-  double poseRadiusM = 0.30;      // disc drawn around each pose
+  int maxPixels = 2400;       // the longer side is scaled down to this
+  double poseRadiusM = 0.30;  // disc drawn around each pose
 };
 
 // RGB pixels, row-major, top row first: #height * #width * 3. A plan also says where it lies:

@@ -12,9 +12,9 @@
 namespace bv::scenes {
 
 struct RayHit {
-  double t = 0.0;           // distance along the (unit) direction, metres
+  double t = 0.0;  // distance along the (unit) direction, metres
   std::uint32_t triangle = 0;
-  bool frontFace = false;   // the ray met the side the triangle's normal points to
+  bool frontFace = false;  // the ray met the side the triangle's normal points to
 };
 
 class SceneQuery {
@@ -40,7 +40,8 @@ class SceneQuery {
     std::uint32_t first = 0;  // leaf: first index into order_; inner: index of the right child
     std::uint32_t count = 0;  // leaf: number of triangles; 0 for inner nodes (left child = this + 1)
   };
-  std::uint32_t build(std::uint32_t begin, std::uint32_t end, std::vector<Vec3>& centroids, std::vector<Bounds3>& boxes);
+  std::uint32_t build(std::uint32_t begin, std::uint32_t end, std::vector<Vec3>& centroids,
+                      std::vector<Bounds3>& boxes);
 
   const Scene& scene_;
   Bounds3 bounds_;

@@ -60,10 +60,10 @@ using Triangle = std::array<std::uint32_t, 3>;
 
 struct Scene {
   std::string name;
-  std::vector<Vertex> vertices;              // #vertices, world frame, metres
-  std::vector<Triangle> triangles;           // #triangles, indices into vertices, counter-clockwise seen from the front
+  std::vector<Vertex> vertices;     // #vertices, world frame, metres
+  std::vector<Triangle> triangles;  // #triangles, indices into vertices, counter-clockwise seen from the front
   std::vector<std::uint16_t> triangleMaterial;  // #triangles, index into materials
-  std::vector<Label> triangleLabel;          // #triangles
+  std::vector<Label> triangleLabel;             // #triangles
   std::vector<std::uint32_t> triangleObject;    // #triangles, object instance id (0: structure)
   std::vector<Material> materials;
 

@@ -7,9 +7,9 @@ namespace bv::sim {
 
 // State of the air a simulation runs in.
 struct AirState {
-  double temperatureC = 20.0;       // degrees Celsius
-  double relativeHumidity = 50.0;   // percent, [0, 100]
-  double pressureKPa = 101.325;     // kilopascal
+  double temperatureC = 20.0;      // degrees Celsius
+  double relativeHumidity = 50.0;  // percent, [0, 100]
+  double pressureKPa = 101.325;    // kilopascal
 };
 
 // c = 331.3 sqrt(1 + T / 273.15) m/s (343.2 m/s at 20 C).

@@ -22,9 +22,9 @@ namespace bv::sim {
 // depth targets imperfect (the real BV2 sample has 21.7 % invalid pixels).
 struct DepthSensorModel {
   bool enabled = false;
-  double grazingCosine = 0.15;        // pixels whose surface is seen at cos(incidence) below this are invalid
-  double edgeRelativeJump = 0.10;     // a pixel next to a depth jump larger than this fraction is...
-  double edgeDropProbability = 0.7;   // ... invalid with this probability
+  double grazingCosine = 0.15;           // pixels whose surface is seen at cos(incidence) below this are invalid
+  double edgeRelativeJump = 0.10;        // a pixel next to a depth jump larger than this fraction is...
+  double edgeDropProbability = 0.7;      // ... invalid with this probability
   double noiseCoefficientPerM = 0.0025;  // stereo noise: sigma_z = k * z^2 (k in 1/m; 2.5 mm at 1 m)
   // Stereo depth is undefined where only one camera sees: bands at the image's left and right
   // edges, as fractions of the width (the real BV2 sample: about 3 % and 6 %).
@@ -64,8 +64,8 @@ CameraConfig parseCamera(const ConfigNode& node);
 
 struct CameraImages {
   int width = 0, height = 0;
-  std::vector<float> depthM;        // #rows * #cols, row-major, metres; 0 = invalid
-  std::vector<std::uint8_t> gray;   // #rows * #cols, row-major, sRGB-encoded 8-bit
+  std::vector<float> depthM;       // #rows * #cols, row-major, metres; 0 = invalid
+  std::vector<std::uint8_t> gray;  // #rows * #cols, row-major, sRGB-encoded 8-bit
 };
 
 // The 8-bit sRGB code of a linear intensity (clamped to [0, 1]): round(255 (12.92 x)) up to

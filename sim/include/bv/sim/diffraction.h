@@ -29,12 +29,12 @@ namespace bv::sim {
 // `face1`, face 2 at `exteriorAngle` from it through the air (rotating from `face1` towards
 // `normal1`).
 struct Wedge {
-  Vec3 start = Vec3::Zero();        // the edge's end at z = 0, metres
-  Vec3 direction = Vec3::UnitZ();   // unit vector along the edge
-  double length = 1.0;              // metres
-  Vec3 face1 = Vec3::UnitX();       // unit, perpendicular to the edge, pointing into face 1
-  Vec3 normal1 = Vec3::UnitY();     // unit normal of face 1 towards the air
-  double exteriorAngle = 2.0 * kPi; // radians, (0, 2 pi]: 2 pi a thin half-plane, 3 pi / 2 a box's edge
+  Vec3 start = Vec3::Zero();         // the edge's end at z = 0, metres
+  Vec3 direction = Vec3::UnitZ();    // unit vector along the edge
+  double length = 1.0;               // metres
+  Vec3 face1 = Vec3::UnitX();        // unit, perpendicular to the edge, pointing into face 1
+  Vec3 normal1 = Vec3::UnitY();      // unit normal of face 1 towards the air
+  double exteriorAngle = 2.0 * kPi;  // radians, (0, 2 pi]: 2 pi a thin half-plane, 3 pi / 2 a box's edge
 
   struct Cylindrical {
     double r = 0.0;      // distance from the edge's line, metres
@@ -48,23 +48,24 @@ struct Wedge {
 };
 
 struct EdgeResponseConfig {
-  double binSeconds = 1e-5;    // dt: half a sample at 48 kHz, so the bins' box smoothing costs < 0.15 dB at 11 kHz
-  double maxSeconds = 1.0;     // bins starting at or after this time are not computed
+  double binSeconds = 1e-5;  // dt: half a sample at 48 kHz, so the bins' box smoothing costs < 0.15 dB at 11 kHz
+  double maxSeconds = 1.0;   // bins starting at or after this time are not computed
   // The response stops at the first bin (after the first) whose magnitude falls below this
   // fraction of the largest so far (0: only at the edge's ends or maxSeconds).
   double relativeFloor = 1e-4;
 };
 
 struct EdgeResponseBin {
-  double delaySeconds = 0.0;  // where the bin's integral is placed: its middle (the first: dt / 4 after tau0, near its centroid)
-  double amplitude = 0.0;     // integral of h over the bin, in units of a direct path (1 / metres)
-  double z = 0.0;             // the edge point whose path arrives at the bin's middle, metres along the edge
+  double delaySeconds =
+      0.0;  // where the bin's integral is placed: its middle (the first: dt / 4 after tau0, near its centroid)
+  double amplitude = 0.0;  // integral of h over the bin, in units of a direct path (1 / metres)
+  double z = 0.0;          // the edge point whose path arrives at the bin's middle, metres along the edge
 };
 
 // The diffracted response from `source` to `receiver` (world frame), c the speed of sound (m/s).
 // Empty when either point lies on the edge's line (within 1e-6 m) or inside the wedge (theta
 // beyond exteriorAngle), or the apex arrives after maxSeconds.
-std::vector<EdgeResponseBin> edgeResponse(const Wedge& wedge, const Vec3& source, const Vec3& receiver, double speedOfSound,
-                                          const EdgeResponseConfig& config = {});
+std::vector<EdgeResponseBin> edgeResponse(const Wedge& wedge, const Vec3& source, const Vec3& receiver,
+                                          double speedOfSound, const EdgeResponseConfig& config = {});
 
 }  // namespace bv::sim

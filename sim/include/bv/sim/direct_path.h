@@ -29,10 +29,10 @@ namespace bv::sim {
 
 // The geometry of one ear's direct path.
 struct EarPath {
-  double lengthM = 0;        // speaker to ear, around the head where it must go
-  Vec3 emissionRig;          // unit vector: the path's first leg, leaving the speaker (rig frame)
-  double shadowAngleRad = 0; // theta of the head-shadow model
-  bool aroundHead = false;   // the ear is not visible from the speaker
+  double lengthM = 0;         // speaker to ear, around the head where it must go
+  Vec3 emissionRig;           // unit vector: the path's first leg, leaving the speaker (rig frame)
+  double shadowAngleRad = 0;  // theta of the head-shadow model
+  bool aroundHead = false;    // the ear is not visible from the speaker
 };
 
 // Ear 0 is the left (+y), 1 the right (-y).

@@ -25,6 +25,7 @@ struct EchogramOptions {
 void writeEchogramPng(const std::string& path, const Propagation& propagation, double durationSeconds,
                       const EchogramOptions& options = {});
 // The same figure, to render later (several figures may render concurrently).
-plot::Figure echogramFigure(const Propagation& propagation, double durationSeconds, const EchogramOptions& options = {});
+plot::Figure echogramFigure(const Propagation& propagation, double durationSeconds,
+                            const EchogramOptions& options = {});
 
 }  // namespace bv::sim

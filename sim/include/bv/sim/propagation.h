@@ -55,35 +55,34 @@ struct Directivity {
 };
 
 struct Source {
-  Vec3 positionWorld = Vec3::Zero();   // metres
-  Vec3 forwardWorld = Vec3::UnitX();   // unit vector, the speaker's axis
+  Vec3 positionWorld = Vec3::Zero();  // metres
+  Vec3 forwardWorld = Vec3::UnitX();  // unit vector, the speaker's axis
   Directivity directivity;
 };
 
 struct PropagationConfig {
-  // Rays from the source. 7 000, with the 0.3 m sphere and the late field smoothed, reach every
-  // error of the defaults before (20 000 rays, the 0.15 m sphere, unsmoothed) in the office, in
-  // about a third of their time (bench/bench_time_to_error.cpp).
+  // Rays from the source: with the 0.3 m sphere and the late field smoothed, the count whose
+  // errors bench/bench_time_to_error.cpp reports against a 100 x reference (docs/results).
   std::uint64_t rays = 7000;
-  int batchRays = 256;                 // rays per batch (the unit of parallel work and of reduction)
+  int batchRays = 256;  // rays per batch (the unit of parallel work and of reduction)
   // Reflections after which a ray stops; 0 (the default): no count limit, a ray stops when it
   // outlives the duration or falls below the energy threshold (a fixed 200 cut reverberant tails
   // after about 1.5 s in a low-absorption room).
   int maxOrder = 0;
-  int specularOrder = 3;               // image-source order, [0, kMaxSpecularOrder]
+  int specularOrder = 3;  // image-source order, [0, kMaxSpecularOrder]
   // Image-source paths are complete (every valid one found, none left to the rays' luck) up to
   // the highest order k <= specularOrder whose exhaustive enumeration, sum over j <= k of
   // P (P - 1)^(j - 1) plane sequences for P planes, fits this budget (a shoebox: order 8; the
   // default office, 614 planes: order 2). Above it, the rays propose the sequences.
   std::uint64_t specularCompleteBudget = 1'000'000;
-  double energyThresholdDb = -60.0;    // a ray stops when its energy falls this far below its start
+  double energyThresholdDb = -60.0;  // a ray stops when its energy falls this far below its start
   // Russian roulette, dB below a ray's start (0: off). A ray whose energy (before air absorption,
   // the largest band) falls below this level survives each further reflection with probability
   // energy / level and then carries the level: an unbiased end of its path, in place of the cut
   // at energyThresholdDb (which then never binds unless it lies above this level).
   double rouletteDb = 0.0;
-  double durationSeconds = 0.5;        // arrivals after this time are dropped
-  double splitTimeSeconds = 0.08;      // statistical arrivals after this go to the LateField
+  double durationSeconds = 0.5;    // arrivals after this time are dropped
+  double splitTimeSeconds = 0.08;  // statistical arrivals after this go to the LateField
   // Early statistical arrivals (before splitTimeSeconds) are merged per cell of this many seconds
   // and one of 6 earlyDirectionCells^2 directions (a cube map of the world frame): one arrival per
   // cell, its energies the sum, its delay and direction the energy-weighted means, its sign keyed
@@ -92,13 +91,13 @@ struct PropagationConfig {
   // than the binaural renderer's 128 clusters), not the rays. 0: every arrival kept as traced.
   double earlyBinSeconds = 2e-5;
   int earlyDirectionCells = 8;
-  double lateBinSeconds = 0.001;       // LateField bin width
+  double lateBinSeconds = 0.001;  // LateField bin width
   // The late field's Monte Carlo noise smoothed away in time (0: off): per band and direction,
   // bin i becomes its window's energy, of half-width this fraction of the bin's time (0.1: +-10 ms
   // at 100 ms, +-50 ms at 0.5 s), divided by the window's sum of exp(-d k), d the local decay per
   // bin of the band (from the direction-summed energy of the window's two halves), which makes it
-  // exact on any exponential decay. In the office's tail it cuts the level error at 14 000 rays
-  // from 7.25 to 5.08 dB and in the shoebox's from 0.33 to 0.17 dB (bench/bench_time_to_error.cpp).
+  // exact on any exponential decay. bench/bench_time_to_error.cpp measures the tail level error
+  // with and without it (the family "unsmoothed").
   double lateSmoothing = 0.1;
   // How the paths that end specularly after a diffuse reflection, or purely specularly past
   // specularOrder, reach the receiver (the header's comment). Secondary sources assume the field
@@ -114,20 +113,20 @@ struct PropagationConfig {
   bool weightWindow = true;
   // Receiver sphere of LateEstimator::ReceiverSphere, at most this radius: it shrinks to the
   // distance of the nearest surface, so it never reaches behind one (stats.receiverRadiusMetres).
-  // 0.3 m, the rig's clearance: in the office's tail about 3x less squared error than 0.15 m at the
-  // same rays (bench/bench_time_to_error.cpp).
+  // 0.3 m, the rig's clearance: less tail error than a smaller sphere at the same rays
+  // (bench/bench_time_to_error.cpp compares it with 0.15 m).
   double receiverRadiusMetres = 0.3;
-  bool direct = true;                  // include the direct path
+  bool direct = true;  // include the direct path
   // First-order edge diffraction (bv/sim/diffraction.h): every convex edge of the scene
   // (AcousticScene::wedges()) that the source and the receiver see adds its BTM response as
   // Diffracted arrivals, integrated over bins of diffractionBinSeconds. The faces are taken as
   // rigid; the sound diffracted by more than one edge, or reflected before or after, is left out.
-  // On the default office it costs 4-13 % of the propagation time (bench/bench_diffraction.cpp).
+  // Its cost on the default office: bench/bench_diffraction.cpp.
   bool diffraction = true;
   double diffractionBinSeconds = 1e-5;  // 10 us: the bins' smoothing costs < 0.15 dB at 11 kHz
   AirState air;
   bool airAbsorption = true;
-  int threads = 0;                     // 0: all hardware threads
+  int threads = 0;  // 0: all hardware threads
   std::uint64_t seed = 1;
 
   static constexpr int kMaxSpecularOrder = 8;
@@ -147,24 +146,29 @@ struct LateField {
   // binCount * kDirectionBins * kNumBands energies (Arrival units), index ((bin * 6) + dir) * 8 + band.
   std::vector<double> energy;
 
-  double& at(int bin, int dir, int band) { return energy[(static_cast<std::size_t>(bin) * kDirectionBins + dir) * scenes::kNumBands + band]; }
-  double at(int bin, int dir, int band) const { return energy[(static_cast<std::size_t>(bin) * kDirectionBins + dir) * scenes::kNumBands + band]; }
+  double& at(int bin, int dir, int band) {
+    return energy[(static_cast<std::size_t>(bin) * kDirectionBins + dir) * scenes::kNumBands + band];
+  }
+  double at(int bin, int dir, int band) const {
+    return energy[(static_cast<std::size_t>(bin) * kDirectionBins + dir) * scenes::kNumBands + band];
+  }
   // Total energy in `band` over all bins and directions.
   double totalEnergy(int band) const;
 };
 
 struct PropagationStats {
-  std::uint64_t closestHitRays = 0;   // bounce rays traced
-  std::uint64_t shadowRays = 0;       // diffuse-rain occlusion rays
-  std::uint64_t validationRays = 0;   // image-source validation queries
-  std::uint64_t candidatesTested = 0; // plane sequences validated
-  std::uint64_t splitRays = 0;        // copies made by the weight window
-  std::uint64_t diffractionRays = 0;  // edge visibility queries
-  std::uint64_t diffractingEdges = 0; // edges that contributed diffracted arrivals
-  std::uint64_t specularPaths = 0;    // distinct valid image-source paths
-  int specularCompleteOrder = 0;      // image-source paths up to this order were enumerated exhaustively
-  double receiverRadiusMetres = 0.0;  // the receiver sphere used: the config's, or the distance to the nearest surface if less
-  double seconds = 0.0;               // wall time of the propagation
+  std::uint64_t closestHitRays = 0;    // bounce rays traced
+  std::uint64_t shadowRays = 0;        // diffuse-rain occlusion rays
+  std::uint64_t validationRays = 0;    // image-source validation queries
+  std::uint64_t candidatesTested = 0;  // plane sequences validated
+  std::uint64_t splitRays = 0;         // copies made by the weight window
+  std::uint64_t diffractionRays = 0;   // edge visibility queries
+  std::uint64_t diffractingEdges = 0;  // edges that contributed diffracted arrivals
+  std::uint64_t specularPaths = 0;     // distinct valid image-source paths
+  int specularCompleteOrder = 0;       // image-source paths up to this order were enumerated exhaustively
+  double receiverRadiusMetres =
+      0.0;               // the receiver sphere used: the config's, or the distance to the nearest surface if less
+  double seconds = 0.0;  // wall time of the propagation
   std::uint64_t embreeQueries() const { return closestHitRays + shadowRays + validationRays + diffractionRays; }
 };
 
@@ -188,8 +192,8 @@ class AcousticScene {
   const RayTracer& tracer() const { return tracer_; }
 
   struct Plane {
-    Vec3 normal;   // unit normal, sign canonical (first non-zero component positive)
-    double offset; // normal . x = offset on the plane, metres
+    Vec3 normal;                           // unit normal, sign canonical (first non-zero component positive)
+    double offset;                         // normal . x = offset on the plane, metres
     std::vector<std::uint32_t> triangles;  // ascending
   };
   const std::vector<Plane>& planes() const { return planes_; }
@@ -216,12 +220,12 @@ class AcousticScene {
   std::vector<Wedge> wedges_;
   bool convex_ = false;
   std::vector<double> innerSign_;  // per plane: the side (+1 / -1) the room lies on
-  struct InwardPlane {               // a convex room's plane, normal pointing into the room
+  struct InwardPlane {             // a convex room's plane, normal pointing into the room
     Vec3 normal;
     double offset;
   };
   std::vector<InwardPlane> inward_;
-  struct FastTriangle {              // the inside-triangle test's terms, precomputed
+  struct FastTriangle {  // the inside-triangle test's terms, precomputed
     Vec3 a, e0, e1;
     double d00, d01, d11, invDet;
     Vec3f normal;

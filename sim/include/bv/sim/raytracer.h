@@ -52,7 +52,7 @@ struct TraceRay {
 struct TraceHit {
   static constexpr std::uint32_t kNoHit = 0xffffffffu;
   float t = std::numeric_limits<float>::infinity();
-  std::uint32_t triangle = kNoHit;  // index into Scene::triangles
+  std::uint32_t triangle = kNoHit;        // index into Scene::triangles
   Vec3f geometricNormal = Vec3f::Zero();  // unnormalised, right-hand rule over the vertex order
   float u = 0.0f, v = 0.0f;               // barycentric coordinates of the hit
   bool hit() const { return triangle != kNoHit; }

@@ -32,7 +32,7 @@ struct Rig {
   Vec3 speakerOffsetRig = Vec3(0.12, 0.0, -0.06);
   // The head as a sphere for placing the rig: nothing may sit inside it (KEMAR: about 8.75 cm).
   double headRadiusM = 0.0875;
-  Vec3 cameraOffsetRig = Vec3(0.0, 0.0, 0.10);     // camera: 10 cm above the head centre, facing forward
+  Vec3 cameraOffsetRig = Vec3(0.0, 0.0, 0.10);  // camera: 10 cm above the head centre, facing forward
   DirectPathConfig direct;
 
   Vec3 speakerWorld(const RigPose& pose) const { return worldFromRig(pose) * speakerOffsetRig; }
@@ -42,7 +42,8 @@ struct Rig {
 
 // Reads a "rig" object: head_height_m (m, default 0.30), speaker_offset_m ([x, y, z] rig frame,
 // default [0.12, 0, -0.06]), camera_offset_m ([x, y, z] rig frame, default [0, 0, 0.10]),
-// head_radius_m (m, default 0.0875), direct (DirectPathConfig above). A speaker or camera inside the head sphere is a ConfigError.
+// head_radius_m (m, default 0.0875), direct (DirectPathConfig above). A speaker or camera inside the head sphere is a
+// ConfigError.
 Rig parseRig(const ConfigNode& node);
 
 }  // namespace bv::sim

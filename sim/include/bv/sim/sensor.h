@@ -118,9 +118,9 @@ struct SensorConfig {
   bool clip = true;
   SampleFormat sampleFormat = SampleFormat::Float32;
   ResponseConfig speaker;
-  ResponseConfig microphone;       // both ears, unless microphoneRight is set
+  ResponseConfig microphone;                      // both ears, unless microphoneRight is set
   std::optional<ResponseConfig> microphoneRight;  // the right ear's own response
-  std::array<double, 2> earGainDb{0.0, 0.0};     // per-ear gain on top of gainDb (left, right), dB
+  std::array<double, 2> earGainDb{0.0, 0.0};      // per-ear gain on top of gainDb (left, right), dB
   NoiseConfig noise;
 
   // Reads the keys above; the responses are checked against `sampleRateHz` (see ResponseConfig).

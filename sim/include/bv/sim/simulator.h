@@ -49,10 +49,10 @@ struct SimulationConfig {
 // pictures, 10 M camera rays per second per core). SimulationConfig::fromConfig refuses a request
 // above a day per pose or above the memory this machine has available, with these numbers.
 struct ResourceEstimate {
-  double seconds = 0;     // one pose, on `cores` cores
-  double bytes = 0;       // peak memory of one pose
+  double seconds = 0;  // one pose, on `cores` cores
+  double bytes = 0;    // peak memory of one pose
   int cores = 1;
-  double availableBytes = 0;  // MemAvailable (0: unknown)
+  double availableBytes = 0;                                             // MemAvailable (0: unknown)
   std::vector<std::pair<std::string, double>> secondsByKey, bytesByKey;  // the terms, by config key
 };
 ResourceEstimate estimateResources(const SimulationConfig& config);

@@ -23,10 +23,10 @@
 namespace bv::sim {
 
 struct SynthesisConfig {
-  int sampleRate = 44100;    // Hz
-  int filterLength = 4095;   // taps of each band filter, odd (latency (length - 1) / 2)
-  int sincHalfWidth = 16;    // taps on each side of the fractional-delay sinc
-  bool latePart = true;      // synthesise the LateField (false: drop it)
+  int sampleRate = 44100;   // Hz
+  int filterLength = 4095;  // taps of each band filter, odd (latency (length - 1) / 2)
+  int sincHalfWidth = 16;   // taps on each side of the fractional-delay sinc
+  bool latePart = true;     // synthesise the LateField (false: drop it)
 };
 
 class BandFilterBank {
@@ -92,9 +92,9 @@ class FractionalDelay {
 
  private:
   int halfWidth_;
-  std::vector<double> window_;        // Kaiser window tabulated over [0, halfWidth + 1], kTableStep per tap
-  std::vector<double> correlation_;   // mean autocorrelation of the kernel, lags 0 .. 2 halfWidth
-  std::vector<double> shaping_;       // noiseShaping()
+  std::vector<double> window_;       // Kaiser window tabulated over [0, halfWidth + 1], kTableStep per tap
+  std::vector<double> correlation_;  // mean autocorrelation of the kernel, lags 0 .. 2 halfWidth
+  std::vector<double> shaping_;      // noiseShaping()
 };
 
 class BandTrains {
@@ -126,13 +126,13 @@ class BandTrains {
   const BandFilterBank* bank_;
   const FractionalDelay* delay_;
   std::size_t frames_;
-  std::size_t lead_;  // samples kept before time 0 (sinc and filter pre-ringing)
+  std::size_t lead_;                        // samples kept before time 0 (sinc and filter pre-ringing)
   std::vector<std::vector<float>> trains_;  // kNumBands x (lead_ + frames_ + tail)
 };
 
 // The omnidirectional impulse response (one channel) of a propagation result.
-AudioBuffer synthesizeImpulseResponse(const Propagation& propagation, const SynthesisConfig& config,
-                                      std::size_t frames, std::uint64_t seed);
+AudioBuffer synthesizeImpulseResponse(const Propagation& propagation, const SynthesisConfig& config, std::size_t frames,
+                                      std::uint64_t seed);
 
 void validate(const SynthesisConfig& config);
 

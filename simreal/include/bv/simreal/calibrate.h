@@ -48,21 +48,21 @@ namespace bv::simreal {
 struct CalibrationRequest {
   std::string realDir;  // a dataset or a folder of BatVision V2 files (as the report reads)
   std::vector<std::string> scenes = {"preset:office?seed=101", "preset:hallway?seed=102", "preset:conference?seed=103"};
-  std::string configText = "{}";          // the base simulation config (JSON)
-  std::string configSource = "<defaults>"; // its file name, for messages and relative paths
-  int poses = 24;                          // simulated poses, spread over the scenes
+  std::string configText = "{}";            // the base simulation config (JSON)
+  std::string configSource = "<defaults>";  // its file name, for messages and relative paths
+  int poses = 24;                           // simulated poses, spread over the scenes
   std::uint64_t seed = 1;
-  std::vector<std::string> fit;            // groups (above); empty: the default set
-  int rounds = 6;                          // rounds of updates per directivity value
+  std::vector<std::string> fit;  // groups (above); empty: the default set
+  int rounds = 6;                // rounds of updates per directivity value
   std::vector<double> omniFractions = {1.0, 0.7, 0.5, 0.4, 0.3};
   int maxRealSamples = 200;
-  std::string outPath;                     // the calibrated config; a report <stem>.md beside it
+  std::string outPath;  // the calibrated config; a report <stem>.md beside it
 };
 
 struct CalibrationResult {
   ReportDistances before, after;  // of the base config and of the calibrated one (new simulations)
   double objectiveBefore = 0, objectiveAfter = 0;
-  std::string configJson;         // what was written to outPath
+  std::string configJson;  // what was written to outPath
 };
 
 // Every group name `fit` accepts, in the order of the table above.

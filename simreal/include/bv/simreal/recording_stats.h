@@ -42,11 +42,11 @@ using OctaveArray = std::array<double, scenes::kNumBands>;
 struct RecordingStats {
   int onsetSample = 0;
   double onsetMs = 0;
-  double peakDbfs = 0;          // 20 log10 max |x|
+  double peakDbfs = 0;                                  // 20 log10 max |x|
   double directDb = 0, echoDb = 0, directToEchoDb = 0;  // energies in dB (full scale), and their ratio
-  std::vector<double> envelopeDb;  // one value per envelope bin
+  std::vector<double> envelopeDb;                       // one value per envelope bin
   OctaveArray earlyBandDb{}, tailBandDb{}, noiseBandDb{};
-  double noiseFloorDb = 0;      // noise RMS re peak magnitude
+  double noiseFloorDb = 0;  // noise RMS re peak magnitude
   double ildDb = 0, itdMs = 0, interauralCorrelation = 0;
 };
 

@@ -10,17 +10,17 @@
 #include "bv/dataset/depth.h"
 #include "bv/dataset/encoding.h"
 #include "bv/dataset/reader.h"
+#include "bv/sim/audio.h"
 #include "bv/simreal/recording_stats.h"
 #include "bv/simreal/report.h"
-#include "bv/sim/audio.h"
 
 namespace bv::simreal {
 
-inline constexpr int kFewSamples = 10;                 // a statistic on fewer samples is flagged
+inline constexpr int kFewSamples = 10;  // a statistic on fewer samples is flagged
 inline constexpr double kHistogramBinM = 0.5, kHistogramMaxM = 15.0;
-inline constexpr int kGccLags = 600;                   // lags of the mean GCC-PHAT kept (13.6 ms)
-inline constexpr int kColumnBins = 64;                 // the depth image's columns, binned
-inline constexpr double kSpeedOfSound = 343.0;        // m/s: GCC-PHAT lags as range (lag x c / 2)
+inline constexpr int kGccLags = 600;            // lags of the mean GCC-PHAT kept (13.6 ms)
+inline constexpr int kColumnBins = 64;          // the depth image's columns, binned
+inline constexpr double kSpeedOfSound = 343.0;  // m/s: GCC-PHAT lags as range (lag x c / 2)
 
 struct SampleStats {
   RecordingStats rec;
@@ -40,9 +40,9 @@ void analyseDepth(const dataset::DepthMap& depth, SampleStats& out);
 struct LoadedSamples {
   std::string name;
   std::vector<SampleStats> samples;
-  std::string note;               // what was read ("bv2 dataset DIR", "BatVision V2 files of DIR")
+  std::string note;                          // what was read ("bv2 dataset DIR", "BatVision V2 files of DIR")
   std::vector<dataset::RawSample> examples;  // the first keepExamples samples as read (audio, depth, camera)
-  std::vector<float> chirp;       // the signal the speaker played (datasetChirp)
+  std::vector<float> chirp;                  // the signal the speaker played (datasetChirp)
 };
 
 // Any dataset openDataset() reads (all splits pooled), or a loose folder of BatVision V2 files

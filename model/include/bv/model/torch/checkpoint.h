@@ -5,8 +5,8 @@
 // serialize archive: the "meta" JSON string, the archives "G", "D", "opt_g", "opt_d" and the tensors
 // "chirp", "baseline_mean", "baseline_rows"). No random generator state is
 // needed to resume: torch's generator is used only to initialise the networks (before their
-// weights are loaded), and every other random choice is keyed by (seed, epoch, sample)., then the payload's FNV-1a 64 checksum as 16
-// hex digits (bv::bytesChecksum). A truncated, damaged or foreign file is one InputError naming it.
+// weights are loaded), and every other random choice is keyed by (seed, epoch, sample)., then the payload's FNV-1a 64
+// checksum as 16 hex digits (bv::bytesChecksum). A truncated, damaged or foreign file is one InputError naming it.
 // Written atomically (temporary name + rename).
 #include <torch/nn/module.h>
 #include <torch/optim/adam.h>
@@ -26,15 +26,15 @@ struct CheckpointMeta {
   std::string datasetDigest;    // checksum of dataset.json, or of the CSVs of a real dataset
   double maxDepthM = 0;
   int sampleRate = 0;
-  std::string pipelineJson;     // window and onset settings used to cut the audio
+  std::string pipelineJson;  // window and onset settings used to cut the audio
   bool gan = false;
-  int epoch = 0;                // the epoch in progress (batches done: batchInEpoch)
+  int epoch = 0;  // the epoch in progress (batches done: batchInEpoch)
   std::int64_t batchInEpoch = 0;
-  std::int64_t step = 0;        // optimiser steps so far
+  std::int64_t step = 0;  // optimiser steps so far
   double bestValL1 = 0;
   int bestEpoch = -1;
   int epochsWithoutImprovement = 0;
-  std::string historyJson = "[]";  // the per-epoch metrics rows so far (a JSON array)
+  std::string historyJson = "[]";       // the per-epoch metrics rows so far (a JSON array)
   std::string epochPartialJson = "{}";  // loss sums of the epoch in progress (a mid-epoch checkpoint)
   std::string json() const;
   static CheckpointMeta parse(const std::string& json, const std::string& source);

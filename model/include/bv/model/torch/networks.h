@@ -165,7 +165,7 @@ struct UNetGeneratorImpl : GeneratorBase {
   explicit UNetGeneratorImpl(const UNetGeneratorOptions& options = {});
   Images forward(const torch::Tensor& latent) override;
   UNetGeneratorOptions options;
-  int side = 0;  // r
+  int side = 0;                  // r
   torch::nn::ModuleList down;    // stem0, stem1, then one ConvBnAct per level, then the bottleneck
   torch::nn::ModuleList upconv;  // ConvTranspose2d per level, deepest first
   torch::nn::ModuleList upmix;   // ConvBnAct after each concatenation
