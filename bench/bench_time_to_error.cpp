@@ -24,8 +24,8 @@
 // It is the Monte Carlo estimator's own error, before the diffuse arrivals get their random signs
 // (two renderings of the same energies differ in phase noise that no ray count removes). The
 // reference's own error is about 1/sqrt(100) = 10 % of the defaults' (7 000 rays).
-// Usage: bv_bench_time_to_error [--spread] [out_dir] [seed] (--spread: the references and the seed
-//        spread alone, a few minutes)
+// Usage: bv_bench_time_to_error [--spread] [out_dir] [seed] (--spread: the references, the
+//        reference's own noise (a second reference) and the seed spread alone, a few minutes)
 //        bv_bench_time_to_error [out_dir] [seed] (writes time_to_error.csv and time_to_error.png
 //        there; seed: of every run but the reference's, to see the errors' own Monte Carlo spread)
 //        bv_bench_time_to_error --shoebox (the pyroomacoustics shoebox figures alone, seconds, to
@@ -45,6 +45,7 @@
 #include "bv/sim/propagation.h"
 #include "bv/sim/sim_config.h"
 #include "bv/sim/synthesis.h"
+
 #include "bench_office.h"
 
 namespace {
@@ -54,11 +55,13 @@ constexpr int kBands = scenes::kNumBands;
 constexpr double kBin = 0.001;       // seconds
 constexpr double kEarlyEnd = 0.020;  // seconds
 // The defaults before the receiver sphere grew (the bench's before/after).
-constexpr double kSphereBefore = 0.15;     // metres
+constexpr double kSphereBefore = 0.15;  // metres
 constexpr std::uint64_t kRaysBefore = 20000;
 constexpr std::uint64_t kReferenceRays = 700000;
 
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 struct Case {
   std::string name;
@@ -92,8 +95,8 @@ std::vector<double> energyResponse(const sim::Propagation& p, double duration) {
 }
 
 // Relative L2 error per band over bins [from, to).
-std::vector<double> bandErrors(const std::vector<double>& e, const std::vector<double>& ref, double duration, double from,
-                               double to) {
+std::vector<double> bandErrors(const std::vector<double>& e, const std::vector<double>& ref, double duration,
+                               double from, double to) {
   const int bins = static_cast<int>(std::ceil(duration / kBin));
   const int b0 = static_cast<int>(from / kBin), b1 = std::min(bins, static_cast<int>(std::ceil(to / kBin)));
   std::vector<double> out(kBands);
@@ -196,7 +199,7 @@ struct Family {
   double thresholdDb;
   double sphereMetres;  // receiver sphere radius asked for
   double rouletteDb;
-  double smoothing;  // late-field smoothing (0: off)
+  double smoothing;     // late-field smoothing (0: off)
   bool sphere = false;  // the receiver sphere for the late specular remainder (else secondary sources)
   bool operator==(const Family& o) const {
     return thresholdDb == o.thresholdDb && sphereMetres == o.sphereMetres && rouletteDb == o.rouletteDb &&
@@ -222,7 +225,9 @@ struct Measured {
   double headline() const;          // the tail level error, RMS over bands (dB)
 };
 
-double Measured::headline() const { return rms(tailLevel); }
+double Measured::headline() const {
+  return rms(tailLevel);
+}
 
 // The seed-to-seed spread: the level of one 10 ms bin of the omnidirectional energy response,
 // per octave band, across five seeds of today's defaults, per window of the response, beside each
@@ -243,6 +248,9 @@ struct Spread {
   // [band][window]: RMS over bins of the across-seed sd (dB), its largest bin, and the RMS level
   // error against the reference over seeds and bins (dB).
   std::vector<std::vector<double>> sd, sdMax, error, bias;
+  // [band][window]: the across-seed sd of the level of the window's whole energy (dB): the floor
+  // of any smoothing in time within the window.
+  std::vector<std::vector<double>> totalSd;
   double tailError = 0;  // the headline tail level error (tailDb from 20 ms, RMS over bands), mean over seeds
 };
 
@@ -260,19 +268,21 @@ std::vector<std::vector<double>> envelope10ms(const std::vector<double>& e, doub
 
 // The reference: 700 000 rays, a -80 dB cut-off, the raw (unsmoothed) late field of the receiver
 // sphere (the unbiased estimator: the secondary sources are judged against it), all threads.
-std::vector<double> reference(const sim::AcousticScene& acoustic, const Case& c) {
+std::vector<double> reference(const sim::AcousticScene& acoustic, const Case& c, std::uint64_t seed = 977) {
   sim::PropagationConfig refConfig = c.config;
   refConfig.rays = kReferenceRays;
   refConfig.energyThresholdDb = -80;
   refConfig.threads = 0;
-  refConfig.seed = 977;
+  refConfig.seed = seed;
   refConfig.lateSmoothing = 0.0;  // the raw estimate: smoothing is judged against it
   refConfig.lateEstimator = sim::PropagationConfig::LateEstimator::ReceiverSphere;
   refConfig.weightWindow = false;  // the plain method, independent of the ones it judges
   const double t0 = now();
-  std::vector<double> ref = energyResponse(sim::propagate(acoustic, c.source, c.receiver, refConfig), c.config.durationSeconds);
-  std::printf("%s: %zu triangles; reference %llu rays, -80 dB, receiver sphere, in %.1f s (all threads)\n", c.name.c_str(),
-              c.scene.triangleCount(), static_cast<unsigned long long>(refConfig.rays), now() - t0);
+  std::vector<double> ref =
+      energyResponse(sim::propagate(acoustic, c.source, c.receiver, refConfig), c.config.durationSeconds);
+  std::printf("%s: %zu triangles; reference %llu rays (seed %llu), -80 dB, receiver sphere, in %.1f s (all threads)\n",
+              c.name.c_str(), c.scene.triangleCount(), static_cast<unsigned long long>(refConfig.rays),
+              static_cast<unsigned long long>(seed), now() - t0);
   return ref;
 }
 
@@ -287,7 +297,8 @@ const std::vector<LateSetting> kLateSettings = {
     {"secondary sources", sim::PropagationConfig::LateEstimator::SecondarySources, false},
     {"receiver sphere (before)", sim::PropagationConfig::LateEstimator::ReceiverSphere, false}};
 
-Spread measureSpread(const sim::AcousticScene& acoustic, const Case& c, const LateSetting& setting, const std::vector<double>& ref) {
+Spread measureSpread(const sim::AcousticScene& acoustic, const Case& c, const LateSetting& setting,
+                     const std::vector<double>& ref) {
   Spread s;
   s.caseName = c.name;
   s.estimator = setting.label;
@@ -308,7 +319,23 @@ Spread measureSpread(const sim::AcousticScene& acoustic, const Case& c, const La
   }
   const std::vector<std::vector<double>> r = envelope10ms(ref, duration);
   s.sd.assign(kBands, std::vector<double>(kWindows.size(), 0.0));
-  s.sdMax = s.error = s.bias = s.sd;
+  s.sdMax = s.error = s.bias = s.totalSd = s.sd;
+  for (int b = 0; b < kBands; ++b)
+    for (std::size_t w = 0; w < kWindows.size(); ++w) {
+      std::vector<double> levels;
+      for (int k = 0; k < kSpreadSeeds; ++k) {
+        double total = 0;
+        for (std::size_t i = 0; i < env[k][b].size(); ++i) {
+          const double t = (static_cast<double>(i) + 0.5) * 0.01;
+          if (t >= kWindows[w].from && t < kWindows[w].to) total += env[k][b][i];
+        }
+        levels.push_back(10.0 * std::log10(std::max(total, 1e-300)));
+      }
+      double mean = 0, sq = 0;
+      for (double l : levels) mean += l / kSpreadSeeds;
+      for (double l : levels) sq += (l - mean) * (l - mean);
+      s.totalSd[b][w] = std::sqrt(sq / (kSpreadSeeds - 1));
+    }
   for (int b = 0; b < kBands; ++b) {
     double loudest = 0;
     for (std::size_t i = 2; i < r[b].size(); ++i) loudest = std::max(loudest, r[b][i]);
@@ -341,14 +368,49 @@ Spread measureSpread(const sim::AcousticScene& acoustic, const Case& c, const La
   return s;
 }
 
+// The reference's own noise: a second reference with another seed against the first, per band and
+// window, as the RMS over the 10 ms bins of their level difference and as the level difference of
+// the window's whole energy (dB). An estimator's err column cannot fall below the first.
+void reportReferenceNoise(const Case& c, const std::vector<double>& ref, const std::vector<double>& ref2) {
+  const double duration = c.config.durationSeconds;
+  const std::vector<std::vector<double>> r = envelope10ms(ref, duration), r2 = envelope10ms(ref2, duration);
+  std::printf(
+      "%s: the reference's own noise (seed 978 against 977): RMS 10 ms-bin level difference / window total "
+      "difference (dB)\n  %7s",
+      c.name.c_str(), "band Hz");
+  for (const Window& w : kWindows) std::printf("  %3.0f-%3.0f ms: bins total", w.from * 1e3, w.to * 1e3);
+  std::printf("\n");
+  for (int b = 0; b < kBands; ++b) {
+    double loudest = 0;
+    for (std::size_t i = 2; i < r[b].size(); ++i) loudest = std::max(loudest, r[b][i]);
+    std::printf("  %7.0f", scenes::kBandCentresHz[b]);
+    for (const Window& w : kWindows) {
+      double sq = 0, t1 = 0, t2 = 0;
+      int n = 0;
+      for (std::size_t i = 0; i < r[b].size(); ++i) {
+        const double t = (static_cast<double>(i) + 0.5) * 0.01;
+        if (t < w.from || t >= w.to || !(r[b][i] > 1e-6 * loudest)) continue;
+        const double d = 10.0 * std::log10(std::max(r2[b][i], 1e-6 * r[b][i]) / r[b][i]);
+        sq += d * d;
+        t1 += r[b][i], t2 += r2[b][i];
+        ++n;
+      }
+      std::printf("  %13.2f %5.2f", n ? std::sqrt(sq / n) : 0.0, t1 > 0 && t2 > 0 ? 10.0 * std::log10(t2 / t1) : 0.0);
+    }
+    std::printf("\n");
+  }
+}
+
 // The spread table and its picture (seed_spread.png): the sd per window, per band, per estimator.
 void reportSpread(const std::vector<Spread>& spreads, const std::string& outDir) {
-  std::printf("\nseed-to-seed spread of the 10 ms-bin level, %d seeds of the defaults, per octave band and window:\n"
-              "sd = RMS over the window's bins of the across-seed sd (dB), (max: its largest bin); err = RMS level\n"
-              "error against the reference over seeds and bins (dB); bias = its mean, signed (dB)\n", kSpreadSeeds);
+  std::printf(
+      "\nseed-to-seed spread of the 10 ms-bin level, %d seeds of the defaults, per octave band and window:\n"
+      "sd = RMS over the window's bins of the across-seed sd (dB), (max: its largest bin); err = RMS level\n"
+      "error against the reference over seeds and bins (dB); bias = its mean, signed (dB)\n",
+      kSpreadSeeds);
   for (const Spread& s : spreads) {
-    std::printf("%s, %s: %.3f s a pose on one thread, tail level error %.2f dB (mean of the seeds)\n", s.caseName.c_str(),
-                s.estimator.c_str(), s.seconds, s.tailError);
+    std::printf("%s, %s: %.3f s a pose on one thread, tail level error %.2f dB (mean of the seeds)\n",
+                s.caseName.c_str(), s.estimator.c_str(), s.seconds, s.tailError);
     std::printf("  %7s", "band Hz");
     for (const Window& w : kWindows) std::printf("  %3.0f-%3.0f ms: sd (max)  err  bias", w.from * 1e3, w.to * 1e3);
     std::printf("\n");
@@ -362,6 +424,13 @@ void reportSpread(const std::vector<Spread>& spreads, const std::string& outDir)
       std::printf("\n");
     }
     std::printf("  largest sd, 250 Hz-8 kHz, 20-400 ms: %.2f dB (target: at most 1 dB)\n", worst);
+    std::printf(
+        "  sd over seeds of the level of each window's whole energy (dB; no smoothing in time goes below it):\n");
+    for (int b = 0; b < kBands; ++b) {
+      std::printf("  %7.0f", scenes::kBandCentresHz[b]);
+      for (std::size_t w = 0; w < kWindows.size(); ++w) std::printf("  %12.2f", s.totalSd[b][w]);
+      std::printf("\n");
+    }
   }
   plot::Figure fig(1000, 620);
   fig << "set termoption noenhanced\nset logscale y\nset grid\nset key outside right\nset xlabel 'window centre (ms)'\n"
@@ -380,8 +449,8 @@ void reportSpread(const std::vector<Spread>& spreads, const std::string& outDir)
       const bool shoebox = s.caseName == "shoebox";
       const std::size_t setting = static_cast<std::size_t>(&s - &spreads.front()) % kLateSettings.size();
       if (setting == 1) continue;  // the picture: the default against the sphere
-      plotCmd += std::string(block > 1 ? ", " : "") + id + " with linespoints lw 2 lc " + std::to_string(shoebox ? 8 : b) +
-                 " dt " + (setting == 0 ? "1" : "2") + " title " +
+      plotCmd += std::string(block > 1 ? ", " : "") + id + " with linespoints lw 2 lc " +
+                 std::to_string(shoebox ? 8 : b) + " dt " + (setting == 0 ? "1" : "2") + " title " +
                  plot::quoted(s.caseName + ", " + s.estimator + ", " +
                               (shoebox ? std::string("every band") : plot::number(scenes::kBandCentresHz[b]) + " Hz"));
     }
@@ -394,7 +463,8 @@ void reportSpread(const std::vector<Spread>& spreads, const std::string& outDir)
 // The pyroomacoustics figures: CPU time per RIR (propagation and synthesis of the omnidirectional
 // RIR), one thread, best of two.
 void printShoeboxFigures(const sim::EmbreeDevice& device) {
-  std::printf("\nshoebox 6 x 4 x 3 m (absorption 0.2, scattering 0.5, air off, ISM order 3, -70 dB, 1 s), one thread:\n");
+  std::printf(
+      "\nshoebox 6 x 4 x 3 m (absorption 0.2, scattering 0.5, air off, ISM order 3, -70 dB, 1 s), one thread:\n");
   Case box = shoeboxCase();
   const sim::AcousticScene acoustic(device, box.scene);
   const sim::SynthesisConfig synthesis;
@@ -414,9 +484,13 @@ void printShoeboxFigures(const sim::EmbreeDevice& device) {
         bestTrace = s1 - s0;
       }
     }
-    std::printf("  %6llu rays: %.3f s per RIR (propagation %.3f s); pyroomacoustics %s s (issue 13's measurement on this machine kind, not rerun here)\n",
-                static_cast<unsigned long long>(rays), best, bestTrace,
-                rays == 10000 ? "0.19" : rays == 30000 ? "0.50" : "1.47");
+    std::printf(
+        "  %6llu rays: %.3f s per RIR (propagation %.3f s); pyroomacoustics %s s (issue 13's measurement on this "
+        "machine kind, not rerun here)\n",
+        static_cast<unsigned long long>(rays), best, bestTrace,
+        rays == 10000   ? "0.19"
+        : rays == 30000 ? "0.50"
+                        : "1.47");
   }
 }
 
@@ -436,7 +510,8 @@ int main(int argc, char** argv) {
     char* end = nullptr;
     seed = std::strtoull(argv[2], &end, 10);
     if (end == argv[2] || *end != '\0' || seed == 977) {
-      std::fprintf(stderr, "bv_bench_time_to_error: seed '%s' is not a number other than 977 (the reference's)\n", argv[2]);
+      std::fprintf(stderr, "bv_bench_time_to_error: seed '%s' is not a number other than 977 (the reference's)\n",
+                   argv[2]);
       return 2;
     }
   }
@@ -452,6 +527,7 @@ int main(int argc, char** argv) {
     base.threads = 1;
     base.seed = seed;
     const std::vector<double> ref = reference(acoustic, c);
+    if (spreadOnly) reportReferenceNoise(c, ref, reference(acoustic, c, 978));
     for (const LateSetting& setting : kLateSettings) spreads.push_back(measureSpread(acoustic, c, setting, ref));
     if (spreadOnly) continue;
 
@@ -460,13 +536,13 @@ int main(int argc, char** argv) {
     // half and twice the smoothing; Russian roulette from -20 and -30 dB; and the defaults before
     // the sphere grew (the 0.15 m sphere and 20 000 rays, unsmoothed, last), each at 1/8 ... 2 x
     // its own default rays.
-    const double cut = c.config.energyThresholdDb, radius = c.config.receiverRadiusMetres, roulette = c.config.rouletteDb;
+    const double cut = c.config.energyThresholdDb, radius = c.config.receiverRadiusMetres,
+                 roulette = c.config.rouletteDb;
     const double smooth = c.config.lateSmoothing;
-    const std::vector<Family> families = {{cut, radius, roulette, smooth},  {cut, radius, roulette, 0.0},
-                                          {cut, radius, roulette, smooth / 2}, {cut, radius, roulette, smooth * 2},
-                                          {cut, radius, -20, smooth},          {cut, radius, -30, smooth},
-                                          {cut, radius, roulette, smooth, true},
-                                          {cut, kSphereBefore, 0, 0.0, true}};
+    const std::vector<Family> families = {
+        {cut, radius, roulette, smooth},       {cut, radius, roulette, 0.0},      {cut, radius, roulette, smooth / 2},
+        {cut, radius, roulette, smooth * 2},   {cut, radius, -20, smooth},        {cut, radius, -30, smooth},
+        {cut, radius, roulette, smooth, true}, {cut, kSphereBefore, 0, 0.0, true}};
     double defaultError = 0, defaultSeconds = 0;
     std::vector<std::vector<std::pair<double, double>>> curves;  // per family: (seconds, error)
     for (const Family& family : families) {
@@ -490,7 +566,11 @@ int main(int argc, char** argv) {
           best = std::min(best, now() - s0);
           if (rep == 0) e = energyResponse(p, base.durationSeconds);
         }
-        Measured m{c.name, family, rays, best, bandErrors(e, ref, base.durationSeconds, 0, kEarlyEnd),
+        Measured m{c.name,
+                   family,
+                   rays,
+                   best,
+                   bandErrors(e, ref, base.durationSeconds, 0, kEarlyEnd),
                    bandErrors(e, ref, base.durationSeconds, kEarlyEnd, base.durationSeconds),
                    tailDb(e, ref, base.durationSeconds, kEarlyEnd),
                    bandErrors(e, ref, base.durationSeconds, base.splitTimeSeconds, base.durationSeconds)};
@@ -515,14 +595,15 @@ int main(int argc, char** argv) {
       }
       return static_cast<double>(NAN);
     };
-    for (std::size_t f = 1; f < families.size(); ++f) reached.emplace_back(c.name + ", " + families[f].label(), timeFor(curves[f], defaultError));
+    for (std::size_t f = 1; f < families.size(); ++f)
+      reached.emplace_back(c.name + ", " + families[f].label(), timeFor(curves[f], defaultError));
     // Before and after: the time today's settings need for the error an earlier method had at its
     // own default rays, as a ratio to that method's time.
     auto beforeAfter = [&](std::size_t family, const char* what) {
       const auto [beforeSeconds, before] = curves[family][3];
       const double ratio = timeFor(curves.front(), before) * defaultSeconds / beforeSeconds;
-      std::printf("%s: before (%s, %s): %.3f dB in %.3f s; today's reaches it in %s of that time\n", c.name.c_str(), what,
-                  families[family].label().c_str(), before, beforeSeconds,
+      std::printf("%s: before (%s, %s): %.3f dB in %.3f s; today's reaches it in %s of that time\n", c.name.c_str(),
+                  what, families[family].label().c_str(), before, beforeSeconds,
                   std::isnan(ratio) ? "more than 2x" : plot::number(ratio).c_str());
     };
     beforeAfter(1, "the late field unsmoothed");
@@ -540,8 +621,8 @@ int main(int argc, char** argv) {
     auto column = [](const char* name, double today, double before) {
       std::printf(" %s %.4g vs %.4g (%s),", name, today, before, today <= before ? "met" : "NOT met");
     };
-    std::printf("%s: every column, today (%llu rays) vs before (0.15 m, 20 000 rays) in %.2f of its time:", c.name.c_str(),
-                static_cast<unsigned long long>(d), now0.seconds / then.seconds);
+    std::printf("%s: every column, today (%llu rays) vs before (0.15 m, 20 000 rays) in %.2f of its time:",
+                c.name.c_str(), static_cast<unsigned long long>(d), now0.seconds / then.seconds);
     column("tail dB", now0.headline(), then.headline());
     column("early L2", rms(now0.early), rms(then.early));
     column("tail L2", rms(now0.tail), rms(then.tail));
@@ -553,20 +634,23 @@ int main(int argc, char** argv) {
 
   reportSpread(spreads, outDir);
   if (spreadOnly) return 0;
-  std::printf("\n%-8s %7s %7s %9s %9s %7s %8s %8s %9s %9s %9s\n", "case", "cut dB", "sphere", "roulette", "smoothing", "rays",
-              "time s", "tail dB", "early L2", "tail L2", "late L2");
-  std::printf("(L2: relative L2 of the 1 ms energy response, RMS over bands; early 0-20 ms, tail 20 ms to the end, late\n"
-              " from the split time, the late field alone; per band in time_to_error.csv)\n");
+  std::printf("\n%-8s %7s %7s %9s %9s %7s %8s %8s %9s %9s %9s\n", "case", "cut dB", "sphere", "roulette", "smoothing",
+              "rays", "time s", "tail dB", "early L2", "tail L2", "late L2");
+  std::printf(
+      "(L2: relative L2 of the 1 ms energy response, RMS over bands; early 0-20 ms, tail 20 ms to the end, late\n"
+      " from the split time, the late field alone; per band in time_to_error.csv)\n");
   std::ofstream csv(outDir + "/time_to_error.csv.tmp");
   csv << "case,estimator,threshold_db,sphere_m,roulette_db,smoothing,rays,seconds";
   for (const char* w : {"early", "tail", "tail_db", "late"})
     for (int b = 0; b < kBands; ++b) csv << "," << w << "_band" << b;
   csv << "\n";
   for (const Measured& m : rows) {
-    std::printf("%-8s %7.0f %7.2f %9.0f %9.2f %7llu %8.3f %8.3f %9.4f %9.4f %9.4f\n", m.caseName.c_str(), m.family.thresholdDb,
-                m.family.sphereMetres, m.family.rouletteDb, m.family.smoothing, static_cast<unsigned long long>(m.rays), m.seconds,
-                m.headline(), rms(m.early), rms(m.tail), rms(m.late));
-    csv << m.caseName << "," << (m.family.sphere ? "receiver_sphere" : "secondary_sources") << "," << m.family.thresholdDb << "," << m.family.sphereMetres << "," << m.family.rouletteDb << ","
+    std::printf("%-8s %7.0f %7.2f %9.0f %9.2f %7llu %8.3f %8.3f %9.4f %9.4f %9.4f\n", m.caseName.c_str(),
+                m.family.thresholdDb, m.family.sphereMetres, m.family.rouletteDb, m.family.smoothing,
+                static_cast<unsigned long long>(m.rays), m.seconds, m.headline(), rms(m.early), rms(m.tail),
+                rms(m.late));
+    csv << m.caseName << "," << (m.family.sphere ? "receiver_sphere" : "secondary_sources") << ","
+        << m.family.thresholdDb << "," << m.family.sphereMetres << "," << m.family.rouletteDb << ","
         << m.family.smoothing << "," << m.rays << "," << m.seconds;
     for (const std::vector<double>* v : {&m.early, &m.tail, &m.tailLevel, &m.late})
       for (double x : *v) csv << "," << x;
@@ -576,19 +660,22 @@ int main(int argc, char** argv) {
   std::rename((outDir + "/time_to_error.csv.tmp").c_str(), (outDir + "/time_to_error.csv").c_str());
   std::printf("\ntime to reach the defaults' error, as a ratio to the defaults' time (< 1: faster):\n");
   for (const auto& [what, ratio] : reached)
-    std::printf("  %-56s %s\n", what.c_str(), std::isnan(ratio) ? "not reached within 2x the default rays" : (std::to_string(ratio)).c_str());
+    std::printf("  %-56s %s\n", what.c_str(),
+                std::isnan(ratio) ? "not reached within 2x the default rays" : (std::to_string(ratio)).c_str());
 
   // The curve.
   plot::Figure fig(1000, 620);
   fig << "set logscale xy\nset grid\nset key outside right\nset xlabel 'time of propagate() on one thread (s)'\n"
          "set ylabel 'tail level error, RMS over bands and 10 ms bins (dB)'\n"
-         "set title 'time to error: rays 1/8 ... 2 x the defaults, per receiver sphere, roulette and late-field smoothing'\n";
+         "set title 'time to error: rays 1/8 ... 2 x the defaults, per receiver sphere, roulette and late-field "
+         "smoothing'\n";
   std::string plotCmd = "plot ";
   int block = 0;
   for (const std::string name : {"office", "shoebox"}) {
     std::vector<Family> families;  // in the order measured
     for (const Measured& m : rows)
-      if (m.caseName == name && std::find(families.begin(), families.end(), m.family) == families.end()) families.push_back(m.family);
+      if (m.caseName == name && std::find(families.begin(), families.end(), m.family) == families.end())
+        families.push_back(m.family);
     for (const Family& family : families) {
       std::vector<std::vector<double>> pts;
       for (const Measured& m : rows)
