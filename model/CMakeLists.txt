@@ -5,7 +5,6 @@
 if(NOT BV_WITH_TORCH)
   return()
 endif()
-pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 # GCC 12 reports null dereferences inside libtorch's inlined header code (IValue, flat_hash_map)
 # at -O2; they are not in our code and cannot be fixed here. Linked after bv::warnings, so that
 # this flag comes after -Wnull-dereference on the command line.
@@ -19,6 +18,6 @@ bv_add_module(NAME model
     src/version.cpp src/encoder.cpp src/depth_generator.cpp src/discriminator.cpp
     src/checkpoint.cpp src/session.cpp src/train_setup.cpp src/trainer.cpp src/evaluate.cpp src/distributed.cpp
   PUBLIC_DEPS bv::dataset
-  PRIVATE_DEPS bv_torch_warnings nlohmann_json::nlohmann_json PkgConfig::CAIRO)
+  PRIVATE_DEPS bv_torch_warnings nlohmann_json::nlohmann_json)
 # The tests include the torch headers, so libtorch's include paths and libraries are public.
 target_link_libraries(bv_model PUBLIC torch)

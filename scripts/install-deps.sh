@@ -15,8 +15,8 @@ PACKAGES=(
   libstb-dev librandom123-dev
   # data-parallel training: the headers libtorch's c10d ProcessGroupGloo includes
   libgloo-dev
-  # pictures with text (training's validation grids, plots): cairo and a font for its toy text API
-  libcairo2-dev fonts-dejavu-core
+  # a font for the text of gnuplot's pictures (below)
+  fonts-dejavu-core
   # plots with axes and text in the sim-vs-real report (SVG, embedded in the HTML page)
   gnuplot-nox
   # the report test opens report.html in headless Chromium

@@ -395,12 +395,14 @@ PredictResult predict(const PredictRequest& request) {
     deepest = std::max(deepest, compareWithTruth(b, pred, truth, result));
   }
   const double shownM = std::min(m.maxDepthM, std::max(1.0, std::ceil(static_cast<double>(deepest))));
-  writeDepthPicture(png, pred.metres, size, size, shownM);
+  writeDepthPicture(png, pred.metres, size, size, shownM,
+                    "predicted depth: " + fs::path(request.audioPath).filename().string());
   writeGrayPicture(stem + "_gray.png", pred.gray, size, size);
   if (result.haveTruth) {
     std::vector<float> shown(pixels, 0.0f);  // 0: invalid, drawn as such
     for (std::size_t i = 0; i < pixels; ++i) shown[i] = truth.valid[i] ? truth.metres[i] : 0.0f;
-    writeDepthPicture(stem + "_truth.png", shown, size, size, shownM);
+    writeDepthPicture(stem + "_truth.png", shown, size, size, shownM,
+                      "true depth: " + fs::path(request.depthPath).filename().string());
     log::info(
         "{}: depth L1 {:.3f} m, RMSE {:.3f} m against {} ({} of {} pixels valid; the mean image: L1 {:.3f} m, "
         "RMSE {:.3f} m); wrote {}_truth.png",

@@ -1,7 +1,8 @@
 #pragma once
-// Pictures of predictions for people to look at (cairo): depth in colour (core/plot.h's depth
-// palette, near yellow) with a labelled colour bar in metres, grayscale images, and the per-epoch validation grid.
-// Written atomically as PNG.
+// Pictures of predictions for people to look at, drawn as every picture of the project is
+// (dataset/pictures.h through core/plot.h's gnuplot: the one depth palette, near yellow, with a
+// colour bar in metres; holes blank): one depth map, the per-validation grid, and grayscale images
+// (a plain PNG). Written atomically.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -17,16 +18,16 @@ struct PictureRow {
   std::vector<float> grayPredicted;   // H x W [0, 1]
 };
 
-// Columns: camera, ground-truth depth, predicted depth, predicted grayscale; a colour bar 0 ..
-// maxDepthM labelled in metres (pass the range worth showing: depths beyond it saturate); a title
-// line. Pixels are scaled up to at least 128 on screen.
+// One row of panels per picture row: camera, ground-truth depth, predicted depth, predicted
+// grayscale; the depth panels' colour bars span 0 .. maxDepthM metres (pass the range worth
+// showing: depths beyond it saturate); a title line.
 void writePredictionGrid(const std::string& path, const std::string& title, const std::vector<PictureRow>& rows,
                          int height, int width, double maxDepthM);
 
-// One depth map in colour (invalid = 0 drawn black) with its colour bar.
+// One depth map in colour (invalid = 0 left blank) with its colour bar, titled.
 void writeDepthPicture(const std::string& path, const std::vector<float>& depthMetres, int height, int width,
-                       double maxDepthM);
-// A grayscale image in [0, 1] as an 8-bit PNG.
+                       double maxDepthM, const std::string& title);
+// A grayscale image in [0, 1] as an 8-bit PNG, each pixel scaled up to at least 128 on screen.
 void writeGrayPicture(const std::string& path, const std::vector<float>& gray, int height, int width);
 
 }  // namespace bv::model
