@@ -113,10 +113,12 @@ make_scene_same_seed_same_bytes() {
   cmp "$d/a.glb" "$d/b.glb" || fail "the same seed gave different bytes"
 }
 make_scene_bad_preset_exits_1() {
-  expect_exit 1 "$exe" make-scene --preset castle --out /tmp/x.glb
+  expect_exit 1 "$exe" make-scene --preset castle --out "$d/x.glb"
+  expect_missing "$d/x.glb"
 }
 make_scene_bad_preset_message() {
-  expect_output "unknown preset 'castle'" "$exe" make-scene --preset castle --out /tmp/x.glb
+  expect_output "unknown preset 'castle'" "$exe" make-scene --preset castle --out "$d/x.glb"
+  expect_missing "$d/x.glb"
 }
 make_scene_converts_shipped_scene() {
   expect_exit 0 "$exe" -q make-scene --scene l-office --out "$d/l.obj" --preview "$d/l.png" --pose-mode trajectory
@@ -164,7 +166,8 @@ simulate_unknown_config_key_message() {
     "$exe" simulate --scene shoebox --pose 3,2,0.3,0 --config "$d/c.json" --out "$d/o"
 }
 make_dataset_bad_shard() {
-  expect_output "--shard: bad shard '3/3'" "$exe" make-dataset --samples 2 --out /tmp/bv-never-written --shard 3/3
+  expect_output "--shard: bad shard '3/3'" "$exe" make-dataset --samples 2 --out "$d/never-written" --shard 3/3
+  expect_missing "$d/never-written"
 }
 merge_dataset_not_a_dataset() {
   expect_exit 1 "$exe" merge-dataset /nonexistent/dataset
@@ -191,7 +194,8 @@ quiet_flag_after_command() {
   expect_no_output
 }
 bad_flag_after_command_exits_2() {
-  expect_exit 2 "$exe" make-scene --out /tmp/bv-never.glb --bogus
+  expect_exit 2 "$exe" make-scene --out "$d/never.glb" --bogus
+  expect_missing "$d/never.glb"
 }
 make_scene_bad_preview_options_write_nothing() {
   expect_exit 1 "$exe" make-scene --out "$d/a.glb" --preview "$d/p.png" --poses 0
@@ -209,11 +213,13 @@ make_scene_faceless_obj_is_empty() {
   output_has 'n.obj: mesh is empty: no triangles'
 }
 make_dataset_negative_samples_is_usage_error() {
-  expect_exit 2 "$exe" make-dataset --samples -2 --out /tmp/bv-never-written
+  expect_exit 2 "$exe" make-dataset --samples -2 --out "$d/never-written"
+  expect_missing "$d/never-written"
   output_has "--samples: '-2' is not a non-negative integer"
 }
 make_scene_negative_seed_exits_2() {
-  expect_exit 2 "$exe" make-scene --seed -1 --out /tmp/bv-never.glb
+  expect_exit 2 "$exe" make-scene --seed -1 --out "$d/never.glb"
+  expect_missing "$d/never.glb"
 }
 
 # --- The network's commands (model/): bad input is one line naming the file, exit code 1.
@@ -285,7 +291,8 @@ batvision_does_not_load_libtorch() {
   ldd "$(dirname "$exe")/batvision-train" | grep -q torch || fail "batvision-train does not load libtorch"
 }
 experiment_unknown_kind() {
-  expect_exit 2 "$exe" experiment castle --out /tmp/bv-never-written
+  expect_exit 2 "$exe" experiment castle --out "$d/never-written"
+  expect_missing "$d/never-written"
   output_has 'castle'
 }
 training_command_help_is_forwarded() {
@@ -317,7 +324,8 @@ training_commands_not_built_say_so() {
 # --- A config that is a device (read for ever) or huge is refused up front, naming the file.
 
 config_from_a_device_is_refused() {
-  expect_exit 1 "$exe" simulate --scene shoebox --pose 3,2,0.3,0 --config /dev/zero --out /tmp/bv-never-written
+  expect_exit 1 "$exe" simulate --scene shoebox --pose 3,2,0.3,0 --config /dev/zero --out "$d/never-written"
+  expect_missing "$d/never-written"
   output_has '/dev/zero: is not a regular file'
 }
 
