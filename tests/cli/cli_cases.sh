@@ -49,6 +49,11 @@ output_has() {  # REGEX: the last command's output matches REGEX
   show_output
   fail "the output does not match: $1"
 }
+expect_rc() {  # CODE: the last command exited with CODE
+  [ "$rc" -eq "$1" ] && return
+  show_output
+  fail "exit $rc, expected $1"
+}
 expect_output() {  # REGEX CMD...: CMD's output matches REGEX, whatever its exit code
   re="$1"
   shift
@@ -85,11 +90,13 @@ fast_config() {  # FILE
 
 help() {
   expect_output 'Usage:.*batvision.*make-scene.*simulate.*make-dataset.*merge-dataset' "$exe" --help
+  expect_rc 0
 }
 version() {
   v="${BV_VERSION:?BV_VERSION: the project version (CTest sets it)}"
   expect_output "batvision $v.*Embree 3\.[0-9]+.*FFTW 3\.[0-9]+.*libsndfile 1\.[0-9]+.*OpenEXR 3\.[0-9]+.*assimp 5\.[0-9]+.*libtorch" \
     "$exe" --version
+  expect_rc 0
 }
 bad_flag_exits_2() {
   expect_exit 2 "$exe" --no-such-flag
@@ -99,6 +106,7 @@ unknown_command_exits_2() {
 }
 bad_flag_prints_usage_hint() {
   expect_output '--no-such-flag.*batvision --help' "$exe" --no-such-flag
+  expect_rc 2
 }
 
 # --- make-scene (scenes/): mesh + sidecar + preview; a bad preset is a one-line error with exit code 1.
@@ -118,6 +126,7 @@ make_scene_bad_preset_exits_1() {
 }
 make_scene_bad_preset_message() {
   expect_output "unknown preset 'castle'" "$exe" make-scene --preset castle --out "$d/x.glb"
+  expect_rc 1
   expect_missing "$d/x.glb"
 }
 make_scene_converts_shipped_scene() {
@@ -142,6 +151,7 @@ simulate_free_field_plate() {
 # simulate takes the mesh-import flags that its error messages name.
 simulate_takes_import_flags() {
   expect_output '--default-material.*--arrivals|--unit-scale.*--default-material' "$exe" simulate --help
+  expect_rc 0
 }
 # A bare preset name is the preset.
 make_dataset_bare_preset_name() {
@@ -167,6 +177,7 @@ simulate_unknown_config_key_message() {
 }
 make_dataset_bad_shard() {
   expect_output "--shard: bad shard '3/3'" "$exe" make-dataset --samples 2 --out "$d/never-written" --shard 3/3
+  expect_rc 1
   expect_missing "$d/never-written"
 }
 merge_dataset_not_a_dataset() {
@@ -226,6 +237,7 @@ make_scene_negative_seed_exits_2() {
 
 help_lists_the_network_commands() {
   expect_output 'pretrain.*finetune.*evaluate.*predict' "$exe" --help
+  expect_rc 0
 }
 pretrain_missing_dataset_exits_1() {
   expect_exit 1 "$exe" pretrain --data "$d/none" --out "$d/run"
@@ -297,6 +309,7 @@ experiment_unknown_kind() {
 }
 training_command_help_is_forwarded() {
   expect_output 'batvision pretrain.*--data' "$exe" -q pretrain --help
+  expect_rc 0
 }
 training_command_usage_error_is_forwarded() {
   expect_exit 2 "$exe" pretrain --bogus
