@@ -267,7 +267,10 @@ bool TrainingRun::endPeriod(int epoch, bool epochDone) {
   closePeriod(epoch, epochDone, better, score);
   history_.push_back(row.json());
   meta_.historyJson = history_.dump();
-  if (writer_) writeLogs(out_, history_), writeRunAttachment(out_, history_);
+  if (writer_) {
+    writeLogs(out_, history_);
+    writeRunAttachment(out_, history_);
+  }
   if (better) {
     save(bestPath_);
     if (writer_) saveStateDictForPython(out_ + "/best.weights.pt", *net_);
