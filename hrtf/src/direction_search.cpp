@@ -1,10 +1,17 @@
 // The direction search of HrirSet: the convex hull of the measured directions (their spherical
-// Delaunay triangulation), or a circle when all directions lie in one plane; nearest() and
-// weights() over it.
+// Delaunay triangulation, built by Qhull) with any polar gap closed, or a circle when all
+// directions lie in one plane; nearest() and weights() over it.
+extern "C" {
+#include <libqhull_r/qhull_ra.h>
+}
+
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <map>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -26,12 +33,31 @@ Face makeFace(const std::vector<Vec3>& p, int a, int b, int c) {
   return f;
 }
 
+// Linear in azimuth between the two neighbours of azimuth `a` on a ring (sorted (azimuth,
+// measurement) pairs), wrapping around.
+DirectionWeights ringWeights(const std::vector<std::pair<double, int>>& ring, double a) {
+  const std::size_t n = ring.size();
+  std::size_t hi = std::upper_bound(ring.begin(), ring.end(), std::make_pair(a, 1 << 30)) - ring.begin();
+  const std::size_t lo = (hi + n - 1) % n;
+  hi %= n;
+  double span = ring[hi].first - ring[lo].first;
+  double off = a - ring[lo].first;
+  if (span <= 0.0) span += 2.0 * kPi;
+  if (off < 0.0) off += 2.0 * kPi;
+  const double t = std::clamp(off / span, 0.0, 1.0);
+  DirectionWeights w;
+  w.index = {ring[lo].second, ring[hi].second, ring[hi].second};
+  w.weight = {1.0 - t, t, 0.0};
+  w.count = 2;
+  return w;
+}
+
 }  // namespace
 
 int HrirSet::Impl::nearest(const Vec3& q) const {
   int best = 0;
   double bestDot = -2.0;
-  for (int m = 0; m < static_cast<int>(directions.size()); ++m) {
+  for (int m = 0; m < measured; ++m) {
     const double d = directions[m].dot(q);
     if (d > bestDot) {
       bestDot = d;
@@ -42,9 +68,10 @@ int HrirSet::Impl::nearest(const Vec3& q) const {
 }
 
 void HrirSet::Impl::buildSearch() {
+  measured = static_cast<int>(directions.size());
   // Distinct directions only (sets with several radii repeat directions); the first one stands.
   std::vector<int> unique;
-  for (int m = 0; m < static_cast<int>(directions.size()); ++m) {
+  for (int m = 0; m < measured; ++m) {
     bool dup = false;
     for (int u : unique)
       if (directions[u].dot(directions[m]) > 1.0 - 1e-12) {
@@ -80,7 +107,8 @@ void HrirSet::Impl::buildSearch() {
   if (i3 < 0) {
     buildCircle(unique, i0, i1, i2);
   } else {
-    buildHull(unique, i0, i1, i2, i3);
+    completePoles(unique);
+    buildHull(unique);
   }
 }
 
@@ -100,41 +128,90 @@ void HrirSet::Impl::buildCircle(const std::vector<int>& unique, int i0, int i1, 
   std::sort(circleAngles.begin(), circleAngles.end());
 }
 
-void HrirSet::Impl::buildHull(const std::vector<int>& unique, int i0, int i1, int i2, int i3) {
+void HrirSet::Impl::buildHull(const std::vector<int>& unique) {
   const auto& p = directions;
   mode = Mode::Hull;
-  constexpr double kEps = 1e-10;
+  std::vector<coordT> coords;
+  coords.reserve(3 * unique.size());
+  for (int u : unique) coords.insert(coords.end(), {p[u].x(), p[u].y(), p[u].z()});
+  // Qhull reports through a FILE*: its messages are kept in memory for the error below.
+  char* messages = nullptr;
+  std::size_t messagesSize = 0;
+  std::FILE* err = open_memstream(&messages, &messagesSize);
+  if (!err) throw std::bad_alloc();
+  qhT qhStorage;
+  qhT* qh = &qhStorage;
+  qh_zero(qh, err);
+  // Qt: facets triangulated (the coplanar quads of a measurement grid become two triangles).
+  char options[] = "qhull Qt";
+  const int exitCode =
+      qh_new_qhull(qh, 3, static_cast<int>(unique.size()), coords.data(), False, options, nullptr, err);
   faces.clear();
-  const Vec3 inside = 0.25 * (p[i0] + p[i1] + p[i2] + p[i3]);
-  auto addOriented = [&](int a, int b, int c) {
-    Face f = makeFace(p, a, b, c);
-    if (f.normal.dot(inside) - f.offset > 0.0) f = makeFace(p, a, c, b);
-    faces.push_back(f);
-  };
-  addOriented(i0, i1, i2);
-  addOriented(i0, i1, i3);
-  addOriented(i0, i2, i3);
-  addOriented(i1, i2, i3);
-  for (int u : unique) {
-    if (u == i0 || u == i1 || u == i2 || u == i3) continue;
-    std::map<std::pair<int, int>, int> edges;  // directed edges of visible faces
-    bool anyVisible = false;
-    for (auto& f : faces) {
-      if (!f.alive || f.normal.dot(p[u]) - f.offset <= kEps) continue;
-      f.alive = false;
-      anyVisible = true;
-      for (int k = 0; k < 3; ++k) edges[{f.v[k], f.v[(k + 1) % 3]}] = 1;
-    }
-    if (!anyVisible) continue;  // inside the hull: not a vertex (cannot happen for distinct unit vectors)
-    for (const auto& e : edges) {
-      if (edges.count({e.first.second, e.first.first})) continue;  // interior edge of the visible region
-      faces.push_back(makeFace(p, e.first.first, e.first.second, u));
+  if (exitCode == 0) {
+    facetT* facet;
+    FORALLfacets {
+      std::array<int, 3> v{};
+      int k = 0;
+      vertexT *vertex, **vertexp;
+      FOREACHvertex_(facet->vertices) if (k < 3) v[k++] = unique[qh_pointid(qh, vertex->point)];
+      if (k != 3) continue;
+      // Qhull's vertex order is its own: orient the face outwards by Qhull's normal, then start it
+      // at its smallest index, so the HRIRs are summed in an order of the data, not of the hull.
+      Face f = makeFace(p, v[0], v[1], v[2]);
+      if (!(f.normal.squaredNorm() > 0.5)) continue;  // a zero-area triangle of the triangulation
+      if (f.normal.dot(Vec3(facet->normal[0], facet->normal[1], facet->normal[2])) < 0.0) std::swap(v[1], v[2]);
+      std::rotate(v.begin(), std::min_element(v.begin(), v.end()), v.end());
+      faces.push_back(makeFace(p, v[0], v[1], v[2]));
     }
   }
-  faces.erase(std::remove_if(faces.begin(), faces.end(), [](const Face& f) { return !f.alive; }), faces.end());
+  qh_freeqhull(qh, !qh_ALL);
+  int currentLong = 0, totalLong = 0;
+  qh_memfreeshort(qh, &currentLong, &totalLong);
+  std::fclose(err);
+  const std::string text = messages ? std::string(messages, messagesSize) : std::string();
+  std::free(messages);
+  if (exitCode != 0)
+    detail::fail(source, "SourcePosition", "Qhull could not build the hull of the measured directions: " + text);
   facesOfVertex.assign(p.size(), {});
   for (int f = 0; f < static_cast<int>(faces.size()); ++f)
     for (int v : faces[f].v) facesOfVertex[v].push_back(f);
+}
+
+// Sets without a measurement at a pole (MIT KEMAR has none below -40 degrees) leave a gap that a
+// hull would close with one flat polygon over the lowest ring, triangulated as the hull builder
+// chooses (a fan from one ring direction, which then gets half the weight of every direction
+// below, front and back blended straight down). The gap is closed instead by a direction at the
+// pole whose aligned HRIR and onset are the mean of the ring's: its triangles are the fan from the
+// pole, the same whatever builds the hull, and a direction below the ring blends its two azimuth
+// neighbours with the pole by its barycentric weights (at the pole, the ring's mean).
+void HrirSet::Impl::completePoles(std::vector<int>& unique) {
+  constexpr double kRing = 1e-9;  // z tolerance of a ring: SOFA stores elevations in degrees
+  double zMin = 2.0, zMax = -2.0;
+  for (int u : unique) zMin = std::min(zMin, directions[u].z()), zMax = std::max(zMax, directions[u].z());
+  for (const double z : {zMin, zMax}) {
+    if (std::abs(z) > 1.0 - kRing) continue;  // a measurement at the pole
+    std::vector<int> ring;
+    for (int u : unique)
+      if (std::abs(directions[u].z() - z) < kRing) ring.push_back(u);
+    if (ring.size() < 3) continue;  // not a ring: the hull's own facet stands
+    const int pole = static_cast<int>(directions.size());
+    directions.push_back(Vec3(0.0, 0.0, z < 0.0 ? -1.0 : 1.0));
+    alignedSamples.resize(alignedSamples.size() + 2 * std::size_t(length), 0.0f);
+    delays.resize(delays.size() + 2, 0.0);
+    for (int ear = 0; ear < kEarCount; ++ear) {
+      float* out = alignedSamples.data() + (std::size_t(pole) * 2 + ear) * length;
+      double delay = 0.0;
+      for (int u : ring) {
+        const float* a = alignedPtr(u, ear);
+        for (int n = 0; n < length; ++n) out[n] += a[n];
+        delay += delays[std::size_t(u) * 2 + ear];
+      }
+      const float scale = 1.0f / static_cast<float>(ring.size());
+      for (int n = 0; n < length; ++n) out[n] *= scale;
+      delays[std::size_t(pole) * 2 + ear] = delay / static_cast<double>(ring.size());
+    }
+    unique.push_back(pole);
+  }
 }
 
 DirectionWeights HrirSet::Impl::weights(const Vec3& qIn) const {
@@ -148,21 +225,7 @@ DirectionWeights HrirSet::Impl::weights(const Vec3& qIn) const {
   if (mode == Mode::Circle) {
     const double proj = q.dot(circleU) * q.dot(circleU) + q.dot(circleV) * q.dot(circleV);
     if (proj < 1e-18) return w;
-    const double a = std::atan2(q.dot(circleV), q.dot(circleU));
-    const std::size_t n = circleAngles.size();
-    std::size_t hi =
-        std::upper_bound(circleAngles.begin(), circleAngles.end(), std::make_pair(a, 1 << 30)) - circleAngles.begin();
-    const std::size_t lo = (hi + n - 1) % n;
-    hi %= n;
-    double span = circleAngles[hi].first - circleAngles[lo].first;
-    double off = a - circleAngles[lo].first;
-    if (span <= 0.0) span += 2.0 * kPi;
-    if (off < 0.0) off += 2.0 * kPi;
-    const double t = std::clamp(off / span, 0.0, 1.0);
-    w.index = {circleAngles[lo].second, circleAngles[hi].second, circleAngles[hi].second};
-    w.weight = {1.0 - t, t, 0.0};
-    w.count = 2;
-    return w;
+    return ringWeights(circleAngles, std::atan2(q.dot(circleV), q.dot(circleU)));
   }
   // Barycentric coordinates of the ray q in a face: q = a v0 + b v1 + c v2.
   auto bary = [&](const Face& f, std::array<double, 3>& out) {
@@ -187,6 +250,7 @@ DirectionWeights HrirSet::Impl::weights(const Vec3& qIn) const {
   if (bestMin < kInside)
     for (int fi = 0; fi < static_cast<int>(faces.size()); ++fi) consider(fi);
   if (bestFace < 0) return w;
+  const Face& face = faces[bestFace];
   // Outside every facet's cone (directions far from a partial-sphere set): clamp to the closest.
   double sum = 0.0;
   for (double& b : bestB) {
@@ -198,7 +262,7 @@ DirectionWeights HrirSet::Impl::weights(const Vec3& qIn) const {
   for (int k = 0; k < 3; ++k) {
     const double wk = bestB[k] / sum;
     if (wk <= 1e-12) continue;
-    w.index[w.count] = faces[bestFace].v[k];
+    w.index[w.count] = face.v[k];
     w.weight[w.count] = wk;
     ++w.count;
   }

@@ -167,10 +167,13 @@ int HrirSet::length() const {
   return impl_->length;
 }
 int HrirSet::measurementCount() const {
+  return impl_->measured;
+}
+int HrirSet::directionCount() const {
   return static_cast<int>(impl_->directions.size());
 }
 const Vec3& HrirSet::direction(int m) const {
-  BV_CHECK(m >= 0 && m < measurementCount());
+  BV_CHECK(m >= 0 && m < directionCount());
   return impl_->directions[m];
 }
 const float* HrirSet::hrir(int m, Ear ear) const {
@@ -178,7 +181,7 @@ const float* HrirSet::hrir(int m, Ear ear) const {
   return impl_->rawPtr(m, static_cast<int>(ear));
 }
 AlignedHrir HrirSet::aligned(int m, Ear ear) const {
-  BV_CHECK(m >= 0 && m < measurementCount());
+  BV_CHECK(m >= 0 && m < directionCount());
   return {impl_->alignedPtr(m, static_cast<int>(ear)), impl_->delays[std::size_t(m) * 2 + static_cast<int>(ear)]};
 }
 

@@ -19,7 +19,6 @@ struct Face {
   std::array<int, 3> v;
   Vec3 normal;
   double offset;  // normal . x = offset on the face plane
-  bool alive = true;
 };
 
 [[noreturn]] inline void fail(const std::string& source, const std::string& field, const std::string& message,
@@ -36,11 +35,13 @@ struct HrirSet::Impl {
   std::string source;
   int sampleRateHz = 0;
   int length = 0;
-  std::vector<Vec3> directions;  // [measurement]
+  // [measurement], then the completed poles (completePoles): `measured` of them are measured.
+  std::vector<Vec3> directions;
+  int measured = 0;
   // [measurement][ear][sample], length `length`.
   std::vector<float> raw;
-  std::vector<float> alignedSamples;
-  std::vector<double> delays;  // [measurement][ear], samples
+  std::vector<float> alignedSamples;  // [direction][ear][sample], the completed poles too
+  std::vector<double> delays;         // [direction][ear], samples
 
   // Convex hull (mode Hull) or circle (mode Circle); Nearest when the directions span less.
   enum class Mode { Hull, Circle, Nearest } mode = Mode::Nearest;
@@ -53,7 +54,8 @@ struct HrirSet::Impl {
   const float* alignedPtr(int m, int ear) const { return alignedSamples.data() + (std::size_t(m) * 2 + ear) * length; }
 
   void buildSearch();
-  void buildHull(const std::vector<int>& unique, int i0, int i1, int i2, int i3);
+  void buildHull(const std::vector<int>& unique);
+  void completePoles(std::vector<int>& unique);
   void buildCircle(const std::vector<int>& unique, int i0, int i1, int i2);
   int nearest(const Vec3& q) const;
   DirectionWeights weights(const Vec3& q) const;

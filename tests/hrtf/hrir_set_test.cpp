@@ -233,15 +233,79 @@ TEST(HrirSet, WeightsAreBarycentricForAnyDirection) {
       combo += w.weight[k] * set.direction(w.index[k]);
     }
     ASSERT_NEAR(sum, 1.0, 1e-12);
-    // Below -40 degrees MIT KEMAR has no data; its bottom facet still lies on the ray, so the
-    // weighted point is on the ray q for every direction (the hull contains the origin).
+    // The weighted point is on the ray q for every direction: below -40 degrees, where MIT KEMAR
+    // has no data, the gap is closed by the completed pole (the -40 degree ring's mean).
     ASSERT_LT((combo.normalized() - q).norm(), 1e-9) << q.transpose();
-    // Each weighted measurement is near q (facets of this set are smaller than 60 degrees, save
-    // the flat bottom below -40 degrees).
+    // Each weighted direction is near q (facets of this set are smaller than 60 degrees, save the
+    // fan from the pole to the -40 degree ring).
     if (sofaSphericalFromRig(q).elevationDeg > -35.0) {
       for (int k = 0; k < w.count; ++k) ASSERT_GT(set.direction(w.index[k]).dot(q), std::cos(degToRad(20)));
+    } else if (sofaSphericalFromRig(q).elevationDeg < -40.1) {
+      // Below the ring's chords: the pole and q's two azimuth neighbours on the ring.
+      ASSERT_EQ(w.count, 3) << q.transpose();
+      int onRing = 0, pole = 0;
+      for (int k = 0; k < w.count; ++k) {
+        const double el = sofaSphericalFromRig(set.direction(w.index[k])).elevationDeg;
+        onRing += std::abs(el + 40.0) < 1e-6;
+        pole += w.index[k] >= set.measurementCount() && el < -90.0 + 1e-9;
+      }
+      ASSERT_EQ(onRing, 2) << q.transpose();
+      ASSERT_EQ(pole, 1) << q.transpose();
     }
   }
+}
+
+// MIT KEMAR's gap below -40 degrees is closed by one completed pole straight down, the mean of the
+// ring's aligned HRIRs and onsets, and nothing closes the top (KEMAR has +90 degrees).
+TEST(HrirSet, TheGapBelowKemarIsClosedByTheMeanOfItsLowestRing) {
+  const HrirSet& set = kemar();
+  ASSERT_EQ(set.directionCount(), set.measurementCount() + 1);
+  const int pole = set.measurementCount();
+  EXPECT_LT((set.direction(pole) - Vec3(0, 0, -1)).norm(), 1e-15);
+  std::vector<int> ring;
+  for (int m = 0; m < set.measurementCount(); ++m)
+    if (std::abs(sofaSphericalFromRig(set.direction(m)).elevationDeg + 40.0) < 1e-6) ring.push_back(m);
+  ASSERT_EQ(ring.size(), 56u);
+  for (Ear ear : {Ear::Left, Ear::Right}) {
+    double delay = 0.0;
+    std::vector<double> mean(set.length(), 0.0);
+    for (int m : ring) {
+      delay += set.aligned(m, ear).delaySamples / ring.size();
+      for (int n = 0; n < set.length(); ++n) mean[n] += set.aligned(m, ear).samples[n] / double(ring.size());
+    }
+    EXPECT_NEAR(set.aligned(pole, ear).delaySamples, delay, 1e-9);
+    for (int n = 0; n < set.length(); ++n) ASSERT_NEAR(set.aligned(pole, ear).samples[n], mean[n], 1e-6) << n;
+  }
+  // Straight down is the pole alone, and the ears hear it at nearly the same time (the ring's
+  // interaural delays, +-0.5 ms at the sides, cancel in the mean).
+  const DirectionWeights w = set.weights(Vec3(0, 0, -1));
+  ASSERT_EQ(w.count, 1);
+  EXPECT_EQ(w.index[0], pole);
+  EXPECT_LT(std::abs(set.aligned(pole, Ear::Left).delaySamples - set.aligned(pole, Ear::Right).delaySamples), 3.0);
+  EXPECT_EQ(set.nearest(Vec3(0, 0, -1)) < set.measurementCount(), true);  // nearest() is a measurement
+}
+
+// The three directions a lookup blends are a facet of the convex hull of all measured directions:
+// no measured direction lies beyond the plane through them (checked here against every direction,
+// not by the hull code). On a unit sphere that is the Delaunay property: the blend uses the three
+// directions around q, never one from across a gap.
+TEST(HrirSet, BlendedDirectionsAreAFacetOfTheHull) {
+  const HrirSet& set = kemar();
+  Rng rng = Rng::keyed(12, 3);
+  int facets = 0;
+  for (int i = 0; i < 1000; ++i) {
+    const Vec3 q = Vec3(rng.normal(), rng.normal(), rng.normal()).normalized();
+    const DirectionWeights w = set.weights(q);
+    if (w.count != 3) continue;
+    ++facets;
+    const Vec3& a = set.direction(w.index[0]);
+    const Vec3 n = (set.direction(w.index[1]) - a).cross(set.direction(w.index[2]) - a).normalized();
+    const double side = n.dot(a) >= 0.0 ? 1.0 : -1.0;  // outwards: away from the origin
+    for (int m = 0; m < set.directionCount(); ++m)
+      ASSERT_LE(side * n.dot(set.direction(m) - a), 1e-9)
+          << "direction " << m << " beyond the facet of " << q.transpose();
+  }
+  EXPECT_GT(facets, 900);
 }
 
 TEST(HrirSet, MidpointOfTwoNeighboursUsesOnlyThem) {

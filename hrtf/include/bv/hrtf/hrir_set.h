@@ -82,7 +82,8 @@ struct SofaMeasurements {
   std::vector<double> delaysSamples;
 };
 
-// The interpolation of one direction: measured directions and weights (summing to 1).
+// The interpolation of one direction: directions of the set (HrirSet::direction) and weights
+// (summing to 1).
 struct DirectionWeights {
   std::array<int, 3> index{0, 0, 0};
   std::array<double, 3> weight{1.0, 0.0, 0.0};
@@ -126,17 +127,23 @@ class HrirSet {
   int sampleRateHz() const;
   int length() const;  // samples per HRIR (after resampling)
   int measurementCount() const;
-  // Measured direction m, unit vector, rig frame.
+  // The measured directions, then a completed pole for each polar gap (a set with no measurement
+  // at the pole and a full ring nearest it, as MIT KEMAR below -40 degrees): a direction at the
+  // pole whose aligned HRIR and onset are the mean of that ring's.
+  int directionCount() const;
+  // Direction m < directionCount(), unit vector, rig frame.
   const Vec3& direction(int m) const;
-  // Measured HRIR of direction m: length() samples, delays included.
+  // Measured HRIR of direction m < measurementCount(): length() samples, delays included.
   const float* hrir(int m, Ear ear) const;
+  // Aligned HRIR of direction m < directionCount().
   AlignedHrir aligned(int m, Ear ear) const;
 
   // Index of the measured direction closest in angle (ties: the lower index).
   int nearest(const Vec3& rigDirection) const;
-  // Weights of up to three measured directions around `rigDirection`: barycentric coordinates in
-  // the spherical Delaunay triangle (the convex hull facet) that the direction passes through; on
-  // a hull edge between two measurements only those two get weight; on a measurement, only it.
+  // Weights of up to three directions around `rigDirection`: barycentric coordinates in the
+  // spherical Delaunay triangle (the convex hull facet of the directions, completed poles
+  // included) that the direction passes through; on a hull edge between two directions only those
+  // two get weight; on a direction, only it.
   DirectionWeights weights(const Vec3& rigDirection) const;
 
   HrirPair nearestPair(const Vec3& rigDirection) const;
