@@ -2,7 +2,7 @@ file(GLOB BV_SCENES_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/*
 bv_add_module(NAME scenes
   SOURCES ${BV_SCENES_SOURCES}
   PUBLIC_DEPS bv::core
-  PRIVATE_DEPS assimp::assimp nlohmann_json::nlohmann_json bv_stb)
+  PRIVATE_DEPS assimp::assimp nlohmann_json::nlohmann_json bv_stb TinyGLTF::TinyGLTF)
 target_compile_definitions(bv_scenes PUBLIC BV_SCENES_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 # Where an installed executable finds the data, relative to its own folder (see the install rules
 # in the top-level CMakeLists.txt).

@@ -12,7 +12,7 @@ PACKAGES=(
   # (libmysofa-dev depends on libmysofa1, which ships the default HRTF file
   #  /usr/share/libmysofa/MIT_KEMAR_normal_pinna.sofa)
   libassimp-dev libmysofa-dev libtbb-dev libcli11-dev nlohmann-json3-dev libspdlog-dev
-  libstb-dev librandom123-dev libqhull-dev
+  libstb-dev librandom123-dev libqhull-dev libtinygltf-dev
   # data-parallel training: the headers libtorch's c10d ProcessGroupGloo includes
   libgloo-dev
   # a font for the text of gnuplot's pictures (below)

@@ -1,19 +1,20 @@
-// Export (mesh_io.h): the scene as glTF/GLB (written here) or OBJ/MTL (through assimp), one mesh
+// Export (mesh_io.h): the scene as glTF/GLB (through tinygltf) or OBJ/MTL (through assimp), one mesh
 // per run of triangles with the same material, label and object, staged in a private folder
 // with its sidecar and moved into place.
 #include <assimp/Exporter.hpp>
 #include <assimp/material.h>
 #include <assimp/scene.h>
 #include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <array>
 #include <cerrno>
 #include <csignal>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -125,93 +126,120 @@ std::unique_ptr<aiScene> assimpScene(const Scene& scene, const std::vector<RunMe
   return ai;
 }
 
-// glTF 2.0 written here, not by assimp: Debian's assimp (5.2) grows the exporter's buffer by the
-// exact amount for every accessor, so a large scene's export was quadratic (a 20,000-room plan:
-// 98 s as glb, 2.3 s as obj). The same content assimp wrote: a root node "scene" with one child
-// node and mesh per run, positions (with their bounds) and 32-bit indices in one buffer, one
-// material per scene material with its albedo as base colour. `binName` empty: a .glb (the
-// buffer in its BIN chunk); otherwise a .gltf whose buffer is the file `binName` beside it.
-void writeGltf(const Scene& scene, const std::vector<RunMesh>& meshes, bool yUp, const fs::path& file,
-               const std::string& binName) {
-  nlohmann::ordered_json j;
-  j["asset"] = {{"version", "2.0"}, {"generator", "batvision"}};
-  j["scene"] = 0;
-  j["scenes"] = nlohmann::ordered_json::array({{{"nodes", {0}}}});
-  nlohmann::ordered_json nodes = nlohmann::ordered_json::array(), meshList = nlohmann::ordered_json::array();
-  nlohmann::ordered_json accessors = nlohmann::ordered_json::array(), views = nlohmann::ordered_json::array();
-  std::vector<std::size_t> children(meshes.size());
-  std::iota(children.begin(), children.end(), std::size_t{1});
-  nodes.push_back({{"name", "scene"}, {"children", children}});
-  std::string bin;
+// glTF 2.0 through tinygltf, not assimp: Debian's assimp (5.2) grows the exporter's buffer by the
+// exact amount for every accessor, so a large scene's export was quadratic. The same content
+// assimp wrote: a root node "scene" with one child node and mesh per run, positions (with their
+// bounds) and 32-bit indices in one buffer, one material per scene material with its albedo as
+// base colour. `binName` empty: a .glb (the buffer in its BIN chunk); otherwise a .gltf whose
+// buffer is the file `binName` beside it.
+tinygltf::Model gltfModel(const Scene& scene, const std::vector<RunMesh>& meshes, bool yUp,
+                          const std::string& binName) {
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "batvision";
+  model.defaultScene = 0;
+  model.scenes.emplace_back().nodes = {0};
+  tinygltf::Buffer& buffer = model.buffers.emplace_back();
+  buffer.uri = binName;
+  std::vector<unsigned char>& bin = buffer.data;
+  std::size_t binBytes = 0;
+  for (const RunMesh& m : meshes) binBytes += (3 * m.vertices.size() + m.indices.size()) * 4;
+  bin.reserve(binBytes);
+  model.bufferViews.reserve(2 * meshes.size());
+  model.accessors.reserve(2 * meshes.size());
+  model.meshes.reserve(meshes.size());
+  model.nodes.reserve(meshes.size() + 1);
   auto append = [&](const void* data, std::size_t bytes, int target) {
-    views.push_back({{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", bytes}, {"target", target}});
-    bin.append(static_cast<const char*>(data), bytes);  // 4-byte elements: every view stays aligned
+    tinygltf::BufferView& view = model.bufferViews.emplace_back();
+    view.buffer = 0;
+    view.byteOffset = bin.size();
+    view.byteLength = bytes;
+    view.target = target;
+    const auto* p = static_cast<const unsigned char*>(data);
+    bin.insert(bin.end(), p, p + bytes);  // 4-byte elements: every view stays aligned
+    return static_cast<int>(model.bufferViews.size() - 1);
   };
+  tinygltf::Node& root = model.nodes.emplace_back();
+  root.name = "scene";
+  root.children.resize(meshes.size());
+  std::iota(root.children.begin(), root.children.end(), 1);
   for (std::size_t r = 0; r < meshes.size(); ++r) {
     const RunMesh& m = meshes[r];
     std::vector<float> xyz(3 * m.vertices.size());
-    std::array<float, 3> lo{}, hi{};
-    lo.fill(std::numeric_limits<float>::infinity());
-    hi.fill(-std::numeric_limits<float>::infinity());
+    std::vector<double> lo(3, std::numeric_limits<double>::infinity()), hi(3, -std::numeric_limits<double>::infinity());
     for (std::size_t i = 0; i < m.vertices.size(); ++i) {
       const Vertex& v = scene.vertices[m.vertices[i]];
       const aiVector3D p = yUp ? detail::toYUp(v) : aiVector3D(v.x, v.y, v.z);
       for (int k = 0; k < 3; ++k) {
         xyz[3 * i + k] = p[static_cast<unsigned>(k)];
-        lo[k] = std::min(lo[k], xyz[3 * i + k]);
-        hi[k] = std::max(hi[k], xyz[3 * i + k]);
+        lo[k] = std::min<double>(lo[k], xyz[3 * i + k]);
+        hi[k] = std::max<double>(hi[k], xyz[3 * i + k]);
       }
     }
-    const std::size_t position = accessors.size();
-    append(xyz.data(), xyz.size() * sizeof(float), 34962);
-    accessors.push_back({{"bufferView", views.size() - 1},
-                         {"componentType", 5126},
-                         {"count", m.vertices.size()},
-                         {"type", "VEC3"},
-                         {"min", lo},
-                         {"max", hi}});
-    append(m.indices.data(), m.indices.size() * sizeof(std::uint32_t), 34963);
-    accessors.push_back(
-        {{"bufferView", views.size() - 1}, {"componentType", 5125}, {"count", m.indices.size()}, {"type", "SCALAR"}});
-    meshList.push_back({{"name", m.name},
-                        {"primitives", nlohmann::ordered_json::array({{{"attributes", {{"POSITION", position}}},
-                                                                       {"indices", position + 1},
-                                                                       {"material", m.material},
-                                                                       {"mode", 4}}})}});
-    nodes.push_back({{"name", m.name}, {"mesh", r}});
+    const int position = static_cast<int>(model.accessors.size());
+    tinygltf::Accessor& positions = model.accessors.emplace_back();
+    positions.bufferView = append(xyz.data(), xyz.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+    positions.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    positions.count = m.vertices.size();
+    positions.type = TINYGLTF_TYPE_VEC3;
+    positions.minValues = lo;
+    positions.maxValues = hi;
+    tinygltf::Accessor& indices = model.accessors.emplace_back();
+    indices.bufferView =
+        append(m.indices.data(), m.indices.size() * sizeof(std::uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    indices.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    indices.count = m.indices.size();
+    indices.type = TINYGLTF_TYPE_SCALAR;
+    tinygltf::Mesh& mesh = model.meshes.emplace_back();
+    mesh.name = m.name;
+    tinygltf::Primitive& primitive = mesh.primitives.emplace_back();
+    primitive.attributes["POSITION"] = position;
+    primitive.indices = position + 1;
+    primitive.material = m.material;
+    primitive.mode = TINYGLTF_MODE_TRIANGLES;
+    tinygltf::Node& node = model.nodes.emplace_back();
+    node.name = m.name;
+    node.mesh = static_cast<int>(r);
   }
-  nlohmann::ordered_json materials = nlohmann::ordered_json::array();
-  for (const Material& m : scene.materials)
-    materials.push_back({{"name", m.name},
-                         {"pbrMetallicRoughness",
-                          {{"baseColorFactor", {m.albedo, m.albedo, m.albedo, 1.0}}, {"metallicFactor", 0.0}}}});
-  j["nodes"] = nodes;
-  j["meshes"] = meshList;
-  j["materials"] = materials;
-  j["accessors"] = accessors;
-  j["bufferViews"] = views;
-  nlohmann::ordered_json buffer = {{"byteLength", bin.size()}};
-  if (!binName.empty()) buffer["uri"] = binName;
-  j["buffers"] = nlohmann::ordered_json::array({buffer});
-  std::string json = j.dump();
-  if (!binName.empty()) {
-    writeFileAtomic((file.parent_path() / binName).string(), bin);
-    writeFileAtomic(file.string(), json);
+  for (const Material& m : scene.materials) {
+    tinygltf::Material& material = model.materials.emplace_back();
+    material.name = m.name;
+    material.pbrMetallicRoughness.baseColorFactor = {m.albedo, m.albedo, m.albedo, 1.0};
+    material.pbrMetallicRoughness.metallicFactor = 0.0;
+  }
+  return model;
+}
+
+void writeGltf(const Scene& scene, const std::vector<RunMesh>& meshes, bool yUp, const fs::path& file,
+               const std::string& binName) {
+  const tinygltf::Model model = gltfModel(scene, meshes, yUp, binName);
+  const std::size_t binBytes = model.buffers[0].data.size();
+  tinygltf::TinyGLTF gltf;
+  if (binName.empty()) {
+    // Streamed into the private folder (exportScene) and checked once closed: a glb is the size
+    // of its scene, and a copy in memory first cost a third of the export.
+    std::ofstream glb(file, std::ios::binary);
+    if (!glb || !gltf.WriteGltfSceneToStream(&model, glb, /*prettyPrint=*/false, /*writeBinary=*/true))
+      throw IoError("tinygltf could not write the glb", {file.string()});
+    const std::streamoff bytes = glb.tellp();
+    glb.close();
+    if (!glb) throw IoError("the glb was not written whole (a full disk?)", {file.string()});
+    // A glb's lengths are 32-bit (tinygltf's wrap): refused before it is moved into place.
+    if (bytes > std::streamoff{0xffffffff})
+      throw InputError("the scene is too large for a glb (over 4 GiB); export .gltf", {file.string()});
     return;
   }
-  while (json.size() % 4) json += ' ';
-  while (bin.size() % 4) bin += '\0';
-  auto u32 = [](std::size_t v) {
-    const auto x = static_cast<std::uint32_t>(v);
-    const char b[4] = {static_cast<char>(x & 0xff), static_cast<char>((x >> 8) & 0xff),
-                       static_cast<char>((x >> 16) & 0xff), static_cast<char>((x >> 24) & 0xff)};
-    return std::string(b, 4);
-  };
-  const std::size_t total = 12 + 8 + json.size() + 8 + bin.size();
-  if (total > 0xffffffffull)
-    throw InputError("the scene is too large for a glb (over 4 GiB); export .gltf", {file.string()});
-  writeFileAtomic(file.string(), "glTF" + u32(2) + u32(total) + u32(json.size()) + "JSON" + json + u32(bin.size()) +
-                                     std::string("BIN\0", 4) + bin);
+  // A .gltf with its buffer in a file: tinygltf writes both itself, unchecked, so they are checked
+  // here before they are moved into place (the buffer's size, and the JSON whole).
+  if (!gltf.WriteGltfSceneToFile(&model, file.string(), /*embedImages=*/false, /*embedBuffers=*/false,
+                                 /*prettyPrint=*/false, /*writeBinary=*/false))
+    throw IoError("tinygltf could not write the gltf", {file.string()});
+  const fs::path binFile = file.parent_path() / binName;
+  std::error_code ec;
+  if (fs::file_size(binFile, ec) != binBytes || ec)
+    throw IoError("the buffer file was not written whole (a full disk?)", {binFile.string()});
+  if (!nlohmann::json::accept(readFile(file.string())))
+    throw IoError("the gltf was not written whole (a full disk?)", {file.string()});
 }
 
 }  // namespace
