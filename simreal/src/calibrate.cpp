@@ -329,8 +329,8 @@ class Calibrator {
     }
   }
 
-  // The levels: the gain to the real peak, the ambient noise's spectrum and level to the real
-  // noise floor.
+  // The levels: the gain to the real peak, the ambient noise's spectrum to the real noise shape
+  // and its level to the real noise floor (its ratio to the direct sound).
   template <typename Take>
   void fitLevels(FitState& st, Take& takeCandidate) const {
     auto simScalar = [&](const char* k) { return st.s.scalars.at(k).median; };
@@ -343,10 +343,10 @@ class Calibrator {
     }
     if (fits("noise_eq"))
       takeCandidate(equaliserStep(st.cfg, st.s, {"recording", "sensor", "noise", "ambient_eq_db"}, "noise_band_db"));
-    if (fits("noise")) {
+    const double noiseStep = realScalar("noise_floor_db") - simScalar("noise_floor_db");
+    if (fits("noise") && std::isfinite(noiseStep)) {  // NaN: recordings start at their chirp
       Json c = st.cfg;
-      const double level = number(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}, -60) +
-                           realScalar("noise_floor_db") - simScalar("noise_floor_db");
+      const double level = number(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}, -60) + noiseStep;
       at(c, {"recording", "sensor", "noise", "ambient_noise_dbfs"}) =
           std::clamp(std::round(level * 100) / 100, -190.0, 20.0);
       takeCandidate(c);
@@ -449,8 +449,9 @@ std::set<std::string> checkRequest(const CalibrationRequest& r) {
   return groups;
 }
 
-// The base config as JSON, its own provenance dropped.
-Json readBase(const CalibrationRequest& r) {
+// The base config as JSON, its own provenance moved to `provenance` (the lines of its
+// "calibration" array, when it is one of strings).
+Json readBase(const CalibrationRequest& r, std::vector<std::string>& provenance) {
   Json base;
   try {
     base = Json::parse(r.configText);
@@ -458,6 +459,10 @@ Json readBase(const CalibrationRequest& r) {
     throw ConfigError(e.what(), {r.configSource});
   }
   if (!base.is_object()) throw ConfigError("the config is not a JSON object", {r.configSource});
+  provenance.clear();
+  if (base.contains("calibration") && base["calibration"].is_array())
+    for (const Json& line : base["calibration"])
+      if (line.is_string()) provenance.push_back(line.get<std::string>());
   base.erase("calibration");
   return base;
 }
@@ -545,7 +550,17 @@ const std::vector<std::string>& calibrationGroups() {
 
 CalibrationResult calibrate(const CalibrationRequest& r) {
   const std::set<std::string> groups = checkRequest(r);
-  const Json base = readBase(r);
+  std::vector<std::string> baseProvenance;
+  const Json given = readBase(r, baseProvenance);
+  // The real recordings come with a depth camera's invalid pixels, which `make-dataset --format
+  // bv2` models with the depth-sensor switch on: every pass simulates with it on, whichever groups
+  // are fitted (with it off, the valid-pixel distance of a fit without the depth group compared
+  // perfect synthetic depth with the real sensor's). The written config keeps the base's switch.
+  const bool baseSaysSensor = given.contains("camera") && given["camera"].is_object() &&
+                              given["camera"].contains("sensor") && given["camera"]["sensor"].is_object() &&
+                              given["camera"]["sensor"].contains("enabled");
+  Json base = given;
+  if (!baseSaysSensor) at(base, {"camera", "sensor", "enabled"}) = true;
   const sim::SimulationConfig baseConfig = configFrom(base, r.configSource);  // checks every key now
   if (baseConfig.acoustics.synthesis.sampleRate != 44100)
     throw InputError("calibration runs at 44100 Hz (the real recordings' rate)",
@@ -570,7 +585,6 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   // The hole fraction comes from the first pass with the edge bands and no holes (depth group only).
   if (groups.count("depth")) {
     const auto [left, right] = edgeBands(real);
-    at(cfg, {"camera", "sensor", "enabled"}) = true;
     at(cfg, {"camera", "sensor", "invalid_left_fraction"}) = std::round(left * 1000) / 1000;
     at(cfg, {"camera", "sensor", "invalid_right_fraction"}) = std::round(right * 1000) / 1000;
     at(cfg, {"camera", "sensor", "hole_fraction"}) = 0.0;
@@ -587,19 +601,22 @@ CalibrationResult calibrate(const CalibrationRequest& r) {
   what << "fitted by batvision calibrate on " << realSamples.samples.size() << " real recording(s) ("
        << realSamples.note << "), " << r.poses << " simulated poses in " << r.scenes.size() << " scene(s), seed "
        << r.seed;
-  best["calibration"] = std::vector<std::string>{
+  std::vector<std::string> provenance{
       what.str(), "fitted groups: " + groupList,
       "every other value is the base config's (" + r.configSource + ") or the built-in default"};
+  // A refit keeps the history of its base: the base's own lines follow, marked as such.
+  for (const std::string& line : baseProvenance) provenance.push_back("base config: " + line);
+  best["calibration"] = provenance;
 
   const Pass after = cal.simulate(best, "the calibrated config");
   const Section afterStats = cal.evaluate(best, after);
   result.after = distancesBetween(afterStats, real);
   result.objectiveAfter = cal.objective(afterStats);
-  // The depth-sensor model's switch stays the base's: `make-dataset --format bv2` turns it on.
-  const bool baseSaysSensor = base.contains("camera") && base["camera"].is_object() &&
-                              base["camera"].contains("sensor") && base["camera"]["sensor"].is_object() &&
-                              base["camera"]["sensor"].contains("enabled");
-  if (groups.count("depth") && !baseSaysSensor) best["camera"]["sensor"].erase("enabled");
+  if (!baseSaysSensor) {
+    best["camera"]["sensor"].erase("enabled");
+    if (best["camera"]["sensor"].empty()) best["camera"].erase("sensor");
+    if (best["camera"].empty()) best.erase("camera");
+  }
   result.configJson = best.dump(2) + "\n";
 
   // The config, its report and its summary, each atomically.

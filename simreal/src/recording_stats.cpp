@@ -112,10 +112,15 @@ RecordingStats analyseRecording(const sim::AudioBuffer& a, const RecordingAnalys
   s.earlyBandDb = stereoShares(a, onset, earlyEnd);
   s.tailBandDb = stereoShares(a, earlyEnd, std::max(earlyEnd, noiseStart));
   s.noiseBandDb = stereoShares(a, noiseStart, frames);
-  const double noiseCount = 2.0 * static_cast<double>(frames - std::min(noiseStart, frames));
-  const double noiseRms = noiseCount > 0 ? std::sqrt(both(noiseStart, frames) / noiseCount) : 0;
-  s.noiseFloorDb =
-      peak > 0 && noiseRms > 0 ? 20.0 * std::log10(noiseRms / peak) : -std::numeric_limits<double>::infinity();
+  const std::size_t guard = samples(c.noiseGuardMs);
+  const std::size_t noiseEnd = onset > guard ? onset - guard : 0;
+  const std::size_t directFrames = std::min(directEnd, frames) - std::min(onset, frames);
+  const double directEnergy = both(onset, directEnd);
+  if (noiseEnd < std::max<std::size_t>(1, samples(c.minNoiseMs)) || directFrames == 0)
+    s.noiseFloorDb = std::numeric_limits<double>::quiet_NaN();
+  else
+    s.noiseFloorDb =
+        db(both(0, noiseEnd) / static_cast<double>(noiseEnd)) - db(directEnergy / static_cast<double>(directFrames));
 
   const std::vector<float> l = slice(a.channels[0], onset, earlyEnd), r = slice(a.channels[1], onset, earlyEnd);
   const double el = energy(l, 0, l.size()), er = energy(r, 0, r.size());

@@ -80,9 +80,28 @@ TEST(RecordingStats, KnownNoiseLevelAndWhiteSpectrum) {
   Rng rng = Rng::keyed(5, 6);
   for (auto& ch : a.channels)
     for (float& v : ch) v = static_cast<float>(0.01 * rng.normal());
-  a.channels[0][300] = 1.0f;
+  // A direct sound of RMS 0.5 for 3 ms from sample 500: the noise floor is 0.01 / 0.5, -33.98 dB.
+  // The pre-onset window, 456 samples a channel, estimates the noise's power within 4.34 x
+  // sqrt(2 / 912) = 0.2 dB (one sd); the direct window within 4.34 x sqrt(2 / 264) = 0.38 dB.
+  const double directRms = 0.5;
+  for (auto& ch : a.channels)
+    for (int n = 500; n < 500 + 132; ++n) ch[n] = static_cast<float>(directRms * rng.normal());
   const RecordingStats s = analyseRecording(a);
-  EXPECT_NEAR(s.noiseFloorDb, -40.0, 0.2);
+  ASSERT_NEAR(s.onsetSample, 500, 3);
+  EXPECT_NEAR(s.noiseFloorDb, 20 * std::log10(0.01 / directRms), 1.3);
+  // Twice the noise before the chirp: 6.02 dB more, whatever the rest of the recording holds.
+  sim::AudioBuffer louder = a;
+  for (auto& ch : louder.channels)
+    for (int n = 0; n < 500; ++n) ch[n] *= 2.0f;
+  for (auto& ch : louder.channels)
+    for (int n = 10000; n < 20000; ++n) ch[n] *= 10.0f;
+  ASSERT_EQ(analyseRecording(louder).onsetSample, s.onsetSample);
+  EXPECT_NEAR(analyseRecording(louder).noiseFloorDb - s.noiseFloorDb, 20 * std::log10(2.0), 1e-6);
+  // A recording that starts at its chirp has no noise floor to measure.
+  sim::AudioBuffer early = silence(20000);
+  for (auto& ch : early.channels)
+    for (int n = 50; n < 182; ++n) ch[n] = static_cast<float>(directRms * rng.normal());
+  EXPECT_TRUE(std::isnan(analyseRecording(early).noiseFloorDb));
   // White noise: each octave's share is its bandwidth over the whole band's (Nyquist). The band
   // energy of 5000 noise samples per ear is a chi-square sum over about width x 5000 / 44100 x 2
   // independent components, so its spread in dB is 4.34 / sqrt(that): judged within 4 of those.

@@ -15,7 +15,7 @@
 //   speaker_eq   sensor.speaker.eq_db        <- the octave-band shares of the first 20 ms
 //   mic_low      sensor.microphone.low_hz    <- the same shares and the noise's (golden section)
 //   mic_high     sensor.microphone.high_hz   <- as mic_low
-//   noise        sensor.noise.ambient_noise_dbfs <- the noise floor re peak
+//   noise        sensor.noise.ambient_noise_dbfs <- the noise floor (before the chirp, re the direct sound)
 //   noise_eq     sensor.noise.ambient_eq_db  <- the noise's octave-band shares
 //   directivity  speaker.omni_fraction       <- the whole objective, over a grid (each value a new
 //                                               simulation of the poses; the rest refitted at each)
@@ -34,6 +34,11 @@
 // response act on the recording only as their product; the equaliser fits that product), and the
 // split between a directional speaker and a weak direct path (both lower the direct-to-echo ratio;
 // the directivity grid's objective values say how strongly the data prefer one).
+//
+// Every pass simulates with the depth-sensor model on (real recordings come with a depth camera's
+// invalid pixels); the written config keeps the base's switch. Its "calibration" lines say what
+// was fitted; a refit from a calibrated base keeps the base's lines after its own, each marked
+// "base config:".
 //
 // Determinism: the poses, the simulations and the noise are keyed by `seed`; the result does not
 // depend on the thread count.

@@ -12,8 +12,14 @@
 //                    at Nyquist) of one FFT of the segment (both ears summed): 10 log10(E_band /
 //                    E_all), for the early part [onset, onset + early_ms), the tail [onset +
 //                    early_ms, noise start) and the noise
-//   noise            the last noise_fraction of the recording: its RMS (both ears) in dB re the peak
-//                    magnitude, and its band shares
+//   noise floor      the samples before the chirp, [0, onset - noise_guard_ms), which hold the
+//                    recording chain's noise alone: their RMS (both ears) in dB re the direct
+//                    sound's RMS (both ears, over the direct window). A rigid rig's direct sound
+//                    is the same in every pose, so this is its signal-to-noise ratio; NaN when
+//                    fewer than min_noise_ms of samples precede the guard
+//   noise shape      the band shares of the last noise_fraction of the recording (the window
+//                    before the chirp is too short for the low octaves), where the noise meets the
+//                    end of the reverberation
 //   interaural       over the early part: ILD = 10 log10(E_left / E_right); the normalised cross-
 //                    correlation r(k) = sum l[n] r[n + k] / sqrt(E_l E_r) for |k| <= max_itd_ms; ITD =
 //                    the lag of its maximum (positive: the right ear hears later), correlation = that
@@ -34,6 +40,8 @@ struct RecordingAnalysisConfig {
   double envelopeMs = 60.0;
   double envelopeBinMs = 5.0;
   double noiseFraction = 0.25;
+  double noiseGuardMs = 1.0;  // the chirp's rise and the filters' pre-ringing before the onset
+  double minNoiseMs = 2.0;
   double maxItdMs = 1.0;
 };
 
@@ -46,7 +54,7 @@ struct RecordingStats {
   double directDb = 0, echoDb = 0, directToEchoDb = 0;  // energies in dB (full scale), and their ratio
   std::vector<double> envelopeDb;                       // one value per envelope bin
   OctaveArray earlyBandDb{}, tailBandDb{}, noiseBandDb{};
-  double noiseFloorDb = 0;  // noise RMS re peak magnitude
+  double noiseFloorDb = 0;  // pre-onset noise RMS re the direct sound's RMS (NaN: too little before the onset)
   double ildDb = 0, itdMs = 0, interauralCorrelation = 0;
 };
 

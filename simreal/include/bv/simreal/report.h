@@ -16,7 +16,7 @@
 //                         20 ms, dB
 //   direct_to_echo_db     |difference| of the direct (0-3 ms) to echo (3-20 ms) ratio, dB
 //   envelope_rms_db       rms over the 5 ms bins of 0-60 ms of the envelope difference, dB
-//   noise_floor_db        |difference| of the noise floor re peak, dB
+//   noise_floor_db        |difference| of the noise floor (before the chirp) re the direct sound, dB
 //   noise_shape_max_db    max over the 250 Hz .. 16 kHz octaves of |noise share difference|, dB
 //   interaural_corr       |difference| of the interaural correlation
 //   valid_pixels_points   |difference| of the valid-pixel percentage
