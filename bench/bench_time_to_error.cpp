@@ -30,6 +30,7 @@
 //        there; seed: of every run but the reference's, to see the errors' own Monte Carlo spread)
 //        bv_bench_time_to_error --shoebox (the pyroomacoustics shoebox figures alone, seconds, to
 //        rerun beside pyroomacoustics)
+//        bv_bench_time_to_error --rays-scaling (the office's spread at 1, 2, 4 and 8 x the rays)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -458,6 +459,35 @@ void reportSpread(const std::vector<Spread>& spreads, const std::string& outDir)
   fig.writePng(outDir + "/seed_spread.png");
 }
 
+// How the defaults' spread falls with the ray count (office, the default estimator): per ray count,
+// the time a pose, and per window the largest sd over 250 Hz-8 kHz of the 10 ms bins and of the
+// window's whole energy. For a Monte Carlo estimator both fall as 1 / sqrt(rays) once the rays
+// are many; the table says what the 1 dB target of the late windows costs.
+void reportRayScaling(const sim::EmbreeDevice& device) {
+  Case c = officeCase();
+  const sim::AcousticScene acoustic(device, c.scene);
+  const std::vector<double> ref = reference(acoustic, c);
+  std::printf(
+      "\noffice, secondary sources + weight window (default), 5 seeds per ray count: largest over "
+      "250 Hz-8 kHz of the sd of the 10 ms bins / of the window's whole energy (dB)\n");
+  std::printf("    rays  s a pose (1 thread)");
+  for (const Window& w : kWindows) std::printf("   %3.0f-%3.0f ms: bins total", w.from * 1e3, w.to * 1e3);
+  std::printf("\n");
+  const std::uint64_t defaults = c.config.rays;
+  for (const std::uint64_t factor : {1, 2, 4, 8}) {
+    c.config.rays = defaults * factor;
+    const Spread s = measureSpread(acoustic, c, kLateSettings.front(), ref);
+    std::printf("%8llu  %8.3f           ", static_cast<unsigned long long>(c.config.rays), s.seconds);
+    for (std::size_t w = 0; w < kWindows.size(); ++w) {
+      double bins = 0, total = 0;
+      for (int b = 1; b <= 6; ++b) bins = std::max(bins, s.sd[b][w]), total = std::max(total, s.totalSd[b][w]);
+      std::printf("         %5.2f %5.2f", bins, total);
+    }
+    std::printf("\n");
+    std::fflush(stdout);
+  }
+}
+
 }  // namespace
 
 // The pyroomacoustics figures: CPU time per RIR (propagation and synthesis of the omnidirectional
@@ -497,6 +527,10 @@ void printShoeboxFigures(const sim::EmbreeDevice& device) {
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "--shoebox") {  // the side-by-side figures alone
     printShoeboxFigures(sim::EmbreeDevice());
+    return 0;
+  }
+  if (argc > 1 && std::string(argv[1]) == "--rays-scaling") {  // the spread against the ray count alone
+    reportRayScaling(sim::EmbreeDevice());
     return 0;
   }
   const bool spreadOnly = argc > 1 && std::string(argv[1]) == "--spread";  // the seed spread alone
