@@ -134,18 +134,38 @@ void HrirSet::Impl::buildHull(const std::vector<int>& unique) {
   std::vector<coordT> coords;
   coords.reserve(3 * unique.size());
   for (int u : unique) coords.insert(coords.end(), {p[u].x(), p[u].y(), p[u].z()});
-  // Qhull reports through a FILE*: its messages are kept in memory for the error below.
-  char* messages = nullptr;
-  std::size_t messagesSize = 0;
-  std::FILE* err = open_memstream(&messages, &messagesSize);
-  if (!err) throw std::bad_alloc();
-  qhT qhStorage;
-  qhT* qh = &qhStorage;
-  qh_zero(qh, err);
+  // Qhull reports through a FILE*: its messages are kept in memory for the error below. Its state
+  // and the stream are released however this function leaves.
+  struct QhullRun {
+    char* messages = nullptr;
+    std::size_t messagesSize = 0;
+    std::FILE* err = nullptr;
+    qhT storage;
+    qhT* qh = &storage;
+    bool started = false;
+    ~QhullRun() {
+      if (started) {
+        qh_freeqhull(qh, !qh_ALL);
+        int currentLong = 0, totalLong = 0;
+        qh_memfreeshort(qh, &currentLong, &totalLong);
+      }
+      if (err) std::fclose(err);
+      std::free(messages);
+    }
+    std::string text() {
+      std::fflush(err);
+      return messages ? std::string(messages, messagesSize) : std::string();
+    }
+  } run;
+  run.err = open_memstream(&run.messages, &run.messagesSize);
+  if (!run.err) throw std::bad_alloc();
+  qhT* qh = run.qh;
+  qh_zero(qh, run.err);
+  run.started = true;
   // Qt: facets triangulated (the coplanar quads of a measurement grid become two triangles).
   char options[] = "qhull Qt";
   const int exitCode =
-      qh_new_qhull(qh, 3, static_cast<int>(unique.size()), coords.data(), False, options, nullptr, err);
+      qh_new_qhull(qh, 3, static_cast<int>(unique.size()), coords.data(), False, options, nullptr, run.err);
   faces.clear();
   if (exitCode == 0) {
     facetT* facet;
@@ -164,14 +184,8 @@ void HrirSet::Impl::buildHull(const std::vector<int>& unique) {
       faces.push_back(makeFace(p, v[0], v[1], v[2]));
     }
   }
-  qh_freeqhull(qh, !qh_ALL);
-  int currentLong = 0, totalLong = 0;
-  qh_memfreeshort(qh, &currentLong, &totalLong);
-  std::fclose(err);
-  const std::string text = messages ? std::string(messages, messagesSize) : std::string();
-  std::free(messages);
   if (exitCode != 0)
-    detail::fail(source, "SourcePosition", "Qhull could not build the hull of the measured directions: " + text);
+    detail::fail(source, "SourcePosition", "Qhull could not build the hull of the measured directions: " + run.text());
   facesOfVertex.assign(p.size(), {});
   for (int f = 0; f < static_cast<int>(faces.size()); ++f)
     for (int v : faces[f].v) facesOfVertex[v].push_back(f);
@@ -193,7 +207,14 @@ void HrirSet::Impl::completePoles(std::vector<int>& unique) {
     std::vector<int> ring;
     for (int u : unique)
       if (std::abs(directions[u].z() - z) < kRing) ring.push_back(u);
-    if (ring.size() < 3) continue;  // not a ring: the hull's own facet stands
+    // Only a ring around the pole closes a gap there: no gap of half a turn between its azimuths
+    // (an arc, as a frontal set's lowest row, leaves the hull's own facets standing).
+    std::vector<double> azimuths;
+    for (int u : ring) azimuths.push_back(std::atan2(directions[u].y(), directions[u].x()));
+    std::sort(azimuths.begin(), azimuths.end());
+    double widestGap = azimuths.empty() ? 2.0 * kPi : azimuths.front() + 2.0 * kPi - azimuths.back();
+    for (std::size_t i = 1; i < azimuths.size(); ++i) widestGap = std::max(widestGap, azimuths[i] - azimuths[i - 1]);
+    if (ring.size() < 3 || widestGap >= kPi - 1e-9) continue;
     const int pole = static_cast<int>(directions.size());
     directions.push_back(Vec3(0.0, 0.0, z < 0.0 ? -1.0 : 1.0));
     alignedSamples.resize(alignedSamples.size() + 2 * std::size_t(length), 0.0f);

@@ -513,6 +513,36 @@ TEST(HrirSet, HorizontalRingInterpolatesAlongTheCircle) {
   EXPECT_NEAR(back.weight[0], 0.5, 1e-9);
 }
 
+// A set on a grid of azimuths x elevations (spherical degrees, radius 1), each HRIR an impulse.
+SofaMeasurements gridSet(const std::vector<double>& azimuths, const std::vector<double>& elevations) {
+  SofaMeasurements m = smallSet();
+  m.source = "grid-set";
+  m.measurementCount = static_cast<int>(azimuths.size() * elevations.size());
+  m.sourcePositions.clear();
+  for (double el : elevations)
+    for (double az : azimuths) m.sourcePositions.insert(m.sourcePositions.end(), {az, el, 1.0});
+  m.impulseResponses.assign(std::size_t(m.measurementCount) * 2 * 8, 0.0f);
+  for (int i = 0; i < m.measurementCount * 2; ++i) m.impulseResponses[std::size_t(i) * 8 + 2] = 1.0f;
+  return m;
+}
+
+// Full rings leave gaps at both poles, and each is closed by one completed pole; an arc (a frontal
+// set's rows span 120 degrees of azimuth) surrounds no pole, and nothing is added.
+TEST(HrirSet, OnlyRingsAroundAPoleAreCompleted) {
+  const HrirSet rings = HrirSet::fromMeasurements(gridSet({0, 60, 120, 180, 240, 300}, {-30, 0, 30}), 44100);
+  ASSERT_EQ(rings.directionCount(), rings.measurementCount() + 2);
+  EXPECT_LT((rings.direction(rings.measurementCount()) - Vec3(0, 0, -1)).norm(), 1e-15);
+  EXPECT_LT((rings.direction(rings.measurementCount() + 1) - Vec3(0, 0, 1)).norm(), 1e-15);
+  const DirectionWeights up = rings.weights(Vec3(0, 0, 1));
+  ASSERT_EQ(up.count, 1);
+  EXPECT_EQ(up.index[0], rings.measurementCount() + 1);
+  const HrirSet arc = HrirSet::fromMeasurements(gridSet({-60, -30, 0, 30, 60}, {-30, 0, 30}), 44100);
+  EXPECT_EQ(arc.directionCount(), arc.measurementCount());
+  // Straight down is then blended from measurements only, as the hull's facets give it.
+  const DirectionWeights down = arc.weights(Vec3(0, 0, -1));
+  for (int k = 0; k < down.count; ++k) EXPECT_LT(down.index[k], arc.measurementCount());
+}
+
 TEST(HrirSet, DataDelayIsFoldedIn) {
   SofaMeasurements m = smallSet();
   m.delaysSamples = {3, 5};  // I,R: left receiver 3 samples, right 5
