@@ -242,6 +242,8 @@ struct Window {
 };
 const std::vector<Window> kWindows = {{0.0, 0.02}, {0.02, 0.08}, {0.08, 0.2}, {0.2, 0.4}};
 constexpr int kSpreadSeeds = 5;
+// The octave bands the late field's target covers: 250 Hz (index 1) to 8 kHz (index 6).
+constexpr int kTargetLowBand = 1, kTargetHighBand = 6;
 
 struct Spread {
   std::string caseName, estimator;
@@ -420,7 +422,7 @@ void reportSpread(const std::vector<Spread>& spreads, const std::string& outDir)
       std::printf("  %7.0f", scenes::kBandCentresHz[b]);
       for (std::size_t w = 0; w < kWindows.size(); ++w) {
         std::printf("  %12.2f (%5.2f) %5.2f %5.2f", s.sd[b][w], s.sdMax[b][w], s.error[b][w], s.bias[b][w]);
-        if (b >= 1 && b <= 6 && w >= 1) worst = std::max(worst, s.sd[b][w]);
+        if (b >= kTargetLowBand && b <= kTargetHighBand && w >= 1) worst = std::max(worst, s.sd[b][w]);
       }
       std::printf("\n");
     }
@@ -440,7 +442,7 @@ void reportSpread(const std::vector<Spread>& spreads, const std::string& outDir)
   std::string plotCmd = "plot ";
   int block = 0;
   for (const Spread& s : spreads)
-    for (int b = 1; b <= 6; ++b) {
+    for (int b = kTargetLowBand; b <= kTargetHighBand; ++b) {
       if (s.caseName == "shoebox" && b != 3) continue;  // one material, the same in every band
       std::vector<std::vector<double>> pts;
       for (std::size_t w = 0; w < kWindows.size(); ++w)
@@ -480,7 +482,8 @@ void reportRayScaling(const sim::EmbreeDevice& device) {
     std::printf("%8llu  %8.3f           ", static_cast<unsigned long long>(c.config.rays), s.seconds);
     for (std::size_t w = 0; w < kWindows.size(); ++w) {
       double bins = 0, total = 0;
-      for (int b = 1; b <= 6; ++b) bins = std::max(bins, s.sd[b][w]), total = std::max(total, s.totalSd[b][w]);
+      for (int b = kTargetLowBand; b <= kTargetHighBand; ++b)
+        bins = std::max(bins, s.sd[b][w]), total = std::max(total, s.totalSd[b][w]);
       std::printf("         %5.2f %5.2f", bins, total);
     }
     std::printf("\n");

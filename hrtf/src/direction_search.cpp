@@ -33,25 +33,6 @@ Face makeFace(const std::vector<Vec3>& p, int a, int b, int c) {
   return f;
 }
 
-// Linear in azimuth between the two neighbours of azimuth `a` on a ring (sorted (azimuth,
-// measurement) pairs), wrapping around.
-DirectionWeights ringWeights(const std::vector<std::pair<double, int>>& ring, double a) {
-  const std::size_t n = ring.size();
-  std::size_t hi = std::upper_bound(ring.begin(), ring.end(), std::make_pair(a, 1 << 30)) - ring.begin();
-  const std::size_t lo = (hi + n - 1) % n;
-  hi %= n;
-  double span = ring[hi].first - ring[lo].first;
-  double off = a - ring[lo].first;
-  if (span <= 0.0) span += 2.0 * kPi;
-  if (off < 0.0) off += 2.0 * kPi;
-  const double t = std::clamp(off / span, 0.0, 1.0);
-  DirectionWeights w;
-  w.index = {ring[lo].second, ring[hi].second, ring[hi].second};
-  w.weight = {1.0 - t, t, 0.0};
-  w.count = 2;
-  return w;
-}
-
 }  // namespace
 
 int HrirSet::Impl::nearest(const Vec3& q) const {
@@ -207,14 +188,15 @@ void HrirSet::Impl::completePoles(std::vector<int>& unique) {
     std::vector<int> ring;
     for (int u : unique)
       if (std::abs(directions[u].z() - z) < kRing) ring.push_back(u);
+    if (ring.size() < 3) continue;  // not a ring: the hull's own facet stands
     // Only a ring around the pole closes a gap there: no gap of half a turn between its azimuths
     // (an arc, as a frontal set's lowest row, leaves the hull's own facets standing).
     std::vector<double> azimuths;
     for (int u : ring) azimuths.push_back(std::atan2(directions[u].y(), directions[u].x()));
     std::sort(azimuths.begin(), azimuths.end());
-    double widestGap = azimuths.empty() ? 2.0 * kPi : azimuths.front() + 2.0 * kPi - azimuths.back();
-    for (std::size_t i = 1; i < azimuths.size(); ++i) widestGap = std::max(widestGap, azimuths[i] - azimuths[i - 1]);
-    if (ring.size() < 3 || widestGap >= kPi - 1e-9) continue;
+    double widestGap = 0.0, previous = azimuths[ring.size() - 1] - 2.0 * kPi;  // from the last, around
+    for (const double a : azimuths) widestGap = std::max(widestGap, a - previous), previous = a;
+    if (widestGap >= kPi - 1e-9) continue;
     const int pole = static_cast<int>(directions.size());
     directions.push_back(Vec3(0.0, 0.0, z < 0.0 ? -1.0 : 1.0));
     alignedSamples.resize(alignedSamples.size() + 2 * std::size_t(length), 0.0f);
@@ -246,7 +228,21 @@ DirectionWeights HrirSet::Impl::weights(const Vec3& qIn) const {
   if (mode == Mode::Circle) {
     const double proj = q.dot(circleU) * q.dot(circleU) + q.dot(circleV) * q.dot(circleV);
     if (proj < 1e-18) return w;
-    return ringWeights(circleAngles, std::atan2(q.dot(circleV), q.dot(circleU)));
+    const double a = std::atan2(q.dot(circleV), q.dot(circleU));
+    const std::size_t n = circleAngles.size();
+    std::size_t hi =
+        std::upper_bound(circleAngles.begin(), circleAngles.end(), std::make_pair(a, 1 << 30)) - circleAngles.begin();
+    const std::size_t lo = (hi + n - 1) % n;
+    hi %= n;
+    double span = circleAngles[hi].first - circleAngles[lo].first;
+    double off = a - circleAngles[lo].first;
+    if (span <= 0.0) span += 2.0 * kPi;
+    if (off < 0.0) off += 2.0 * kPi;
+    const double t = std::clamp(off / span, 0.0, 1.0);
+    w.index = {circleAngles[lo].second, circleAngles[hi].second, circleAngles[hi].second};
+    w.weight = {1.0 - t, t, 0.0};
+    w.count = 2;
+    return w;
   }
   // Barycentric coordinates of the ray q in a face: q = a v0 + b v1 + c v2.
   auto bary = [&](const Face& f, std::array<double, 3>& out) {
@@ -271,7 +267,6 @@ DirectionWeights HrirSet::Impl::weights(const Vec3& qIn) const {
   if (bestMin < kInside)
     for (int fi = 0; fi < static_cast<int>(faces.size()); ++fi) consider(fi);
   if (bestFace < 0) return w;
-  const Face& face = faces[bestFace];
   // Outside every facet's cone (directions far from a partial-sphere set): clamp to the closest.
   double sum = 0.0;
   for (double& b : bestB) {
@@ -283,7 +278,7 @@ DirectionWeights HrirSet::Impl::weights(const Vec3& qIn) const {
   for (int k = 0; k < 3; ++k) {
     const double wk = bestB[k] / sum;
     if (wk <= 1e-12) continue;
-    w.index[w.count] = face.v[k];
+    w.index[w.count] = faces[bestFace].v[k];
     w.weight[w.count] = wk;
     ++w.count;
   }
